@@ -3,9 +3,9 @@
 A batch of B runs of N samples does not keep its error and torque histories (B·N·n
 numbers each); it hands them to :class:`StreamingIndices` in chunks of samples
 (axes: sample, run, joint) and gets at the end, per run, the dictionary that
-``metrics.of_trace`` would return for the full trace: the same integrals (trapezoidal
-rule on t_k = k·dt, summed chunk by chunk, so they differ from the one-shot sums only by
-rounding) and the same maxima, post-fault peak, default band and recovery time (exact:
+``metrics.of_trace`` would return for the full trace: the same integrals, the IAE after
+the fault included (trapezoidal rule on t_k = k·dt, summed chunk by chunk, so they differ
+from the one-shot sums only by rounding) and the same maxima, post-fault peak, default band and recovery time (exact:
 the window before the onset is complete before the first sample at or after it).
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 from .metrics import MIN_BAND, PRE_FAULT_WINDOW
 
 INTEGRALS = ("IAE", "ISE", "IATE", "ISV")
-FAULT_KEYS = ("post_fault_peak", "recovery_time", "band")
+FAULT_KEYS = ("post_fault_peak", "recovery_time", "IAE_after_fault", "band")
 
 
 class StreamingIndices:
@@ -39,6 +39,7 @@ class StreamingIndices:
         self._pre = np.zeros(shape)
         self._peak = np.full(shape, -np.inf)
         self._last_out = np.full(shape, -1, dtype=np.int64)
+        self._iae_after = np.zeros(shape)  # twice the trapezoid sum over t_k >= onset
         self._prev = None  # (t, integrands, u) of the last sample seen
 
     def update(self, k0: int, e: np.ndarray, u: np.ndarray) -> None:
@@ -59,6 +60,10 @@ class StreamingIndices:
             self._chatter += np.abs(u[0] - u_prev)
         if self._track_fault:
             self._fault_update(k, t[:, None, None], abs_e)
+            if self._prev is not None:
+                t_prev, f_prev, _ = self._prev
+                self._iae_after += np.where(t_prev >= self.onsets,
+                                            (abs_e[0] + f_prev["IAE"]) * (t[0] - t_prev), 0.0)
         self._prev = (t[-1], {key: fk[-1].copy() for key, fk in f.items()}, u[-1].copy())
 
     def _fault_update(self, k, t, abs_e):
@@ -69,6 +74,8 @@ class StreamingIndices:
         after = t >= onset
         if after.any():
             np.maximum(self._peak, np.where(after, abs_e, -np.inf).max(axis=0), out=self._peak)
+            pairs = np.where(after[:-1], (abs_e[1:] + abs_e[:-1]) * np.diff(t, axis=0), 0.0)
+            self._iae_after += np.add.reduce(pairs, axis=0)
             band = np.maximum(2.0 * self._pre, MIN_BAND)
             outside = after & (abs_e > band)
             last = np.where(outside, k[:, None, None], -1).max(axis=0)
@@ -88,5 +95,6 @@ class StreamingIndices:
                                 np.where(last == self.rows - 1, np.inf, t_after - onset))
             out["post_fault_peak"] = np.where(finite, self._peak[b], np.nan)
             out["recovery_time"] = np.where(finite, recovery, np.nan)
+            out["IAE_after_fault"] = np.where(finite, 0.5 * self._iae_after[b], np.nan)
             out["band"] = np.where(finite, np.maximum(2.0 * self._pre[b], MIN_BAND), np.nan)
         return out

@@ -18,10 +18,10 @@ from .robot import load_puma
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions, SimulationDiverged, simulate
 
-TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "post_fault_peak", "recovery_time", "max_abs_u",
-              "chattering")
-UNITS = {"IAE": "rad·s", "ISE": "rad²·s", "IATE": "rad·s²", "ISV": "N²·m²·s",
-         "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m", "chattering": "N·m"}
+TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
+              "max_abs_u", "chattering")
+UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE": "rad·s²",
+         "ISV": "N²·m²·s", "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m", "chattering": "N·m"}
 # Figure numbers of the paper for each test: payload, tracking, errors, torques.
 FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 

@@ -127,10 +127,14 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
             raise ValueError(f"band must be finite and > 0 rad, got {bands}")
     peak = np.full(n, np.nan)
     recovery = np.full(n, np.nan)
+    iae_after = np.full(n, np.nan)
     for j in np.flatnonzero(finite):
-        peak[j] = np.max(abs_e[t >= onset[j], j])
+        after = t >= onset[j]
+        peak[j] = np.max(abs_e[after, j])
         recovery[j] = recovery_time(t, abs_e[:, j], onset[j], bands[j])
-    return {"post_fault_peak": peak, "recovery_time": recovery, "band": bands}
+        iae_after[j] = _trapezoid(t[after], abs_e[after, j:j + 1])[0] if after.sum() > 1 else 0.0
+    return {"post_fault_peak": peak, "recovery_time": recovery, "IAE_after_fault": iae_after,
+            "band": bands}
 
 
 def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
@@ -142,8 +146,10 @@ def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
     noisy torque, so compare runs at the same rate).
 
     With ``fault_onset``: ``post_fault_peak`` = max |e| for t >= onset [rad],
-    ``recovery_time`` [s] (see :func:`recovery_time`) and the ``band`` [rad] used.
-    Joints whose onset is np.inf get NaN for these three.
+    ``recovery_time`` [s] (see :func:`recovery_time`), ``IAE_after_fault`` = the IAE
+    over the samples t >= onset [rad s] (the fault-tolerance share of the IAE: the
+    initial-error transient is excluded) and the ``band`` [rad] used. Joints whose
+    onset is np.inf get NaN for these four.
 
     Parameters
     ----------

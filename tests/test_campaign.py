@@ -37,7 +37,7 @@ SKIP = {"wall_s", "worker", "finished_at"}
 def _metrics_of(row):
     return {k: np.array([row[f"{k}_{j}"] for j in (1, 2, 3)]) for k in
             ("IAE", "ISE", "IATE", "ISV", "max_abs_u", "chattering", "post_fault_peak",
-             "recovery_time", "band")}
+             "recovery_time", "IAE_after_fault", "band")}
 
 
 def _check_row(row, params, options, plant, rtol):

@@ -62,6 +62,22 @@ def test_recovery_time_with_explicit_band():
     assert m["band"][0] == 0.01
 
 
+def test_iae_after_fault_is_the_tail_of_the_iae():
+    t, e = synthetic_fault_response()
+    e2 = np.column_stack([e, 2 * e, e])
+    m = metrics.indices(t, e2, np.zeros_like(e2), fault_onset=[5.0, 5.0, np.inf])
+    # The bump is a triangle of area 0.1 rad s; then 1e-4 rad from 7 s to the last sample.
+    tail = 0.5 * 0.1 * 2.0 + 1e-4 * (t[-1] - 7.0)
+    assert m["IAE_after_fault"][:2] == pytest.approx([tail, 2 * tail], rel=1e-6)
+    assert np.isnan(m["IAE_after_fault"][2])
+    before = metrics.indices(t[t <= 5.0], e[t <= 5.0], np.zeros(int((t <= 5.0).sum())))
+    assert m["IAE_after_fault"][0] + before["IAE"][0] == pytest.approx(m["IAE"][0], rel=1e-12)
+    # An onset between samples counts from the first sample at or after it.
+    late = metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0005)
+    assert late["IAE_after_fault"][0] == pytest.approx(
+        metrics.indices(t[t >= 5.001], e[t >= 5.001], np.zeros(int((t >= 5.001).sum())))["IAE"][0])
+
+
 def test_recovery_time_default_band_is_floored():
     t, e = synthetic_fault_response()
     m = metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)
