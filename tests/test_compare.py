@@ -83,6 +83,25 @@ def test_measured_ranking_against_the_papers_claim(tables):
         assert np.all(t1["aft2bc"][:2] < t1[rival][:2]) and t1["aft2bc"][2] > t1[rival][2], rival
 
 
+def test_ranking_after_the_fault(tables):
+    """The IAE from the fault onset on [rad·s], per joint (the initial-error transient,
+    96 % of AFT2BC's Test 1 IAE, excluded):
+
+    Test 1  aft2bc 0.00140 0.00184 0.00125 | pid 0.0079 0.0122 0.0099
+            smc 0.0179 0.0193 0.0166 | rfntsm 0.0175 0.0188 0.0161 | asofntsm 1.0e-4 1.3e-4 0.9e-4
+    Test 2  aft2bc 0.00045 0.00053 0.00074 | pid 0.0034 0.0055 0.0055
+            smc 0.0047 0.0049 0.0069 | rfntsm 0.0047 0.0047 0.0067 | asofntsm 0.9e-4 1.0e-4 0.5e-4
+
+    In faulty operation AFT2BC is 5.6-13x better than PID and the first-order sliding modes
+    on every joint of both tests, and 4.8-14x worse than the adaptive second-order FNTSM.
+    """
+    for name in ("test1", "test2"):
+        after = {c: m["IAE_after_fault"] for c, m in tables[name].items()}
+        for rival in ("pid", "smc", "rfntsm", "ctc", "backstepping"):
+            assert np.all(after["aft2bc"] < 0.25 * after[rival]), (name, rival)
+        assert np.all(after["asofntsm"] < 0.25 * after["aft2bc"]), name
+
+
 def test_type2_against_its_type1_twin(tables):
     """Each tuned by the protocol: on Test 1 the type-1 twin is as good (IAE 0.0313/0.0311/
     0.0321 against 0.0321/0.0314/0.0320); on Test 2 type-2 is 26-28 % lower (0.00046/0.00061/
