@@ -16,8 +16,10 @@ ring without it. An accepted step must also run Test 1 with the payload ramp sta
 20 kg (twice the paper's) without diverging: a stability margin, not a performance target. The objective is the total IAE (sum over the joints).
 Test 2 is then run with the chosen gains as a check; it is not tuned on.
 
-Run: ``python benchmarks/tune_controllers.py [names...]`` (both cores; ~1 min per
-controller). Prints each accepted step and the chosen gains.
+Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [names...]`` (both
+cores; ~1 min per controller). Prints each accepted step and the chosen gains.
+``--no-initial-bound`` is the sensitivity variant (``NO_INITIAL_BOUND``): only the bounds
+after 0.5 s, as the issue states them.
 """
 
 from __future__ import annotations
@@ -40,6 +42,13 @@ PEAK_TORQUE_BOUND = 3000.0
 SMOOTHNESS_BOUND = 2000.0
 WHOLE_RUN_SMOOTHNESS_BOUND = 1e4
 BUDGET = 100
+BOUNDS = {"peak": PEAK_TORQUE_BOUND, "late": TORQUE_BOUND, "tv_late": SMOOTHNESS_BOUND,
+          "tv_run": WHOLE_RUN_SMOOTHNESS_BOUND}
+# ``--no-initial-bound``: the sensitivity variant that constrains only what the issue states
+# (|u| <= 1.5 kN m and the smoothness after 0.5 s): no cap on the initial-error transient,
+# and the payload-free check's whole-run total variation (which a tall initial spike
+# exceeds) is not applied.
+NO_INITIAL_BOUND = {"peak": np.inf, "tv_run": np.inf}
 SEARCHED = {
     "aft2bc": ("c1", "c2", "gamma", "e1_scale"),
     "aft1bc": ("c1", "c2", "gamma", "e1_scale"),
@@ -52,8 +61,10 @@ SEARCHED = {
 }
 
 
-def evaluate(name, changes, scenario="test1", whole_run_tv=False):
-    """(total IAE or inf if inadmissible, reason, metrics) of one run."""
+def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None):
+    """(total IAE or inf if inadmissible, reason, metrics) of one run; ``bounds``
+    overrides entries of :data:`BOUNDS`."""
+    b = {**BOUNDS, **(bounds or {})}
     c = make_controller(name, load_puma())
     try:
         c.gains = replace(c.gains, **changes)
@@ -65,14 +76,14 @@ def evaluate(name, changes, scenario="test1", whole_run_tv=False):
     peak = float(np.abs(tr.u_cmd[late]).max())
     tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
     first = float(np.abs(tr.u_cmd).max())
-    if first > PEAK_TORQUE_BOUND:
+    if first > b["peak"]:
         return np.inf, f"|u| {first:.0f} N m", m
-    if peak > TORQUE_BOUND:
+    if peak > b["late"]:
         return np.inf, f"|u| {peak:.0f} N m after 0.5 s", m
-    if tv > SMOOTHNESS_BOUND:
+    if tv > b["tv_late"]:
         return np.inf, f"TV(u) {tv:.0f} N m after 0.5 s", m
     tv_all = float(m["chattering"].max())
-    if whole_run_tv and tv_all > WHOLE_RUN_SMOOTHNESS_BOUND:
+    if whole_run_tv and tv_all > b["tv_run"]:
         return np.inf, f"TV(u) {tv_all:.0f} N m over the run", m
     return float(m["IAE"].sum()), f"|u| {peak:.0f}, TV {tv:.0f}", m
 
@@ -109,21 +120,22 @@ def _moves(best, keys, f):
     return single + pairs
 
 
-def tune(name, pool):
+def tune(name, pool, bounds=None):
     keys = list(SEARCHED[name])
     best = dict(START[name])
-    best_cost, why, _ = evaluate(name, best)
+    best_cost, why, _ = evaluate(name, best, bounds=bounds)
     runs, f = 1, 2.0
     print(f"\n{name}: start {best} -> {best_cost:.4f} ({why})", flush=True)
     while runs < BUDGET:
         cands = _moves(best, keys, f)
-        results = list(pool.map(evaluate, [name] * len(cands), cands))
+        results = list(pool.map(evaluate, [name] * len(cands), cands, ["test1"] * len(cands),
+                                [False] * len(cands), [bounds] * len(cands)))
         runs += len(cands)
         ranked = sorted(((r[0], i) for i, r in enumerate(results) if r[0] < best_cost))
         accepted = None
         for cost, i in ranked[:3]:
             runs += 1
-            if (np.isfinite(evaluate(name, cands[i], "test1-nominal", whole_run_tv=True)[0])
+            if (np.isfinite(evaluate(name, cands[i], "test1-nominal", True, bounds)[0])
                     and survives_heavy_payload(name, cands[i])):
                 accepted = (cost, cands[i], results[i][1])
                 break
@@ -134,7 +146,7 @@ def tune(name, pool):
             break
         best_cost, best, why = accepted
         print(f"  {runs:3d} runs: {_short(best)} -> {best_cost:.4f} ({why})", flush=True)
-    _, why2, m2 = evaluate(name, best, "test2")
+    _, why2, m2 = evaluate(name, best, "test2", bounds=bounds)
     print(f"  chosen after {runs} runs: {_short(best)}; Test 1 total IAE {best_cost:.4f}; Test 2: "
           + (f"IAE {np.round(m2['IAE'], 4)} ({why2})" if m2 is not None else why2), flush=True)
     return best
@@ -144,10 +156,14 @@ def _short(gains):
     return {k: float(f"{v:.4g}") for k, v in gains.items()}
 
 
-def main(names):
-    names = names or [n for n in SEARCHED if n in CONTROLLERS]
+def main(args):
+    bounds = NO_INITIAL_BOUND if "--no-initial-bound" in args else None
+    names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
+    unknown = [n for n in names if n not in SEARCHED]
+    if unknown:
+        raise SystemExit(f"unknown controller(s) {unknown}; known: {', '.join(SEARCHED)}")
     with ProcessPoolExecutor(2) as pool:
-        chosen = {n: tune(n, pool) for n in names}
+        chosen = {n: tune(n, pool, bounds) for n in names}
     print("\nchosen gains:")
     for n, g in chosen.items():
         print(f"  {n}: {g}")

@@ -1,0 +1,65 @@
+"""Does the AFT2BC-vs-rivals ranking depend on the protocol's cap on the initial torque?
+
+The default gains come from ``benchmarks/tune_controllers.py`` with |u| <= 3 kN·m over the
+whole run (and a payload-free whole-run smoothness check). Its ``--no-initial-bound``
+variant keeps only the bounds after 0.5 s that the issue states. The gains below are what
+that variant chose (same starting points, same budget; printed by
+``python benchmarks/tune_controllers.py --no-initial-bound aft2bc asofntsm pid``). Measured
+on the Pinocchio plant at 1 kHz, IAE per joint [rad·s]:
+
+    Test 1  aft2bc 0.0060 0.0074 0.0049 (max |u| 28.9 kN·m at the start)
+            pid 0.0095 0.0128 0.0071 (38.4 kN·m) | asofntsm 0.0230 0.0276 0.0090 (2.7 kN·m)
+    Test 2  aft2bc 0.99e-4 1.45e-4 1.70e-4 | asofntsm 0.86e-4 0.99e-4 1.04e-4
+
+So without the cap AFT2BC has the lowest Test 1 IAE, bought with a 29 kN·m spike; Test 2
+has no initial error (every controller stays near 300 N·m, no bound is active) and there
+the adaptive second-order FNTSM still wins on every joint. The acceptance line "lower IAE
+than every rival on every joint of Test 1 and Test 2" fails under both protocols.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from puma_ftc import metrics
+from puma_ftc.controllers import make_controller
+from puma_ftc.robot import load_puma
+from puma_ftc.scenarios import get_scenario
+from puma_ftc.simulate import simulate
+
+UNCAPPED = {
+    "aft2bc": {"c1": 80.0, "c2": 1200.0, "gamma": 8e4, "e1_scale": 0.05},
+    "asofntsm": {"k2": 0.0055154, "alpha0": 7071.07, "eps": 1.41421},
+    "pid": {"kp": 128000.0, "ki": 512000.0, "kd": 800.0},
+}
+
+
+def _run(name, test):
+    c = make_controller(name, load_puma())
+    c.gains = replace(c.gains, **UNCAPPED[name])
+    return simulate(load_puma(), c, get_scenario(test))
+
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {(n, "test1"): _run(n, "test1") for n in UNCAPPED}
+    out.update({(n, "test2"): _run(n, "test2") for n in ("aft2bc", "asofntsm")})
+    return out
+
+
+def test_without_the_cap_aft2bc_wins_test1_with_a_huge_initial_spike(runs):
+    iae = {n: metrics.of_trace(runs[n, "test1"])["IAE"] for n in UNCAPPED}
+    for rival in ("asofntsm", "pid"):
+        assert np.all(iae["aft2bc"] < 0.8 * iae[rival]), rival
+    tr = runs["aft2bc", "test1"]
+    assert np.abs(tr.u_cmd).max() > 20000.0  # ~10x the 3 kN·m the default protocol allows
+    assert np.abs(tr.u_cmd[tr.t > 0.5]).max() <= 1500.0  # the bound the issue states holds
+
+
+def test_test2_ranking_does_not_depend_on_the_cap(runs):
+    aft = runs["aft2bc", "test2"]
+    aso = runs["asofntsm", "test2"]
+    for tr in (aft, aso):
+        assert np.abs(tr.u_cmd).max() < 500.0  # no torque bound is anywhere near active
+    assert np.all(metrics.of_trace(aso)["IAE"] < 0.95 * metrics.of_trace(aft)["IAE"])
