@@ -287,10 +287,16 @@ def _grid_product(memberships):
     return f
 
 
+_CHAIN_FROM = 800  # array size from which _last_axis chains (measured crossover ~900)
+
+
 def _last_axis(op, a):
     """``op`` reduced over the (short) last axis, keeping it: for K = 5 sets a chain of
-    elementwise calls is faster than ``op.reduce`` on batched arrays, and gives the same
-    numbers (left to right, as ``op.reduce`` does on a short axis)."""
+    elementwise calls is faster than ``op.reduce`` on batched arrays (27 against 186 µs
+    for 60,000 numbers) and slower on one step's 60 (3.5 against 1.0 µs), so small arrays
+    take ``op.reduce``; both give the same numbers (left to right on a short axis)."""
+    if a.size < _CHAIN_FROM:
+        return op.reduce(a, axis=-1, keepdims=True)
     out = op(a[..., 0], a[..., 1])
     for k in range(2, a.shape[-1]):
         op(out, a[..., k], out=out)
