@@ -5,8 +5,9 @@ numbers each); it hands them to :class:`StreamingIndices` in chunks of samples
 (axes: sample, run, joint) and gets at the end, per run, the dictionary that
 ``metrics.of_trace`` would return for the full trace: the same integrals, the IAE after
 the fault included (trapezoidal rule on t_k = k·dt, summed chunk by chunk, so they differ
-from the one-shot sums only by rounding) and the same maxima, post-fault peak, default band and recovery time (exact:
-the window before the onset is complete before the first sample at or after it).
+from the one-shot sums only by rounding) and the same maxima, post-fault peak, default
+band and recovery time (exact: the window before the onset is complete before the first
+sample at or after it).
 """
 
 from __future__ import annotations

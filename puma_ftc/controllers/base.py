@@ -43,7 +43,11 @@ class Controller(ABC):
     @abstractmethod
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray,
              dqd: np.ndarray, ddqd: np.ndarray) -> np.ndarray:
-        """Return the commanded joint torque at time ``t``."""
+        """Return the commanded joint torque [N·m], shape (n,) (or (B, n) batched).
+
+        ``t`` the sample time [s]; ``q``, ``dq`` the measured joint positions [rad] and
+        velocities [rad/s]; ``qd``, ``dqd``, ``ddqd`` the reference q_d, q̇_d, q̈_d at ``t``.
+        """
 
     def diagnostics(self) -> dict[str, np.ndarray]:
         """Named arrays describing the controller's internal state after the last step."""
