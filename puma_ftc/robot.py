@@ -85,10 +85,14 @@ class Robot:
             raise ValueError(f"q must be one configuration of shape ({self.nq},), got {q.shape}")
         if dq is None:
             return q, None
-        dq = check_joint_array(dq, "dq", self.nv)
-        if dq.ndim != 1:
-            raise ValueError(f"dq must have shape ({self.nv},), got {dq.shape}")
-        return q, dq
+        return q, self._velocity_like(dq, "dq")
+
+    def _velocity_like(self, x, name):
+        """``x`` as a finite float array of shape (nv,), else ValueError naming it."""
+        x = check_joint_array(x, name, self.nv)
+        if x.ndim != 1:
+            raise ValueError(f"{name} must have shape ({self.nv},), got {x.shape}")
+        return x
 
     def inertia(self, q) -> np.ndarray:
         """M(q) by CRBA (armature included), symmetrised from its upper triangle."""
@@ -102,36 +106,40 @@ class Robot:
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     def coriolis(self, q, dq) -> np.ndarray:
-        """C(q, q̇) q̇ = RNEA(q, q̇, 0) − G(q)."""
+        """C(q, q̇) q̇ = RNEA(q, q̇, 0) − G(q) [N·m], for ``q`` (nq,), ``dq`` = q̇ (nv,)."""
         q, dq = self.check_state(q, dq)
         zero = np.zeros(self.nv)
         return pin.rnea(self.model, self.data, q, dq, zero) - self.gravity(q)
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        """τ = M q̈ + C q̇ + G (RNEA, payload included)."""
+        """τ = M q̈ + C q̇ + G [N·m] (RNEA, payload included) for ``q`` (nq,), ``dq`` = q̇
+        and ``ddq`` = q̈ (nv,)."""
         q, dq = self.check_state(q, dq)
-        return pin.rnea(self.model, self.data, q, dq, np.asarray(ddq, float)).copy()
+        return pin.rnea(self.model, self.data, q, dq, self._velocity_like(ddq, "ddq")).copy()
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
-        """q̈ = M⁻¹(τ − C q̇ − G) (ABA, payload included)."""
+        """q̈ = M⁻¹(τ − C q̇ − G) (ABA, payload included) for ``q`` (nq,), ``dq`` = q̇
+        (nv,) and the joint torques ``tau`` = τ (nv,) [N·m]."""
         q, dq = self.check_state(q, dq)
-        return pin.aba(self.model, self.data, q, dq, np.asarray(tau, float)).copy()
+        return pin.aba(self.model, self.data, q, dq, self._velocity_like(tau, "tau")).copy()
 
     def tool_position(self, q) -> np.ndarray:
-        """Tool-frame origin in the world frame, m."""
+        """Tool-frame origin in the world frame at configuration ``q`` (nq,), m."""
         q, _ = self.check_state(q)
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.tool_frame_id].translation.copy()
 
     def tool_jacobian(self, q) -> np.ndarray:
-        """Linear part of the tool-frame Jacobian, LOCAL_WORLD_ALIGNED (3 × nv)."""
+        """Linear part of the tool-frame Jacobian at ``q`` (nq,), LOCAL_WORLD_ALIGNED
+        (3 × nv)."""
         q, _ = self.check_state(q)
         J = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id,
                                      pin.LOCAL_WORLD_ALIGNED)
         return J[:3].copy()
 
     def kinetic_energy(self, q, dq) -> float:
-        """½ q̇ᵀ M q̇ as Pinocchio computes it (armature included), J."""
+        """½ q̇ᵀ M q̇ at ``q`` with ``dq`` = q̇, as Pinocchio computes it (armature included),
+        J."""
         q, dq = self.check_state(q, dq)
         return float(pin.computeKineticEnergy(self.model, self.data, q, dq))
 
@@ -151,9 +159,10 @@ def load_puma(urdf_path: str | Path | None = None, with_geometry: bool = False) 
 
 
 def build_from_urdf(path: str | Path, with_geometry: bool = False, package_dirs=None):
-    """(model, visual, collision) from a URDF file, with clear errors for a missing or
-    malformed file; the geometry models are None unless ``with_geometry`` (meshes are
-    looked up in ``package_dirs``, default the URDF's folder)."""
+    """(model, visual, collision) from the URDF file at ``path``, with clear errors for a
+    missing (FileNotFoundError) or malformed (ValueError) file; the geometry models are
+    None unless ``with_geometry`` (meshes are looked up in ``package_dirs``, default the
+    URDF's folder)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"URDF not found: {path}")

@@ -269,6 +269,12 @@ def test_bad_input_errors(robot, tmp_path):
         robot.gravity(np.array([0.0, np.nan, 0.0]))
     with pytest.raises(ValueError, match="one configuration"):
         robot.gravity(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="tau contains NaN"):
+        robot.forward_dynamics(np.zeros(3), np.zeros(3), [0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="ddq must have last dimension 3"):
+        robot.inverse_dynamics(np.zeros(3), np.zeros(3), np.zeros(2))
+    with pytest.raises(ValueError, match=r"tau must have shape \(3,\)"):
+        robot.forward_dynamics(np.zeros(3), np.zeros(3), np.zeros((2, 3)))
     with pytest.raises(ValueError, match="non-negative"):
         robot.set_payload(-1.0)
     with pytest.raises(ValueError, match="non-negative"):
