@@ -53,6 +53,8 @@ class BatchClosedForm:
         self.fast = fast
 
     def acceleration(self, q, dq, u, m0):
+        """q̈ [rad/s²], (B, 3), at joint angles ``q`` [rad] and speeds ``dq`` [rad/s] under
+        the applied torques ``u`` [N·m], each (B, 3), with payload masses ``m0`` [kg], (B,)."""
         cf = self.cf
         if not self.fast:
             return cf.forward_dynamics(q, dq, u, m0)

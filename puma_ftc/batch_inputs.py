@@ -110,7 +110,8 @@ class BatchInputs:
     """Reference, payload, fault stages and noise of B scenarios, by chunk of samples.
 
     ``scenarios``: the B scenarios (n joints each); ``options``: B ``SimOptions`` (noise
-    and seed are read); ``rows``: samples per run (steps + 1).
+    and seed are read); ``dt``: the sample period [s]; ``rows``: samples per run
+    (steps + 1).
     """
 
     def __init__(self, scenarios, options, n: int, dt: float, rows: int):
@@ -127,10 +128,11 @@ class BatchInputs:
         self.noisy_dq = [b for b, z in enumerate(self._noise) if z.rng_dq is not None]
 
     def times(self, k0: int, k1: int) -> np.ndarray:
+        """The sample times t_k = k·dt [s] for k0 ≤ k < k1, shape (C,) with C = k1 − k0."""
         return np.arange(k0, k1) * self.dt
 
     def reference(self, t):
-        """(q_d, q̇_d, q̈_d), each (C, B, n)."""
+        """(q_d, q̇_d, q̈_d) at the sample times ``t`` [s] (C,), each (C, B, n)."""
         out = [np.empty((t.size, self.B, self.n)) for _ in range(3)]
         for ref, idx in self._refs:
             for dst, src in zip(out, ref.evaluate(t)):
@@ -138,15 +140,16 @@ class BatchInputs:
         return out
 
     def payload(self, t):
-        """m0, (C, B)."""
+        """m0 [kg] at the sample times ``t`` [s] (C,), shape (C, B)."""
         m = np.empty((t.size, self.B))
         for pay, idx in self._payloads:
             m[:, idx] = payload_values(pay, t)[:, None]
         return m
 
     def fault(self, t):
-        """Per stage d: (a, b, latch) with a, b (C, B, n) or None (= 1, 0) and latch a bool
-        (C, B, n) mask of joints held (None if no scenario latches at this stage)."""
+        """At the sample times ``t`` [s] (C,), per stage d: (a, b, latch) with a, b (C, B, n)
+        or None (= 1, 0) and latch a bool (C, B, n) mask of joints held (None if no scenario
+        latches at this stage)."""
         tc = t[:, None]
         shape = (t.size, self.B, self.n)
         zeros_u, ones_u = np.zeros(self.n), np.ones(self.n)

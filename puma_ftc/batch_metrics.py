@@ -21,7 +21,8 @@ FAULT_KEYS = ("post_fault_peak", "recovery_time", "IAE_after_fault", "band")
 
 
 class StreamingIndices:
-    """Indices of B runs of ``rows`` samples each, fed with :meth:`update`.
+    """Indices of B runs of ``rows`` samples each, sampled every ``dt`` [s], fed with
+    :meth:`update`.
 
     ``onsets`` (B, n): per-run, per-joint fault onset [s] (np.inf: healthy joint);
     ``faulty`` (B,) bool: whether the run reports the fault indices (``of_trace`` does

@@ -39,7 +39,8 @@ TAIL = ("wall_s", "worker", "finished_at")
 
 
 def param_columns(spec: Spec) -> list[str]:
-    """Table columns of the parameters: vectors as name_1 … name_n."""
+    """Table columns of the parameters of ``spec`` (a :class:`Spec`): vectors as name_1 …
+    name_n."""
     cols = []
     for name in spec.params():
         if name in PARAMS and PARAMS[name].kind == "vector":
@@ -50,14 +51,16 @@ def param_columns(spec: Spec) -> list[str]:
 
 
 def columns(spec: Spec) -> list[str]:
-    """Every column of the results table, in order."""
+    """Every column of the results table of ``spec``, in order."""
     metric_cols = [f"{k}_{j + 1}" for k in METRIC_KEYS for j in range(3)]
     return ["key", "run", *param_columns(spec), "plant", "status", "message", *metric_cols, *TAIL]
 
 
 class ResultsFile:
-    """``results.csv``: header written atomically; rows appended and fsynced in blocks; on
-    open, a torn last line (a kill mid-write) is cut off and the header is checked."""
+    """``results.csv`` at ``path`` with columns ``cols``: header written atomically (if the
+    file is new); rows appended and fsynced in blocks; on open, a torn last line (a kill
+    mid-write) is cut off and the header is checked (SpecError unless it equals ``cols``).
+    ``rows``: the complete rows, as dicts of strings."""
 
     def __init__(self, path: Path, cols: list[str]):
         self.path, self.cols = path, cols
@@ -81,6 +84,8 @@ class ResultsFile:
                 os.fsync(f.fileno())
 
     def append(self, rows: list[dict]) -> None:
+        """Append ``rows`` (dicts by column, missing ones empty; floats by ``repr``, lists as
+        JSON) in one write, fsync, and add them to ``self.rows``."""
         text = "".join(_csv_line([_cell(r.get(c, "")) for c in self.cols]) for r in rows)
         with open(self.path, "a", newline="") as f:
             f.write(text)
@@ -124,10 +129,11 @@ BATCH_STEP, BATCH_RUN, SINGLE_STEP = 300.0, 5.0, 60.0
 
 
 def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]:
-    """Tasks for ``runs``, longest first. Controllers with a batch mode run in lock-step
-    groups (same controller, gains and run length) of at most ``batch`` runs, a group split
-    further only if it alone would keep one worker busy longer than the fair share
-    (total cost / workers); the other controllers run one per task."""
+    """Tasks for ``runs`` (:class:`Run` rows of ``spec``), longest first. Controllers with a
+    batch mode run in lock-step groups (same controller, gains and run length) of at most
+    ``batch`` runs (None: ``spec.batch``), a group split further only if it alone would
+    keep one worker busy longer than the fair share (total cost / ``workers``); the other
+    controllers, and every run if ``spec.plant`` is "pinocchio", run one per task."""
     batch = batch or spec.batch
     groups, tasks = {}, []
     for run in runs:
@@ -154,9 +160,10 @@ def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]
 
 @dataclass
 class CampaignResult:
-    """``rows``: the table of the spec's runs (dicts of strings, in spec order, see
-    :func:`read_results` for typed values); ``ran``/``skipped``: rows computed now / found
-    done; ``errors``: messages of tasks that raised (their rows run again next time)."""
+    """``out``: the output directory; ``rows``: the table of the spec's runs (dicts of
+    strings, in spec order, see :func:`read_results` for typed values); ``ran``/``skipped``:
+    rows computed now / found done; ``errors``: messages of tasks that raised (their rows
+    run again next time); ``wall``: wall time of the call [s]."""
 
     out: Path
     rows: list
@@ -170,7 +177,10 @@ def run_campaign(spec, out, executor=None, *, progress: bool = True, plot: bool 
                  batch: int | None = None, stream=None) -> CampaignResult:
     """Run the rows of ``spec`` (a :class:`Spec`, a path or a dict) missing from
     ``out/results.csv``; return the table. ``executor``: :class:`LocalExecutor` (default)
-    or :class:`DaskExecutor`."""
+    or :class:`DaskExecutor` (not closed here). ``progress``: draw a progress bar on
+    ``stream`` (default ``sys.stderr``); ``plot``: write the figures
+    (:func:`campaign_plot.plot_campaign`); ``batch``: max runs per lock-step batch (None:
+    the spec's). RuntimeError if another campaign is running in ``out``."""
     t0 = time.perf_counter()
     if not isinstance(spec, Spec):
         spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
@@ -314,7 +324,7 @@ class _Progress:
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The arguments of ``puma-ftc campaign``."""
+    """Add the arguments of ``puma-ftc campaign`` to the parser ``ap``; return it."""
     ap.add_argument("spec", help="campaign spec (TOML), see docs/campaigns.md")
     ap.add_argument("--out", required=True, help="directory for results.csv and plots "
                                                  "(rerun with the same --out to resume)")
@@ -360,6 +370,8 @@ def run_args(args) -> int:
 
 
 def main(argv=None) -> int:
+    """``python -m puma_ftc.campaign`` with arguments ``argv`` (None: ``sys.argv[1:]``);
+    the exit status of :func:`run_args`, or 2 after printing an error."""
     ap = add_arguments(argparse.ArgumentParser(prog="puma-ftc campaign",
                                                description="run a campaign spec"))
     args = ap.parse_args(argv)

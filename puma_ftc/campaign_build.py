@@ -44,8 +44,11 @@ BATCHED = ("aft2bc", "aft1bc", "pid")
 
 @dataclass(frozen=True)
 class Param:
-    """One run parameter: its ``kind`` ("float", "int", "str", "vector", "joints"), a check
-    returning an error message or None, and the fault kinds / payload profiles using it."""
+    """One run parameter. ``kind``: "float", "int", "str", "vector" (one number per joint)
+    or "joints" (1-based joint numbers); ``doc``: what it means, with its unit; ``check``: a
+    function of the value returning an error message or None (None: no check); ``choices``:
+    the values a "str" may take; ``used_by``: the fault kinds / payload profiles that read
+    it (empty: every run); ``allow_inf``: whether an infinite float is accepted."""
 
     kind: str
     doc: str
@@ -97,23 +100,27 @@ PARAMS = {
 
 
 def n_joints() -> int:
+    """The number of joints of a campaign run: 3 (the PUMA's first three)."""
     return 3
 
 
 def run_duration(params: dict, options: dict) -> float:
-    """The run length [s]: options.duration, else the base scenario's."""
+    """The run length [s] of row ``params``: ``options["duration"]`` (the spec's
+    [options]), else the base scenario's."""
     return options.get("duration") or get_scenario(params.get("scenario", "test1")).duration
 
 
 def sim_options(params: dict, options: dict) -> SimOptions:
-    """SimOptions of a row: the spec's [options] plus the row's noise and seed."""
+    """SimOptions of row ``params``: the spec's [options] ``options`` plus the row's
+    ``noise.q`` [rad], ``noise.dq`` [rad/s] (default 0) and ``seed`` (default 0)."""
     return SimOptions(**options, noise_q=params.get("noise.q", 0.0),
                       noise_dq=params.get("noise.dq", 0.0), seed=params.get("seed", 0))
 
 
 def build_scenario(params: dict, duration: float) -> Scenario:
-    """The row's scenario: the base (test1/test2) with its fault, payload and initial state
-    replaced as the parameters say (absent parameters keep the base's)."""
+    """The scenario of row ``params``: the base (test1/test2) with its fault, payload and
+    initial state replaced as the parameters say (absent parameters keep the base's);
+    ``duration`` [s]: the run length, over which the "ramp" payload profile runs."""
     base = get_scenario(params.get("scenario", "test1"))
     q0 = base.q0 + np.radians(params.get("q0_offset_deg", 0.0))
     dq0 = base.dq0 + np.asarray(params.get("dq0", 0.0), float)
@@ -157,15 +164,16 @@ def _payload(p, base, duration):
 
 
 def gains_of(params: dict) -> dict:
-    """{field: value} of the row's gains.<controller>.<field> parameters."""
+    """{field: value} of the gains.<controller>.<field> entries of row ``params`` (lists
+    as tuples)."""
     prefix = f"gains.{params['controller']}."
     return {k[len(prefix):]: tuple(v) if isinstance(v, list) else v
             for k, v in params.items() if k.startswith(prefix)}
 
 
 def build_controller(params: dict, nominal_factory=None):
-    """The row's controller with its gains; model-based ones get ``nominal_factory()``
-    (default: a fresh nominal PUMA)."""
+    """The controller of row ``params`` with its gains; model-based ones get
+    ``nominal_factory()`` (None: a fresh nominal PUMA, ``robot.load_puma()``)."""
     name = params["controller"]
     gains = gains_of(params)
     if name not in CONTROLLER_GAINS:
@@ -185,4 +193,5 @@ def _nominal(factory):
 
 
 def is_batched(controller_name: str) -> bool:
+    """Whether controller ``controller_name`` runs in the batched loop (:data:`BATCHED`)."""
     return controller_name in BATCHED

@@ -54,7 +54,18 @@ class Run:
 
 @dataclass
 class Spec:
-    """A checked campaign spec; :meth:`runs` lists its rows."""
+    """A checked campaign spec; :meth:`runs` lists its rows.
+
+    From [campaign]: ``name``; ``seed`` of the random draws; ``draws``: their number per
+    grid point; ``batch``: max runs per lock-step batch; ``plant``: "auto" (batched
+    controllers on the closed form, the others on Pinocchio), "closed-form" or "pinocchio"
+    (every run on that plant).
+    ``options``: [options] (``SimOptions`` keywords); ``fixed``: {parameter: canonical
+    value}; ``grid``: {parameter: [canonical values]}; ``random``: {parameter:
+    :class:`campaign_values.Distribution`}; ``gains``: {controller:
+    {"gains.<controller>.<field>": [values]}}; ``plot``: [plot] (x, y, metric); ``source``:
+    the TOML text ("" if none), which a campaign copies to ``OUT/spec.toml``.
+    """
 
     name: str
     seed: int
@@ -71,6 +82,8 @@ class Spec:
     _runs: list = field(default=None, repr=False)
 
     def runs(self) -> list[Run]:
+        """The rows, expanded once: for each grid point (product of the axes), each draw,
+        each combination of its controller's gains."""
         if self._runs is None:
             self._runs = _expand(self)
         return self._runs
@@ -84,7 +97,8 @@ class Spec:
 
 
 def load_spec(path) -> Spec:
-    """Read and check a TOML spec file."""
+    """Read and check the TOML spec file ``path``; SpecError if it is not valid TOML or
+    fails a check."""
     path = Path(path)
     text = path.read_text()
     try:
@@ -95,7 +109,8 @@ def load_spec(path) -> Spec:
 
 
 def parse_spec(data: dict, source: str = "") -> Spec:
-    """Check a spec given as a dict (the parsed TOML); raise :class:`SpecError`."""
+    """Check a spec given as a dict ``data`` (the parsed TOML); raise :class:`SpecError`.
+    ``source``: the TOML text, kept as ``Spec.source``."""
     check_keys(data, SECTIONS, "top level")
     camp = _typed(data.get("campaign", {}), CAMPAIGN_KEYS, "campaign")
     options = _typed(data.get("options", {}), OPTION_KEYS, "options")
@@ -220,7 +235,8 @@ def _expand(spec: Spec) -> list[Run]:
 
 
 def run_key(params: dict, options: dict, plant: str) -> str:
-    """Stable hash of a row: its parameters, the options and the plant choice."""
+    """Stable hash (16 hex digits of SHA-256) of a row: its parameters ``params``, the
+    spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`."""
     blob = json.dumps({"v": SPEC_VERSION, "params": params, "options": options, "plant": plant},
                       sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]

@@ -22,7 +22,9 @@ class SpecError(ValueError):
 
 
 def unknown(what, name, allowed, where) -> SpecError:
-    """The error for an unknown key, with the closest known one."""
+    """The SpecError for an unknown ``name`` (``what``: "key", "parameter", ...) found in
+    ``where`` (the place named in the message), with the closest of the known names
+    ``allowed`` and the list of them."""
     hint = difflib.get_close_matches(name, list(allowed), n=1)
     return SpecError(f"unknown {what} {name!r} in {where}"
                      + (f" (did you mean {hint[0]!r}?)" if hint else "")
@@ -30,7 +32,8 @@ def unknown(what, name, allowed, where) -> SpecError:
 
 
 def check_keys(table, allowed, where):
-    """SpecError unless ``table`` is a table whose keys are all in ``allowed``."""
+    """SpecError unless ``table`` is a table whose keys are all in ``allowed``; ``where``:
+    the section named in the messages."""
     if not isinstance(table, dict):
         raise SpecError(f"[{where}] must be a table")
     for key in table:
@@ -39,14 +42,19 @@ def check_keys(table, allowed, where):
 
 
 def param_of(name, where):
-    """The :class:`campaign_build.Param` of ``name``, or SpecError."""
+    """The :class:`campaign_build.Param` of parameter ``name``, or SpecError naming the
+    section ``where`` (without brackets)."""
     if name not in PARAMS:
         raise unknown("parameter", name, PARAMS, f"[{where}]")
     return PARAMS[name]
 
 
 def canonical(name, value, where, param=None):
-    """The canonical value of one parameter, or SpecError naming it."""
+    """The canonical value of parameter ``name`` set to ``value`` in section ``where``, or
+    SpecError naming it. ``param``: its :class:`campaign_build.Param` (default: looked up
+    by ``name``). Numbers become float or int (finite unless the parameter allows inf, and
+    passing its check), joints the sorted string "1,3", vectors a list of ``n_joints()``
+    floats (a number is repeated)."""
     p = param or param_of(name, where)
     bad = f"[{where}] {name} = {value!r}"
     if p.kind in ("float", "int"):
@@ -80,7 +88,10 @@ def canonical(name, value, where, param=None):
 
 
 def axis_values(name, value, where):
-    """A grid axis: a list, or {range = [start, stop, step]} / {linspace = [a, b, num]}."""
+    """The values of grid axis ``name`` in section ``where``: ``value`` is a list (as is),
+    {range = [start, stop, step]} (``np.arange``, stop excluded) or {linspace = [a, b,
+    num]} (``np.linspace``, both ends); SpecError if it is none of these or empty. The
+    values are not yet canonical."""
     if isinstance(value, dict):
         (kind, args), = value.items() if len(value) == 1 else [(None, None)]
         if kind not in ("range", "linspace") or not isinstance(args, list) or len(args) != 3:
@@ -107,7 +118,10 @@ def axis_values(name, value, where):
 
 @dataclass(frozen=True)
 class Distribution:
-    """A seeded random draw of one parameter."""
+    """A seeded random draw of parameter ``name``. ``kind``: one of :data:`DISTRIBUTIONS`;
+    ``args``: (low, high) for "uniform", "loguniform" and "integers" (high excluded),
+    (mean, std) for "normal", the canonical values for "choice"; ``per_joint``: draw one
+    number per joint (vector parameters) instead of one for all."""
 
     name: str
     kind: str
@@ -115,6 +129,8 @@ class Distribution:
     per_joint: bool
 
     def draw(self, rng):
+        """One value drawn with ``rng`` (a ``numpy.random.Generator``): a number, a choice,
+        or a list of ``n_joints()`` of them if ``per_joint``; not yet canonical."""
         size = n_joints() if self.per_joint else None
         if self.kind == "choice":
             i = rng.integers(len(self.args), size=size)
@@ -128,6 +144,10 @@ class Distribution:
 
 
 def distribution(name, value):
+    """The checked :class:`Distribution` of ``[random] name = value``; ``value`` is a table
+    with exactly one of :data:`DISTRIBUTIONS` (a list of arguments) and optionally
+    ``per_joint``. The bounds of a scalar parameter's non-normal draw must be valid values;
+    SpecError otherwise."""
     p = param_of(name, "random")
     where = f"[random] {name}"
     if not isinstance(value, dict):

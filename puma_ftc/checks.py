@@ -15,8 +15,10 @@ from .robot import Robot
 
 
 def random_states(robot: Robot, n: int, seed: int, max_velocity: float = 3.0):
-    """``n`` seeded states: q uniform over the model's joint range (±π where the limits are
-    wider or infinite), q̇ and q̈ uniform in ±max_velocity."""
+    """(q, dq, ddq): ``n`` states of ``robot`` drawn with ``numpy.random.default_rng(seed)``,
+    of shapes (n, nq), (n, nv), (n, nv). q [rad] is uniform over the model's joint range
+    (±π where the limits are wider or infinite); q̇ [rad/s] and q̈ [rad/s²] are uniform in
+    ±``max_velocity`` (default 3). Raises ValueError if ``n`` < 1."""
     if n < 1:
         raise ValueError(f"number of states must be positive, got {n}")
     rng = np.random.default_rng(seed)
@@ -31,8 +33,13 @@ def random_states(robot: Robot, n: int, seed: int, max_velocity: float = 3.0):
 def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict[str, float]:
     """Largest |Pinocchio − closed form| over ``n`` random states, per quantity.
 
+    ``robot`` is the 3-DOF PUMA in Pinocchio (:func:`robot.load_puma`); the states are
+    :func:`random_states` with ``seed``; the payload torque of Eq. (2) is compared with
+    ``m0`` kg (default 5) at the tool, and ``robot`` is left with payload 0.
+
     Keys ``pin_vs_corrected:*`` compare with the corrected appendix; ``printed_vs_corrected:*``
-    measure each printed typo (the first erratum flag it names switched off alone).
+    measure the typos of M11, M12 and G, each erratum flag switched off alone;
+    ``printed:M - M^T (asymmetry)`` is how far the printed M is from symmetric.
     """
     cf = ClosedForm(errata=CORRECTED)
     q, dq, ddq = random_states(robot, n, seed)
@@ -76,7 +83,8 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
 
 
 def format_report(worst: dict[str, float], n: int, seed: int) -> str:
-    """The table ``puma-ftc check-dynamics`` prints."""
+    """The table ``puma-ftc check-dynamics`` prints: the ``worst`` dict of :func:`compare`,
+    one row per key, under a title giving ``n`` states and ``seed``."""
     lines = [f"Pinocchio vs Appendix A on {n} random states (seed {seed})", "",
              f"{'quantity':<58} {'max abs diff':>14}", "-" * 73]
     for key, value in worst.items():

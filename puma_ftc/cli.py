@@ -155,7 +155,8 @@ def _json_default(x):
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr, shown only once a run has taken 2 s of wall time."""
+    """A one-line progress bar on ``stream`` (default ``sys.stderr``), shown only once
+    ``delay`` s of wall time (default 2) have passed since it was made."""
 
     def __init__(self, delay: float = 2.0, stream=None):
         self.delay, self.stream = delay, stream or sys.stderr
@@ -163,6 +164,8 @@ class ProgressBar:
         self.shown = False
 
     def __call__(self, k: int, total: int) -> None:
+        """Show ``k`` of ``total`` samples done (the ``progress`` callback of ``simulate``);
+        ends the line once ``k >= total``."""
         elapsed = time.perf_counter() - self.start
         if elapsed < self.delay and not self.shown:
             return
@@ -176,6 +179,8 @@ class ProgressBar:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``puma-ftc`` and its subcommands: check-dynamics, run, play, compare,
+    campaign (each sets ``func``, the function that runs it)."""
     ap = argparse.ArgumentParser(prog="puma-ftc", description="Fault-tolerant control of the PUMA 560 (AFT2BC)")
     sub = ap.add_subparsers(dest="command", required=True)
     cd = sub.add_parser("check-dynamics", help="Pinocchio vs the paper's closed-form dynamics")
@@ -245,6 +250,8 @@ def _positive_int(text: str) -> int:
 
 
 def main(argv=None) -> int:
+    """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
+    status, or 2 after printing a ValueError, OSError or RuntimeError."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -33,7 +33,14 @@ from .params import PAPER, InertiaConstants, PumaParams
 
 @dataclass(frozen=True)
 class Errata:
-    """Which printed typos of Appendix A / Section 2 to correct (True = corrected)."""
+    """Which printed typos of Appendix A / Section 2 to correct (True = corrected).
+
+    One flag per erratum of the module docstring, each True by default:
+    ``m11_uses_I3`` (I3·c2² in M11), ``m12_uses_s2`` (I6·s2 in row 1 of M12),
+    ``gravity_with_tool`` (m_t in G), ``payload_jdot`` (m0·Jᵀ·J̇·q̇ in Eqs. (3), (4), (6))
+    and ``single_gravity`` (G subtracted once, not twice as in Eq. (6)); the last two act
+    only on the forward dynamics. :meth:`printed` turns every flag off.
+    """
 
     m11_uses_I3: bool = True
     m12_uses_s2: bool = True
@@ -52,7 +59,11 @@ PRINTED = Errata.printed()
 
 
 def check_joint_array(x, name: str, n: int = 3) -> np.ndarray:
-    """Return ``x`` as a float array whose last axis has length ``n``, or raise ValueError."""
+    """Return ``x`` as a float array whose last axis has length ``n`` (default 3).
+
+    Raises ValueError, naming the argument as ``name`` (e.g. ``"q"``), if the last axis
+    has another length, ``x`` is a scalar, or it contains NaN or inf.
+    """
     a = np.asarray(x, dtype=float)
     if a.ndim == 0 or a.shape[-1] != n:
         raise ValueError(f"{name} must have last dimension {n}, got shape {a.shape}")
@@ -78,7 +89,9 @@ def _matrix(rows) -> np.ndarray:
 class ClosedForm:
     """Appendix A for given parameters and errata.
 
-    ``ClosedForm()`` is the corrected model with the paper's parameters;
+    ``params`` (:class:`PumaParams`, default the paper's ``PAPER``) gives the masses,
+    lengths and I1…I9; ``errata`` (:class:`Errata`, default ``CORRECTED``) the typos to
+    correct. ``ClosedForm()`` is the corrected model with the paper's parameters;
     ``ClosedForm(errata=PRINTED)`` is the appendix exactly as printed.
 
     Each public method validates its input and evaluates the trigonometric terms once;
@@ -98,8 +111,8 @@ class ClosedForm:
         return self._inertia(_trig(check_joint_array(q, "q")))
 
     def coriolis(self, q, dq) -> np.ndarray:
-        """Vm(q, q̇)·q̇, Appendix A (printed correctly: it is the Christoffel vector of
-        the corrected M)."""
+        """Vm(q, q̇)·q̇, Appendix A, for ``q`` [rad] and ``dq`` = q̇ [rad/s]; N·m
+        (printed correctly: it is the Christoffel vector of the corrected M)."""
         return self._coriolis(_trig(check_joint_array(q, "q")), check_joint_array(dq, "dq"))
 
     def gravity(self, q) -> np.ndarray:
@@ -125,18 +138,27 @@ class ClosedForm:
         return np.stack([c1 * a - p.d2 * s1, s1 * a + p.d2 * c1, -b], axis=-1)
 
     def jacobian_dot_qdot(self, q, dq) -> np.ndarray:
-        """J̇(q, q̇)·q̇: the wrist-point acceleration at q̈ = 0."""
+        """J̇(q, q̇)·q̇ for ``q`` [rad], ``dq`` = q̇ [rad/s]: the wrist-point acceleration
+        at q̈ = 0, m/s²."""
         return self._jacobian_dot_qdot(_trig(check_joint_array(q, "q")),
                                        check_joint_array(dq, "dq"))
 
     def payload_torque(self, q, dq, ddq, m0) -> np.ndarray:
-        """u_m0 = m0 Jᵀ(q) [J(q) q̈ + J̇(q, q̇) q̇ + g], Eq. (2), g = [0 0 9.81]ᵀ."""
+        """u_m0 = m0 Jᵀ(q) [J(q) q̈ + J̇(q, q̇) q̇ + g], Eq. (2), g = [0 0 9.81]ᵀ.
+
+        ``q`` [rad], ``dq`` = q̇ [rad/s], ``ddq`` = q̈ [rad/s²]; ``m0`` the payload mass
+        [kg], a scalar or one per batch row. Returns N·m.
+        """
         T = _trig(check_joint_array(q, "q"))
         dq, ddq = check_joint_array(dq, "dq"), check_joint_array(ddq, "ddq")
         return self._payload_torque(T, self._jacobian(T), dq, ddq, check_mass(m0))
 
     def inverse_dynamics(self, q, dq, ddq, m0=0.0) -> np.ndarray:
-        """u = M q̈ + Vm q̇ + G + u_m0, Eq. (1) with Eq. (2)."""
+        """u = M q̈ + Vm q̇ + G + u_m0, Eq. (1) with Eq. (2).
+
+        ``q`` [rad], ``dq`` = q̇ [rad/s], ``ddq`` = q̈ [rad/s²]; ``m0`` the payload mass
+        [kg], default 0. Returns N·m.
+        """
         T = _trig(check_joint_array(q, "q"))
         dq, ddq = check_joint_array(dq, "dq"), check_joint_array(ddq, "ddq")
         return (_matvec(self._inertia(T), ddq) + self._coriolis(T, dq) + self._gravity(T)
@@ -145,9 +167,11 @@ class ClosedForm:
     def forward_dynamics(self, q, dq, u, m0=0.0) -> np.ndarray:
         """q̈ of Eq. (3)/(4): [M + m0 JᵀJ]⁻¹ [u − Vm q̇ − G − m0 Jᵀ J̇ q̇ − m0 Jᵀ g].
 
-        ``u`` is the torque the actuators actually apply (u_f = u + U0 of Eq. (5) under
-        a fault). As printed (``payload_jdot=False``) the term m0 Jᵀ J̇ q̇ reads m0 Jᵀ q̇;
-        with ``single_gravity=False`` G is subtracted twice, as in Eq. (6).
+        ``q`` [rad], ``dq`` = q̇ [rad/s], ``m0`` the payload mass [kg] (default 0); returns
+        q̈ [rad/s²]. ``u`` [N·m] is the torque the actuators actually apply (u_f = u + U0
+        of Eq. (5) under a fault). As printed (``payload_jdot=False``) the term
+        m0 Jᵀ J̇ q̇ reads m0 Jᵀ q̇; with ``single_gravity=False`` G is subtracted twice, as
+        in Eq. (6).
         """
         T = _trig(check_joint_array(q, "q"))
         dq, u = check_joint_array(dq, "dq"), check_joint_array(u, "u")
@@ -155,7 +179,7 @@ class ClosedForm:
         return np.linalg.solve(Mp, rhs[..., None])[..., 0]
 
     def kinetic_energy(self, q, dq) -> np.ndarray:
-        """½ q̇ᵀ M(q) q̇ (joules)."""
+        """½ q̇ᵀ M(q) q̇ for ``q`` [rad] and ``dq`` = q̇ [rad/s], in joules."""
         dq = check_joint_array(dq, "dq")
         return 0.5 * np.einsum("...i,...ij,...j->...", dq, self.inertia(q), dq)
 
@@ -242,7 +266,8 @@ class ClosedForm:
 
 
 def check_mass(m0) -> np.ndarray:
-    """Return a payload mass (scalar or batch) as float, rejecting negative or NaN values."""
+    """Return the payload mass ``m0`` [kg] (scalar or batch) as a float array; raise
+    ValueError if any value is negative, NaN or inf."""
     m = np.asarray(m0, dtype=float)
     if not np.all(np.isfinite(m)):
         raise ValueError(f"payload mass must be finite, got {m0}")

@@ -28,7 +28,9 @@ FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
             proposed: str = "aft2bc"):
-    """Run ``controllers`` (names, default all registered) on ``scenario``.
+    """Run ``controllers`` (names, default all registered) on ``scenario`` (a
+    :class:`Scenario` or its name), each on a fresh PUMA with its own nominal PUMA for
+    model-based controllers, all with the same ``options``; ``proposed`` runs first.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged.
@@ -50,12 +52,18 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
 
 
 def table(traces: dict) -> dict:
-    """``{controller: metrics}`` with :func:`metrics.of_trace`."""
+    """``{controller: metrics}``: :func:`metrics.of_trace` of each of ``traces``
+    (``{name: Trace}``)."""
     return {name: metrics.of_trace(tr) for name, tr in traces.items()}
 
 
 def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
-    """Table 1 as Markdown: one row per (index, joint), one column per controller."""
+    """Table 1 as Markdown: one row per (index, joint), one column per controller.
+
+    ``tab``: ``{controller: metrics}`` as from :func:`table`; ``rows``: the index names
+    shown, in order (those missing from the first controller's metrics are skipped);
+    ``failures``: ``{controller: message}`` appended below the table (None: none).
+    """
     names = list(tab)
     n = len(next(iter(tab.values()))["IAE"])
     lines = ["| index | joint | " + " | ".join(names) + " |", "|---|---|" + "---:|" * len(names)]
@@ -75,7 +83,8 @@ def _fmt(x) -> str:
 
 
 def write_csv(path: Path, tab: dict) -> Path:
-    """Tidy CSV: controller, index, unit, joint, value."""
+    """Write ``tab`` (``{controller: metrics}``) to ``path`` as tidy CSV (controller,
+    index, unit, joint, value; the indices of ``TABLE_ROWS``); returns ``path``."""
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["controller", "index", "unit", "joint", "value"])
@@ -89,7 +98,14 @@ def write_csv(path: Path, tab: dict) -> Path:
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
                  proposed: str = "aft2bc") -> list[Path]:
-    """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``."""
+    """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
+
+    ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
+    ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
+    :func:`compare`; the single-run figures (payload, torques, adaptive states) show
+    ``proposed``, or the first trace if it is missing. Returns the paths written;
+    ValueError if ``traces`` is empty (every controller diverged).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if not traces:

@@ -26,7 +26,8 @@ from .campaign_build import build_controller, build_scenario, run_duration, sim_
 @dataclass(frozen=True)
 class Task:
     """``kind``: "batch" or "single"; ``runs``: ((key, params), ...); ``options``: the spec's
-    [options]; ``plant``: "closed-form" or "pinocchio"; ``cost``: scenario-steps (for order)."""
+    [options]; ``plant``: "closed-form" or "pinocchio"; ``cost``: estimated run time [µs]
+    (the cost model of :func:`campaign.plan`, for order)."""
 
     kind: str
     runs: tuple
@@ -92,7 +93,9 @@ class LocalExecutor:
             raise ValueError(f"workers must be >= 1, got {workers}")
 
     def run(self, fn, tasks):
-        """Yield (task, result, exception) as tasks finish."""
+        """Yield (task, ``fn(task)``, None), or (task, None, exception) if it raised, for
+        each of ``tasks`` as they finish. With more than one worker ``fn`` runs in a
+        process pool (fork where available, else spawn), so it must be picklable."""
         if self.workers == 1:
             for task in tasks:
                 try:
@@ -111,7 +114,7 @@ class LocalExecutor:
             pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self):
-        pass
+        """Nothing to release: the process pool lives only inside :meth:`run`."""
 
 
 class DaskExecutor:
@@ -134,6 +137,9 @@ class DaskExecutor:
         self.client = Client(scheduler, timeout=30) if self._own else scheduler
 
     def run(self, fn, tasks):
+        """Submit ``fn(task)`` for each of ``tasks`` to the cluster; yield (task, result,
+        None), or (task, None, exception) if it raised, as they finish. Closing the generator
+        cancels the tasks not yet done."""
         from distributed import as_completed as dask_completed
 
         futures = {}
@@ -147,5 +153,6 @@ class DaskExecutor:
             self.client.cancel([f for f in futures if not f.done()])
 
     def close(self):
+        """Close the client if this executor opened it (not one passed as ``scheduler``)."""
         if self._own:
             self.client.close()

@@ -161,11 +161,11 @@ class NoFault(_Timed):
         return np.full(self.n or 0, np.inf)
 
     def active(self, t: float) -> np.ndarray:
-        """All False."""
+        """All False, whatever the time ``t`` [s]."""
         return np.zeros(self.n or 0, dtype=bool)
 
     def apply(self, t: float, u: np.ndarray) -> np.ndarray:
-        """A copy of ``u``."""
+        """A copy of ``u``, whatever the time ``t`` [s]."""
         return np.array(u, dtype=float)
 
 
@@ -365,7 +365,7 @@ class Compose(_Timed):
             f.reset()
 
     def apply(self, t: float, u: np.ndarray) -> np.ndarray:
-        """Apply the faults in order to the commanded torque ``u`` (n,)."""
+        """Apply the faults in order, at time ``t`` [s], to the commanded torque ``u`` (n,)."""
         for f in self.faults:
             u = f.apply(t, u)
         return u

@@ -64,7 +64,9 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
                     rho: float = RHO, torque_scale=None):
     """Gains for ``controller`` scaled to ``robot`` from its nominal model.
 
-    With m_j the effective inertia over ``q`` (:func:`inertia_scale`), dt = 1/``rate``:
+    With m_j the effective inertia over ``q`` (:func:`inertia_scale`; default
+    ``robot.home``), dt = 1/``rate`` (controller rate, Hz) and ρ = ``rho`` (default
+    :data:`RHO`):
 
     * ``"aft2bc"``/``"aft1bc"``: c2_j = ρ m_j / dt, so the proportional path of Eq. (29)
       has the same sampled-loop margin on every joint (a zero-order hold on M q̈ = −c2 q̇
@@ -83,7 +85,10 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     * ``"backstepping"``: c2_j = ρ m_j / dt times the PUMA defaults' ratio of the
       backstepping c2 to the AFT2BC c2.
 
-    Returns the gains dataclass of the controller (per-joint tuples).
+    Returns the gains dataclass of the controller (per-joint tuples; for ``"ctc"`` one
+    float kp and kd; ``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
+    Raises ValueError for an unknown ``controller``, a negative ``rate`` or a non-positive
+    ``rho``.
     """
     from .controllers import AFT2BCGains, BacksteppingGains, ComputedTorqueGains, PIDGains
 
@@ -117,7 +122,8 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
 
 def make_controller(name: str, nominal: Robot, q=None, rate: float = 1000.0):
     """Controller ``name`` with :func:`suggested_gains` for ``nominal`` (a robot without
-    payload or fault; model-based controllers get it as their model)."""
+    payload or fault; model-based controllers get it as their model), over the
+    configurations ``q`` (default ``nominal.home``) at ``rate`` Hz."""
     from .controllers import AFT2BC, PID, Backstepping, ComputedTorque, type1_twin
 
     factories = {"aft2bc": AFT2BC, "aft1bc": type1_twin, "pid": PID,

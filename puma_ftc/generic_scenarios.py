@@ -111,8 +111,12 @@ scenario_for.__test__ = False
 
 
 def torque_scale(robot, q_path, m_hi: float, basis: str = "gravity") -> np.ndarray:
-    """Per-joint torque size [N m]: largest |G_j| along ``q_path`` with ``m_hi`` kg on the
-    tool (``"gravity"``), or the model's effort limits (``"effort"``)."""
+    """Per-joint torque size [N m] of ``robot`` for ``basis``: the largest |G_j| over the
+    configurations ``q_path`` ((nq,) or (k, nq)) with ``m_hi`` kg on the tool
+    (``"gravity"``, the default; :func:`robots.gravity_scale`; the robot's payload is
+    restored after), or the model's effort limits (``"effort"``; ``q_path`` and ``m_hi``
+    unused). Raises ValueError for another ``basis`` or effort limits that are not all
+    finite and positive."""
     if basis == "effort":
         effort = np.asarray(robot.model.effortLimit, dtype=float)
         if not np.all(np.isfinite(effort) & (effort > 0)):
@@ -201,7 +205,11 @@ def get(name: str, **kwargs) -> tuple[robots.LoadedRobot, Scenario]:
 def setup(name: str, controller: str = "aft2bc", rate: float = 1000.0, **kwargs) -> Setup:
     """A :data:`REGISTRY` scenario with a fresh plant and ``controller`` given
     :func:`robots.suggested_gains` for a separate nominal robot (no payload), evaluated
-    over the reference's configurations."""
+    over the reference's configurations.
+
+    ``name`` is the :data:`REGISTRY` name, ``controller`` a name :func:`robots.make_controller`
+    knows (default ``"aft2bc"``), ``rate`` the controller rate [Hz] the gains are scaled
+    for; ``kwargs`` go to :func:`scenario_for` (an unknown keyword raises TypeError)."""
     robot, scenario = get(name, **kwargs)
     nominal = robots.load(REGISTRY[name][0])
     q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]

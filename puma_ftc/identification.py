@@ -64,9 +64,10 @@ class Choices:
 
 @dataclass(frozen=True)
 class LinkInertial:
-    """A rigid body: mass (kg), centre of mass in the link frame (m), and central second
-    moments (Sxx, Syy, Szz) = Σ m (r − c)(r − c)ᵀ along the link frame's axes (kg·m²);
-    products of inertia are zero about the centre of mass for every link here."""
+    """A rigid body: ``mass`` (kg), ``com`` its centre of mass (x, y, z) in the link frame
+    (m), and ``central_moments`` (Sxx, Syy, Szz), the diagonal of Σ m (r − c)(r − c)ᵀ
+    along the link frame's axes (kg·m²); products of inertia are zero about the centre
+    of mass for every link here."""
 
     mass: float
     com: tuple[float, float, float]
@@ -81,7 +82,9 @@ class LinkInertial:
 
 @dataclass(frozen=True)
 class Chain:
-    """The identified chain: three links and the joint armatures."""
+    """The identified chain: ``links`` (links 1, 2, 3, link 3 with the tool lumped in),
+    ``armature`` (the three joint armatures, shape (3,), kg·m², joint 3's being I_M3),
+    and the ``params`` and ``choices`` it was identified from."""
 
     links: tuple[LinkInertial, LinkInertial, LinkInertial]
     armature: np.ndarray
@@ -90,7 +93,11 @@ class Chain:
 
 
 def identify(params: PumaParams = PAPER, choices: Choices = Choices()) -> Chain:
-    """The valid chain matching the corrected Appendix A (see module docstring)."""
+    """The valid chain matching the corrected Appendix A for ``params`` (default the
+    paper's) with the free quantities set by ``choices`` (see module docstring).
+
+    Raises ValueError if the choices leave a link's central second moments or an
+    armature non-positive."""
     p, k = params, params.constants()
     mt, d2, l2, l3 = p.mt, p.d2, p.l2, p.l3
     mb = choices.m3_body
@@ -157,7 +164,9 @@ def urdf_text(chain: Chain) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m puma_ftc.identification [--write PATH]``: print or write the URDF."""
+    """``python -m puma_ftc.identification [--write PATH]``: print or write the URDF.
+
+    ``argv`` is the argument list (default None: ``sys.argv[1:]``); returns 0."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", type=Path, help="write the URDF to this path")
     args = ap.parse_args(argv)

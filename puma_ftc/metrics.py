@@ -213,7 +213,16 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}") -> str:
 
 def of_trace(trace, band=None) -> dict[str, np.ndarray]:
     """:func:`indices` of a simulated run: e = q_d − q, u = the commanded torque (the
-    controller's output, Eq. (56)), fault onsets per joint from ``trace.meta``."""
+    controller's output, Eq. (56)), fault onsets per joint from ``trace.meta``.
+
+    Parameters
+    ----------
+    trace : puma_ftc.trace.Trace
+        The run.
+    band : float or array (n,), optional
+        Recovery band [rad], as for :func:`indices`; ignored when the trace has no
+        finite fault onset.
+    """
     onsets = np.asarray(trace.meta.get("fault_onsets", []), dtype=float)
     faulty = onsets.size > 0 and bool(np.any(np.isfinite(onsets)))
     return indices(trace.t, trace.error, trace.u_cmd,
@@ -221,6 +230,12 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
 
 
 def to_jsonable(metrics: dict) -> dict[str, list]:
-    """Metrics as plain lists for JSON; non-finite numbers (no recovery, no fault) as None."""
+    """Metrics as plain lists for JSON; non-finite numbers (no recovery, no fault) as None.
+
+    Parameters
+    ----------
+    metrics : dict[str, array (n,)]
+        For example the result of :func:`indices`; scalars become one-element lists.
+    """
     return {k: [float(x) if np.isfinite(x) else None for x in np.atleast_1d(v)]
             for k, v in metrics.items()}

@@ -15,7 +15,7 @@ Printed oddities recorded here, not corrected (see ``docs/errata.md``):
 * Table 4 gives link 1 only I_yy1 (the axis it turns about) and no mass: link 1 only spins
   about the vertical, so nothing else of it enters the dynamics.
 * The tool (links 4-6, ``t``) is a lumped body with mass m_t = m4 + m5 + m6 and the
-  inertias of row "4+5+6".
+  inertias of row "4+5+6" (the sums of rows 4, 5 and 6).
 """
 
 from __future__ import annotations
@@ -30,12 +30,19 @@ GRAVITY = 9.81
 
 @dataclass(frozen=True)
 class PumaParams:
-    """Tables 2-4 of the paper.
+    """Tables 2-4 of the paper; every field defaults to the printed value.
 
-    Attributes follow the paper's symbols: masses ``m2, m3, m4, m5, m6`` (kg, Table 2);
-    geometry ``d2, l2, l3, e`` (m, Table 3); link inertias ``Ixx2 … Izzt`` (kg·m², Table 4,
-    about each link's centre of mass in its DH frame); motor inertias ``IM1 … IM3``
-    (kg·m², Table 4, reflected to the joint side); and ``g`` (m/s²).
+    Fields follow the paper's symbols:
+
+    * masses ``m2``, ``m3``, ``m4``, ``m5``, ``m6`` [kg], Table 2 (link 1 has none);
+    * geometry ``d2`` (shoulder offset), ``l2`` (upper arm), ``l3`` (forearm) and ``e``
+      (the offset in the d2 + e of I1 and I6) [m], Table 3;
+    * link inertias [kg·m²], Table 4, about each link's centre of mass in its DH frame:
+      ``Iyy1`` (link 1's only one); ``Ixx2``, ``Iyy2``, ``Izz2``; ``Ixx3``, ``Iyy3``,
+      ``Izz3``; and the tool's ``Ixxt``, ``Iyyt``, ``Izzt``, row "4+5+6";
+    * motor inertias ``IM1``, ``IM2``, ``IM3`` [kg·m²], Table 4's column I_Mi, reflected
+      to the joint side;
+    * ``g`` [m/s²], gravitational acceleration (Eq. (2), :data:`GRAVITY`).
     """
 
     # Table 2. Masses of the different links [kg]
@@ -84,7 +91,13 @@ class PumaParams:
 
 @dataclass(frozen=True)
 class InertiaConstants:
-    """The derived constants I1…I9 of Appendix A (kg·m²)."""
+    """The derived constants I1…I9 of Appendix A (kg·m²), normally built by
+    :meth:`from_params`.
+
+    ``I1``, ``I2``, ``I3``, ``I4``, ``I5``, ``I6``, ``I7``, ``I8``, ``I9`` [kg·m²] are the
+    constants listed under M(q); ``params`` is the :class:`PumaParams` they were computed
+    from (default the paper's; left out of repr and equality).
+    """
 
     I1: float
     I2: float
@@ -99,7 +112,8 @@ class InertiaConstants:
 
     @classmethod
     def from_params(cls, p: PumaParams) -> "InertiaConstants":
-        """Appendix A, the list under M(q), term by term."""
+        """I1…I9 of :class:`PumaParams` ``p``: Appendix A, the list under M(q), term by
+        term."""
         m2, m3, mt = p.m2, p.m3, p.mt
         d2, l2, l3, e = p.d2, p.l2, p.l3, p.e
         I1 = (p.Iyy1 + p.Ixx2 + m2 * d2 * (d2 + e) + m3 * d2**2 + p.Ixx3 + p.Ixxt

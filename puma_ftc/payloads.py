@@ -52,6 +52,7 @@ class ConstantPayload(_Payload):
         object.__setattr__(self, "mass", _mass("mass", self.mass))
 
     def __call__(self, t: float) -> float:
+        """m0 [kg] at time ``t`` [s]."""
         return self.mass
 
 
@@ -78,6 +79,7 @@ class RampPayload(_Payload):
         object.__setattr__(self, "t_end", t1)
 
     def __call__(self, t: float) -> float:
+        """m0 [kg] at time ``t`` [s]."""
         if t <= self.t_start:
             return self.m_start
         if t >= self.t_end:
@@ -112,6 +114,7 @@ class StaircasePayload(_Payload):
         object.__setattr__(self, "masses", masses)
 
     def __call__(self, t: float) -> float:
+        """m0 [kg] at time ``t`` [s]."""
         return self.masses[max(bisect.bisect_right(self.times, t) - 1, 0)]
 
 
@@ -126,4 +129,5 @@ class CallablePayload(_Payload):
             raise ValueError(f"fn must be callable, got {self.fn!r}")
 
     def __call__(self, t: float) -> float:
+        """m0 [kg] at time ``t`` [s]."""
         return float(self.fn(t))

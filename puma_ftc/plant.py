@@ -36,11 +36,17 @@ class PinocchioPlant:
         return self.robot.payload
 
     def set_payload(self, m0: float) -> None:
+        """Put ``m0`` kg at the tool frame of the robot (:meth:`robot.Robot.set_payload`)."""
         self.robot.set_payload(m0)
 
 
 class ClosedFormPlant:
-    """Forward dynamics by the closed form of Appendix A (3 joints only)."""
+    """Forward dynamics by the closed form of Appendix A (3 joints only).
+
+    Runs ``closed_form`` (a :class:`closed_form.ClosedForm`) if given, else
+    ``ClosedForm(errata=errata)`` with the paper's parameters; ``errata`` (default
+    ``CORRECTED``) is ignored when ``closed_form`` is given.
+    """
 
     name = "closed-form"
     nv = 3
@@ -50,14 +56,20 @@ class ClosedFormPlant:
         self.payload = 0.0
 
     def set_payload(self, m0: float) -> None:
+        """Use payload mass ``m0`` [kg] from now on (stored as given; checked by the
+        closed form at the next :meth:`acceleration`)."""
         self.payload = m0
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ [rad/s²] of Eq. (3)/(4) at ``q`` [rad], ``v`` = q̇ [rad/s] under the applied
+        torque ``tau`` [N·m], with the current payload."""
         return self.cf.forward_dynamics(q, v, tau, self.payload)
 
 
 def make_plant(kind: str, robot: Robot | None = None):
-    """``"pinocchio"`` (needs ``robot``) or ``"closed-form"``."""
+    """The plant of ``kind``: ``"pinocchio"`` (a :class:`PinocchioPlant` on ``robot``,
+    required) or ``"closed-form"`` (a corrected :class:`ClosedFormPlant`; ``robot`` is
+    ignored). Raises ValueError for any other ``kind``."""
     if kind == "pinocchio":
         if robot is None:
             raise ValueError("the pinocchio plant needs a robot")

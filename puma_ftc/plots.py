@@ -32,7 +32,8 @@ def _mark_faults(ax, trace, j):
 
 
 def payload(trace, title="Payload variation"):
-    """m0(t), kg (Figs. 3 and 7)."""
+    """Payload m0(t) [kg] of the run ``trace`` (a :class:`puma_ftc.trace.Trace`) against
+    time, under ``title`` (Figs. 3 and 7)."""
     fig, ax = plt.subplots(figsize=(8.0, 2.6))
     ax.plot(trace.t, trace.payload, color="k")
     ax.set(xlabel="time [s]", ylabel="payload m0 [kg]", title=title)
@@ -41,7 +42,11 @@ def payload(trace, title="Payload variation"):
 
 
 def tracking(traces: dict, title="Joint angle tracking"):
-    """Reference and measured joint angles, deg (Figs. 4 and 8)."""
+    """Reference and measured joint angles [deg], one panel per joint (Figs. 4 and 8).
+
+    ``traces``: ``{label: Trace}``, one line per run; the reference and the fault onsets
+    are drawn from the first. ``title``: the figure title.
+    """
     first = next(iter(traces.values()))
     fig, axes = _joint_axes(first.n, title)
     for j, ax in enumerate(axes):
@@ -56,7 +61,11 @@ def tracking(traces: dict, title="Joint angle tracking"):
 
 
 def errors(traces: dict, title="Joint angle tracking errors"):
-    """e1 = q_d − q, deg (Figs. 5 and 9)."""
+    """Tracking errors e1 = q_d − q [deg], one panel per joint (Figs. 5 and 9).
+
+    ``traces``: ``{label: Trace}``, one line per run; fault onsets from the first.
+    ``title``: the figure title.
+    """
     first = next(iter(traces.values()))
     fig, axes = _joint_axes(first.n, title)
     for j, ax in enumerate(axes):
@@ -70,7 +79,8 @@ def errors(traces: dict, title="Joint angle tracking errors"):
 
 
 def torques(trace, title="Control input"):
-    """Commanded and applied torque per joint, N·m (Figs. 6 and 10)."""
+    """Commanded u and applied u_f torque [N·m] per joint of the run ``trace``, under
+    ``title`` (Figs. 6 and 10)."""
     fig, axes = _joint_axes(trace.n, title)
     for j, ax in enumerate(axes):
         ax.plot(trace.t, trace.u_cmd[:, j], lw=1.0, label="commanded u")
@@ -83,7 +93,8 @@ def torques(trace, title="Control input"):
 
 
 def adaptive_states(trace, title="Adaptive states"):
-    """ε̂(t) (Eq. 28) and ‖θ‖ per joint (Eq. 26) of an AFT2BC-like trace."""
+    """ε̂(t) (Eq. 28) and ‖θ‖ per joint (Eq. 26) of the AFT2BC-like run ``trace``, under
+    ``title``; ValueError if its diagnostics have no ``eps_hat``."""
     d = trace.diagnostics
     if "eps_hat" not in d:
         raise ValueError(f"trace of {trace.meta.get('controller')!r} has no adaptive states "
@@ -106,7 +117,9 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
                     title="Performance indices"):
     """Bar chart per index, joints side by side, one bar group per controller (Fig. 11).
 
-    ``table[controller][index]`` is a per-joint array (as from :func:`metrics.indices`).
+    ``table[controller][index]`` is a per-joint array (as from :func:`metrics.indices`);
+    ``indices``: the index names drawn (up to four), one log-scale panel each; ``title``:
+    the figure title.
     """
     names = list(table)
     n = len(np.atleast_1d(table[names[0]][indices[0]]))
@@ -127,7 +140,8 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
 
 
 def save(fig, path: str | Path, dpi: int = 110) -> Path:
-    """Write ``fig`` as PNG and close it."""
+    """Write ``fig`` as PNG to ``path`` at ``dpi`` dots per inch (creating its folder),
+    close it, and return ``path`` as a :class:`~pathlib.Path`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
@@ -136,7 +150,8 @@ def save(fig, path: str | Path, dpi: int = 110) -> Path:
 
 
 def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
-    """The figures of one run (payload, tracking, errors, torques, adaptive states if any)."""
+    """The figures of one run ``trace`` (payload, tracking, errors, torques, adaptive states
+    if any), saved as ``out_dir/{prefix}{figure}.png``; returns the paths written."""
     out = Path(out_dir)
     label = trace.meta.get("controller", "run")
     figs = {"payload": payload(trace), "tracking": tracking({label: trace}),

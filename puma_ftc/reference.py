@@ -36,11 +36,27 @@ class Reference(Protocol):
     """What the simulator and the controllers need from a desired trajectory."""
 
     @property
-    def n(self) -> int: ...
+    def n(self) -> int:
+        """Number of joints."""
 
-    def sample(self, t: float) -> Sample: ...
+    def sample(self, t: float) -> Sample:
+        """(q_d, dq_d, ddq_d) at time ``t`` [s], each of shape (n,) [rad, rad/s, rad/s^2].
 
-    def evaluate(self, t: np.ndarray) -> Sample: ...
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        """
+
+    def evaluate(self, t: np.ndarray) -> Sample:
+        """(q_d, dq_d, ddq_d) at the times ``t``, each of shape (N, n); the same numbers as
+        looping :meth:`sample`.
+
+        Parameters
+        ----------
+        t : array (N,)
+            Finite times [s].
+        """
 
 
 def _vector(name: str, value, n: int | None = None) -> np.ndarray:

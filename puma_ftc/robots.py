@@ -41,9 +41,11 @@ PUMA_HOME_DEG = (17.2, 14.3, 17.2)  # the paper's Test 1 start, q(0)
 class LoadedRobot(Robot):
     """A :class:`robot.Robot` that also knows where it came from and its home pose.
 
-    ``home`` [rad] is the configuration generic scenarios move around; ``source`` the
-    preset, example-robot-data name or URDF path; ``locked`` the locked joints and the
-    values [rad or m] they are locked at (empty if the model is not reduced).
+    ``model``, ``tool_frame``, ``visual_model``, ``collision_model`` and ``name`` are as
+    for :class:`robot.Robot`. ``home`` [rad] is the configuration generic scenarios move
+    around (default: ``pinocchio.neutral(model)``); ``source`` the preset,
+    example-robot-data name or URDF path; ``locked`` the locked joints and the values
+    [rad or m] they are locked at (empty if the model is not reduced).
     """
 
     def __init__(self, model, tool_frame, visual_model=None, collision_model=None,
@@ -64,11 +66,15 @@ class Preset:
     """A named robot: an example-robot-data model, the joints kept, where the others are
     locked, the tool frame, the armature and the home configuration.
 
-    ``locked`` maps joint names to values [rad]; joints neither kept nor listed are locked
-    at the robot's reference posture. ``armature`` None keeps the model's own: zero in
-    example-robot-data's arms, which publish no motor data (docs/robots.md says why we
-    do not invent any). ``frames`` adds (name, parent joint, xyz [m]) frames
-    before the reduction, for models whose URDF has no frame at the tool point.
+    ``source`` is the example-robot-data name (``"puma"``: :func:`robot.load_puma`);
+    ``tool_frame`` the payload and task frame; ``home`` the home configuration [rad] of
+    the kept joints; ``joints`` the joints kept (None: all but the keys of ``locked``);
+    ``description`` a one-line human-readable summary. ``locked`` maps joint names to
+    values [rad]; joints neither kept nor listed are locked at the robot's reference
+    posture. ``armature`` None keeps the model's own: zero in example-robot-data's arms,
+    which publish no motor data (docs/robots.md says why we do not invent any). ``frames``
+    adds (name, parent joint, xyz [m]) frames before the reduction, for models whose URDF
+    has no frame at the tool point.
     """
 
     source: str

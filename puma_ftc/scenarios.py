@@ -17,9 +17,11 @@ from .reference import OMEGA_EQ50, Cycloid, eq50
 
 @dataclass(frozen=True)
 class Scenario:
-    """One experiment. ``q0`` [rad] and ``dq0`` [rad/s] are the plant's initial state;
-    ``reference`` follows :class:`reference.Reference`; ``payload`` is m0(t) [kg];
-    ``fault`` maps commanded to applied torque; ``duration`` in s."""
+    """One experiment, called ``name``. ``q0`` [rad] and ``dq0`` [rad/s] are the plant's
+    initial state, shape (n,) (``dq0`` None: at rest); ``reference`` follows
+    :class:`reference.Reference`; ``payload`` is m0(t) [kg] (:mod:`puma_ftc.payloads`);
+    ``fault`` maps commanded to applied torque (:mod:`puma_ftc.faults`); ``duration`` in s;
+    ``description``: one line of text; ``meta``: the factory's settings (e.g. ``omega``)."""
 
     name: str
     reference: object
@@ -56,7 +58,8 @@ class Scenario:
         self.payload.validate(d)
 
     def replace(self, **changes) -> "Scenario":
-        """A copy with some fields changed (``dataclasses.replace``)."""
+        """A copy with the fields named in ``changes`` set to the given values
+        (``dataclasses.replace``; checked again, unknown names raise TypeError)."""
         return replace(self, **changes)
 
 
@@ -72,6 +75,9 @@ def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
 
     Choices: ω = 8/(5π) rad/s (``omega=reference.OMEGA_EQ50_ALT`` for 8π/5); the fault is
     a step that stays on; the payload ramp is linear (Fig. 3 is not printed legibly).
+
+    ``fault``/``payload`` False: no fault / no payload (0 kg). ``omega``: ω of Eq. (50)
+    [rad/s]. ``duration``: the run [s]; the payload ramp spans the whole run.
     """
     _check_duration(duration)
     name = "test1" + _suffix(fault, payload)
@@ -93,6 +99,9 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
     q_d(t_f) = [36, −40, 35]°, i.e. +90°, +90°, −90° (a large motion that brings the arm
     from folded to reaching); t_f = 5 s, so both fault onsets fall during the motion;
     a 10 s run so the hold after t_f shows the recovery.
+
+    ``fault``/``payload`` False: no fault / no payload (0 kg). ``qf_deg``: q_d(t_f) [deg];
+    ``tf``: t_f [s]; ``duration``: the run [s]; the payload ramp spans the whole run.
     """
     _check_duration(duration)
     q0 = np.radians(TEST2_Q0_DEG)

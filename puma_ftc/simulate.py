@@ -31,7 +31,11 @@ from .trace import Trace
 
 
 class SimulationDiverged(RuntimeError):
-    """The state left the admissible region (non-finite, or |q̇| > max_speed)."""
+    """The state left the admissible region (non-finite, or |q̇| > max_speed).
+
+    ``t`` [s], ``q`` [rad] and ``dq`` [rad/s]: the time and state where it was detected
+    (kept as attributes); ``reason``: what was wrong, for the message.
+    """
 
     def __init__(self, t: float, q: np.ndarray, dq: np.ndarray, reason: str):
         self.t, self.q, self.dq = t, q, dq
@@ -80,8 +84,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     """Run ``controller`` on ``plant`` through ``scenario``; return the :class:`Trace`.
 
     ``plant`` is a :class:`robot.Robot` (simulated with Pinocchio's ABA) or a backend
-    from :mod:`puma_ftc.plant`. ``progress``, if given, is called as
-    ``progress(k, n_samples)`` every 500 samples and at the end.
+    from :mod:`puma_ftc.plant`. ``options``: a :class:`SimOptions`. ``progress``, if
+    given, is called as ``progress(k, n_samples)`` every 500 samples and at the end.
     """
     if isinstance(plant, Robot):
         plant = PinocchioPlant(plant)
@@ -209,8 +213,12 @@ class _Recorder:
 
 def run(scenario="test1", controller="pid", plant: str = "pinocchio",
         options: SimOptions = SimOptions(), progress=None) -> Trace:
-    """One call: a named (or given) scenario with a named (or given) controller on a fresh
-    PUMA. Model-based controllers named here get a separate nominal PUMA (no payload)."""
+    """One call: a named (or given) ``scenario`` with a named (or given) ``controller`` on a
+    fresh PUMA. Model-based controllers named here get a separate nominal PUMA (no payload).
+
+    ``plant``: the backend name for :func:`puma_ftc.plant.make_plant` (``"pinocchio"`` or
+    ``"closed-form"``); ``options`` and ``progress`` as for :func:`simulate`.
+    """
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma

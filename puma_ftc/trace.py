@@ -84,7 +84,9 @@ class Trace:
 
     @classmethod
     def load(cls, path: str | Path) -> "Trace":
-        """Read a trace written by :meth:`save`."""
+        """Read a trace written by :meth:`save` from the .npz file ``path`` (a directory
+        means its ``trace.npz``; no suffix is added). Raises FileNotFoundError if there is
+        no such file, ValueError if it lacks an array of a trace."""
         path = Path(path)
         if path.is_dir():
             path = path / "trace.npz"
@@ -100,7 +102,9 @@ class Trace:
         return cls(**kw, diagnostics=diag, meta=meta)
 
     def to_csv(self, path: str | Path) -> Path:
-        """One row per sample: t, q_i, dq_i, q_ref_i, u_cmd_i, u_applied_i, payload."""
+        """Write ``path`` (CSV, header line, no suffix added) with one row per sample:
+        t, q1…qn, dq1…dqn, q_ref1…, dq_ref1…, u_cmd1…, u_applied1…, payload,
+        fault1…faultn (fault_active as 0/1). Returns the path."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
         for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):

@@ -28,7 +28,13 @@ CONTROLLERS = {
 
 
 def make_controller(name: str, nominal=None) -> Controller:
-    """A controller by name (see ``CONTROLLERS``) with default gains."""
+    """The controller called ``name`` (a key of ``CONTROLLERS``) with its default gains.
+
+    ``nominal`` is the :class:`puma_ftc.robot.Robot` the model-based controllers (``ctc``,
+    ``backstepping``, ``smc``, ``rfntsm``, ``asofntsm``) copy as their model; the model-free
+    ones (``aft2bc``, ``aft1bc``, ``pid``) ignore it, so None (default) only suits those.
+    ValueError for an unknown ``name``.
+    """
     try:
         factory = CONTROLLERS[name]
     except KeyError:

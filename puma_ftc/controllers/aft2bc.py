@@ -38,8 +38,8 @@ from .base import Controller, gain
 class AFT2BCGains:
     """Gains with the paper's symbols (scalars or per joint), units SI.
 
-    ``c1`` [1/s] (Eq. 11), ``c2`` [N·m·s/rad] (Eq. 29), ``gamma`` [N·m·s/rad per unit W]
-    and ``sigma1`` [1/s] (Eq. 26), ``eta`` [N·m·s/rad] and ``sigma2`` [1/s] (Eq. 28),
+    ``c1`` [1/s] (Eq. 11), ``c2`` [N·m·s/rad] (Eq. 29), ``gamma`` [N·m/rad; W is unitless]
+    and ``sigma1`` [1/s] (Eq. 26), ``eta`` [N·m/rad] and ``sigma2`` [1/s] (Eq. 28),
     ``chi`` [rad/s] (Eq. 27), ``e1_scale`` [rad] and ``de1_scale`` [rad/s] (input
     normalisation), ``n_sets`` (fuzzy sets per input), ``sigma`` ((lower, upper) standard
     deviations of the sets on the normalised axis; None: the library default, one float
@@ -77,7 +77,11 @@ class AFT2BCGains:
 
 
 class AFT2BC(Controller):
-    """The paper's controller (see module docstring); model-free."""
+    """The paper's controller, Eqs. (24)-(29) (see module docstring); model-free.
+
+    ``gains``: an :class:`AFT2BCGains` (default: ``AFT2BCGains()``). ``name``: the
+    controller's ``name`` (recorded in the trace meta); None keeps ``"aft2bc"``.
+    """
 
     name = "aft2bc"
 

@@ -21,8 +21,10 @@ from .base import NominalModelController, gain
 
 @dataclass(frozen=True)
 class BacksteppingGains:
-    """c1 [1/s] (Eq. 11) and c2 [N·m·s/rad] (Eq. 17), scalar or per joint. Defaults from
-    ``benchmarks/tune_controllers.py`` (the protocol every controller shares)."""
+    """c1 [1/s] (Eq. 11) and c2 [N·m·s/rad] (Eq. 17), scalar or per joint; ``cross_term``:
+    add the cross term e1 of the vector law (True, default), or drop it as Eq. (17) reads
+    (False; see the module docstring). Defaults from ``benchmarks/tune_controllers.py``
+    (the protocol every controller shares)."""
 
     c1: float | tuple = 40.0
     c2: float | tuple = 200.0
@@ -34,7 +36,8 @@ class BacksteppingGains:
 
 
 class Backstepping(NominalModelController):
-    """Eq. (17) with a nominal Pinocchio model (``robot.Robot``)."""
+    """Eq. (17) with the nominal model ``nominal`` (a ``robot.Robot``, without payload or
+    fault) and ``gains`` (a :class:`BacksteppingGains`)."""
 
     name = "backstepping"
 

@@ -55,7 +55,7 @@ class Controller(ABC):
 
 
 def check_positive(x: float, name: str) -> float:
-    """``x`` as float if finite and > 0, else ValueError naming it."""
+    """``x`` as float if finite and > 0, else a ValueError that names it as ``name``."""
     v = float(x)
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"{name} must be a positive number, got {x!r}")
@@ -63,14 +63,16 @@ def check_positive(x: float, name: str) -> float:
 
 
 def check_positive_int(x, name: str) -> int:
+    """``x`` as int if it is an integer value >= 1, else a ValueError naming it ``name``."""
     if int(x) != x or x < 1:
         raise ValueError(f"{name} must be a positive integer, got {x!r}")
     return int(x)
 
 
 def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np.ndarray:
-    """A gain as a float array (scalar or per joint), checked finite and positive
-    (or non-negative with ``allow_zero``); broadcast to ``n`` joints when given."""
+    """The gain ``value`` (scalar or per joint) as a float array, checked finite and positive
+    (or non-negative with ``allow_zero``); broadcast to shape (``n``,) when ``n`` is given
+    (None: left as given). A ValueError names the gain ``name``."""
     a = np.asarray(value, dtype=float)
     if a.ndim > 1:
         raise ValueError(f"gain {name} must be a scalar or a per-joint vector, got shape {a.shape}")
@@ -87,8 +89,9 @@ def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np
 
 
 class NominalModelController(Controller):
-    """A controller that owns a copy of a nominal Pinocchio model (``robot.Robot``)
-    and evaluates its inverse dynamics M̂(q)a + Ĉ(q, q̇)q̇ + Ĝ(q) with RNEA."""
+    """A controller that owns a copy of the Pinocchio model of ``nominal`` (a
+    ``robot.Robot``, without payload or fault) and evaluates its inverse dynamics
+    M̂(q)a + Ĉ(q, q̇)q̇ + Ĝ(q) with RNEA."""
 
     def __init__(self, nominal):
         self.model = nominal.model.copy()
@@ -100,5 +103,7 @@ class NominalModelController(Controller):
             raise ValueError(f"nominal model has {self.model.nv} joints, the run has {n}")
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        """M̂(q) q̈ + Ĉ(q, q̇) q̇ + Ĝ(q) of the nominal model [N·m]."""
+        """M̂(q) q̈ + Ĉ(q, q̇) q̇ + Ĝ(q) of the nominal model [N·m], shape (n,), at joint
+        positions ``q`` [rad], velocities ``dq`` [rad/s] and accelerations ``ddq``
+        [rad/s²], each of shape (n,) (one ``pinocchio.rnea`` call)."""
         return pin.rnea(self.model, self.data, q, dq, ddq)

@@ -27,7 +27,8 @@ class ComputedTorqueGains:
 
 
 class ComputedTorque(NominalModelController):
-    """Computed torque with a nominal Pinocchio model (``robot.Robot``)."""
+    """Computed torque with the nominal model ``nominal`` (a ``robot.Robot``, without
+    payload or fault) and ``gains`` (a :class:`ComputedTorqueGains`)."""
 
     name = "ctc"
 

@@ -30,7 +30,7 @@ class PIDGains:
 
 
 class PID(Controller):
-    """PID on every joint (see module docstring)."""
+    """PID on every joint (see module docstring) with ``gains`` (a :class:`PIDGains`)."""
 
     name = "pid"
 
@@ -38,7 +38,8 @@ class PID(Controller):
         self.gains = gains
 
     def reset(self, n: int, dt: float, batch: int | None = None) -> None:
-        """As :meth:`Controller.reset`; with ``batch`` = B, step() takes (B, n) arrays."""
+        """As :meth:`Controller.reset` (``n`` joints, sample time ``dt`` [s]; the integral
+        restarts at 0); with ``batch`` = B, step() takes (B, n) arrays."""
         super().reset(n, dt)
         self.kp = gain(self.gains.kp, "kp", n)
         self.ki = gain(self.gains.ki, "ki", n, allow_zero=True)

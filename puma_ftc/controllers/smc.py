@@ -71,7 +71,9 @@ class BoundaryLayerSMCGains:
 
 
 class BoundaryLayerSMC(NominalModelController):
-    """Boundary-layer sliding mode control [19] on a nominal model (module docstring)."""
+    """Boundary-layer sliding mode control [19] (module docstring) with the nominal model
+    ``nominal`` (a ``robot.Robot``, without payload or fault) and ``gains`` (a
+    :class:`BoundaryLayerSMCGains`)."""
 
     name = "smc"
 

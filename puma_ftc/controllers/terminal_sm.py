@@ -173,7 +173,8 @@ class FastTerminalSMCGains:
 
 class FastTerminalSMC(_TerminalSurface):
     """Robust fast nonsingular terminal SMC with an adaptive switching gain [25]
-    (module docstring)."""
+    (module docstring), with the nominal model ``nominal`` (a ``robot.Robot``, without
+    payload or fault) and ``gains`` (a :class:`FastTerminalSMCGains`)."""
 
     name = "rfntsm"
 
@@ -259,7 +260,8 @@ class AdaptiveSecondOrderFNTSMGains:
 
 class AdaptiveSecondOrderFNTSM(_TerminalSurface):
     """Adaptive super-twisting (second-order) SMC on the fast nonsingular terminal
-    surface [27] (module docstring)."""
+    surface [27] (module docstring), with the nominal model ``nominal`` (a ``robot.Robot``,
+    without payload or fault) and ``gains`` (a :class:`AdaptiveSecondOrderFNTSMGains`)."""
 
     name = "asofntsm"
 

@@ -1,0 +1,124 @@
+"""Package-wide API hygiene (python-control's habit): every public function, class and
+method of every public ``puma_ftc`` module has a docstring that names each of its
+parameters, and every callable taking ``**kwargs`` refuses a keyword it does not know.
+
+"Public" means defined in a module without a leading underscore, under a name without
+one (``__call__`` included). A method without a docstring of its own inherits its base
+class's (``inspect.getdoc``), so the controllers' ``step`` is documented once, in the
+protocol. A constructor's parameters may be named in the class docstring or in
+``__init__``'s; a dataclass's fields in the class docstring.
+"""
+
+import dataclasses
+import importlib
+import inspect
+import pkgutil
+import re
+
+import pytest
+
+import puma_ftc
+
+
+def public_modules():
+    for info in pkgutil.walk_packages(puma_ftc.__path__, "puma_ftc."):
+        if not any(part.startswith("_") for part in info.name.split(".")):
+            yield importlib.import_module(info.name)
+
+
+def public_api():
+    """(qualified name, callable or None, names to document, docstring) of every public
+    function, class and method."""
+    for mod in public_modules():
+        for name, obj in vars(mod).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+                continue
+            qual = f"{mod.__name__}.{name}"
+            if inspect.isfunction(obj):
+                yield qual, _params(obj), inspect.getdoc(obj) or ""
+            elif inspect.isclass(obj):
+                doc = inspect.getdoc(obj) or ""
+                if dataclasses.is_dataclass(obj):
+                    names = [f.name for f in dataclasses.fields(obj)
+                             if f.init and not f.name.startswith("_")]
+                elif "__init__" in vars(obj) and not _is_protocol(obj):
+                    names = _params(obj.__init__)
+                    doc += "\n" + (inspect.getdoc(obj.__init__) or "")
+                else:
+                    names = []
+                yield qual, names, doc
+                for attr, member in vars(obj).items():
+                    func = getattr(member, "__func__", member)
+                    if (not attr.startswith("_") or attr == "__call__") and inspect.isfunction(func):
+                        method_doc = inspect.getdoc(getattr(obj, attr)) or ""
+                        yield f"{qual}.{attr}", _params(func), method_doc
+
+
+def _is_protocol(cls):
+    return bool(getattr(cls, "_is_protocol", False))
+
+
+def _params(func):
+    return [p for p in inspect.signature(func).parameters if p not in ("self", "cls")]
+
+
+API = list(public_api())
+
+
+def test_the_scan_sees_the_package():
+    names = {q for q, _, _ in API}
+    assert len(API) > 250
+    for q in ("puma_ftc.simulate.simulate", "puma_ftc.controllers.aft2bc.AFT2BC.step",
+              "puma_ftc.fuzzy.Basis.batch", "puma_ftc.payloads.RampPayload.__call__"):
+        assert q in names, q
+
+
+def test_every_public_callable_has_a_docstring():
+    missing = [q for q, _, doc in API if not doc.strip()]
+    assert not missing, f"no docstring: {missing}"
+
+
+def test_every_public_parameter_is_named_in_its_docstring():
+    missing = [f"{q}({p})" for q, names, doc in API if doc.strip()
+               for p in names if not re.search(rf"\b{re.escape(p)}\b", doc)]
+    assert not missing, f"{len(missing)} undocumented parameters: {missing}"
+
+
+VAR_KEYWORD_CALLS = {
+    "puma_ftc.fuzzy.RuleGrid.uniform": lambda **kw: puma_ftc.fuzzy.RuleGrid.uniform(**kw),
+    "puma_ftc.scenarios.Scenario.replace":
+        lambda **kw: puma_ftc.scenarios.get_scenario("test1").replace(**kw),
+    "puma_ftc.scenarios.get_scenario": lambda **kw: puma_ftc.scenarios.get_scenario("test1", **kw),
+    "puma_ftc.generic_scenarios.get":
+        lambda **kw: puma_ftc.generic_scenarios.get("double_pendulum", **kw),
+    "puma_ftc.generic_scenarios.setup":
+        lambda **kw: puma_ftc.generic_scenarios.setup("double_pendulum", **kw),
+}
+
+
+def test_every_var_keyword_callable_is_exercised_here():
+    assert {q for q, _ in _var_keyword_callables()} == set(VAR_KEYWORD_CALLS)
+
+
+def _var_keyword_callables():
+    for mod in public_modules():
+        for name, obj in vars(mod).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+                continue
+            members = [(f"{mod.__name__}.{name}", obj)] if inspect.isfunction(obj) else []
+            if inspect.isclass(obj):
+                members = ([(f"{mod.__name__}.{name}", obj.__init__)]
+                           if "__init__" in vars(obj) and not _is_protocol(obj) else [])
+                members += [(f"{mod.__name__}.{name}.{a}", getattr(m, "__func__", m))
+                            for a, m in vars(obj).items() if not a.startswith("_")
+                            and inspect.isfunction(getattr(m, "__func__", m))]
+            for q, func in members:
+                kinds = [p.kind for p in inspect.signature(func).parameters.values()]
+                if inspect.Parameter.VAR_KEYWORD in kinds:
+                    yield q, func
+
+
+@pytest.mark.parametrize("qualname", sorted(VAR_KEYWORD_CALLS))
+def test_unknown_keywords_are_refused(qualname):
+    with pytest.raises((TypeError, ValueError), match="no_such_option"):
+        VAR_KEYWORD_CALLS[qualname](no_such_option=1.0)
