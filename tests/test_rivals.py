@@ -227,3 +227,12 @@ def test_per_joint_gains_of_the_wrong_length_are_rejected_at_reset(nominal):
     ctrl = BoundaryLayerSMC(nominal, BoundaryLayerSMCGains(lam=(100.0, 100.0)))
     with pytest.raises(ValueError, match="2 entries for 3 joints"):
         ctrl.reset(3, 1e-3)
+
+
+@pytest.mark.parametrize("name", ["ctc", "backstepping", "smc", "rfntsm", "asofntsm"])
+def test_model_based_controller_without_a_nominal_model_says_so(name):
+    from puma_ftc.controllers import make_controller
+    with pytest.raises(TypeError, match="is model-based: it needs the nominal robot"):
+        make_controller(name)
+    with pytest.raises(TypeError, match="got 'a robot'"):
+        make_controller(name, "a robot")

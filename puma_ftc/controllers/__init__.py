@@ -32,8 +32,8 @@ def make_controller(name: str, nominal=None) -> Controller:
 
     ``nominal`` is the :class:`puma_ftc.robot.Robot` the model-based controllers (``ctc``,
     ``backstepping``, ``smc``, ``rfntsm``, ``asofntsm``) copy as their model; the model-free
-    ones (``aft2bc``, ``aft1bc``, ``pid``) ignore it, so None (default) only suits those.
-    ValueError for an unknown ``name``.
+    ones (``aft2bc``, ``aft1bc``, ``pid``) ignore it, so None (default) only suits those
+    (TypeError naming the controller otherwise). ValueError for an unknown ``name``.
     """
     try:
         factory = CONTROLLERS[name]

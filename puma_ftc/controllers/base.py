@@ -43,7 +43,8 @@ class Controller(ABC):
     @abstractmethod
     def step(self, t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray,
              dqd: np.ndarray, ddqd: np.ndarray) -> np.ndarray:
-        """Return the commanded joint torque [N·m], shape (n,) (or (B, n) batched).
+        """Return the commanded joint torque [N·m], shape (n,) (or (B, n) for a controller
+        that takes ``reset(n, dt, batch=B)``: AFT2BC and PID).
 
         ``t`` the sample time [s]; ``q``, ``dq`` the measured joint positions [rad] and
         velocities [rad/s]; ``qd``, ``dqd``, ``ddqd`` the reference q_d, q̇_d, q̈_d at ``t``.
@@ -94,6 +95,9 @@ class NominalModelController(Controller):
     M̂(q)a + Ĉ(q, q̇)q̇ + Ĝ(q) with RNEA."""
 
     def __init__(self, nominal):
+        if not isinstance(getattr(nominal, "model", None), pin.Model):
+            raise TypeError(f"{type(self).__name__} is model-based: it needs the nominal "
+                            f"robot (e.g. robot.load_puma()), got {nominal!r}")
         self.model = nominal.model.copy()
         self.data = self.model.createData()
 
