@@ -111,7 +111,7 @@ def load_spec(path) -> Spec:
 def parse_spec(data: dict, source: str = "") -> Spec:
     """Check a spec given as a dict ``data`` (the parsed TOML); raise :class:`SpecError`.
     ``source``: the TOML text, kept as ``Spec.source``."""
-    check_keys(data, SECTIONS, "top level")
+    check_keys(data, SECTIONS, "the top level")
     camp = _typed(data.get("campaign", {}), CAMPAIGN_KEYS, "campaign")
     options = _typed(data.get("options", {}), OPTION_KEYS, "options")
     plot = _typed(data.get("plot", {}), PLOT_KEYS, "plot")

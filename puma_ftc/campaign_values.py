@@ -33,9 +33,10 @@ def unknown(what, name, allowed, where) -> SpecError:
 
 def check_keys(table, allowed, where):
     """SpecError unless ``table`` is a table whose keys are all in ``allowed``; ``where``:
-    the section named in the messages."""
+    the place named in the messages, as written there (``"[campaign]"``, ``"the top
+    level"``)."""
     if not isinstance(table, dict):
-        raise SpecError(f"[{where}] must be a table")
+        raise SpecError(f"{where} must be a table")
     for key in table:
         if key not in allowed:
             raise unknown("key", key, allowed, where)
@@ -174,6 +175,11 @@ def distribution(name, value):
         if kind != "normal" and p.kind != "vector":  # the bounds must be valid values
             canonical(name, lo, "random", p)
             canonical(name, hi if kind != "integers" else hi - 1, "random", p)
+    elif per_joint:  # one of the numbers for each joint, made canonical once drawn
+        if not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args):
+            raise SpecError(f"{where}: choice with per_joint picks one number per joint; "
+                            f"give a list of numbers, got {args!r}")
+        args = [float(a) for a in args]
     else:
         args = [canonical(name, a, "random", p) for a in args]
     return Distribution(name, kind, tuple(args), bool(per_joint))

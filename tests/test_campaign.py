@@ -203,6 +203,10 @@ BAD = [
     ({"grid": {"fault.scale": [1.0, 1.0]}}, "same parameters"),
     ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"x": "fault.onset"}}, "plot.x"),
     ({"plot": {"metric": "IAEE"}}, "plot.metric"),
+    ({"campaign": 3}, "[campaign] must be a table"),
+    ({"campaign": {"draws": 2}, "random": {"q0_offset_deg": {"choice": [[1, 2, 3]],
+                                                             "per_joint": True}}},
+     "choice with per_joint picks one number per joint"),
 ]
 
 
@@ -232,6 +236,16 @@ def test_random_draws_are_seeded_and_keys_stable():
     # every controller and grid point sees the same draws (paired comparisons)
     draws = {(r.params["seed"], tuple(r.params["q0_offset_deg"])) for r in a}
     assert len(draws) == 2
+
+
+def test_per_joint_choice_picks_a_number_for_each_joint():
+    spec = {"campaign": {"draws": 6, "seed": 1},
+            "random": {"q0_offset_deg": {"choice": [-1.0, 0.0, 2.0], "per_joint": True}}}
+    offsets = [r.params["q0_offset_deg"] for r in parse_spec(spec).runs()]
+    assert len(offsets) == 6 and all(len(o) == 3 for o in offsets)
+    assert {x for o in offsets for x in o} <= {-1.0, 0.0, 2.0}
+    assert len({tuple(o) for o in offsets}) > 1  # joints and draws differ
+    assert any(len(set(o)) > 1 for o in offsets)  # one pick per joint, not per run
 
 
 def test_every_fault_kind_and_payload_profile_as_simulate(tmp_path):
