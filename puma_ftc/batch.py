@@ -14,7 +14,8 @@ of ``simulate(ClosedFormPlant(), controller, scenario, options)`` up to rounding
 
 Histories are not kept unless asked (``traces=True``): the indices of
 :func:`puma_ftc.metrics.of_trace` are accumulated chunk by chunk
-(:mod:`puma_ftc.batch_metrics`). A run that diverges is marked and frozen; the others go on.
+(:mod:`puma_ftc.batch_metrics`). A run that diverges is marked and put back at rest at
+its q0 (its results are discarded); the others go on.
 """
 
 from __future__ import annotations
@@ -263,7 +264,9 @@ class _Loop:
         return u
 
     def _diverged(self, t, q, v, speed):
-        """Mark the runs that just left the admissible region; freeze them at rest at q0."""
+        """Mark the runs that just left the admissible region and put every dead run back
+        at rest at its q0. A dead run is still stepped (the batch keeps its shape) and put
+        back whenever it leaves the region again; its indices and trace are discarded."""
         bad = np.flatnonzero(~(speed < self.max_speed) & self.alive)
         for b in bad:
             reason = "non-finite state" if not np.isfinite(speed[b]) else \

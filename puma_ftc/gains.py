@@ -87,14 +87,14 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
 
     Returns the gains dataclass of the controller (per-joint tuples; for ``"ctc"`` one
     float kp and kd; ``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
-    Raises ValueError for an unknown ``controller``, a negative ``rate`` or a non-positive
-    ``rho``.
+    Raises ValueError for an unknown ``controller``, a ``rate`` that is not finite and
+    positive, or a non-positive ``rho``.
     """
     from .controllers import AFT2BCGains, BacksteppingGains, ComputedTorqueGains, PIDGains
 
-    dt = 1.0 / float(rate)
-    if not (dt > 0 and math.isfinite(dt)) or not rho > 0:
+    if not (float(rate) > 0 and math.isfinite(rate)) or not rho > 0:
         raise ValueError(f"rate and rho must be positive, got {rate!r}, {rho!r}")
+    dt = 1.0 / float(rate)
     if controller == "ctc":
         ref = ComputedTorqueGains()
         scale = min(1.0, (rate / 50.0) / np.sqrt(np.max(ref.kp)))

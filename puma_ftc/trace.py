@@ -85,11 +85,14 @@ class Trace:
     @classmethod
     def load(cls, path: str | Path) -> "Trace":
         """Read a trace written by :meth:`save` from the .npz file ``path`` (a directory
-        means its ``trace.npz``; no suffix is added). Raises FileNotFoundError if there is
-        no such file, ValueError if it lacks an array of a trace."""
+        means its ``trace.npz``; a path without the .npz suffix gets it, as in
+        :meth:`save`). Raises FileNotFoundError if there is no such file, ValueError if it
+        lacks an array of a trace."""
         path = Path(path)
         if path.is_dir():
             path = path / "trace.npz"
+        elif path.suffix != ".npz":
+            path = path.with_suffix(".npz")
         if not path.is_file():
             raise FileNotFoundError(f"no trace file at {path}")
         with np.load(path, allow_pickle=False) as z:

@@ -325,6 +325,9 @@ def test_gain_rules_for_other_controllers():
     assert robots.make_controller("aft1bc", r).name == "aft1bc"
     with pytest.raises(ValueError, match="no gain rule for controller 'lqr'"):
         robots.suggested_gains(r, "lqr")
+    for rate in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="rate and rho must be positive"):
+            robots.suggested_gains(r, "pid", rate=rate)
 
 
 # --- closed loop: AFT2BC and computed torque with a payload ramp and an additive fault --

@@ -97,6 +97,8 @@ def test_trace_save_load_roundtrip_and_csv(tmp_path):
     assert back == tr
     assert back.diagnostics.keys() == {"integral"}
     assert Trace.load(tmp_path / "run") == tr  # a run directory works too
+    tr.save(tmp_path / "bare")  # written as bare.npz, and read back under the same name
+    assert Trace.load(tmp_path / "bare") == tr
     csv = tr.to_csv(tmp_path / "trace.csv")
     header = csv.read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "q1", "q2", "q3"] and header[-1] == "fault3"
