@@ -35,7 +35,7 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
 
     ``robot`` is the 3-DOF PUMA in Pinocchio (:func:`robot.load_puma`); the states are
     :func:`random_states` with ``seed``; the payload torque of Eq. (2) is compared with
-    ``m0`` kg (default 5) at the tool, and ``robot`` is left with payload 0.
+    ``m0`` kg (default 5) at the tool; ``robot`` is left with the payload it had.
 
     Keys ``pin_vs_corrected:*`` compare with the corrected appendix; ``printed_vs_corrected:*``
     measure the typos of M11, M12 and G, each erratum flag switched off alone;
@@ -49,26 +49,28 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
     def record(key, value):
         worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(value))))
 
-    robot.set_payload(0.0)
-    for qi, dqi, ddqi in zip(q, dq, ddq):
-        record("pin_vs_corrected:M (crba)", robot.inertia(qi) - cf.inertia(qi))
-        record("pin_vs_corrected:Vm qdot (rnea - g)", robot.coriolis(qi, dqi) - cf.coriolis(qi, dqi))
-        C = pin.computeCoriolisMatrix(model, data, qi, dqi)
-        record("pin_vs_corrected:C qdot (coriolis matrix)", C @ dqi - cf.coriolis(qi, dqi))
-        record("pin_vs_corrected:G (with tool mass)", robot.gravity(qi) - cf.gravity(qi))
-        record("pin_vs_corrected:J (tool, linear)", robot.tool_jacobian(qi) - cf.jacobian(qi))
-        record("pin_vs_corrected:position (tool)", robot.tool_position(qi) - cf.position(qi))
-        pin.forwardKinematics(model, data, qi, dqi, np.zeros(robot.nv))
-        acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        record("pin_vs_corrected:Jdot qdot", acc.linear - cf.jacobian_dot_qdot(qi, dqi))
+    payload_before = robot.payload  # restored on the way out
     try:
+        robot.set_payload(0.0)
+        for qi, dqi in zip(q, dq):
+            record("pin_vs_corrected:M (crba)", robot.inertia(qi) - cf.inertia(qi))
+            record("pin_vs_corrected:Vm qdot (rnea - g)",
+                   robot.coriolis(qi, dqi) - cf.coriolis(qi, dqi))
+            C = pin.computeCoriolisMatrix(model, data, qi, dqi)
+            record("pin_vs_corrected:C qdot (coriolis matrix)", C @ dqi - cf.coriolis(qi, dqi))
+            record("pin_vs_corrected:G (with tool mass)", robot.gravity(qi) - cf.gravity(qi))
+            record("pin_vs_corrected:J (tool, linear)", robot.tool_jacobian(qi) - cf.jacobian(qi))
+            record("pin_vs_corrected:position (tool)", robot.tool_position(qi) - cf.position(qi))
+            pin.forwardKinematics(model, data, qi, dqi, np.zeros(robot.nv))
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            record("pin_vs_corrected:Jdot qdot", acc.linear - cf.jacobian_dot_qdot(qi, dqi))
         robot.set_payload(m0)
         for qi, dqi, ddqi in zip(q, dq, ddq):
             with_payload = robot.inverse_dynamics(qi, dqi, ddqi)
             record(f"pin_vs_corrected:payload torque Eq.(2), m0={m0:g} kg",
                    with_payload - cf.inverse_dynamics(qi, dqi, ddqi, m0))
     finally:
-        robot.set_payload(0.0)
+        robot.set_payload(payload_before)
 
     for flag, what in [("m11_uses_I3", "M11 (I2 twice)"), ("m12_uses_s2", "M12 row 1 (I6 s23)"),
                        ("gravity_with_tool", "G (no tool mass)")]:

@@ -281,3 +281,14 @@ def test_bad_input_errors(robot, tmp_path):
         ClosedForm().payload_torque(np.zeros(3), np.zeros(3), np.zeros(3), -0.1)
     with pytest.raises(ValueError, match="last dimension 3"):
         ClosedForm().inertia([0.0, 1.0])
+
+
+def test_dynamics_check_leaves_the_robot_payload_as_it_was():
+    from puma_ftc.checks import compare
+    robot = load_puma()
+    robot.set_payload(3.0)
+    before = robot.inertia(np.array([0.1, 0.2, 0.3]))
+    worst = compare(robot, n=20)
+    assert robot.payload == 3.0
+    assert np.array_equal(robot.inertia(np.array([0.1, 0.2, 0.3])), before)
+    assert worst["pin_vs_corrected:M (crba)"] < 1e-12  # it compared the unloaded arm
