@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .closed_form import CORRECTED, ClosedForm, Errata
+from .closed_form import CORRECTED, ClosedForm, Errata, check_mass
 from .robot import Robot
 
 
@@ -44,21 +44,26 @@ class ClosedFormPlant:
     """Forward dynamics by the closed form of Appendix A (3 joints only).
 
     Runs ``closed_form`` (a :class:`closed_form.ClosedForm`) if given, else
-    ``ClosedForm(errata=errata)`` with the paper's parameters; ``errata`` (default
-    ``CORRECTED``) is ignored when ``closed_form`` is given.
+    ``ClosedForm(errata=errata)`` with the paper's parameters (``errata`` default
+    ``CORRECTED``); giving both is a ValueError (the closed form carries its own errata).
     """
 
     name = "closed-form"
     nv = 3
 
-    def __init__(self, errata: Errata = CORRECTED, closed_form: ClosedForm | None = None):
-        self.cf = closed_form or ClosedForm(errata=errata)
+    def __init__(self, errata: Errata | None = None, closed_form: ClosedForm | None = None):
+        if closed_form is not None and errata is not None:
+            raise ValueError("give errata or closed_form, not both: closed_form has its errata")
+        self.cf = closed_form or ClosedForm(errata=CORRECTED if errata is None else errata)
         self.payload = 0.0
 
     def set_payload(self, m0: float) -> None:
-        """Use payload mass ``m0`` [kg] from now on (stored as given; checked by the
-        closed form at the next :meth:`acceleration`)."""
-        self.payload = m0
+        """Use payload mass ``m0`` [kg] from now on; ValueError if it is negative, NaN or
+        inf (as :meth:`robot.Robot.set_payload`)."""
+        m = float(m0)
+        if not 0.0 <= m < np.inf:  # a scalar test: this runs every control step
+            check_mass(m)
+        self.payload = m
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ [rad/s²] of Eq. (3)/(4) at ``q`` [rad], ``v`` = q̇ [rad/s] under the applied

@@ -259,3 +259,17 @@ def test_cli_duration_stretches_the_payload_ramp(tmp_path):
     assert cli.main(["run", "test1", "--duration", "14", "--out", str(tmp_path)]) == 0
     tr = Trace.load(tmp_path)
     assert tr.t[-1] == 14.0 and tr.payload[0] == 10.0 and tr.payload[-1] == 2.0
+
+
+def test_closed_form_plant_checks_its_arguments():
+    from puma_ftc.closed_form import PRINTED, ClosedForm
+    plant = ClosedFormPlant()
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="payload mass must be"):
+            plant.set_payload(bad)
+    assert plant.payload == 0.0
+    plant.set_payload(2)
+    assert plant.payload == 2.0
+    with pytest.raises(ValueError, match="not both"):
+        ClosedFormPlant(errata=PRINTED, closed_form=ClosedForm())
+    assert ClosedFormPlant(errata=PRINTED).cf.errata == PRINTED
