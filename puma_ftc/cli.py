@@ -170,7 +170,7 @@ class ProgressBar:
         if elapsed < self.delay and not self.shown:
             return
         self.shown = True
-        frac = k / total
+        frac = k / total if total > 0 else 1.0
         bar = "#" * int(30 * frac)
         self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f} % {elapsed:6.1f} s")
         if k >= total:

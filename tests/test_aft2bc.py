@@ -133,3 +133,16 @@ def test_batched_step_equals_single_steps():
     for b, c in enumerate(singles):
         assert np.array_equal(batched.theta[b], c.theta)
         assert np.array_equal(batched.eps[b], c.eps)
+
+
+def test_diagnostics_are_snapshots_not_live_state():
+    from puma_ftc.controllers import PID
+    q, z = np.array([0.1, -0.2, 0.3]), np.zeros(3)
+    for c, key in ((AFT2BC(), "eps_hat"), (PID(), "integral")):
+        c.reset(3, 1e-3)
+        c.step(0.0, q, z, z, z, z)
+        d = c.diagnostics()
+        kept = d[key].copy()
+        c.step(1e-3, q, z, z, z, z)
+        assert np.array_equal(d[key], kept), key  # the next step did not write into it
+        assert not np.array_equal(c.diagnostics()[key], kept), key

@@ -273,3 +273,10 @@ def test_closed_form_plant_checks_its_arguments():
     with pytest.raises(ValueError, match="not both"):
         ClosedFormPlant(errata=PRINTED, closed_form=ClosedForm())
     assert ClosedFormPlant(errata=PRINTED).cf.errata == PRINTED
+
+
+def test_progress_bar_of_an_empty_run_does_not_divide_by_zero():
+    import io
+    out = io.StringIO()
+    cli.ProgressBar(delay=0.0, stream=out)(0, 0)
+    assert "100.0 %" in out.getvalue() and out.getvalue().endswith("\n")

@@ -53,4 +53,4 @@ class PID(Controller):
         return u
 
     def diagnostics(self):
-        return {"integral": self.integral}
+        return {"integral": self.integral.copy()}  # a copy: step() updates it in place
