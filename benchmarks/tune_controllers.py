@@ -16,10 +16,12 @@ ring without it. An accepted step must also run Test 1 with the payload ramp sta
 20 kg (twice the paper's) without diverging: a stability margin, not a performance target. The objective is the total IAE (sum over the joints).
 Test 2 is then run with the chosen gains as a check; it is not tuned on.
 
-Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [names...]`` (both
-cores; ~1 min per controller). Prints each accepted step and the chosen gains.
-``--no-initial-bound`` is the sensitivity variant (``NO_INITIAL_BOUND``): only the bounds
-after 0.5 s, as the issue states them.
+Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [--on-test2] [names...]``
+(both cores; ~1 min per controller). Prints each accepted step and the chosen gains.
+Two sensitivity variants: ``--no-initial-bound`` (``NO_INITIAL_BOUND``): only the bounds
+after 0.5 s, as the issue states them; ``--on-test2``: the objective and every check on
+Test 2 (payload-free check on ``test2-nominal``, the 20 kg margin on Test 2), Test 1 then
+run as the check.
 """
 
 from __future__ import annotations
@@ -102,11 +104,12 @@ START = {
 }
 
 
-def survives_heavy_payload(name, changes, mass=20.0):
-    """Test 1 with the payload ramp starting at ``mass`` kg runs to the end."""
+def survives_heavy_payload(name, changes, mass=20.0, scenario="test1"):
+    """``scenario`` with its payload ramp starting at ``mass`` kg runs to the end."""
     c = make_controller(name, load_puma())
     c.gains = replace(c.gains, **changes)
-    scenario = get_scenario("test1").replace(payload=RampPayload(mass, 2.0, 0.0, 25.0))
+    scenario = get_scenario(scenario)
+    scenario = scenario.replace(payload=RampPayload(mass, 2.0, 0.0, scenario.duration))
     try:
         simulate(load_puma(), c, scenario)
     except SimulationDiverged:
@@ -120,23 +123,24 @@ def _moves(best, keys, f):
     return single + pairs
 
 
-def tune(name, pool, bounds=None):
+def tune(name, pool, bounds=None, scenario="test1"):
     keys = list(SEARCHED[name])
     best = dict(START[name])
-    best_cost, why, _ = evaluate(name, best, bounds=bounds)
+    check = "test2" if scenario == "test1" else "test1"
+    best_cost, why, _ = evaluate(name, best, scenario, bounds=bounds)
     runs, f = 1, 2.0
     print(f"\n{name}: start {best} -> {best_cost:.4f} ({why})", flush=True)
     while runs < BUDGET:
         cands = _moves(best, keys, f)
-        results = list(pool.map(evaluate, [name] * len(cands), cands, ["test1"] * len(cands),
+        results = list(pool.map(evaluate, [name] * len(cands), cands, [scenario] * len(cands),
                                 [False] * len(cands), [bounds] * len(cands)))
         runs += len(cands)
         ranked = sorted(((r[0], i) for i, r in enumerate(results) if r[0] < best_cost))
         accepted = None
         for cost, i in ranked[:3]:
             runs += 1
-            if (np.isfinite(evaluate(name, cands[i], "test1-nominal", True, bounds)[0])
-                    and survives_heavy_payload(name, cands[i])):
+            if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds)[0])
+                    and survives_heavy_payload(name, cands[i], scenario=scenario)):
                 accepted = (cost, cands[i], results[i][1])
                 break
         if accepted is None:
@@ -146,9 +150,12 @@ def tune(name, pool, bounds=None):
             break
         best_cost, best, why = accepted
         print(f"  {runs:3d} runs: {_short(best)} -> {best_cost:.4f} ({why})", flush=True)
-    _, why2, m2 = evaluate(name, best, "test2", bounds=bounds)
-    print(f"  chosen after {runs} runs: {_short(best)}; Test 1 total IAE {best_cost:.4f}; Test 2: "
-          + (f"IAE {np.round(m2['IAE'], 4)} ({why2})" if m2 is not None else why2), flush=True)
+    _, why2, m2 = evaluate(name, best, check, bounds=bounds)
+    _, _, m1 = evaluate(name, best, scenario, bounds=bounds)
+    print(f"  chosen after {runs} runs: {_short(best)}; {scenario} total IAE {best_cost:.4g}, "
+          f"per joint {np.array2string(m1['IAE'], precision=4)}; {check}: "
+          + (f"IAE {np.array2string(m2['IAE'], precision=4)} ({why2})" if m2 is not None
+             else why2), flush=True)
     return best
 
 
@@ -158,12 +165,13 @@ def _short(gains):
 
 def main(args):
     bounds = NO_INITIAL_BOUND if "--no-initial-bound" in args else None
+    scenario = "test2" if "--on-test2" in args else "test1"
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
     unknown = [n for n in names if n not in SEARCHED]
     if unknown:
         raise SystemExit(f"unknown controller(s) {unknown}; known: {', '.join(SEARCHED)}")
     with ProcessPoolExecutor(2) as pool:
-        chosen = {n: tune(n, pool, bounds) for n in names}
+        chosen = {n: tune(n, pool, bounds, scenario) for n in names}
     print("\nchosen gains:")
     for n, g in chosen.items():
         print(f"  {n}: {g}")

@@ -11,10 +11,13 @@ on the Pinocchio plant at 1 kHz, IAE per joint [rad·s]:
             pid 0.0095 0.0128 0.0071 (38.4 kN·m) | asofntsm 0.0230 0.0276 0.0090 (2.7 kN·m)
     Test 2  aft2bc 0.99e-4 1.45e-4 1.70e-4 | asofntsm 0.86e-4 0.99e-4 1.04e-4
 
-So without the cap AFT2BC has the lowest Test 1 IAE, bought with a 29 kN·m spike; Test 2
-has no initial error (every controller stays near 300 N·m, no bound is active) and there
-the adaptive second-order FNTSM still wins on every joint. The acceptance line "lower IAE
-than every rival on every joint of Test 1 and Test 2" fails under both protocols.
+So without the cap AFT2BC has the lowest Test 1 IAE, bought with a 29 kN·m spike; on
+Test 2 the adaptive second-order FNTSM still wins on every joint. Test 1's transient holds
+AFT2BC's gains down, so the variant ``--on-test2`` tunes each controller on Test 2 itself
+(``ON_TEST2``, chosen from the same start with the same budget): Test 2 IAE [1e-5 rad·s]
+aft2bc 5.07 7.41 8.82, asofntsm 1.12 1.58 1.70, and the ASOFNTSM wins again. The
+acceptance line "lower IAE than every rival on every joint of Test 1 and Test 2" fails
+under all three.
 """
 
 from dataclasses import replace
@@ -35,9 +38,15 @@ UNCAPPED = {
 }
 
 
-def _run(name, test):
+ON_TEST2 = {  # python benchmarks/tune_controllers.py --on-test2 aft2bc asofntsm
+    "aft2bc": {"c1": 20.0, "c2": 1200.0, "gamma": 6.4e5, "e1_scale": 0.1},
+    "asofntsm": {"k2": 0.0039, "phi": 5e-4, "alpha0": 2e4, "eps": 0.5},
+}
+
+
+def _run(name, test, gains=UNCAPPED):
     c = make_controller(name, load_puma())
-    c.gains = replace(c.gains, **UNCAPPED[name])
+    c.gains = replace(c.gains, **gains[name])
     return simulate(load_puma(), c, get_scenario(test))
 
 
@@ -63,3 +72,12 @@ def test_test2_ranking_does_not_depend_on_the_cap(runs):
     for tr in (aft, aso):
         assert np.abs(tr.u_cmd).max() < 500.0  # no torque bound is anywhere near active
     assert np.all(metrics.of_trace(aso)["IAE"] < 0.95 * metrics.of_trace(aft)["IAE"])
+
+
+def test_each_tuned_on_test2_the_asofntsm_still_wins_test2():
+    aft = _run("aft2bc", "test2", ON_TEST2)
+    aso = _run("asofntsm", "test2", ON_TEST2)
+    for tr in (aft, aso):
+        assert np.abs(tr.u_cmd).max() < 500.0
+    # Measured: AFT2BC 4.5-5.2x the ASOFNTSM's IAE on every joint.
+    assert np.all(3.0 * metrics.of_trace(aso)["IAE"] < metrics.of_trace(aft)["IAE"])
