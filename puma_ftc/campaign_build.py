@@ -12,11 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults as F
-from .controllers import (CONTROLLERS, AFT2BC, AdaptiveSecondOrderFNTSM,
-                          AdaptiveSecondOrderFNTSMGains, AFT2BCGains, Backstepping,
-                          BacksteppingGains, BoundaryLayerSMC, BoundaryLayerSMCGains,
-                          ComputedTorque, ComputedTorqueGains, FastTerminalSMC,
-                          FastTerminalSMCGains, PID, PIDGains, make_controller, type1_twin)
+from .controllers import CONTROLLERS, REGISTRY, make_controller
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions
 
@@ -26,18 +22,6 @@ FAULT_KINDS = ("additive", "none", "loe", "drift", "intermittent", "stuck")
 #: "paper" is the base scenario's schedule (10 -> 2 kg over its nominal duration).
 PAYLOAD_PROFILES = ("paper", "none", "constant", "ramp")
 
-#: controller -> (factory(gains, nominal), gains class, needs the nominal model)
-CONTROLLER_GAINS = {
-    "aft2bc": (lambda g, nom: AFT2BC(g), AFT2BCGains, False),
-    "aft1bc": (lambda g, nom: type1_twin(g), AFT2BCGains, False),
-    "pid": (lambda g, nom: PID(g), PIDGains, False),
-    "ctc": (lambda g, nom: ComputedTorque(nom, g), ComputedTorqueGains, True),
-    "backstepping": (lambda g, nom: Backstepping(nom, g), BacksteppingGains, True),
-    "smc": (lambda g, nom: BoundaryLayerSMC(nom, g), BoundaryLayerSMCGains, True),
-    "rfntsm": (lambda g, nom: FastTerminalSMC(nom, g), FastTerminalSMCGains, True),
-    "asofntsm": (lambda g, nom: AdaptiveSecondOrderFNTSM(nom, g), AdaptiveSecondOrderFNTSMGains,
-                 True),
-}
 #: Controllers the batched loop runs (the others run one by one through simulate()).
 BATCHED = ("aft2bc", "aft1bc", "pid")
 
@@ -172,17 +156,12 @@ def gains_of(params: dict) -> dict:
 
 
 def build_controller(params: dict, nominal_factory=None):
-    """The controller of row ``params`` with its gains; model-based ones get
+    """The controller of row ``params``: ``make_controller``'s defaults for it (for
+    ``aft1bc`` the twin's own) with the row's gains replaced; model-based ones get
     ``nominal_factory()`` (None: a fresh nominal PUMA, ``robot.load_puma()``)."""
     name = params["controller"]
-    gains = gains_of(params)
-    if name not in CONTROLLER_GAINS:
-        if gains:
-            raise ValueError(f"controller {name!r} takes no gains in campaigns")
-        return make_controller(name, nominal=_nominal(nominal_factory))
-    factory, gains_cls, needs_model = CONTROLLER_GAINS[name]
-    nominal = _nominal(nominal_factory) if needs_model else None
-    return factory(gains_cls(**gains), nominal)
+    nominal = _nominal(nominal_factory) if REGISTRY[name][2] else None  # model-based
+    return make_controller(name, nominal, gains_of(params))
 
 
 def _nominal(factory):

@@ -26,7 +26,8 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .batch_metrics import FAULT_KEYS, INTEGRALS
-from .campaign_build import CONTROLLER_GAINS, PARAMS
+from .campaign_build import PARAMS
+from .controllers import DEFAULT_GAINS
 from .campaign_values import (DISTRIBUTIONS, SpecError, axis_values, canonical, check_keys,
                               distribution)
 
@@ -200,10 +201,10 @@ def _gains(table):
         raise SpecError("[gains] must hold one table per controller, e.g. [gains.aft2bc]")
     out = {}
     for ctrl, axes in table.items():
-        if ctrl not in CONTROLLER_GAINS:
+        if ctrl not in DEFAULT_GAINS:
             raise SpecError(f"[gains.{ctrl}]: no gains for {ctrl!r}; known: "
-                            f"{', '.join(CONTROLLER_GAINS)}")
-        gains_cls = CONTROLLER_GAINS[ctrl][1]
+                            f"{', '.join(DEFAULT_GAINS)}")
+        gains_cls = type(DEFAULT_GAINS[ctrl])
         check_keys(axes, [f.name for f in fields(gains_cls)], f"[gains.{ctrl}]")
         out[ctrl] = {}
         for name, value in axes.items():

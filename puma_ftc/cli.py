@@ -114,13 +114,15 @@ def _play(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import compare, markdown, table, write_report
+    from .compare import compare, load_gains, markdown, table, write_report
     from .simulate import SimOptions
 
     controllers = args.controllers.split(",") if args.controllers else None
     options = SimOptions(rate=args.rate, duration=args.duration)
+    gains = load_gains(args.gains) if args.gains else None
     t0 = time.perf_counter()
-    traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options)
+    traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
+                               gains=gains)
     print(f"{args.scenario}: {len(traces)} controllers in {time.perf_counter() - t0:.1f} s\n")
     print(markdown(table(traces), failures))
     if args.out:
@@ -231,6 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default all)")
     cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
     cmp_.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's)")
+    cmp_.add_argument("--gains", default=None, metavar="FILE",
+                      help="TOML file of gains replacing defaults, one table per controller "
+                           "(examples/gains/*.toml)")
     cmp_.set_defaults(func=_compare)
 
     from .campaign import add_arguments as campaign_arguments

@@ -10,10 +10,15 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
+
 import numpy as np
 
 from . import metrics, plots
-from .controllers import CONTROLLERS, make_controller
+from .controllers import CONTROLLERS, controller_gains, make_controller
 from .robot import load_puma
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions, SimulationDiverged, simulate
@@ -27,10 +32,12 @@ FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
-            proposed: str = "aft2bc"):
+            proposed: str = "aft2bc", gains=None):
     """Run ``controllers`` (names, default all registered) on ``scenario`` (a
     :class:`Scenario` or its name), each on a fresh PUMA with its own nominal PUMA for
     model-based controllers, all with the same ``options``; ``proposed`` runs first.
+    ``gains``: ``{controller: {field: value}}`` replacing some default gains (for example
+    from :func:`load_gains`); every named controller must be among those run.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged.
@@ -41,14 +48,38 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     unknown = [c for c in names if c not in CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}")
+    gains = dict(gains or {})
+    unused = [c for c in gains if c not in names]
+    if unused:
+        raise ValueError(f"gains for {unused}, which this comparison does not run "
+                         f"({', '.join(names)})")
+    built = {name: make_controller(name, load_puma(), gains.get(name)) for name in names}
     names.sort(key=lambda c: c != proposed)
     traces, failures = {}, {}
     for name in names:
         try:
-            traces[name] = simulate(load_puma(), make_controller(name, load_puma()), scenario, options)
+            traces[name] = simulate(load_puma(), built[name], scenario, options)
         except SimulationDiverged as exc:
             failures[name] = str(exc)
     return traces, failures
+
+
+def load_gains(path) -> dict:
+    """``{controller: {field: value}}`` from the TOML file ``path``: one table per
+    controller, e.g. ``[aft2bc]`` then ``c1 = 80.0`` (arrays are per-joint gains).
+    ValueError if it is not valid TOML or not tables of gains; the names themselves are
+    checked when the controllers are built (:func:`controllers.controller_gains`)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    bad = [k for k, v in data.items() if not isinstance(v, dict)]
+    if bad:
+        raise ValueError(f"{path}: {bad} must be tables of gains, e.g. [aft2bc] c1 = 10.0")
+    for name, table in data.items():
+        controller_gains(name, table)  # unknown controllers and gains, bad values
+    return data
 
 
 def table(traces: dict) -> dict:

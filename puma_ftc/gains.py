@@ -124,14 +124,10 @@ def make_controller(name: str, nominal: Robot, q=None, rate: float = 1000.0):
     """Controller ``name`` with :func:`suggested_gains` for ``nominal`` (a robot without
     payload or fault; model-based controllers get it as their model), over the
     configurations ``q`` (default ``nominal.home``) at ``rate`` Hz."""
-    from .controllers import AFT2BC, PID, Backstepping, ComputedTorque, type1_twin
+    from .controllers import REGISTRY
 
-    factories = {"aft2bc": AFT2BC, "aft1bc": type1_twin, "pid": PID,
-                 "ctc": lambda g: ComputedTorque(nominal, g),
-                 "backstepping": lambda g: Backstepping(nominal, g)}
-    if name not in factories:
-        raise ValueError(f"no gain rule for controller {name!r}; known: {', '.join(factories)}")
-    return factories[name](suggested_gains(nominal, name, q=q, rate=rate))
+    gains = suggested_gains(nominal, name, q=q, rate=rate)  # ValueError: no rule for name
+    return REGISTRY[name][0](nominal, gains)
 
 
 def _tuple(a) -> tuple:

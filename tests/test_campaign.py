@@ -308,3 +308,16 @@ def test_a_row_with_default_parameters_is_puma_ftc_run(tmp_path):
     got = _metrics_of(row)
     for key, value in expected.items():
         assert np.array_equal(got[key], value), key
+
+
+@pytest.mark.parametrize("name", ["aft2bc", "aft1bc", "pid", "ctc", "asofntsm"])
+def test_a_row_without_gains_is_the_registered_default(name):
+    from puma_ftc.controllers import make_controller
+    assert build_controller({"controller": name}).gains == make_controller(name, load_puma()).gains
+
+
+def test_row_gains_replace_fields_of_the_twins_own_defaults():
+    from puma_ftc.controllers import AFT1BC_GAINS
+    row = build_controller({"controller": "aft1bc", "gains.aft1bc.c1": 12.0})
+    assert row.gains.c1 == 12.0
+    assert row.gains.e1_scale == AFT1BC_GAINS.e1_scale  # not AFT2BC's 0.2 on type-1 sets

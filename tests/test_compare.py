@@ -1,6 +1,7 @@
 """`puma-ftc compare`: every controller on Test 1 and Test 2, Table 1 and the figures."""
 
 import csv
+import re
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ from matplotlib import image as mpimg
 from puma_ftc import cli
 from puma_ftc.compare import TABLE_ROWS, compare
 from puma_ftc.controllers import CONTROLLERS
+from puma_ftc.simulate import SimOptions
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +127,25 @@ def test_type2_at_equal_gains():
         t2 = of_trace(simulate(load_puma(), AFT2BC(), get_scenario(name)))["IAE"]
         t1 = of_trace(simulate(load_puma(), type1_twin(AFT2BCGains()), get_scenario(name)))["IAE"]
         assert np.all(t2 < (1 - lo) * t1) and np.all(t2 > (1 - hi) * t1), name
+
+
+def test_compare_with_a_gains_file(tmp_path, capsys):
+    good = tmp_path / "gains.toml"
+    good.write_text("[pid]\nkp = 16000.0\nkd = [400.0, 500.0, 600.0]\n")
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
+                     "--gains", str(good)]) == 0
+    default = compare("test1-nofault", ["pid"], SimOptions(duration=0.3))[0]["pid"]
+    tuned = compare("test1-nofault", ["pid"], SimOptions(duration=0.3),
+                    gains={"pid": {"kp": 16000.0, "kd": [400.0, 500.0, 600.0]}})[0]["pid"]
+    assert not np.allclose(default.u_cmd, tuned.u_cmd)
+    for text, message in [("[pid]\nkq = 1.0\n", r"unknown gain\(s\) \['kq'\]"),
+                          ("[lqr]\nq = 1.0\n", "unknown controller 'lqr'"),
+                          ("pid = 3\n", "must be tables of gains"),
+                          ("[pid\n", "not valid TOML"),
+                          ("[pid]\nkp = -1.0\n", "gain kp must be positive"),
+                          ("[smc]\nlam = 10.0\n", r"gains for \['smc'\], which this")]:
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
+                         "--gains", str(bad)]) == 2
+        assert re.search(message, capsys.readouterr().err), text

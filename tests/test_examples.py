@@ -30,3 +30,18 @@ def test_examples_have_docstrings_and_main():
         text = path.read_text()
         assert text.startswith('"""'), path
         assert 'if __name__ == "__main__":' in text, path
+
+
+def test_every_shipped_gain_set_builds_its_controllers():
+    from puma_ftc.compare import load_gains
+    from puma_ftc.controllers import make_controller
+    from puma_ftc.robot import load_puma
+    files = sorted((EXAMPLES / "gains").glob("*.toml"))
+    assert [f.name for f in files] == ["no_initial_bound.toml", "on_test2.toml"]
+    for path in files:
+        gains = load_gains(path)
+        assert {"aft2bc", "asofntsm", "pid", "smc", "rfntsm"} <= set(gains), path
+        for name, table in gains.items():
+            c = make_controller(name, load_puma(), table)
+            for field, value in table.items():
+                assert getattr(c.gains, field) == value, (path.name, name, field)

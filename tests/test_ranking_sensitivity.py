@@ -2,10 +2,9 @@
 
 The default gains come from ``benchmarks/tune_controllers.py`` with |u| <= 3 kN·m over the
 whole run (and a payload-free whole-run smoothness check). Its ``--no-initial-bound``
-variant keeps only the bounds after 0.5 s that the issue states. The gains below are what
-that variant chose (same starting points, same budget; printed by
-``python benchmarks/tune_controllers.py --no-initial-bound aft2bc asofntsm pid``). Measured
-on the Pinocchio plant at 1 kHz, IAE per joint [rad·s]:
+variant keeps only the bounds after 0.5 s that the issue states. The gains it chose (same
+starting points, same budget) are ``examples/gains/no_initial_bound.toml``. Measured on the
+Pinocchio plant at 1 kHz, IAE per joint [rad·s]:
 
     Test 1  aft2bc 0.0060 0.0074 0.0049 (max |u| 28.9 kN·m at the start)
             pid 0.0095 0.0128 0.0071 (38.4 kN·m) | asofntsm 0.0230 0.0276 0.0090 (2.7 kN·m)
@@ -14,51 +13,44 @@ on the Pinocchio plant at 1 kHz, IAE per joint [rad·s]:
 So without the cap AFT2BC has the lowest Test 1 IAE, bought with a 29 kN·m spike; on
 Test 2 the adaptive second-order FNTSM still wins on every joint. Test 1's transient holds
 AFT2BC's gains down, so the variant ``--on-test2`` tunes each controller on Test 2 itself
-(``ON_TEST2``, chosen from the same start with the same budget): Test 2 IAE [1e-5 rad·s]
+(``examples/gains/on_test2.toml``, same start, same budget): Test 2 IAE [1e-5 rad·s]
 aft2bc 5.07 7.41 8.82, asofntsm 1.12 1.58 1.70, and the ASOFNTSM wins again. The
 acceptance line "lower IAE than every rival on every joint of Test 1 and Test 2" fails
 under all three.
 """
 
-from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from puma_ftc import metrics
+from puma_ftc.compare import load_gains
 from puma_ftc.controllers import make_controller
 from puma_ftc.robot import load_puma
 from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import simulate
 
-UNCAPPED = {
-    "aft2bc": {"c1": 80.0, "c2": 1200.0, "gamma": 8e4, "e1_scale": 0.05},
-    "asofntsm": {"k2": 0.0055154, "alpha0": 7071.07, "eps": 1.41421},
-    "pid": {"kp": 128000.0, "ki": 512000.0, "kd": 800.0},
-}
-
-
-ON_TEST2 = {  # python benchmarks/tune_controllers.py --on-test2 aft2bc asofntsm
-    "aft2bc": {"c1": 20.0, "c2": 1200.0, "gamma": 6.4e5, "e1_scale": 0.1},
-    "asofntsm": {"k2": 0.0039, "phi": 5e-4, "alpha0": 2e4, "eps": 0.5},
-}
+ROOT = Path(__file__).resolve().parents[1]
+# The gains each variant of the protocol chose, as shipped for `puma-ftc compare --gains`.
+UNCAPPED = load_gains(ROOT / "examples" / "gains" / "no_initial_bound.toml")
+ON_TEST2 = load_gains(ROOT / "examples" / "gains" / "on_test2.toml")
 
 
 def _run(name, test, gains=UNCAPPED):
-    c = make_controller(name, load_puma())
-    c.gains = replace(c.gains, **gains[name])
+    c = make_controller(name, load_puma(), gains[name])
     return simulate(load_puma(), c, get_scenario(test))
 
 
 @pytest.fixture(scope="module")
 def runs():
-    out = {(n, "test1"): _run(n, "test1") for n in UNCAPPED}
+    out = {(n, "test1"): _run(n, "test1") for n in ("aft2bc", "asofntsm", "pid")}
     out.update({(n, "test2"): _run(n, "test2") for n in ("aft2bc", "asofntsm")})
     return out
 
 
 def test_without_the_cap_aft2bc_wins_test1_with_a_huge_initial_spike(runs):
-    iae = {n: metrics.of_trace(runs[n, "test1"])["IAE"] for n in UNCAPPED}
+    iae = {n: metrics.of_trace(runs[n, "test1"])["IAE"] for n in ("aft2bc", "asofntsm", "pid")}
     for rival in ("asofntsm", "pid"):
         assert np.all(iae["aft2bc"] < 0.8 * iae[rival]), rival
     tr = runs["aft2bc", "test1"]

@@ -236,3 +236,17 @@ def test_model_based_controller_without_a_nominal_model_says_so(name):
         make_controller(name)
     with pytest.raises(TypeError, match="got 'a robot'"):
         make_controller(name, "a robot")
+
+
+def test_make_controller_overrides_gains_and_names_an_unknown_one():
+    from puma_ftc.controllers import DEFAULT_GAINS, make_controller
+    c = make_controller("asofntsm", load_puma(), {"alpha0": 6000.0, "k2": [0.005, 0.006, 0.007]})
+    assert c.gains.alpha0 == 6000.0 and c.gains.k2 == (0.005, 0.006, 0.007)
+    assert c.gains.eps == DEFAULT_GAINS["asofntsm"].eps  # the rest stays at the defaults
+    with pytest.raises(ValueError, match=r"unknown gain\(s\) \['alpha'\] for controller "
+                                         "'asofntsm'; known: k1"):
+        make_controller("asofntsm", load_puma(), {"alpha": 1.0})
+    with pytest.raises(ValueError, match="gain alpha0 must be positive"):
+        make_controller("asofntsm", load_puma(), {"alpha0": -1.0})
+    with pytest.raises(ValueError, match="unknown controller 'mpc'"):
+        make_controller("mpc")

@@ -1,12 +1,17 @@
 """Controllers, all speaking the :class:`base.Controller` protocol.
 
-``make_controller(name, nominal)`` builds one by name with its default gains; model-based
-controllers get ``nominal`` (a :class:`puma_ftc.robot.Robot` without payload or fault).
+``make_controller(name, nominal, gains)`` builds one by name with its default gains
+(:data:`DEFAULT_GAINS`, from ``benchmarks/tune_controllers.py``), optionally some of them
+replaced; model-based controllers get ``nominal`` (a :class:`puma_ftc.robot.Robot` without
+payload or fault). :data:`REGISTRY` is the one table behind it, the campaigns and
+``robots.make_controller``.
 """
 
 from __future__ import annotations
 
-from .aft2bc import AFT2BC, AFT2BCGains, type1_twin
+from dataclasses import fields, replace
+
+from .aft2bc import AFT1BC_GAINS, AFT2BC, AFT2BCGains, type1_twin
 from .backstepping import Backstepping, BacksteppingGains
 from .base import Controller
 from .computed_torque import ComputedTorque, ComputedTorqueGains
@@ -15,34 +20,58 @@ from .smc import BoundaryLayerSMC, BoundaryLayerSMCGains
 from .terminal_sm import (AdaptiveSecondOrderFNTSM, AdaptiveSecondOrderFNTSMGains,
                           FastTerminalSMC, FastTerminalSMCGains)
 
-CONTROLLERS = {
-    "aft2bc": lambda nominal: AFT2BC(),
-    "aft1bc": lambda nominal: type1_twin(),
-    "pid": lambda nominal: PID(),
-    "ctc": lambda nominal: ComputedTorque(nominal),
-    "backstepping": lambda nominal: Backstepping(nominal),
-    "smc": lambda nominal: BoundaryLayerSMC(nominal),
-    "rfntsm": lambda nominal: FastTerminalSMC(nominal),
-    "asofntsm": lambda nominal: AdaptiveSecondOrderFNTSM(nominal),
+#: name -> (build(nominal, gains), default gains, model-based: needs the nominal robot)
+REGISTRY = {
+    "aft2bc": (lambda nominal, g: AFT2BC(g), AFT2BCGains(), False),
+    "aft1bc": (lambda nominal, g: type1_twin(g), AFT1BC_GAINS, False),
+    "pid": (lambda nominal, g: PID(g), PIDGains(), False),
+    "ctc": (lambda nominal, g: ComputedTorque(nominal, g), ComputedTorqueGains(), True),
+    "backstepping": (lambda nominal, g: Backstepping(nominal, g), BacksteppingGains(), True),
+    "smc": (lambda nominal, g: BoundaryLayerSMC(nominal, g), BoundaryLayerSMCGains(), True),
+    "rfntsm": (lambda nominal, g: FastTerminalSMC(nominal, g), FastTerminalSMCGains(), True),
+    "asofntsm": (lambda nominal, g: AdaptiveSecondOrderFNTSM(nominal, g),
+                 AdaptiveSecondOrderFNTSMGains(), True),
 }
+#: The registered controller names -> their default gains (the tuning protocol's).
+DEFAULT_GAINS = {name: entry[1] for name, entry in REGISTRY.items()}
+#: The registered names (iteration order is the comparison's column order).
+CONTROLLERS = tuple(REGISTRY)
 
 
-def make_controller(name: str, nominal=None) -> Controller:
-    """The controller called ``name`` (a key of ``CONTROLLERS``) with its default gains.
+def controller_gains(name: str, gains=None):
+    """The gains ``make_controller(name, gains=gains)`` uses: :data:`DEFAULT_GAINS` of
+    ``name`` with the fields of the mapping ``gains`` replaced (None: the defaults).
+    ValueError for an unknown ``name`` or field, or a value the gains class refuses."""
+    if name not in REGISTRY:
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(REGISTRY)}")
+    default = DEFAULT_GAINS[name]
+    if not gains:
+        return default
+    known = [f.name for f in fields(default)]
+    unknown = [k for k in gains if k not in known]
+    if unknown:
+        raise ValueError(f"unknown gain(s) {unknown} for controller {name!r}; known: "
+                         f"{', '.join(known)}")
+    return replace(default, **{k: tuple(v) if isinstance(v, list) else v
+                               for k, v in gains.items()})
+
+
+def make_controller(name: str, nominal=None, gains=None) -> Controller:
+    """The controller called ``name`` (one of :data:`CONTROLLERS`).
 
     ``nominal`` is the :class:`puma_ftc.robot.Robot` the model-based controllers (``ctc``,
     ``backstepping``, ``smc``, ``rfntsm``, ``asofntsm``) copy as their model; the model-free
     ones (``aft2bc``, ``aft1bc``, ``pid``) ignore it, so None (default) only suits those
-    (TypeError naming the controller otherwise). ValueError for an unknown ``name``.
+    (TypeError naming the controller otherwise). ``gains``: a mapping of gain fields to
+    override in the defaults (:func:`controller_gains`; lists become per-joint tuples).
+    ValueError for an unknown ``name`` or gain.
     """
-    try:
-        factory = CONTROLLERS[name]
-    except KeyError:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}") from None
-    return factory(nominal)
+    gains = controller_gains(name, gains)
+    return REGISTRY[name][0](nominal, gains)
 
 
-__all__ = ["Controller", "AFT2BC", "AFT2BCGains", "type1_twin", "PID", "PIDGains", "ComputedTorque", "ComputedTorqueGains",
-           "Backstepping", "BacksteppingGains", "BoundaryLayerSMC", "BoundaryLayerSMCGains",
-           "FastTerminalSMC", "FastTerminalSMCGains", "AdaptiveSecondOrderFNTSM",
-           "AdaptiveSecondOrderFNTSMGains", "CONTROLLERS", "make_controller"]
+__all__ = ["Controller", "AFT2BC", "AFT2BCGains", "AFT1BC_GAINS", "type1_twin", "PID",
+           "PIDGains", "ComputedTorque", "ComputedTorqueGains", "Backstepping",
+           "BacksteppingGains", "BoundaryLayerSMC", "BoundaryLayerSMCGains", "FastTerminalSMC",
+           "FastTerminalSMCGains", "AdaptiveSecondOrderFNTSM", "AdaptiveSecondOrderFNTSMGains",
+           "REGISTRY", "DEFAULT_GAINS", "CONTROLLERS", "controller_gains", "make_controller"]
