@@ -371,13 +371,14 @@ def run_args(args) -> int:
 
 def main(argv=None) -> int:
     """``python -m puma_ftc.campaign`` with arguments ``argv`` (None: ``sys.argv[1:]``);
-    the exit status of :func:`run_args`, or 2 after printing an error."""
+    the exit status of :func:`run_args`, or 2 after printing a ValueError (a bad spec
+    included), OSError or RuntimeError."""
     ap = add_arguments(argparse.ArgumentParser(prog="puma-ftc campaign",
                                                description="run a campaign spec"))
     args = ap.parse_args(argv)
     try:
         return run_args(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+    except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc campaign: error: {exc}", file=sys.stderr)
         return 2
 

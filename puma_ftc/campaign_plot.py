@@ -48,7 +48,8 @@ def plot_campaign(rows, out, cfg: dict, grid: dict) -> list[Path]:
     """Write the figures of ``rows`` (typed, as :func:`campaign.read_results`) into the
     directory ``out``; return their paths. ``cfg``: the spec's [plot] (``x``, ``y``,
     ``metric``, default "IAE"); ``grid``: the spec's [grid] ({parameter: values}), whose
-    first two swept scalar axes are the default ``x`` and ``y`` (no ``x``: no heat map)."""
+    first two swept scalar axes other than ``controller`` (one heat map per controller)
+    are the default ``x`` and ``y`` (no ``x``: no heat map)."""
     out = Path(out)
     metric = cfg.get("metric", "IAE")
     x, y = _axes(grid, cfg)

@@ -121,8 +121,9 @@ def axis_values(name, value, where):
 class Distribution:
     """A seeded random draw of parameter ``name``. ``kind``: one of :data:`DISTRIBUTIONS`;
     ``args``: (low, high) for "uniform", "loguniform" and "integers" (high excluded),
-    (mean, std) for "normal", the canonical values for "choice"; ``per_joint``: draw one
-    number per joint (vector parameters) instead of one for all."""
+    (mean, std) for "normal", the canonical values for "choice" (with ``per_joint``: the
+    numbers to pick from, one pick per joint); ``per_joint``: draw one number per joint
+    (vector parameters) instead of one for all."""
 
     name: str
     kind: str

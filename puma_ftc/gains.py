@@ -22,7 +22,7 @@ RHO = 0.5
 
 def inertia_scale(robot: Robot, q=None) -> np.ndarray:
     """Effective inertia per joint [kg m^2]: min over the configurations ``q`` (one (nv,)
-    or several (k, nv); default ``robot.home``) of μ(q) · M_jj(q), with μ the smallest
+    or several (k, nv); default ``robot.home``, zeros for a robot without one) of μ(q) · M_jj(q), with μ the smallest
     eigenvalue of the unit-diagonal D^-1/2 M D^-1/2 (D = diag M, nominal model).
 
     A diagonal gain K = (ρ/dt) diag(m) then satisfies λ_max(dt M(q)⁻¹ K) ≤ ρ at every
@@ -54,7 +54,10 @@ def gravity_scale(robot: Robot, q=None, floor: float = 0.25) -> np.ndarray:
 
 
 def _configurations(robot, q):
-    q = robot.home if q is None else np.asarray(q, dtype=float)
+    if q is None:  # a plain robot.Robot (the PUMA of load_puma) has no home: q = 0 then
+        q = getattr(robot, "home", None)
+        q = np.zeros(robot.nq) if q is None else q
+    q = np.asarray(q, dtype=float)
     if q.shape[-1] != robot.nq or q.ndim > 2:
         raise ValueError(f"q must have shape ({robot.nq},) or (k, {robot.nq}), got {q.shape}")
     return q
@@ -85,8 +88,9 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     * ``"backstepping"``: c2_j = ρ m_j / dt times the PUMA defaults' ratio of the
       backstepping c2 to the AFT2BC c2.
 
-    Returns the gains dataclass of the controller (per-joint tuples; for ``"ctc"`` one
-    float kp and kd; ``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
+    Returns the gains dataclass of the controller: the rescaled fields above as per-joint
+    tuples, the others as in the PUMA defaults; for ``"ctc"`` one float kp and kd
+    (``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
     Raises ValueError for an unknown ``controller``, a ``rate`` that is not finite and
     positive, or a non-positive ``rho``.
     """

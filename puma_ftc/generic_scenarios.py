@@ -112,9 +112,9 @@ scenario_for.__test__ = False
 
 def torque_scale(robot, q_path, m_hi: float, basis: str = "gravity") -> np.ndarray:
     """Per-joint torque size [N m] of ``robot`` for ``basis``: the largest |G_j| over the
-    configurations ``q_path`` ((nq,) or (k, nq)) with ``m_hi`` kg on the tool
-    (``"gravity"``, the default; :func:`robots.gravity_scale`; the robot's payload is
-    restored after), or the model's effort limits (``"effort"``; ``q_path`` and ``m_hi``
+    configurations ``q_path`` ((nq,) or (k, nq)) with ``m_hi`` kg on the tool, each joint
+    raised to at least 1/4 of the largest joint's (``"gravity"``, the default;
+    :func:`robots.gravity_scale`; the robot's payload is restored after), or the model's effort limits (``"effort"``; ``q_path`` and ``m_hi``
     unused). Raises ValueError for another ``basis`` or effort limits that are not all
     finite and positive."""
     if basis == "effort":

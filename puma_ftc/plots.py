@@ -140,8 +140,9 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
 
 
 def save(fig, path: str | Path, dpi: int = 110) -> Path:
-    """Write ``fig`` as PNG to ``path`` at ``dpi`` dots per inch (creating its folder),
-    close it, and return ``path`` as a :class:`~pathlib.Path`."""
+    """Write ``fig`` to ``path`` (the format from its suffix: .png, .pdf, .svg, ...) at
+    ``dpi`` dots per inch (creating its folder), close it, and return ``path`` as a
+    :class:`~pathlib.Path`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
@@ -150,8 +151,9 @@ def save(fig, path: str | Path, dpi: int = 110) -> Path:
 
 
 def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
-    """The figures of one run ``trace`` (payload, tracking, errors, torques, adaptive states
-    if any), saved as ``out_dir/{prefix}{figure}.png``; returns the paths written."""
+    """The figures of one run ``trace`` saved as ``out_dir/{prefix}{figure}.png`` with
+    figure = payload, tracking, errors, torques and, for a trace with ε̂ (AFT2BC),
+    adaptive; returns the paths written."""
     out = Path(out_dir)
     label = trace.meta.get("controller", "run")
     figs = {"payload": payload(trace), "tracking": tracking({label: trace}),

@@ -321,3 +321,8 @@ def test_row_gains_replace_fields_of_the_twins_own_defaults():
     row = build_controller({"controller": "aft1bc", "gains.aft1bc.c1": 12.0})
     assert row.gains.c1 == 12.0
     assert row.gains.e1_scale == AFT1BC_GAINS.e1_scale  # not AFT2BC's 0.2 on type-1 sets
+
+
+def test_campaign_main_reports_a_directory_given_as_spec(tmp_path, capsys):
+    assert main([str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    assert "puma-ftc campaign: error:" in capsys.readouterr().err

@@ -250,3 +250,10 @@ def test_make_controller_overrides_gains_and_names_an_unknown_one():
         make_controller("asofntsm", load_puma(), {"alpha0": -1.0})
     with pytest.raises(ValueError, match="unknown controller 'mpc'"):
         make_controller("mpc")
+
+
+@pytest.mark.parametrize("bad", [0, -2, 2.5, None, "3", float("nan"), float("inf")])
+def test_check_positive_int_names_the_argument(bad):
+    from puma_ftc.controllers.base import check_positive_int
+    with pytest.raises(ValueError, match="^n must be a positive integer"):
+        check_positive_int(bad, "n")

@@ -439,3 +439,10 @@ def test_playback_exports_another_robot_with_its_own_meshes(tmp_path):
     text = html.read_text()
     assert len(text) > 5_000_000  # the UR5's meshes are embedded (the PUMA's primitives: ~1 MB)
     assert not playback.external_urls(text)
+
+
+def test_gain_rules_on_the_plain_puma_use_its_zero_configuration():
+    from puma_ftc.robot import load_puma
+    puma = load_puma()  # a robot.Robot, without the `home` of robots.load
+    assert robots.suggested_gains(puma, "aft2bc") == robots.suggested_gains(puma, "aft2bc",
+                                                                            q=np.zeros(3))

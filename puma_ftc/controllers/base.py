@@ -65,7 +65,11 @@ def check_positive(x: float, name: str) -> float:
 
 def check_positive_int(x, name: str) -> int:
     """``x`` as int if it is an integer value >= 1, else a ValueError naming it ``name``."""
-    if int(x) != x or x < 1:
+    try:
+        ok = int(x) == x and x >= 1
+    except (TypeError, ValueError, OverflowError):  # None, "3", nan, inf
+        ok = False
+    if not ok:
         raise ValueError(f"{name} must be a positive integer, got {x!r}")
     return int(x)
 
