@@ -6,8 +6,8 @@ rate c1), and its initial torque grows with c1·c2·e1(0) (u_p = c2 e2, e2(0) �
 so the cap is what holds c1 at 10. This script lifts the cap and walks each controller
 along the gain that buys speed with torque: AFT2BC along c1 (and c2), the adaptive
 second-order FNTSM along v_max (the bound of its switching term) and k2. For every point:
-IAE per joint, the peak |u| over the run and after 0.5 s, the IAE after the fault, and whether the payload-free arm
-and a 20 kg initial payload stay stable (the protocol's other admissibility checks are
+IAE per joint, the peak |u| over the run and after 0.5 s, the IAE after the fault, and
+whether the payload-free arm and a 20 kg initial payload stay stable (the protocol's other admissibility checks are
 not applied here: this maps the frontier, it does not tune).
 
 Run: ``python benchmarks/torque_frontier.py`` (both cores, ~30 s). Prints a Markdown table.
@@ -16,7 +16,6 @@ Run: ``python benchmarks/torque_frontier.py`` (both cores, ~30 s). Prints a Mark
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
 import numpy as np
 
@@ -48,23 +47,22 @@ POINTS = [
 
 def evaluate(point):
     name, changes = point
-    c = make_controller(name, load_puma())
-    c.gains = replace(c.gains, **changes)
+    c = make_controller(name, load_puma(), changes)
     try:
         tr = simulate(load_puma(), c, get_scenario("test1"))
     except SimulationDiverged as exc:
         return point, None, str(exc)[:60]
     m = metrics.of_trace(tr)
     late = tr.t > 0.5
-    free = make_controller(name, load_puma())
-    free.gains = replace(free.gains, **changes)
     try:
-        simulate(load_puma(), free, get_scenario("test1-nominal"))
+        simulate(load_puma(), make_controller(name, load_puma(), changes),
+                 get_scenario("test1-nominal"))
         payload_free = True
     except SimulationDiverged:
         payload_free = False
     checks = {"payload-free": payload_free, "20 kg": survives_heavy_payload(name, changes)}
-    return point, {"IAE": m["IAE"], "after": m["IAE_after_fault"], "peak": float(np.abs(tr.u_cmd).max()),
+    return point, {"IAE": m["IAE"], "after": m["IAE_after_fault"],
+                   "peak": float(np.abs(tr.u_cmd).max()),
                    "late": float(np.abs(tr.u_cmd[late]).max()), **checks}, ""
 
 

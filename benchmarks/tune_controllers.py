@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
 import numpy as np
 
@@ -67,9 +66,8 @@ def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None):
     """(total IAE or inf if inadmissible, reason, metrics) of one run; ``bounds``
     overrides entries of :data:`BOUNDS`."""
     b = {**BOUNDS, **(bounds or {})}
-    c = make_controller(name, load_puma())
     try:
-        c.gains = replace(c.gains, **changes)
+        c = make_controller(name, load_puma(), changes)
         tr = simulate(load_puma(), c, get_scenario(scenario))
     except (SimulationDiverged, ValueError) as exc:
         return np.inf, str(exc)[:70], None
@@ -106,8 +104,7 @@ START = {
 
 def survives_heavy_payload(name, changes, mass=20.0, scenario="test1"):
     """``scenario`` with its payload ramp starting at ``mass`` kg runs to the end."""
-    c = make_controller(name, load_puma())
-    c.gains = replace(c.gains, **changes)
+    c = make_controller(name, load_puma(), changes)
     scenario = get_scenario(scenario)
     scenario = scenario.replace(payload=RampPayload(mass, 2.0, 0.0, scenario.duration))
     try:

@@ -20,14 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
+from ._toml import tomllib
 from .batch_metrics import FAULT_KEYS, INTEGRALS
 from .campaign_build import PARAMS
-from .controllers import DEFAULT_GAINS
+from .controllers import DEFAULT_GAINS, controller_gains
 from .campaign_values import (DISTRIBUTIONS, SpecError, axis_values, canonical, check_keys,
                               distribution)
 
@@ -204,15 +200,14 @@ def _gains(table):
         if ctrl not in DEFAULT_GAINS:
             raise SpecError(f"[gains.{ctrl}]: no gains for {ctrl!r}; known: "
                             f"{', '.join(DEFAULT_GAINS)}")
-        gains_cls = type(DEFAULT_GAINS[ctrl])
-        check_keys(axes, [f.name for f in fields(gains_cls)], f"[gains.{ctrl}]")
+        check_keys(axes, [f.name for f in fields(DEFAULT_GAINS[ctrl])], f"[gains.{ctrl}]")
         out[ctrl] = {}
         for name, value in axes.items():
             values = axis_values(f"{ctrl}.{name}", value, "gains") if isinstance(value, (list, dict)) \
                 else [value]
             for v in values:
                 try:
-                    gains_cls(**{name: tuple(v) if isinstance(v, list) else v})
+                    controller_gains(ctrl, {name: v})  # exactly as build_controller will
                 except (ValueError, TypeError) as exc:
                     raise SpecError(f"[gains.{ctrl}] {name} = {v!r}: {exc}") from None
             out[ctrl][f"gains.{ctrl}.{name}"] = values

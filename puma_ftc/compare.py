@@ -10,14 +10,10 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib
-
 import numpy as np
 
 from . import metrics, plots
+from ._toml import tomllib
 from .controllers import CONTROLLERS, controller_gains, make_controller
 from .robot import load_puma
 from .scenarios import Scenario, get_scenario
@@ -26,7 +22,8 @@ from .simulate import SimOptions, SimulationDiverged, simulate
 TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
               "max_abs_u", "chattering")
 UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE": "rad·s²",
-         "ISV": "N²·m²·s", "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m", "chattering": "N·m"}
+         "ISV": "N²·m²·s", "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m",
+         "chattering": "N·m"}
 # Figure numbers of the paper for each test: payload, tracking, errors, torques.
 FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 
