@@ -28,30 +28,32 @@ def public_modules():
 
 def public_api():
     """(qualified name, callable or None, names to document, docstring) of every public
-    function, class and method."""
+    function, class and method; the callable is the one whose signature gave the names
+    (None for a dataclass, whose fields are the names, or a class without ``__init__``)."""
     for mod in public_modules():
         for name, obj in vars(mod).items():
             if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
                 continue
             qual = f"{mod.__name__}.{name}"
             if inspect.isfunction(obj):
-                yield qual, _params(obj), inspect.getdoc(obj) or ""
+                yield qual, obj, _params(obj), inspect.getdoc(obj) or ""
             elif inspect.isclass(obj):
-                doc = inspect.getdoc(obj) or ""
+                doc, init = inspect.getdoc(obj) or "", None
                 if dataclasses.is_dataclass(obj):
                     names = [f.name for f in dataclasses.fields(obj)
                              if f.init and not f.name.startswith("_")]
                 elif "__init__" in vars(obj) and not _is_protocol(obj):
-                    names = _params(obj.__init__)
+                    init, names = obj.__init__, _params(obj.__init__)
                     doc += "\n" + (inspect.getdoc(obj.__init__) or "")
                 else:
                     names = []
-                yield qual, names, doc
+                yield qual, init, names, doc
                 for attr, member in vars(obj).items():
                     func = getattr(member, "__func__", member)
-                    if (not attr.startswith("_") or attr == "__call__") and inspect.isfunction(func):
+                    public = not attr.startswith("_") or attr == "__call__"
+                    if public and inspect.isfunction(func):
                         method_doc = inspect.getdoc(getattr(obj, attr)) or ""
-                        yield f"{qual}.{attr}", _params(func), method_doc
+                        yield f"{qual}.{attr}", func, _params(func), method_doc
 
 
 def _is_protocol(cls):
@@ -66,7 +68,7 @@ API = list(public_api())
 
 
 def test_the_scan_sees_the_package():
-    names = {q for q, _, _ in API}
+    names = {q for q, _, _, _ in API}
     assert len(API) > 250
     for q in ("puma_ftc.simulate.simulate", "puma_ftc.controllers.aft2bc.AFT2BC.step",
               "puma_ftc.fuzzy.Basis.batch", "puma_ftc.payloads.RampPayload.__call__"):
@@ -74,12 +76,12 @@ def test_the_scan_sees_the_package():
 
 
 def test_every_public_callable_has_a_docstring():
-    missing = [q for q, _, doc in API if not doc.strip()]
+    missing = [q for q, _, _, doc in API if not doc.strip()]
     assert not missing, f"no docstring: {missing}"
 
 
 def test_every_public_parameter_is_named_in_its_docstring():
-    missing = [f"{q}({p})" for q, names, doc in API if doc.strip()
+    missing = [f"{q}({p})" for q, _, names, doc in API if doc.strip()
                for p in names if not re.search(rf"\b{re.escape(p)}\b", doc)]
     assert not missing, f"{len(missing)} undocumented parameters: {missing}"
 
@@ -97,25 +99,9 @@ VAR_KEYWORD_CALLS = {
 
 
 def test_every_var_keyword_callable_is_exercised_here():
-    assert {q for q, _ in _var_keyword_callables()} == set(VAR_KEYWORD_CALLS)
-
-
-def _var_keyword_callables():
-    for mod in public_modules():
-        for name, obj in vars(mod).items():
-            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
-                continue
-            members = [(f"{mod.__name__}.{name}", obj)] if inspect.isfunction(obj) else []
-            if inspect.isclass(obj):
-                members = ([(f"{mod.__name__}.{name}", obj.__init__)]
-                           if "__init__" in vars(obj) and not _is_protocol(obj) else [])
-                members += [(f"{mod.__name__}.{name}.{a}", getattr(m, "__func__", m))
-                            for a, m in vars(obj).items() if not a.startswith("_")
-                            and inspect.isfunction(getattr(m, "__func__", m))]
-            for q, func in members:
-                kinds = [p.kind for p in inspect.signature(func).parameters.values()]
-                if inspect.Parameter.VAR_KEYWORD in kinds:
-                    yield q, func
+    var_keyword = {q for q, func, _, _ in API if func is not None and any(
+        p.kind is p.VAR_KEYWORD for p in inspect.signature(func).parameters.values())}
+    assert var_keyword == set(VAR_KEYWORD_CALLS)
 
 
 @pytest.mark.parametrize("qualname", sorted(VAR_KEYWORD_CALLS))
