@@ -158,6 +158,47 @@ def load_puma(urdf_path: str | Path | None = None, with_geometry: bool = False) 
     return Robot(model, TOOL_FRAME, visual, collision, name="puma560_3dof")
 
 
+def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
+    """A new :class:`Robot` like ``robot`` but with wrong inertial parameters: the nominal
+    model a model-based controller gets when its designer's identification was off.
+
+    Every moving body's spatial inertia is multiplied by ``scale`` (scalar, or one factor
+    per body in joint order): mass and rotational inertia about the centre of mass scale
+    together and the centre of mass stays, so the links' share of M(q), C(q, q̇)q̇ and G(q)
+    is multiplied by the factor while the kinematics are exact. ``model.armature`` (the
+    motor inertias, added to M's diagonal) is multiplied by ``armature_scale`` (scalar or
+    per joint; 0 = a model without motor inertias). Factors must be finite, ``scale`` > 0,
+    ``armature_scale`` >= 0. ``robot`` itself is not changed, and its payload is not
+    carried over (the copy has none).
+    """
+    model = robot.model.copy()
+    nb = model.njoints - 1
+    s = _factors(scale, nb, "scale", positive=True)
+    a = _factors(armature_scale, model.nv, "armature_scale", positive=False)
+    if robot.payload:
+        model.inertias[robot._payload_joint] = robot._nominal_inertia.copy()
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        model.inertias[j] = pin.Inertia(inertia.mass * s[j - 1], inertia.lever.copy(),
+                                        inertia.inertia * s[j - 1])
+    model.armature = model.armature * a
+    tool = robot.model.frames[robot.tool_frame_id].name
+    return Robot(model, tool, robot.visual_model, robot.collision_model, name=robot.name)
+
+
+def _factors(x, n: int, name: str, positive: bool) -> np.ndarray:
+    """``x`` (scalar or length ``n``) as n finite factors, > 0 or >= 0 (ValueError)."""
+    try:
+        v = np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or {n} numbers, got {x!r}") from None
+    bad = ~np.isfinite(v) | ((v <= 0.0) if positive else (v < 0.0))
+    if bad.any():
+        rule = "> 0" if positive else ">= 0"
+        raise ValueError(f"{name} must be finite and {rule}, got {x!r}")
+    return v
+
+
 def build_from_urdf(path: str | Path, with_geometry: bool = False, package_dirs=None):
     """(model, visual, collision) from the URDF file at ``path``, with clear errors for a
     missing (FileNotFoundError) or malformed (ValueError) file; the geometry models are

@@ -8,7 +8,8 @@ from puma_ftc import identification
 from puma_ftc.checks import random_states
 from puma_ftc.closed_form import CORRECTED, PRINTED, ClosedForm, Errata
 from puma_ftc.params import PAPER
-from puma_ftc.robot import PUMA_URDF, inertia_problems, load_puma, model_inertia_problems
+from puma_ftc.robot import (PUMA_URDF, inertia_problems, load_puma, model_inertia_problems,
+                            with_model_error)
 
 N_STATES = 1000
 
@@ -292,3 +293,58 @@ def test_dynamics_check_leaves_the_robot_payload_as_it_was():
     assert robot.payload == 3.0
     assert np.array_equal(robot.inertia(np.array([0.1, 0.2, 0.3])), before)
     assert worst["pin_vs_corrected:M (crba)"] < 1e-12  # it compared the unloaded arm
+
+
+def test_model_error_scales_the_links_and_the_motor_inertias(robot, states):
+    """with_model_error: the links' share of M, C q̇ and G times the body's factor, the
+    armature times its own; kinematics, the robot itself and the payload logic unchanged."""
+    q, dq = states[0][:50], states[1][:50]
+    arm = np.diag(robot.model.armature)
+    before = robot.inertia(q[0])
+    s = np.array([0.7, 1.3, 0.9])
+    wrong = with_model_error(robot, s, armature_scale=0.0)
+    one = with_model_error(robot, 1.0)
+    for qi, dqi in zip(q, dq):
+        assert np.array_equal(one.inertia(qi), robot.inertia(qi))  # factor 1: exactly the model
+        # Each body's share: the model with that body doubled minus the model; the links'
+        # shares sum to the model without armature, and the wrong model is their weighted sum.
+        bare = with_model_error(robot, 1.0, 0.0)
+        parts = [with_model_error(robot, 1.0 + np.eye(3)[j], 0.0) for j in range(3)]
+        for f in ("inertia", "gravity"):
+            share = [getattr(p, f)(qi) - getattr(bare, f)(qi) for p in parts]
+            assert np.allclose(sum(share), getattr(bare, f)(qi), atol=1e-10)
+            assert np.allclose(getattr(wrong, f)(qi), sum(sj * d for sj, d in zip(s, share)),
+                               atol=1e-10)
+        share = [p.coriolis(qi, dqi) - bare.coriolis(qi, dqi) for p in parts]
+        assert np.allclose(wrong.coriolis(qi, dqi), sum(sj * d for sj, d in zip(s, share)),
+                           atol=1e-10)
+        assert np.allclose(bare.inertia(qi), robot.inertia(qi) - arm, atol=1e-12)
+        assert np.array_equal(wrong.tool_position(qi), robot.tool_position(qi))
+        assert np.allclose(with_model_error(robot, 1.0, 2.0).inertia(qi),
+                           robot.inertia(qi) + arm, atol=1e-12)
+    assert np.array_equal(robot.inertia(q[0]), before)  # robot unchanged
+    wrong.set_payload(5.0)
+    wrong.set_payload(0.0)
+    assert np.array_equal(wrong.inertia(q[0]), with_model_error(robot, s, 0.0).inertia(q[0]))
+
+
+def test_model_error_of_a_loaded_robot_drops_the_payload():
+    loaded = load_puma()
+    loaded.set_payload(8.0)
+    copy = with_model_error(loaded, 1.0)
+    assert copy.payload == 0.0
+    assert np.array_equal(copy.inertia(np.ones(3)), load_puma().inertia(np.ones(3)))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"scale": 0.0}, "scale must be finite and > 0"),
+    ({"scale": -0.5}, "scale must be finite and > 0"),
+    ({"scale": np.nan}, "scale must be finite and > 0"),
+    ({"scale": [1.0, 1.0]}, "scale must be a number or 3 numbers"),
+    ({"scale": "big"}, "scale must be a number or 3 numbers"),
+    ({"armature_scale": -1.0}, "armature_scale must be finite and >= 0"),
+    ({"armature_scale": np.inf}, "armature_scale must be finite and >= 0"),
+])
+def test_model_error_rejects_bad_factors(robot, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        with_model_error(robot, **kwargs)
