@@ -42,10 +42,13 @@ def _run(args) -> int:
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
         robot, controller, scenario = generic_scenarios.setup(
             args.scenario, args.controller, rate=args.rate, **sized)
+        if _model_error(args):
+            raise ValueError(f"--model-scale and --armature-scale are for the PUMA's scenarios; "
+                             f"{args.scenario} builds its own nominal model")
     else:
         scenario = _scenario(args.scenario, args.duration)
         robot = load_puma()
-        controller = make_controller(args.controller, nominal=load_puma())
+        controller = make_controller(args.controller, nominal=_nominal(args))
     plant = make_plant(args.plant, robot)
     trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
     m = metrics.of_trace(trace)
@@ -118,15 +121,18 @@ def _compare(args) -> int:
     from .simulate import SimOptions
 
     controllers = args.controllers.split(",") if args.controllers else None
-    options = SimOptions(rate=args.rate, duration=args.duration)
+    options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
+                         noise_q=args.noise_q, noise_dq=args.noise_dq)
     gains = load_gains(args.gains) if args.gains else None
+    notes = _conditions(args)
     t0 = time.perf_counter()
     traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
-                               gains=gains)
+                               gains=gains, nominal=_nominal(args))
     print(f"{args.scenario}: {len(traces)} controllers in {time.perf_counter() - t0:.1f} s\n")
+    print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
     print(markdown(table(traces), failures))
     if args.out:
-        written = write_report(args.out, args.scenario, traces, failures)
+        written = write_report(args.out, args.scenario, traces, failures, notes=notes)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 
@@ -135,6 +141,50 @@ def _campaign(args) -> int:
     from .campaign import run_args
 
     return run_args(args)
+
+
+def _model_error(args) -> bool:
+    """Whether ``--model-scale`` or ``--armature-scale`` asks for a wrong nominal model."""
+    return args.model_scale != 1.0 or args.armature_scale != 1.0
+
+
+def _nominal(args):
+    """The nominal PUMA of the model-based controllers: exact, or the one the model-error
+    options describe (:func:`puma_ftc.robot.with_model_error`)."""
+    from .robot import load_puma, with_model_error
+
+    robot = load_puma()
+    if not _model_error(args):
+        return robot
+    return with_model_error(robot, args.model_scale, args.armature_scale)
+
+
+def _conditions(args) -> list[str]:
+    """What a comparison ran under, when it is not the default, one line each."""
+    lines = []
+    if args.gains:
+        lines.append(f"Gains replaced from `{args.gains}`.")
+    if _model_error(args):
+        lines.append(f"Nominal model of the model-based controllers: link inertial parameters "
+                     f"×{args.model_scale:g}, motor inertias ×{args.armature_scale:g}.")
+    if args.noise_q or args.noise_dq:
+        lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
+                     f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed}.")
+    return lines
+
+
+def _model_error_args(p):
+    p.add_argument("--model-scale", type=float, default=1.0,
+                   help="model-based controllers' nominal model: every link's mass and inertia "
+                        "times this (default 1, exact)")
+    p.add_argument("--armature-scale", type=float, default=1.0,
+                   help="and the motor inertias times this (default 1; 0: none)")
+
+
+def _noise_args(p):
+    p.add_argument("--seed", type=int, default=0, help="measurement-noise seed (default 0)")
+    p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad")
+    p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s")
 
 
 def _scenario(name: str, duration: float | None):
@@ -208,9 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--substeps", type=_positive_int, default=1, help="RK4 steps per sample (default 1)")
     run.add_argument("--duration", type=float, default=None,
                      help="seconds (default: the scenario's; the payload ramp spans the run)")
-    run.add_argument("--seed", type=int, default=0, help="measurement-noise seed (default 0)")
-    run.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad")
-    run.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s")
+    _noise_args(run)
+    _model_error_args(run)
     run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation, N m")
     run.add_argument("--csv", action="store_true", help="also write trace.csv")
     run.add_argument("--meshcat", action="store_true",
@@ -236,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--gains", default=None, metavar="FILE",
                       help="TOML file of gains replacing defaults, one table per controller "
                            "(examples/gains/*.toml)")
+    _noise_args(cmp_)
+    _model_error_args(cmp_)
     cmp_.set_defaults(func=_compare)
 
     from .campaign import add_arguments as campaign_arguments

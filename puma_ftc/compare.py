@@ -29,12 +29,15 @@ FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
-            proposed: str = "aft2bc", gains=None):
+            proposed: str = "aft2bc", gains=None, nominal=None):
     """Run ``controllers`` (names, default all registered) on ``scenario`` (a
-    :class:`Scenario` or its name), each on a fresh PUMA with its own nominal PUMA for
-    model-based controllers, all with the same ``options``; ``proposed`` runs first.
-    ``gains``: ``{controller: {field: value}}`` replacing some default gains (for example
-    from :func:`load_gains`); every named controller must be among those run.
+    :class:`Scenario` or its name), each on a fresh PUMA, all with the same ``options``;
+    ``proposed`` runs first. ``gains``: ``{controller: {field: value}}`` replacing some
+    default gains (for example from :func:`load_gains`); every named controller must be
+    among those run. ``nominal``: the :class:`~puma_ftc.robot.Robot` whose model the
+    model-based controllers are given (each takes its own copy; default the exact PUMA
+    without payload, :func:`~puma_ftc.robot.load_puma`); a wrong one from
+    :func:`~puma_ftc.robot.with_model_error` measures what the exact model is worth.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged.
@@ -50,7 +53,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     if unused:
         raise ValueError(f"gains for {unused}, which this comparison does not run "
                          f"({', '.join(names)})")
-    built = {name: make_controller(name, load_puma(), gains.get(name)) for name in names}
+    nominal = load_puma() if nominal is None else nominal
+    built = {name: make_controller(name, nominal, gains.get(name)) for name in names}
     names.sort(key=lambda c: c != proposed)
     traces, failures = {}, {}
     for name in names:
@@ -125,13 +129,14 @@ def write_csv(path: Path, tab: dict) -> Path:
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
-                 proposed: str = "aft2bc") -> list[Path]:
+                 proposed: str = "aft2bc", notes=()) -> list[Path]:
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
 
     ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
     ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
     :func:`compare`; the single-run figures (payload, torques, adaptive states) show
-    ``proposed``, or the first trace if it is missing. Returns the paths written;
+    ``proposed``, or the first trace if it is missing; ``notes``: lines written under the
+    title of ``table.md`` (the conditions of the comparison). Returns the paths written;
     ValueError if ``traces`` is empty (every controller diverged).
     """
     out = Path(out)
@@ -139,7 +144,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")
     tab = table(traces)
-    (out / "table.md").write_text(f"# {scenario_name}: performance indices\n\n" + markdown(tab, failures))
+    header = f"# {scenario_name}: performance indices\n\n"
+    header += "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
+    (out / "table.md").write_text(header + markdown(tab, failures))
     written = [out / "table.md", write_csv(out / "table.csv", tab)]
     base = scenario_name.split("-")[0]
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))

@@ -8,8 +8,10 @@ import pytest
 from matplotlib import image as mpimg
 
 from puma_ftc import cli
-from puma_ftc.compare import TABLE_ROWS, compare
+from puma_ftc.compare import TABLE_ROWS, compare, table
 from puma_ftc.controllers import CONTROLLERS
+from puma_ftc.robot import load_puma, with_model_error
+from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import SimOptions
 
 
@@ -149,3 +151,36 @@ def test_compare_with_a_gains_file(tmp_path, capsys):
         assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
                          "--gains", str(bad)]) == 2
         assert re.search(message, capsys.readouterr().err), text
+
+
+def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
+    """``nominal`` reaches the model-based controllers and only them; the CLI's model-error
+    and noise options are applied, written into table.md, and bad values refused."""
+    opts = SimOptions(duration=0.3)
+    names = ["aft2bc", "ctc"]
+    exact = compare("test1-nofault", names, opts)[0]
+    wrong = compare("test1-nofault", names, opts, nominal=with_model_error(load_puma(), 0.8, 0.0))[0]
+    assert np.array_equal(exact["aft2bc"].u_cmd, wrong["aft2bc"].u_cmd)  # model-free
+    assert not np.allclose(exact["ctc"].u_cmd, wrong["ctc"].u_cmd)
+    out = tmp_path / "wrong"
+    assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.3",
+                     "--model-scale", "0.8", "--armature-scale", "0", "--noise-q", "1e-5",
+                     "--out", str(out)]) == 0
+    text = (out / "table.md").read_text()
+    assert "link inertial parameters ×0.8, motor inertias ×0." in text
+    assert "σ_q = 1e-05 rad" in text and "seed 0" in text
+    same = get_scenario("test1-nofault", duration=0.3)  # as the CLI sizes it
+    noisy = compare(same, ["ctc"], SimOptions(duration=0.3, noise_q=1e-5),
+                    nominal=with_model_error(load_puma(), 0.8, 0.0))[0]["ctc"]
+    row = table({"ctc": noisy})["ctc"]["IAE"]
+    assert all(f"{x:.4g}" in text for x in row)  # the CLI ran exactly this comparison
+    capsys.readouterr()
+    for flags, message in [(["--model-scale", "0"], "scale must be finite and > 0"),
+                           (["--armature-scale", "-1"], "armature_scale must be finite"),
+                           (["--noise-q", "-1"], "noise_q")]:
+        assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.1",
+                         *flags]) == 2
+        assert re.search(message, capsys.readouterr().err), flags
+    assert cli.main(["run", "double_pendulum", "--controller", "pid", "--duration", "0.1",
+                     "--model-scale", "0.8"]) == 2
+    assert "builds its own nominal model" in capsys.readouterr().err
