@@ -16,12 +16,15 @@ ring without it. An accepted step must also run Test 1 with the payload ramp sta
 20 kg (twice the paper's) without diverging: a stability margin, not a performance target. The objective is the total IAE (sum over the joints).
 Test 2 is then run with the chosen gains as a check; it is not tuned on.
 
-Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [--on-test2] [names...]``
-(both cores; ~1 min per controller). Prints each accepted step and the chosen gains.
-Two sensitivity variants: ``--no-initial-bound`` (``NO_INITIAL_BOUND``): only the bounds
-after 0.5 s, as the issue states them; ``--on-test2``: the objective and every check on
-Test 2 (payload-free check on ``test2-nominal``, the 20 kg margin on Test 2), Test 1 then
-run as the check.
+Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [--on-test2]
+[--model-error[=S,A]] [names...]`` (both cores; ~1 min per controller). Prints each accepted
+step and the chosen gains. Three sensitivity variants: ``--no-initial-bound``
+(``NO_INITIAL_BOUND``): only the bounds after 0.5 s, as the issue states them;
+``--on-test2``: the objective and every check on Test 2 (payload-free check on
+``test2-nominal``, the 20 kg margin on Test 2), Test 1 then run as the check;
+``--model-error=S,A``: in every run the model-based controllers get a wrong nominal model,
+:func:`puma_ftc.robot.with_model_error` with links' inertial parameters ×S and motor
+inertias ×A (plain ``--model-error``: ``MODEL_ERROR``).
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import numpy as np
 from puma_ftc import metrics
 from puma_ftc.controllers import CONTROLLERS, make_controller
 from puma_ftc.payloads import RampPayload
-from puma_ftc.robot import load_puma
+from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import SimulationDiverged, simulate
 
@@ -50,6 +53,10 @@ BOUNDS = {"peak": PEAK_TORQUE_BOUND, "late": TORQUE_BOUND, "tv_late": SMOOTHNESS
 # and the payload-free check's whole-run total variation (which a tall initial spike
 # exceeds) is not applied.
 NO_INITIAL_BOUND = {"peak": np.inf, "tv_run": np.inf}
+# ``--model-error``: (scale, armature_scale) of :func:`puma_ftc.robot.with_model_error` for
+# the nominal model: every link's mass and inertia 20 % low and no motor inertias (the URDF
+# alone, as a designer who skipped the actuators' data would have it).
+MODEL_ERROR = (0.8, 0.0)
 SEARCHED = {
     "aft2bc": ("c1", "c2", "gamma", "e1_scale"),
     "aft1bc": ("c1", "c2", "gamma", "e1_scale"),
@@ -62,30 +69,41 @@ SEARCHED = {
 }
 
 
-def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None):
-    """(total IAE or inf if inadmissible, reason, metrics) of one run; ``bounds``
-    overrides entries of :data:`BOUNDS`."""
+def nominal_model(model_error=None):
+    """The nominal PUMA for model-based controllers: exact, or with ``model_error`` =
+    (scale, armature_scale) as :func:`puma_ftc.robot.with_model_error` takes them."""
+    robot = load_puma()
+    return robot if model_error is None else with_model_error(robot, *model_error)
+
+
+def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
+             model_error=None):
+    """(total IAE or inf if inadmissible, reason, metrics, excess) of one run: ``excess``
+    is the largest ratio of a checked quantity to its bound (admissible: <= 1; inf if the
+    run diverged). ``bounds`` overrides entries of :data:`BOUNDS`; ``model_error`` as for
+    :func:`nominal_model`."""
     b = {**BOUNDS, **(bounds or {})}
     try:
-        c = make_controller(name, load_puma(), changes)
+        c = make_controller(name, nominal_model(model_error), changes)
         tr = simulate(load_puma(), c, get_scenario(scenario))
     except (SimulationDiverged, ValueError) as exc:
-        return np.inf, str(exc)[:70], None
+        return np.inf, str(exc)[:70], None, np.inf
     m = metrics.of_trace(tr)
     late = tr.t > 0.5
     peak = float(np.abs(tr.u_cmd[late]).max())
     tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
     first = float(np.abs(tr.u_cmd).max())
-    if first > b["peak"]:
-        return np.inf, f"|u| {first:.0f} N m", m
-    if peak > b["late"]:
-        return np.inf, f"|u| {peak:.0f} N m after 0.5 s", m
-    if tv > b["tv_late"]:
-        return np.inf, f"TV(u) {tv:.0f} N m after 0.5 s", m
     tv_all = float(m["chattering"].max())
-    if whole_run_tv and tv_all > b["tv_run"]:
-        return np.inf, f"TV(u) {tv_all:.0f} N m over the run", m
-    return float(m["IAE"].sum()), f"|u| {peak:.0f}, TV {tv:.0f}", m
+    checks = [(first, b["peak"], f"|u| {first:.0f} N m"),
+              (peak, b["late"], f"|u| {peak:.0f} N m after 0.5 s"),
+              (tv, b["tv_late"], f"TV(u) {tv:.0f} N m after 0.5 s")]
+    if whole_run_tv:
+        checks.append((tv_all, b["tv_run"], f"TV(u) {tv_all:.0f} N m over the run"))
+    excess = max(value / bound for value, bound, _ in checks)
+    for value, bound, why in checks:
+        if value > bound:
+            return np.inf, why, m, excess
+    return float(m["IAE"].sum()), f"|u| {peak:.0f}, TV {tv:.0f}", m, excess
 
 
 # Where each search starts: the defaults before this protocol existed (hand-tuned), so that
@@ -102,9 +120,9 @@ START = {
 }
 
 
-def survives_heavy_payload(name, changes, mass=20.0, scenario="test1"):
+def survives_heavy_payload(name, changes, mass=20.0, scenario="test1", model_error=None):
     """``scenario`` with its payload ramp starting at ``mass`` kg runs to the end."""
-    c = make_controller(name, load_puma(), changes)
+    c = make_controller(name, nominal_model(model_error), changes)
     scenario = get_scenario(scenario)
     scenario = scenario.replace(payload=RampPayload(mass, 2.0, 0.0, scenario.duration))
     try:
@@ -120,35 +138,55 @@ def _moves(best, keys, f):
     return single + pairs
 
 
-def tune(name, pool, bounds=None, scenario="test1"):
+def _rank(result):
+    """Sort key of an :func:`evaluate` result: admissible runs by IAE, before every
+    inadmissible one; inadmissible runs by how far they exceed the bounds."""
+    cost, _, _, excess = result
+    return (cost, 0.0) if np.isfinite(cost) else (np.inf, excess)
+
+
+def tune(name, pool, bounds=None, scenario="test1", model_error=None):
+    """The pattern search (module docstring) for controller ``name`` on ``scenario`` with
+    two workers from ``pool``; returns the chosen gains. From an inadmissible start (which a
+    wrong nominal model can make) the same moves first reduce the excess over the bounds
+    (:func:`_rank`), without the payload-free and 20 kg checks, until a step is admissible."""
     keys = list(SEARCHED[name])
     best = dict(START[name])
     check = "test2" if scenario == "test1" else "test1"
-    best_cost, why, _ = evaluate(name, best, scenario, bounds=bounds)
+    start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error)
+    best_key, why = _rank(start), start[1]
     runs, f = 1, 2.0
-    print(f"\n{name}: start {best} -> {best_cost:.4f} ({why})", flush=True)
+    print(f"\n{name}: start {best} -> {start[0]:.4f} ({why})", flush=True)
     while runs < BUDGET:
         cands = _moves(best, keys, f)
-        results = list(pool.map(evaluate, [name] * len(cands), cands, [scenario] * len(cands),
-                                [False] * len(cands), [bounds] * len(cands)))
+        k = len(cands)
+        results = list(pool.map(evaluate, [name] * k, cands, [scenario] * k, [False] * k,
+                                [bounds] * k, [model_error] * k))
         runs += len(cands)
-        ranked = sorted(((r[0], i) for i, r in enumerate(results) if r[0] < best_cost))
+        ranked = sorted((_rank(r), i) for i, r in enumerate(results) if _rank(r) < best_key)
         accepted = None
-        for cost, i in ranked[:3]:
+        for key, i in ranked[:3]:
+            if not np.isfinite(key[0]):  # still inadmissible: closer to the bounds is enough
+                accepted = (key, cands[i], results[i][1])
+                break
             runs += 1
-            if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds)[0])
-                    and survives_heavy_payload(name, cands[i], scenario=scenario)):
-                accepted = (cost, cands[i], results[i][1])
+            if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds,
+                                     model_error)[0])
+                    and survives_heavy_payload(name, cands[i], scenario=scenario,
+                                               model_error=model_error)):
+                accepted = (key, cands[i], results[i][1])
                 break
         if accepted is None:
             if f > 1.5:
                 f = np.sqrt(2.0)
                 continue
             break
-        best_cost, best, why = accepted
-        print(f"  {runs:3d} runs: {_short(best)} -> {best_cost:.4f} ({why})", flush=True)
-    _, why2, m2 = evaluate(name, best, check, bounds=bounds)
-    _, _, m1 = evaluate(name, best, scenario, bounds=bounds)
+        best_key, best, why = accepted
+        shown = f"{best_key[0]:.4f}" if np.isfinite(best_key[0]) else f"excess {best_key[1]:.3g}"
+        print(f"  {runs:3d} runs: {_short(best)} -> {shown} ({why})", flush=True)
+    best_cost = best_key[0]
+    _, why2, m2, _ = evaluate(name, best, check, bounds=bounds, model_error=model_error)
+    _, _, m1, _ = evaluate(name, best, scenario, bounds=bounds, model_error=model_error)
     print(f"  chosen after {runs} runs: {_short(best)}; {scenario} total IAE {best_cost:.4g}, "
           f"per joint {np.array2string(m1['IAE'], precision=4)}; {check}: "
           + (f"IAE {np.array2string(m2['IAE'], precision=4)} ({why2})" if m2 is not None
@@ -161,14 +199,29 @@ def _short(gains):
 
 
 def main(args):
+    flags = {"--no-initial-bound", "--on-test2", "--model-error"}
+    bad = [a for a in args if a.startswith("--") and a.split("=")[0] not in flags]
+    if bad:
+        raise SystemExit(f"unknown option(s) {bad}; known: {', '.join(sorted(flags))}")
     bounds = NO_INITIAL_BOUND if "--no-initial-bound" in args else None
     scenario = "test2" if "--on-test2" in args else "test1"
+    model_error = None
+    for a in args:
+        if a == "--model-error":
+            model_error = MODEL_ERROR
+        elif a.startswith("--model-error="):
+            model_error = tuple(float(x) for x in a.split("=", 1)[1].split(","))
+            if len(model_error) != 2:
+                raise SystemExit(f"--model-error=S,A takes two numbers, got {a!r}")
+            with_model_error(load_puma(), *model_error)  # refuse bad factors before the pool
+    if model_error is not None:
+        print(f"nominal model: links x{model_error[0]:g}, motor inertias x{model_error[1]:g}")
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
     unknown = [n for n in names if n not in SEARCHED]
     if unknown:
         raise SystemExit(f"unknown controller(s) {unknown}; known: {', '.join(SEARCHED)}")
     with ProcessPoolExecutor(2) as pool:
-        chosen = {n: tune(n, pool, bounds, scenario) for n in names}
+        chosen = {n: tune(n, pool, bounds, scenario, model_error) for n in names}
     print("\nchosen gains:")
     for n, g in chosen.items():
         print(f"  {n}: {g}")
