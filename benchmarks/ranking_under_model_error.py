@@ -1,0 +1,97 @@
+"""Does the ranking depend on the rivals' exact model? AFT2BC against the rivals when the
+model-based controllers get a wrong nominal model, or the measurements are noisy.
+
+AFT2BC and PID use no model; the boundary-layer SMC, the RFNTSM and the ASOFNTSM compute
+their equivalent control on a nominal model, by default the exact arm (every link and the
+motor inertias). Each condition below runs Test 1 and Test 2 with
+:func:`puma_ftc.compare.compare` and prints, per controller, the IAE per joint and whether
+the run meets the tuning protocol's bounds after 0.5 s (|u| <= 1500 N·m, total variation of
+u <= 2000 N·m per joint; ``tune_controllers.py``), so that a rival that only wins by
+chattering is marked. Conditions: the nominal model from
+:func:`puma_ftc.robot.with_model_error` (links ×S, motor inertias ×A) with the default
+gains, the same with the gains the protocol re-tuned under that error
+(``examples/gains/model_error*.toml``, from ``tune_controllers.py --model-error=S,A``), and
+measurement noise on the exact model.
+
+Run: ``python benchmarks/ranking_under_model_error.py`` (both cores, ~2 min). Prints one
+Markdown table per test; its last column names the joints on which AFT2BC's IAE is below
+that of every rival that meets the bounds (rivals outside them are not counted, as in the
+protocol; with noise every controller's torque exceeds the smoothness bound, which was set
+for noise-free runs, so those rows compare nothing).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from tune_controllers import SMOOTHNESS_BOUND as TV_BOUND
+from tune_controllers import TORQUE_BOUND as LATE_BOUND
+
+from puma_ftc import metrics
+from puma_ftc.compare import compare, load_gains
+from puma_ftc.robot import load_puma, with_model_error
+from puma_ftc.simulate import SimOptions
+
+GAINS = Path(__file__).resolve().parents[1] / "examples" / "gains"
+NAMES = ("aft2bc", "asofntsm", "smc", "rfntsm", "pid")
+# (label, links scale, motor-inertia scale, gains file or None, noise_q [rad], noise_dq [rad/s])
+CONDITIONS = [
+    ("exact model (defaults)", 1.0, 1.0, None, 0.0, 0.0),
+    ("links ×0.8", 0.8, 1.0, None, 0.0, 0.0),
+    ("links ×1.2", 1.2, 1.0, None, 0.0, 0.0),
+    ("no motor inertias (URDF alone)", 1.0, 0.0, None, 0.0, 0.0),
+    ("no motor inertias, re-tuned", 1.0, 0.0, "model_error_no_armature.toml", 0.0, 0.0),
+    ("links ×0.8, no motor inertias", 0.8, 0.0, None, 0.0, 0.0),
+    ("links ×0.8, no motor inertias, re-tuned", 0.8, 0.0, "model_error.toml", 0.0, 0.0),
+    ("noise 1e-4 rad, 1e-2 rad/s", 1.0, 1.0, None, 1e-4, 1e-2),
+]
+
+
+def run(args):
+    """``{name: (IAE per joint, admissible, reason)}`` of one (condition, test)."""
+    (label, scale, armature, gains_file, nq, ndq), test = args
+    gains = load_gains(GAINS / gains_file) if gains_file else None
+    nominal = with_model_error(load_puma(), scale, armature)
+    traces, failures = compare(test, NAMES, SimOptions(noise_q=nq, noise_dq=ndq),
+                               gains=gains, nominal=nominal)
+    out = {name: (None, False, msg[:40]) for name, msg in failures.items()}
+    for name, tr in traces.items():
+        late = tr.t > 0.5
+        peak = float(np.abs(tr.u_cmd[late]).max())
+        tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
+        ok = peak <= LATE_BOUND and tv <= TV_BOUND
+        out[name] = (metrics.of_trace(tr)["IAE"], ok, "" if ok else f"TV {tv / 1e3:.0f}k")
+    return out
+
+
+def main():
+    jobs = [(c, test) for test in ("test1", "test2") for c in CONDITIONS]
+    with ProcessPoolExecutor(2) as pool:
+        results = dict(zip(((c[0], t) for c, t in jobs), pool.map(run, jobs)))
+    for test, unit in (("test1", 1e-3), ("test2", 1e-5)):
+        print(f"\n{test}: IAE per joint [{unit:g} rad·s]; * = outside the protocol's bounds "
+              "after 0.5 s\n")
+        print("| condition | " + " | ".join(NAMES) + " | AFT2BC below every admissible "
+              "rival on joints |")
+        print("|---|" + "---|" * (len(NAMES) + 1))
+        for c in CONDITIONS:
+            row = results[c[0], test]
+            cells = []
+            for name in NAMES:
+                iae, ok, why = row[name]
+                cells.append("diverged" if iae is None else
+                             " / ".join(f"{x / unit:.3g}" for x in iae) + ("" if ok else f" *{why}"))
+            rivals = [row[n][0] for n in NAMES[1:] if row[n][0] is not None and row[n][1]]
+            if row["aft2bc"][0] is None or not row["aft2bc"][1] or not rivals:
+                joints = "— (no admissible pair)"
+            else:
+                wins = np.all([row["aft2bc"][0] < r for r in rivals], axis=0)
+                joints = ", ".join(str(j + 1) for j in np.flatnonzero(wins)) or "none"
+            print(f"| {c[0]} | " + " | ".join(cells) + f" | {joints} |")
+
+
+if __name__ == "__main__":
+    main()
