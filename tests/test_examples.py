@@ -37,10 +37,14 @@ def test_every_shipped_gain_set_builds_its_controllers():
     from puma_ftc.controllers import make_controller
     from puma_ftc.robot import load_puma
     files = sorted((EXAMPLES / "gains").glob("*.toml"))
-    assert [f.name for f in files] == ["no_initial_bound.toml", "on_test2.toml"]
+    assert [f.name for f in files] == ["model_error.toml", "model_error_no_armature.toml",
+                                       "no_initial_bound.toml", "on_test2.toml"]
     for path in files:
         gains = load_gains(path)
-        assert {"aft2bc", "asofntsm", "pid", "smc", "rfntsm"} <= set(gains), path
+        # The model-error sets re-tune only the model-based rivals (the others need no model).
+        expected = ({"asofntsm"} if path.name.startswith("model_error")
+                    else {"aft2bc", "asofntsm", "pid", "smc", "rfntsm"})
+        assert expected <= set(gains), path
         for name, table in gains.items():
             c = make_controller(name, load_puma(), table)
             for field, value in table.items():

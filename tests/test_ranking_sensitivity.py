@@ -17,6 +17,18 @@ AFT2BC's gains down, so the variant ``--on-test2`` tunes each controller on Test
 aft2bc 5.07 7.41 8.82, asofntsm 1.12 1.58 1.70, and the ASOFNTSM wins again. The
 acceptance line "lower IAE than every rival on every joint of Test 1 and Test 2" fails
 under all three.
+
+The rivals compute on the exact nominal model. ``tune_controllers.py --model-error`` gives
+them every link's mass and inertia 20 % low and no motor inertias (what a designer working
+from the URDF alone, with a rough identification, would have). With their defaults the
+ASOFNTSM then chatters past the smoothness bound; re-tuned by the same protocol
+(``examples/gains/model_error.toml``) it is smooth again, and IAE per joint:
+
+    Test 1  aft2bc 0.0321 0.0314 0.0320 | asofntsm 0.0174 0.0226 0.0108
+    Test 2  aft2bc 4.56e-4 6.12e-4 8.67e-4 | asofntsm 5.56e-4 7.31e-4 8.03e-4
+
+the only condition found where AFT2BC beats it on some joints (joints 1-2 of Test 2);
+Test 1 still goes to the ASOFNTSM (``benchmarks/ranking_under_model_error.py``).
 """
 
 from pathlib import Path
@@ -27,7 +39,7 @@ import pytest
 from puma_ftc import metrics
 from puma_ftc.compare import load_gains
 from puma_ftc.controllers import make_controller
-from puma_ftc.robot import load_puma
+from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import simulate
 
@@ -35,6 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # The gains each variant of the protocol chose, as shipped for `puma-ftc compare --gains`.
 UNCAPPED = load_gains(ROOT / "examples" / "gains" / "no_initial_bound.toml")
 ON_TEST2 = load_gains(ROOT / "examples" / "gains" / "on_test2.toml")
+MODEL_ERROR = load_gains(ROOT / "examples" / "gains" / "model_error.toml")
 
 
 def _run(name, test, gains=UNCAPPED):
@@ -73,3 +86,29 @@ def test_each_tuned_on_test2_the_asofntsm_still_wins_test2():
         assert np.abs(tr.u_cmd).max() < 500.0
     # Measured: AFT2BC 4.5-5.2x the ASOFNTSM's IAE on every joint.
     assert np.all(3.0 * metrics.of_trace(aso)["IAE"] < metrics.of_trace(aft)["IAE"])
+
+
+def _late(tr):
+    """(max |u| [N·m], largest per-joint total variation of u [N·m]) after 0.5 s."""
+    late = tr.t > 0.5
+    return (np.abs(tr.u_cmd[late]).max(),
+            np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
+
+
+def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1():
+    def wrong(name, test, gains=None):
+        c = make_controller(name, with_model_error(load_puma(), 0.8, 0.0), gains)
+        return simulate(load_puma(), c, get_scenario(test))
+
+    iae = {}
+    for test in ("test1", "test2"):
+        default = wrong("asofntsm", test)
+        assert _late(default)[1] > 2000.0, test  # its defaults chatter past the bound
+        retuned = wrong("asofntsm", test, MODEL_ERROR["asofntsm"])
+        assert all(x <= b for x, b in zip(_late(retuned), (1500.0, 2000.0))), test
+        aft = simulate(load_puma(), make_controller("aft2bc"), get_scenario(test))
+        iae[test] = metrics.of_trace(aft)["IAE"], metrics.of_trace(retuned)["IAE"]
+    aft, aso = iae["test1"]
+    assert np.all(aso < 0.8 * aft)  # measured 0.34-0.72x
+    aft, aso = iae["test2"]
+    assert np.all(aft[:2] < 0.9 * aso[:2]) and aso[2] < aft[2]  # measured 0.82, 0.84; 0.93
