@@ -52,13 +52,16 @@ def _run(args) -> int:
     plant = make_plant(args.plant, robot)
     trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
     m = metrics.of_trace(trace)
+    notes = _conditions(args)
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
+    print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
     print(metrics.format_table(m))
     if args.out:
         out = Path(args.out)
         trace.save(out / "trace.npz")
-        _write_json(out / "metrics.json", {"meta": trace.meta, "metrics": metrics.to_jsonable(m)})
+        _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
+                                           "metrics": metrics.to_jsonable(m)})
         if args.csv:
             trace.to_csv(out / "trace.csv")
         print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (", trace.csv" if args.csv else ""))
@@ -160,9 +163,9 @@ def _nominal(args):
 
 
 def _conditions(args) -> list[str]:
-    """What a comparison ran under, when it is not the default, one line each."""
+    """What a run or comparison ran under, where it is not the default, one line each."""
     lines = []
-    if args.gains:
+    if getattr(args, "gains", None):
         lines.append(f"Gains replaced from `{args.gains}`.")
     if _model_error(args):
         lines.append(f"Nominal model of the model-based controllers: link inertial parameters "

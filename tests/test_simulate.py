@@ -236,8 +236,25 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     assert saved["meta"]["controller"] == "ctc" and tr.meta["scenario"] == "test2"
     assert np.allclose(saved["metrics"]["IAE"], metrics.of_trace(tr)["IAE"], rtol=1e-12)
     assert (out / "trace.csv").is_file()
+    assert saved["conditions"] == []
     assert cli.main(["run", "nope"]) == 2
     assert "unknown scenario" in capsys.readouterr().err
+
+
+def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
+    """--model-scale/--armature-scale reach the controller's nominal model and are recorded."""
+    from puma_ftc.controllers import make_controller
+    from puma_ftc.robot import load_puma, with_model_error
+    out = tmp_path / "wrong"
+    assert cli.main(["run", "test2", "--controller", "ctc", "--duration", "4", "--out", str(out),
+                     "--model-scale", "1.2", "--armature-scale", "0.5"]) == 0
+    assert "link inertial parameters ×1.2, motor inertias ×0.5" in capsys.readouterr().out
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["conditions"] == ["Nominal model of the model-based controllers: link inertial "
+                                   "parameters ×1.2, motor inertias ×0.5."]
+    c = make_controller("ctc", with_model_error(load_puma(), 1.2, 0.5))
+    expected = simulate(load_puma(), c, get_scenario("test2", duration=4.0))
+    assert np.array_equal(Trace.load(out / "trace.npz").u_cmd, expected.u_cmd)
 
 
 def test_progress_is_reported(robot):
