@@ -55,6 +55,8 @@ def _unit(x):
 
 
 _FAULTED = tuple(k for k in FAULT_KINDS if k != "none")
+#: The controllers given a nominal model (the only ones the model.* parameters reach).
+MODEL_BASED = tuple(name for name, (_, _, model_based) in REGISTRY.items() if model_based)
 
 PARAMS = {
     "scenario": Param("str", "base scenario", choices=tuple(SCENARIO_BASES)),
@@ -80,6 +82,10 @@ PARAMS = {
     "noise.q": Param("float", "std of q measurement noise [rad]", _ge0),
     "noise.dq": Param("float", "std of dq measurement noise [rad/s]", _ge0),
     "seed": Param("int", "measurement-noise seed", _ge0),
+    "model.scale": Param("float", "the nominal model's link masses and inertias x this", _gt0,
+                         used_by=MODEL_BASED),
+    "model.armature_scale": Param("float", "the nominal model's motor inertias x this", _ge0,
+                                  used_by=MODEL_BASED),
 }
 
 
@@ -158,9 +164,17 @@ def gains_of(params: dict) -> dict:
 def build_controller(params: dict, nominal_factory=None):
     """The controller of row ``params``: ``make_controller``'s defaults for it (for
     ``aft1bc`` the twin's own) with the row's gains replaced; model-based ones get
-    ``nominal_factory()`` (None: a fresh nominal PUMA, ``robot.load_puma()``)."""
+    ``nominal_factory()`` (None: a fresh nominal PUMA, ``robot.load_puma()``), made wrong
+    by the row's ``model.scale`` and ``model.armature_scale`` if it has them
+    (:func:`puma_ftc.robot.with_model_error`)."""
     name = params["controller"]
-    nominal = _nominal(nominal_factory) if REGISTRY[name][2] else None  # model-based
+    nominal = None
+    if REGISTRY[name][2]:  # model-based
+        nominal = _nominal(nominal_factory)
+        if "model.scale" in params or "model.armature_scale" in params:
+            from .robot import with_model_error
+            nominal = with_model_error(nominal, params.get("model.scale", 1.0),
+                                       params.get("model.armature_scale", 1.0))
     return make_controller(name, nominal, gains_of(params))
 
 

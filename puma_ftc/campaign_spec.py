@@ -248,7 +248,7 @@ def _check_runs(spec: Spec) -> None:
         kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
         for name in p:
             users = PARAMS[name].used_by if name in PARAMS else ()
-            if not users or kind in users or profile in users:
+            if not users or kind in users or profile in users or p["controller"] in users:
                 used.add(name)
         duration = run_duration(p, spec.options)
         onset = p.get("fault.onset")

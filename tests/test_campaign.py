@@ -207,6 +207,11 @@ BAD = [
     ({"campaign": {"draws": 2}, "random": {"q0_offset_deg": {"choice": [[1, 2, 3]],
                                                              "per_joint": True}}},
      "choice with per_joint picks one number per joint"),
+    ({"fixed": {"model.scale": 0.8}}, "model.scale is set but no run uses it (it applies to "
+                                      "ctc, backstepping, smc, rfntsm, asofntsm)"),
+    ({"fixed": {"controller": "ctc", "model.scale": 0.0}}, "model.scale = 0.0"),
+    ({"fixed": {"controller": "ctc", "model.armature_scale": -1.0}},
+     "model.armature_scale = -1.0"),
 ]
 
 
@@ -308,6 +313,24 @@ def test_a_row_with_default_parameters_is_puma_ftc_run(tmp_path):
     got = _metrics_of(row)
     for key, value in expected.items():
         assert np.array_equal(got[key], value), key
+
+
+def test_a_row_with_a_model_error_runs_ctc_on_that_nominal_model(tmp_path):
+    """model.scale and model.armature_scale: the numbers of simulate.run with a ctc built
+    on robot.with_model_error(load_puma(), 0.8, 0), and not those of the exact model."""
+    from puma_ftc.controllers import make_controller
+    from puma_ftc.robot import with_model_error
+    from puma_ftc.simulate import SimOptions, run
+    spec = {"options": {"duration": 3.5},
+            "fixed": {"scenario": "test2", "controller": "ctc", "model.armature_scale": 0.0},
+            "grid": {"model.scale": [0.8, 1.0]}}
+    run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    rows = {r["model.scale"]: r for r in read_results(tmp_path)}
+    ctc = make_controller("ctc", with_model_error(load_puma(), 0.8, 0.0))
+    expected = metrics.of_trace(run("test2", ctc, options=SimOptions(duration=3.5)))
+    for key, value in expected.items():
+        assert np.array_equal(_metrics_of(rows[0.8])[key], value), key
+    assert not np.allclose(_metrics_of(rows[1.0])["IAE"], expected["IAE"])
 
 
 @pytest.mark.parametrize("name", ["aft2bc", "aft1bc", "pid", "ctc", "asofntsm"])
