@@ -12,6 +12,7 @@ so setting m0 = 0 restores the model exactly (no subtraction, no drift).
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -159,21 +160,24 @@ def load_puma(urdf_path: str | Path | None = None, with_geometry: bool = False) 
 
 
 def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
-    """A new :class:`Robot` like ``robot`` but with wrong inertial parameters: the nominal
-    model a model-based controller gets when its designer's identification was off.
+    """A copy of ``robot`` with wrong inertial parameters: the nominal model a model-based
+    controller gets when its designer's identification was off.
 
-    Every moving body's spatial inertia is multiplied by ``scale`` (scalar, or one factor
-    per body in joint order): mass and rotational inertia about the centre of mass scale
-    together and the centre of mass stays, so the links' share of M(q), C(q, q̇)q̇ and G(q)
-    is multiplied by the factor while the kinematics are exact. ``model.armature`` (the
-    motor inertias, added to M's diagonal) is multiplied by ``armature_scale`` (scalar or
-    per joint; 0 = a model without motor inertias). Factors must be finite, ``scale`` > 0,
-    ``armature_scale`` >= 0. ``robot`` itself is not changed, and its payload is not
-    carried over (the copy has none).
+    Every joint's body inertia (the composite inertia of everything rigidly attached to that
+    joint, as Pinocchio stores it in ``model.inertias``) is multiplied by ``scale``: a
+    scalar, or one factor per joint in model order. Mass and rotational inertia about the
+    centre of mass scale together and the centre of mass stays, so that body's share of
+    M(q), C(q, q̇)q̇ and G(q) is multiplied by the factor while the kinematics are exact.
+    ``model.armature`` (the motor inertias, added to M's diagonal) is multiplied by
+    ``armature_scale``: a scalar or one factor per degree of freedom (0 = a model without
+    motor inertias). Factors must be finite, ``scale`` > 0, ``armature_scale`` >= 0.
+
+    The copy is of ``robot``'s class and keeps its other attributes (name, tool frame,
+    geometry, a :class:`~puma_ftc.robots.LoadedRobot`'s home pose); it carries no payload
+    (the payload is the plant's, not the model's). ``robot`` itself is not changed.
     """
     model = robot.model.copy()
-    nb = model.njoints - 1
-    s = _factors(scale, nb, "scale", positive=True)
+    s = _factors(scale, model.njoints - 1, "scale", positive=True)
     a = _factors(armature_scale, model.nv, "armature_scale", positive=False)
     if robot.payload:
         model.inertias[robot._payload_joint] = robot._nominal_inertia.copy()
@@ -182,8 +186,11 @@ def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
         model.inertias[j] = pin.Inertia(inertia.mass * s[j - 1], inertia.lever.copy(),
                                         inertia.inertia * s[j - 1])
     model.armature = model.armature * a
-    tool = robot.model.frames[robot.tool_frame_id].name
-    return Robot(model, tool, robot.visual_model, robot.collision_model, name=robot.name)
+    wrong = copy.copy(robot)
+    wrong.model, wrong.data = model, model.createData()
+    wrong._nominal_inertia = model.inertias[robot._payload_joint].copy()
+    wrong.payload = 0.0
+    return wrong
 
 
 def _factors(x, n: int, name: str, positive: bool) -> np.ndarray:

@@ -322,6 +322,11 @@ def test_model_error_scales_the_links_and_the_motor_inertias(robot, states):
         assert np.array_equal(wrong.tool_position(qi), robot.tool_position(qi))
         assert np.allclose(with_model_error(robot, 1.0, 2.0).inertia(qi),
                            robot.inertia(qi) + arm, atol=1e-12)
+    for j in range(1, 4):  # factor j - 1 on joint j's body, centre of mass kept
+        got, was = wrong.model.inertias[j], robot.model.inertias[j]
+        assert got.mass == pytest.approx(s[j - 1] * was.mass, rel=1e-15)
+        assert np.allclose(got.inertia, s[j - 1] * was.inertia, rtol=1e-15, atol=0)
+        assert np.array_equal(got.lever, was.lever)
     assert np.array_equal(robot.inertia(q[0]), before)  # robot unchanged
     wrong.set_payload(5.0)
     wrong.set_payload(0.0)
@@ -332,8 +337,20 @@ def test_model_error_of_a_loaded_robot_drops_the_payload():
     loaded = load_puma()
     loaded.set_payload(8.0)
     copy = with_model_error(loaded, 1.0)
-    assert copy.payload == 0.0
     assert np.array_equal(copy.inertia(np.ones(3)), load_puma().inertia(np.ones(3)))
+    assert loaded.payload == 8.0 and copy.payload == 0.0
+
+
+def test_model_error_keeps_a_loaded_robots_class_and_home():
+    from puma_ftc import robots
+    ur5 = robots.load("ur5-3dof")
+    wrong = with_model_error(ur5, 0.9, 0.5)
+    assert type(wrong) is type(ur5) and wrong.name == ur5.name
+    assert np.array_equal(wrong.home, ur5.home) and wrong.source == ur5.source
+    assert wrong.tool_frame_id == ur5.tool_frame_id
+    assert np.allclose(wrong.model.armature, 0.5 * ur5.model.armature)
+    wrong.set_payload(2.0)  # its own payload bookkeeping, not the original's
+    assert ur5.payload == 0.0 and wrong.model is not ur5.model
 
 
 @pytest.mark.parametrize("kwargs, message", [
