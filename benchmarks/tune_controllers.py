@@ -164,11 +164,14 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None):
                                 [bounds] * k, [model_error] * k))
         runs += len(cands)
         ranked = sorted((_rank(r), i) for i, r in enumerate(results) if _rank(r) < best_key)
-        accepted = None
-        for key, i in ranked[:3]:
+        accepted, checked = None, 0
+        for key, i in ranked:  # admissible ones first, then by excess
             if not np.isfinite(key[0]):  # still inadmissible: closer to the bounds is enough
                 accepted = (key, cands[i], results[i][1])
                 break
+            if checked == 3:  # at most three admissible candidates are checked per round
+                continue
+            checked += 1
             runs += 1
             if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds,
                                      model_error)[0])
@@ -185,6 +188,11 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None):
         shown = f"{best_key[0]:.4f}" if np.isfinite(best_key[0]) else f"excess {best_key[1]:.3g}"
         print(f"  {runs:3d} runs: {_short(best)} -> {shown} ({why})", flush=True)
     best_cost = best_key[0]
+    if not np.isfinite(best_cost):
+        print(f"  WARNING: {name}: no admissible gains found in {runs} runs; the closest "
+              f"(excess {best_key[1]:.3g} over the bounds: {why}) are {_short(best)}",
+              flush=True)
+        return best
     _, why2, m2, _ = evaluate(name, best, check, bounds=bounds, model_error=model_error)
     _, _, m1, _ = evaluate(name, best, scenario, bounds=bounds, model_error=model_error)
     print(f"  chosen after {runs} runs: {_short(best)}; {scenario} total IAE {best_cost:.4g}, "
@@ -200,9 +208,11 @@ def _short(gains):
 
 def main(args):
     flags = {"--no-initial-bound", "--on-test2", "--model-error"}
-    bad = [a for a in args if a.startswith("--") and a.split("=")[0] not in flags]
+    bad = [a for a in args if a.startswith("--") and a not in flags
+           and not a.startswith("--model-error=")]
     if bad:
-        raise SystemExit(f"unknown option(s) {bad}; known: {', '.join(sorted(flags))}")
+        raise SystemExit(f"unknown option(s) {bad}; known: {', '.join(sorted(flags))} "
+                         "(--model-error=S,A)")
     bounds = NO_INITIAL_BOUND if "--no-initial-bound" in args else None
     scenario = "test2" if "--on-test2" in args else "test1"
     model_error = None
@@ -210,10 +220,13 @@ def main(args):
         if a == "--model-error":
             model_error = MODEL_ERROR
         elif a.startswith("--model-error="):
-            model_error = tuple(float(x) for x in a.split("=", 1)[1].split(","))
-            if len(model_error) != 2:
-                raise SystemExit(f"--model-error=S,A takes two numbers, got {a!r}")
-            with_model_error(load_puma(), *model_error)  # refuse bad factors before the pool
+            try:
+                model_error = tuple(float(x) for x in a.split("=", 1)[1].split(","))
+                if len(model_error) != 2:
+                    raise ValueError("it takes two numbers")
+                with_model_error(load_puma(), *model_error)  # bad factors before the pool
+            except ValueError as exc:
+                raise SystemExit(f"--model-error=S,A: {exc} (got {a!r})") from None
     if model_error is not None:
         print(f"nominal model: links x{model_error[0]:g}, motor inertias x{model_error[1]:g}")
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]

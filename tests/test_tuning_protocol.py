@@ -1,0 +1,78 @@
+"""The pattern search of benchmarks/tune_controllers.py on a toy objective (no simulation).
+
+What it must do: from an admissible start never accept an inadmissible step (so the
+feasibility phase cannot change a search that starts admissible, as every shipped default
+did), and from an inadmissible start first walk towards the bounds, then minimise.
+"""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_controllers.py"
+
+
+@pytest.fixture()
+def tc(monkeypatch):
+    spec = importlib.util.spec_from_file_location("tune_controllers", PATH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setitem(module.SEARCHED, "toy", ("x", "y"))
+    return module
+
+
+class SerialPool:
+    """The one method of ProcessPoolExecutor that ``tune`` uses, in this process."""
+
+    map = staticmethod(map)
+
+
+def toy(lo, hi, seen):
+    """Admissible iff lo <= x <= hi; IAE smallest at x = 8, y = 1; excess = how far out."""
+    def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
+                 model_error=None):
+        x, y = changes["x"], changes["y"]
+        iae = (np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0
+        excess = max(lo / x, x / hi)
+        seen.append((dict(changes), excess <= 1.0))
+        m = {"IAE": np.array([iae])}
+        if excess > 1.0:
+            return np.inf, f"x = {x:g} out of bounds", m, excess
+        return float(iae), "ok", m, excess
+    return evaluate
+
+
+def _search(tc, monkeypatch, start, lo, hi):
+    accepted = []
+    monkeypatch.setitem(tc.START, "toy", start)
+    monkeypatch.setattr(tc, "evaluate", toy(lo, hi, []))
+    monkeypatch.setattr(tc, "survives_heavy_payload", lambda *a, **k: True)
+    real_print = print
+
+    def spy(*args, **kwargs):
+        accepted.append(" ".join(map(str, args)))
+        real_print(*args, **kwargs)
+    monkeypatch.setattr("builtins.print", spy)
+    return tc.tune("toy", SerialPool()), accepted
+
+
+def test_from_an_admissible_start_only_admissible_steps(tc, monkeypatch):
+    # The unconstrained optimum x = 8 lies outside the bound x <= 4: the search must stop
+    # on the bound, however small the excess of the steps beyond it.
+    best, log = _search(tc, monkeypatch, {"x": 1.0, "y": 4.0}, lo=0.5, hi=4.0)
+    assert best == {"x": 4.0, "y": 1.0}
+    assert not any("excess" in line for line in log)
+
+
+def test_from_an_inadmissible_start_it_walks_to_the_bounds_then_minimises(tc, monkeypatch):
+    best, log = _search(tc, monkeypatch, {"x": 0.25, "y": 1.0}, lo=4.0, hi=64.0)
+    assert best == {"x": 8.0, "y": 1.0}
+    assert any("excess" in line for line in log)  # the feasibility phase ran
+
+
+def test_no_admissible_point_is_reported_not_chosen_silently(tc, monkeypatch):
+    best, log = _search(tc, monkeypatch, {"x": 1.0, "y": 1.0}, lo=4.0, hi=2.0)  # empty
+    assert any("WARNING: toy: no admissible gains" in line for line in log)
+    assert not any("chosen after" in line for line in log)
