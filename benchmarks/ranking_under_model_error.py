@@ -5,9 +5,9 @@ AFT2BC and PID use no model; the boundary-layer SMC, the RFNTSM and the ASOFNTSM
 their equivalent control on a nominal model, by default the exact arm (every link and the
 motor inertias). Each condition below runs Test 1 and Test 2 with
 :func:`puma_ftc.compare.compare` and prints, per controller, the IAE per joint and whether
-the run meets the tuning protocol's bounds after 0.5 s (|u| <= 1500 N·m, total variation of
-u <= 2000 N·m per joint; ``tune_controllers.py``), so that a rival that only wins by
-chattering is marked. Conditions: the nominal model from
+the run meets the tuning protocol's bounds (|u| <= 3000 N·m over the run, <= 1500 N·m and a
+total variation of u <= 2000 N·m per joint after 0.5 s; ``tune_controllers.py``), so that a
+rival that only wins by chattering or by a torque spike is marked. Conditions: the nominal model from
 :func:`puma_ftc.robot.with_model_error` (links ×S, motor inertias ×A) with the default
 gains, the same with the gains the protocol re-tuned under that error
 (``examples/gains/model_error*.toml``, from ``tune_controllers.py --model-error=S,A``), and
@@ -27,8 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tune_controllers import SMOOTHNESS_BOUND as TV_BOUND
-from tune_controllers import TORQUE_BOUND as LATE_BOUND
+from tune_controllers import PEAK_TORQUE_BOUND, SMOOTHNESS_BOUND, TORQUE_BOUND
 
 from puma_ftc import metrics
 from puma_ftc.compare import compare, load_gains
@@ -60,10 +59,14 @@ def run(args):
     out = {name: (None, False, msg[:40]) for name, msg in failures.items()}
     for name, tr in traces.items():
         late = tr.t > 0.5
+        first = float(np.abs(tr.u_cmd).max())
         peak = float(np.abs(tr.u_cmd[late]).max())
         tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
-        ok = peak <= LATE_BOUND and tv <= TV_BOUND
-        out[name] = (metrics.of_trace(tr)["IAE"], ok, "" if ok else f"TV {tv / 1e3:.0f}k")
+        why = [f"|u| {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
+               f"|u| {peak / 1e3:.1f}k late" if peak > TORQUE_BOUND else "",
+               f"TV {tv / 1e3:.0f}k" if tv > SMOOTHNESS_BOUND else ""]
+        why = ", ".join(w for w in why if w)
+        out[name] = (metrics.of_trace(tr)["IAE"], not why, why)
     return out
 
 
@@ -73,7 +76,7 @@ def main():
         results = dict(zip(((c[0], t) for c, t in jobs), pool.map(run, jobs)))
     for test, unit in (("test1", 1e-3), ("test2", 1e-5)):
         print(f"\n{test}: IAE per joint [{unit:g} rad·s]; * = outside the protocol's bounds "
-              "after 0.5 s\n")
+              "(which one, and by how much)\n")
         print("| condition | " + " | ".join(NAMES) + " | AFT2BC below every admissible "
               "rival on joints |")
         print("|---|" + "---|" * (len(NAMES) + 1))

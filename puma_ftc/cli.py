@@ -52,7 +52,7 @@ def _run(args) -> int:
     plant = make_plant(args.plant, robot)
     trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
     m = metrics.of_trace(trace)
-    notes = _conditions(args)
+    notes = _conditions(args, [args.controller])
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
     print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
@@ -127,7 +127,7 @@ def _compare(args) -> int:
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
     gains = load_gains(args.gains) if args.gains else None
-    notes = _conditions(args)
+    notes = _conditions(args, controllers)
     t0 = time.perf_counter()
     traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
                                gains=gains, nominal=_nominal(args))
@@ -162,14 +162,19 @@ def _nominal(args):
     return with_model_error(robot, args.model_scale, args.armature_scale)
 
 
-def _conditions(args) -> list[str]:
-    """What a run or comparison ran under, where it is not the default, one line each."""
+def _conditions(args, controllers) -> list[str]:
+    """What a run or comparison of ``controllers`` (names; None: all) ran under, where it is
+    not the default, one line each."""
+    from .controllers import CONTROLLERS, REGISTRY
+
     lines = []
     if getattr(args, "gains", None):
         lines.append(f"Gains replaced from `{args.gains}`.")
     if _model_error(args):
+        used = any(REGISTRY[c][2] for c in controllers or CONTROLLERS if c in REGISTRY)
         lines.append(f"Nominal model of the model-based controllers: link inertial parameters "
-                     f"×{args.model_scale:g}, motor inertias ×{args.armature_scale:g}.")
+                     f"×{args.model_scale:g}, motor inertias ×{args.armature_scale:g}"
+                     + ("." if used else " (no model-based controller ran)."))
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed}.")
@@ -185,7 +190,8 @@ def _model_error_args(p):
 
 
 def _noise_args(p):
-    p.add_argument("--seed", type=int, default=0, help="measurement-noise seed (default 0)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0,
+                   help="measurement-noise seed (default 0)")
     p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad")
     p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s")
 
@@ -299,6 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
     campaign_arguments(camp)
     camp.set_defaults(func=_campaign)
     return ap
+
+
+def _nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text}")
+    return value
 
 
 def _positive_int(text: str) -> int:

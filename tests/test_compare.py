@@ -184,3 +184,9 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     assert cli.main(["run", "double_pendulum", "--controller", "pid", "--duration", "0.1",
                      "--model-scale", "0.8"]) == 2
     assert "builds its own nominal model" in capsys.readouterr().err
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--armature-scale", "0"]) == 0
+    assert "(no model-based controller ran)" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        cli.main(["compare", "test1-nofault", "--seed", "-1"])
+    assert "must be a non-negative integer" in capsys.readouterr().err

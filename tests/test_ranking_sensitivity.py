@@ -27,8 +27,9 @@ ASOFNTSM then chatters past the smoothness bound; re-tuned by the same protocol
     Test 1  aft2bc 0.0321 0.0314 0.0320 | asofntsm 0.0174 0.0226 0.0108
     Test 2  aft2bc 4.56e-4 6.12e-4 8.67e-4 | asofntsm 5.56e-4 7.31e-4 8.03e-4
 
-the only condition found where AFT2BC beats it on some joints (joints 1-2 of Test 2);
-Test 1 still goes to the ASOFNTSM (``benchmarks/ranking_under_model_error.py``).
+among the model errors tried, the one condition where AFT2BC beats the re-tuned ASOFNTSM
+on any joint (joints 1-2 of Test 2); Test 1 still goes to the ASOFNTSM
+(``benchmarks/ranking_under_model_error.py``).
 """
 
 from pathlib import Path
