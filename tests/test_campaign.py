@@ -227,6 +227,9 @@ def test_bad_specs_fail_before_anything_runs(tmp_path, spec, key):
 def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
     assert main([str(ROOT / "examples" / "campaign.toml"), "--out", str(tmp_path), "--dry-run"]) == 0
     assert "72 runs" in capsys.readouterr().out
+    assert main([str(ROOT / "examples" / "campaign_model_error.toml"), "--out", str(tmp_path),
+                 "--dry-run"]) == 0
+    assert "32 runs" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
     bad.write_text('[grid]\n"fault.onset" = []\n')
     assert main([str(bad), "--out", str(tmp_path / "x")]) == 2
