@@ -74,9 +74,12 @@ class Robot:
             return
         if not (m0 >= 0.0 and math.isfinite(m0)):  # scalar check: this runs every sample
             raise ValueError(f"payload mass must be finite and non-negative, got {m0} kg")
-        point = pin.Inertia(m0, np.zeros(3), np.zeros((3, 3)))
-        self.model.inertias[self._payload_joint] = (
-            self._nominal_inertia + self._payload_placement.act(point))
+        if m0 == 0.0:  # the kept original itself: adding a zero mass moves the lever by ulps
+            self.model.inertias[self._payload_joint] = self._nominal_inertia.copy()
+        else:
+            point = pin.Inertia(m0, np.zeros(3), np.zeros((3, 3)))
+            self.model.inertias[self._payload_joint] = (
+                self._nominal_inertia + self._payload_placement.act(point))
         self.payload = m0
 
     def check_state(self, q, dq=None):

@@ -127,13 +127,17 @@ def test_payload_torque_eq2_equals_point_mass_in_pinocchio(robot, states, cf, m0
     assert np.abs(np.array(loaded) - np.array(bare) - u_m0).max() <= 1e-10
 
 
-def test_payload_restores_model_exactly(robot):
+def test_payload_restores_model_exactly():
+    robot = load_puma()  # fresh: the shared fixture has been through payloads already
     before = [robot.model.inertias[j].copy() for j in range(robot.model.njoints)]
     for m0 in [10.0, 3.3, 7.1, 0.0]:
         robot.set_payload(m0)
     for j in range(robot.model.njoints):
         assert np.array_equal(robot.model.inertias[j].toDynamicParameters(),
                               before[j].toDynamicParameters())
+        assert np.array_equal(robot.model.inertias[j].lever, before[j].lever)
+    q = np.array([3.0, -0.75, 2.66])
+    assert np.array_equal(robot.inertia(q), load_puma().inertia(q))
 
 
 def test_M_symmetric_positive_definite(robot, states):
