@@ -40,11 +40,9 @@ def _run(args) -> int:
             raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
                              "(the closed form is the PUMA's)")
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
+        error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         robot, controller, scenario = generic_scenarios.setup(
-            args.scenario, args.controller, rate=args.rate, **sized)
-        if _model_error(args):
-            raise ValueError(f"--model-scale and --armature-scale are for the PUMA's scenarios; "
-                             f"{args.scenario} builds its own nominal model")
+            args.scenario, args.controller, rate=args.rate, model_error=error, **sized)
     else:
         scenario = _scenario(args.scenario, args.duration)
         robot = load_puma()

@@ -181,9 +181,6 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
         assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.1",
                          *flags]) == 2
         assert re.search(message, capsys.readouterr().err), flags
-    assert cli.main(["run", "double_pendulum", "--controller", "pid", "--duration", "0.1",
-                     "--model-scale", "0.8"]) == 2
-    assert "builds its own nominal model" in capsys.readouterr().err
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--armature-scale", "0"]) == 0
     assert "(no model-based controller ran)" in capsys.readouterr().out

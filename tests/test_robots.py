@@ -446,3 +446,27 @@ def test_gain_rules_on_the_plain_puma_use_its_zero_configuration():
     puma = load_puma()  # a robot.Robot, without the `home` of robots.load
     assert robots.suggested_gains(puma, "aft2bc") == robots.suggested_gains(puma, "aft2bc",
                                                                             q=np.zeros(3))
+
+
+def test_generic_setup_with_a_wrong_nominal_model(tmp_path, capsys):
+    """model_error reaches the gains rule and a model-based controller's model; the CLI's
+    --model-scale/--armature-scale pass it on for another robot."""
+    from puma_ftc import cli
+    from puma_ftc.robot import with_model_error
+    from puma_ftc.trace import Trace
+    exact = generic_scenarios.setup("ur5-3dof", "ctc", duration=1.0)
+    wrong = generic_scenarios.setup("ur5-3dof", "ctc", duration=1.0, model_error=(0.7, 0.0))
+    nominal = with_model_error(robots.load("ur5-3dof"), 0.7, 0.0)
+    q = exact.robot.home
+    assert np.allclose(pin.crba(wrong.controller.model, wrong.controller.data, q),
+                       nominal.inertia(q), atol=1e-12)
+    assert not np.allclose(nominal.inertia(q), exact.robot.inertia(q))
+    runs = {}
+    for key, flags in (("exact", []), ("wrong", ["--model-scale", "0.7", "--armature-scale", "0"])):
+        out = tmp_path / key
+        assert cli.main(["run", "ur5-3dof", "--controller", "ctc", "--duration", "1",
+                         "--out", str(out), *flags]) == 0
+        runs[key] = Trace.load(out)
+    assert np.array_equal(runs["wrong"].u_cmd, simulate(*wrong).u_cmd)
+    assert not np.allclose(runs["wrong"].u_cmd, runs["exact"].u_cmd)
+    assert "motor inertias ×0" in capsys.readouterr().out
