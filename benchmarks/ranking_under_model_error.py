@@ -13,7 +13,7 @@ gains, the same with the gains the protocol re-tuned under that error
 (``examples/gains/model_error*.toml``, from ``tune_controllers.py --model-error=S,A``), and
 measurement noise on the exact model.
 
-Run: ``python benchmarks/ranking_under_model_error.py`` (both cores, ~2 min). Prints one
+Run: ``python benchmarks/ranking_under_model_error.py`` (both cores, ~1 min). Prints one
 Markdown table per test; its last column names the joints on which AFT2BC's IAE is below
 that of every rival that meets the bounds (rivals outside them are not counted, as in the
 protocol; with noise every controller's torque exceeds the smoothness bound, which was set
