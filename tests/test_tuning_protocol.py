@@ -44,11 +44,11 @@ def toy(lo, hi, seen):
     return evaluate
 
 
-def _search(tc, monkeypatch, start, lo, hi):
+def _search(tc, monkeypatch, start, lo, hi, evaluate=None, survives=None):
     accepted = []
     monkeypatch.setitem(tc.START, "toy", start)
-    monkeypatch.setattr(tc, "evaluate", toy(lo, hi, []))
-    monkeypatch.setattr(tc, "survives_heavy_payload", lambda *a, **k: True)
+    monkeypatch.setattr(tc, "evaluate", evaluate or toy(lo, hi, []))
+    monkeypatch.setattr(tc, "survives_heavy_payload", survives or (lambda *a, **k: True))
     real_print = print
 
     def spy(*args, **kwargs):
@@ -76,3 +76,33 @@ def test_no_admissible_point_is_reported_not_chosen_silently(tc, monkeypatch):
     best, log = _search(tc, monkeypatch, {"x": 1.0, "y": 1.0}, lo=4.0, hi=2.0)  # empty
     assert any("WARNING: toy: no admissible gains" in line for line in log)
     assert not any("chosen after" in line for line in log)
+
+
+def test_when_three_admissible_steps_fail_their_checks_the_closest_inadmissible_is_taken(
+        tc, monkeypatch):
+    """Four gains; admissible iff x >= 1; the excess also grows with |log2 y|. From
+    x = 0.5, y = 2 the first round has four admissible moves (x doubled) and one
+    inadmissible move with less excess (y halved). The 20 kg check refuses the first three
+    admissible moves it is asked about: at most three are checked per round, so the search
+    must take the inadmissible move, not check a fourth nor give up on the step size."""
+    monkeypatch.setitem(tc.SEARCHED, "toy", ("x", "y", "z", "w"))
+
+    def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
+                 model_error=None):
+        x, y = changes["x"], changes["y"]
+        m = {"IAE": np.array([(np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0])}
+        if x < 1.0:
+            return np.inf, "x < 1", m, (1.0 / x) * (1.0 + 0.1 * abs(np.log2(y)))
+        return float(m["IAE"][0]), "ok", m, 1.0 / x
+
+    refused = []
+
+    def survives(name, changes, **kwargs):
+        refused.append(changes)
+        return len(refused) > 3
+
+    _, log = _search(tc, monkeypatch, {"x": 0.5, "y": 2.0, "z": 1.0, "w": 1.0}, 0, 0,
+                     evaluate, survives)
+    steps = [line for line in log if " runs: " in line]
+    assert "{'x': 0.5, 'y': 1.0, 'z': 1.0, 'w': 1.0} -> excess 2" in steps[0]
+    assert len(refused) > 3 and all(c["x"] == 1.0 for c in refused[:3])
