@@ -4,7 +4,8 @@ For each controller, a multiplicative pattern search over its main gains (``SEAR
 at most four each), starting from its previous defaults: every round tries each gain
 ×f and ×1/f, and each pair of gains moved in opposite directions (×f, ×1/f), and keeps
 the best admissible improvement; when nothing improves, f goes from 2 to √2, then the
-search stops; at most ``BUDGET`` runs. Every run is Test 1 on the Pinocchio plant at
+search stops; no round starts after ``BUDGET`` runs (a soft limit: the last round may take
+it to ~120). Every run is Test 1 on the Pinocchio plant at
 1 kHz; an accepted step must also be admissible on Test 1 without payload and fault
 (gains that only work with the payload's extra inertia are refused). Admissible means, identically for every
 controller: no divergence, |u| ≤ 3000 N·m over the whole run and ≤ 1500 N·m after the first

@@ -7,7 +7,8 @@ with a tool frame; nothing in it assumes three joints.
 The payload m0 is a point mass at the tool frame. Following Pinocchio's model/data split,
 the only thing :meth:`Robot.set_payload` changes is the inertia of the tool's parent
 joint, set to ``original + placement.act(point_mass)`` from a kept copy of the original,
-so setting m0 = 0 restores the model exactly (no subtraction, no drift).
+and m0 = 0 puts that kept copy itself back: the model is restored exactly (no
+subtraction, no drift).
 """
 
 from __future__ import annotations
@@ -190,6 +191,9 @@ def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
                                         inertia.inertia * s[j - 1])
     model.armature = model.armature * a
     wrong = copy.copy(robot)
+    for name, value in vars(robot).items():  # own copies of mutable attributes (home, …)
+        if isinstance(value, (np.ndarray, dict, list)):
+            setattr(wrong, name, copy.copy(value))
     wrong.model, wrong.data = model, model.createData()
     wrong._nominal_inertia = model.inertias[robot._payload_joint].copy()
     wrong.payload = 0.0
