@@ -43,14 +43,15 @@ def _run(args) -> int:
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         robot, controller, scenario = generic_scenarios.setup(
             args.scenario, args.controller, rate=args.rate, model_error=error, **sized)
+        notes = _conditions(args, [args.controller], gains_rule=True)
     else:
         scenario = _scenario(args.scenario, args.duration)
         robot = load_puma()
         controller = make_controller(args.controller, nominal=_nominal(args))
+        notes = _conditions(args, [args.controller])
     plant = make_plant(args.plant, robot)
     trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
     m = metrics.of_trace(trace)
-    notes = _conditions(args, [args.controller])
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
     print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
@@ -160,19 +161,25 @@ def _nominal(args):
     return with_model_error(robot, args.model_scale, args.armature_scale)
 
 
-def _conditions(args, controllers) -> list[str]:
+def _conditions(args, controllers, gains_rule: bool = False) -> list[str]:
     """What a run or comparison of ``controllers`` (names; None: all) ran under, where it is
-    not the default, one line each."""
+    not the default, one line each. ``gains_rule``: the gains come from the nominal robot
+    too (another robot's generic scenario), so a model error reaches every controller."""
     from .controllers import CONTROLLERS, REGISTRY
 
     lines = []
     if getattr(args, "gains", None):
         lines.append(f"Gains replaced from `{args.gains}`.")
     if _model_error(args):
-        used = any(REGISTRY[c][2] for c in controllers or CONTROLLERS if c in REGISTRY)
-        lines.append(f"Nominal model of the model-based controllers: link inertial parameters "
-                     f"×{args.model_scale:g}, motor inertias ×{args.armature_scale:g}"
-                     + ("." if used else " (no model-based controller ran)."))
+        error = (f"link inertial parameters ×{args.model_scale:g}, "
+                 f"motor inertias ×{args.armature_scale:g}")
+        if gains_rule:
+            lines.append(f"Nominal model of the gains rule and of a model-based controller: "
+                         f"{error}.")
+        else:
+            used = any(REGISTRY[c][2] for c in controllers or CONTROLLERS if c in REGISTRY)
+            lines.append(f"Nominal model of the model-based controllers: {error}"
+                         + ("." if used else " (no model-based controller ran)."))
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed}.")
@@ -181,8 +188,9 @@ def _conditions(args, controllers) -> list[str]:
 
 def _model_error_args(p):
     p.add_argument("--model-scale", type=float, default=1.0,
-                   help="model-based controllers' nominal model: every link's mass and inertia "
-                        "times this (default 1, exact)")
+                   help="nominal model of the model-based controllers (on other robots also of "
+                        "the gains rule): every link's mass and inertia times this (default 1, "
+                        "exact)")
     p.add_argument("--armature-scale", type=float, default=1.0,
                    help="and the motor inertias times this (default 1; 0: none)")
 

@@ -469,4 +469,5 @@ def test_generic_setup_with_a_wrong_nominal_model(tmp_path, capsys):
         runs[key] = Trace.load(out)
     assert np.array_equal(runs["wrong"].u_cmd, simulate(*wrong).u_cmd)
     assert not np.allclose(runs["wrong"].u_cmd, runs["exact"].u_cmd)
-    assert "motor inertias ×0" in capsys.readouterr().out
+    assert ("Nominal model of the gains rule and of a model-based controller: link inertial "
+            "parameters ×0.7, motor inertias ×0.") in capsys.readouterr().out
