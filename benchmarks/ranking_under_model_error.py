@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tune_controllers import PEAK_TORQUE_BOUND, SMOOTHNESS_BOUND, TORQUE_BOUND
+from tune_controllers import PEAK_TORQUE_BOUND, SMOOTHNESS_BOUND, TORQUE_BOUND, torque_figures
 
 from puma_ftc import metrics
 from puma_ftc.compare import compare, load_gains
@@ -58,10 +58,7 @@ def run(args):
                                gains=gains, nominal=nominal)
     out = {name: (None, False, msg[:40]) for name, msg in failures.items()}
     for name, tr in traces.items():
-        late = tr.t > 0.5
-        first = float(np.abs(tr.u_cmd).max())
-        peak = float(np.abs(tr.u_cmd[late]).max())
-        tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
+        first, peak, tv = torque_figures(tr)
         why = [f"|u| {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
                f"|u| {peak / 1e3:.1f}k late" if peak > TORQUE_BOUND else "",
                f"TV {tv / 1e3:.0f}k" if tv > SMOOTHNESS_BOUND else ""]

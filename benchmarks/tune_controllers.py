@@ -77,6 +77,14 @@ def nominal_model(model_error=None):
     return robot if model_error is None else with_model_error(robot, *model_error)
 
 
+def torque_figures(tr):
+    """(max |u| over the run, max |u| after 0.5 s, the largest joint's total variation of u
+    after 0.5 s) of trace ``tr`` [N·m]: what the bounds are checked on."""
+    late = tr.t > 0.5
+    return (float(np.abs(tr.u_cmd).max()), float(np.abs(tr.u_cmd[late]).max()),
+            float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max()))
+
+
 def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
              model_error=None):
     """(total IAE or inf if inadmissible, reason, metrics, excess) of one run: ``excess``
@@ -90,10 +98,7 @@ def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
     except (SimulationDiverged, ValueError) as exc:
         return np.inf, str(exc)[:70], None, np.inf
     m = metrics.of_trace(tr)
-    late = tr.t > 0.5
-    peak = float(np.abs(tr.u_cmd[late]).max())
-    tv = float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
-    first = float(np.abs(tr.u_cmd).max())
+    first, peak, tv = torque_figures(tr)
     tv_all = float(m["chattering"].max())
     checks = [(first, b["peak"], f"|u| {first:.0f} N m"),
               (peak, b["late"], f"|u| {peak:.0f} N m after 0.5 s"),

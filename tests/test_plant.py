@@ -308,12 +308,13 @@ def test_model_error_scales_the_links_and_the_motor_inertias(robot, states):
     s = np.array([0.7, 1.3, 0.9])
     wrong = with_model_error(robot, s, armature_scale=0.0)
     one = with_model_error(robot, 1.0)
+    # Each body's share: the model with that body doubled minus the model; the links'
+    # shares sum to the model without armature, and the wrong model is their weighted sum.
+    bare = with_model_error(robot, 1.0, 0.0)
+    parts = [with_model_error(robot, 1.0 + np.eye(3)[j], 0.0) for j in range(3)]
+    double_arm = with_model_error(robot, 1.0, 2.0)
     for qi, dqi in zip(q, dq):
         assert np.array_equal(one.inertia(qi), robot.inertia(qi))  # factor 1: exactly the model
-        # Each body's share: the model with that body doubled minus the model; the links'
-        # shares sum to the model without armature, and the wrong model is their weighted sum.
-        bare = with_model_error(robot, 1.0, 0.0)
-        parts = [with_model_error(robot, 1.0 + np.eye(3)[j], 0.0) for j in range(3)]
         for f in ("inertia", "gravity"):
             share = [getattr(p, f)(qi) - getattr(bare, f)(qi) for p in parts]
             assert np.allclose(sum(share), getattr(bare, f)(qi), atol=1e-10)
@@ -324,8 +325,7 @@ def test_model_error_scales_the_links_and_the_motor_inertias(robot, states):
                            atol=1e-10)
         assert np.allclose(bare.inertia(qi), robot.inertia(qi) - arm, atol=1e-12)
         assert np.array_equal(wrong.tool_position(qi), robot.tool_position(qi))
-        assert np.allclose(with_model_error(robot, 1.0, 2.0).inertia(qi),
-                           robot.inertia(qi) + arm, atol=1e-12)
+        assert np.allclose(double_arm.inertia(qi), robot.inertia(qi) + arm, atol=1e-12)
     for j in range(1, 4):  # factor j - 1 on joint j's body, centre of mass kept
         got, was = wrong.model.inertias[j], robot.model.inertias[j]
         assert got.mass == pytest.approx(s[j - 1] * was.mass, rel=1e-15)

@@ -29,14 +29,13 @@ class SerialPool:
     map = staticmethod(map)
 
 
-def toy(lo, hi, seen):
+def toy(lo, hi):
     """Admissible iff lo <= x <= hi; IAE smallest at x = 8, y = 1; excess = how far out."""
     def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
                  model_error=None):
         x, y = changes["x"], changes["y"]
         iae = (np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0
         excess = max(lo / x, x / hi)
-        seen.append((dict(changes), excess <= 1.0))
         m = {"IAE": np.array([iae])}
         if excess > 1.0:
             return np.inf, f"x = {x:g} out of bounds", m, excess
@@ -47,7 +46,7 @@ def toy(lo, hi, seen):
 def _search(tc, monkeypatch, start, lo, hi, evaluate=None, survives=None):
     accepted = []
     monkeypatch.setitem(tc.START, "toy", start)
-    monkeypatch.setattr(tc, "evaluate", evaluate or toy(lo, hi, []))
+    monkeypatch.setattr(tc, "evaluate", evaluate or toy(lo, hi))
     monkeypatch.setattr(tc, "survives_heavy_payload", survives or (lambda *a, **k: True))
     real_print = print
 
