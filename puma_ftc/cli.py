@@ -122,7 +122,11 @@ def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, table, write_report
     from .simulate import SimOptions
 
-    controllers = args.controllers.split(",") if args.controllers else None
+    controllers = None
+    if args.controllers is not None:
+        controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        if not controllers:
+            raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
     gains = load_gains(args.gains) if args.gains else None
@@ -130,6 +134,9 @@ def _compare(args) -> int:
     t0 = time.perf_counter()
     traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
                                gains=gains, nominal=_nominal(args))
+    if not traces:
+        raise ValueError("every controller diverged: " + "; ".join(
+            f"{name}: {msg}" for name, msg in failures.items()))
     print(f"{args.scenario}: {len(traces)} controllers in {time.perf_counter() - t0:.1f} s\n")
     print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
     print(markdown(table(traces), failures))
@@ -186,11 +193,11 @@ def _conditions(args, controllers, gains_rule: bool = False) -> list[str]:
     return lines
 
 
-def _model_error_args(p):
+def _model_error_args(p, other_robots: bool = False):
+    also = " (on other robots also of the gains rule)" if other_robots else ""
     p.add_argument("--model-scale", type=float, default=1.0,
-                   help="nominal model of the model-based controllers (on other robots also of "
-                        "the gains rule): every link's mass and inertia times this (default 1, "
-                        "exact)")
+                   help=f"nominal model of the model-based controllers{also}: every link's "
+                        "mass and inertia times this (default 1, exact)")
     p.add_argument("--armature-scale", type=float, default=1.0,
                    help="and the motor inertias times this (default 1; 0: none)")
 
@@ -274,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=None,
                      help="seconds (default: the scenario's; the payload ramp spans the run)")
     _noise_args(run)
-    _model_error_args(run)
+    _model_error_args(run, other_robots=True)
     run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation, N m")
     run.add_argument("--csv", action="store_true", help="also write trace.csv")
     run.add_argument("--meshcat", action="store_true",

@@ -40,11 +40,13 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     :func:`~puma_ftc.robot.with_model_error` measures what the exact model is worth.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
-    diverged.
+    diverged. ValueError for an unknown or empty list of controllers.
     """
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
-    names = list(controllers or CONTROLLERS)
+    names = list(CONTROLLERS if controllers is None else controllers)
+    if not names:
+        raise ValueError("no controller to compare (controllers is empty)")
     unknown = [c for c in names if c not in CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}")
@@ -79,7 +81,10 @@ def load_gains(path) -> dict:
     if bad:
         raise ValueError(f"{path}: {bad} must be tables of gains, e.g. [aft2bc] c1 = 10.0")
     for name, table in data.items():
-        controller_gains(name, table)  # unknown controllers and gains, bad values
+        try:
+            controller_gains(name, table)  # unknown controllers and gains, bad values
+        except ValueError as exc:
+            raise ValueError(f"{path}: [{name}]: {exc}") from None
     return data
 
 
@@ -95,7 +100,10 @@ def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
     ``tab``: ``{controller: metrics}`` as from :func:`table`; ``rows``: the index names
     shown, in order (those missing from the first controller's metrics are skipped);
     ``failures``: ``{controller: message}`` appended below the table (None: none).
+    ValueError if ``tab`` is empty.
     """
+    if not tab:
+        raise ValueError("no controller to tabulate (every one diverged?)")
     names = list(tab)
     n = len(next(iter(tab.values()))["IAE"])
     lines = ["| index | joint | " + " | ".join(names) + " |", "|---|---|" + "---:|" * len(names)]

@@ -8,7 +8,7 @@ import pytest
 from matplotlib import image as mpimg
 
 from puma_ftc import cli
-from puma_ftc.compare import TABLE_ROWS, compare, table
+from puma_ftc.compare import TABLE_ROWS, compare, markdown, table
 from puma_ftc.controllers import CONTROLLERS
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
@@ -145,6 +145,8 @@ def test_compare_with_a_gains_file(tmp_path, capsys):
                           ("pid = 3\n", "must be tables of gains"),
                           ("[pid\n", "not valid TOML"),
                           ("[pid]\nkp = -1.0\n", "gain kp must be positive"),
+                          ("[pid]\nkp = true\n", r"bad.toml: \[pid\]: gain kp must be a number"),
+                          ('[pid]\nkd = "ten"\n', r"\[pid\]: gain kd must be a number"),
                           ("[smc]\nlam = 10.0\n", r"gains for \['smc'\], which this")]:
         bad = tmp_path / "bad.toml"
         bad.write_text(text)
@@ -187,3 +189,22 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["compare", "test1-nofault", "--seed", "-1"])
     assert "must be a non-negative integer" in capsys.readouterr().err
+
+
+def test_compare_when_every_controller_diverges_or_none_is_named(tmp_path, capsys):
+    """A clear error (exit 2), not a traceback from the empty table; nothing written."""
+    unstable = tmp_path / "unstable.toml"
+    unstable.write_text("[aft2bc]\nc2 = 5000.0\n")  # past the 1 kHz hold's limit (docs)
+    out = tmp_path / "out"
+    assert cli.main(["compare", "test1-nofault", "--controllers", "aft2bc", "--duration", "0.1",
+                     "--gains", str(unstable), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "every controller diverged: aft2bc: simulation diverged" in err
+    assert not out.exists()
+    for names in ("", " , "):
+        assert cli.main(["compare", "test1-nofault", "--controllers", names]) == 2
+        assert "--controllers names no controller" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="controllers is empty"):
+        compare("test1", [])
+    with pytest.raises(ValueError, match="no controller to tabulate"):
+        markdown({})
