@@ -76,7 +76,8 @@ def test_type1_twin_uses_type1_sets():
 
 @pytest.mark.parametrize("bad", [dict(c1=-1.0), dict(c2=0.0), dict(gamma=np.nan), dict(chi=0.0),
                                  dict(sigma2=-0.1), dict(e1_scale=0.0), dict(eta=[1.0, -1.0, 1.0]),
-                                 dict(n_sets=1)])
+                                 dict(n_sets=1), dict(c2=True), dict(gamma="8e4"),
+                                 dict(chi=[0.1, False, 0.1])])
 def test_bad_gains_rejected(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         AFT2BCGains(**bad)

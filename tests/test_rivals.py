@@ -209,6 +209,9 @@ BAD_GAINS = [
     (AdaptiveSecondOrderFNTSMGains, {"alpha0": 3e4}), (AdaptiveSecondOrderFNTSMGains, {"b": 2.5}),
     (AdaptiveSecondOrderFNTSMGains, {"mu": float("nan")}), (AdaptiveSecondOrderFNTSMGains, {"w_max": 0.0}),
     (AdaptiveSecondOrderFNTSMGains, {"omega": -5.0}), (AdaptiveSecondOrderFNTSMGains, {"v_max": 0.0}),
+    # a TOML true is not 1, nor a string a number
+    (BoundaryLayerSMCGains, {"k": True}), (BoundaryLayerSMCGains, {"lam": (True, 1.0, 1.0)}),
+    (AdaptiveSecondOrderFNTSMGains, {"alpha0": "3000"}), (FastTerminalSMCGains, {"a": True}),
 ]
 
 

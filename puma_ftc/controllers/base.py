@@ -18,6 +18,7 @@ Writing a new controller is one small class::
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -57,6 +58,8 @@ class Controller(ABC):
 
 def check_positive(x: float, name: str) -> float:
     """``x`` as float if finite and > 0, else a ValueError that names it as ``name``."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        raise ValueError(f"{name} must be a positive number, got {x!r}")
     v = float(x)
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"{name} must be a positive number, got {x!r}")
@@ -78,6 +81,11 @@ def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np
     """The gain ``value`` (scalar or per joint) as a float array, checked finite and positive
     (or non-negative with ``allow_zero``); broadcast to shape (``n``,) when ``n`` is given
     (None: left as given). A ValueError names the gain ``name``."""
+    items = value if isinstance(value, (list, tuple)) else [value]
+    if any(isinstance(v, (bool, np.bool_, str)) for v in items) or \
+            np.asarray(value).dtype.kind not in "iuf":
+        raise ValueError(f"gain {name} must be a number or a per-joint list of numbers, "
+                         f"got {value!r}")
     a = np.asarray(value, dtype=float)
     if a.ndim > 1:
         raise ValueError(f"gain {name} must be a scalar or a per-joint vector, got shape {a.shape}")
