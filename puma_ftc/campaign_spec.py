@@ -118,6 +118,8 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     for key in ("draws", "batch"):
         if camp.get(key, 1) < 1:
             raise SpecError(f"campaign.{key} = {camp[key]}: must be >= 1")
+    if camp.get("seed", 0) < 0:
+        raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
     fixed = {k: canonical(k, v, "fixed") for k, v in _flat(data.get("fixed", {}), "fixed").items()}
     grid = {k: [canonical(k, v, "grid") for v in axis_values(k, v, "grid")]
@@ -255,7 +257,7 @@ def _check_runs(spec: Spec) -> None:
         if onset is not None and kind != "none" and onset >= duration:
             raise SpecError(f"fault.onset = {onset} s lies outside the run (duration {duration} s)")
         try:
-            build_scenario(p, duration)
+            build_scenario(p, duration).validate(duration)  # also the base's own onsets
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
     controllers = {r.params["controller"] for r in runs}

@@ -88,7 +88,7 @@ class LocalExecutor:
     name = "local"
 
     def __init__(self, workers: int | None = None):
-        self.workers = int(workers or min(2, os.cpu_count() or 1))
+        self.workers = int(min(2, os.cpu_count() or 1) if workers is None else workers)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
 

@@ -212,6 +212,12 @@ BAD = [
     ({"fixed": {"controller": "ctc", "model.scale": 0.0}}, "model.scale = 0.0"),
     ({"fixed": {"controller": "ctc", "model.armature_scale": -1.0}},
      "model.armature_scale = -1.0"),
+    # the base scenario's own fault onset (12 s) against a shorter run
+    ({"options": {"duration": 5.0}}, "fault onset(s) [12. 12. 12.] s of joint(s) [0 1 2] lie "
+                                     "outside the run"),
+    ({"campaign": {"seed": -1}}, "campaign.seed = -1: must be >= 0"),
+    ({"grid": {"controller": ["pid"]}, "gains": {"pid": {"kp": [True]}}},
+     "[gains.pid] kp = True: gain kp must be a number"),
 ]
 
 
@@ -233,6 +239,8 @@ def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('[grid]\n"fault.onset" = []\n')
     assert main([str(bad), "--out", str(tmp_path / "x")]) == 2
+    with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
+        LocalExecutor(0)
     assert "fault.onset: empty" in capsys.readouterr().err
 
 
