@@ -21,9 +21,10 @@ import numpy as np
 import pinocchio as pin
 
 from .closed_form import check_joint_array
-from .identification import identify
 
-URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
+# urdf/ of the repository; an installed wheel carries it as puma_ftc/urdf (pyproject.toml)
+_PACKAGED_URDF = Path(__file__).resolve().parent / "urdf"
+URDF_DIR = _PACKAGED_URDF if _PACKAGED_URDF.is_dir() else Path(__file__).resolve().parent.parent / "urdf"
 PUMA_URDF = URDF_DIR / "puma560_3dof.urdf"
 TOOL_FRAME = "tool"
 
@@ -159,6 +160,8 @@ def load_puma(urdf_path: str | Path | None = None, with_geometry: bool = False) 
     model, visual, collision = build_from_urdf(path, with_geometry)
     if model.nq != 3 or model.nv != 3:
         raise ValueError(f"{path} is not a 3-DOF arm: nq = {model.nq}, nv = {model.nv}")
+    from .identification import identify  # here, so ``python -m puma_ftc.identification`` runs clean
+
     model.armature = identify().armature.copy()
     return Robot(model, TOOL_FRAME, visual, collision, name="puma560_3dof")
 

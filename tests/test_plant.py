@@ -1,5 +1,7 @@
 """The PUMA plant: Pinocchio (URDF + armature) against Appendix A, and plant identities."""
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -369,3 +371,28 @@ def test_model_error_keeps_a_loaded_robots_class_and_home():
 def test_model_error_rejects_bad_factors(robot, kwargs, message):
     with pytest.raises(ValueError, match=message):
         with_model_error(robot, **kwargs)
+
+
+def test_an_installed_package_carries_the_urdf():
+    """pyproject installs urdf/ as puma_ftc/urdf, where robot.URDF_DIR looks first (a wheel
+    has no repository root to fall back on)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the tomli dependency
+        import tomli as tomllib
+
+    from puma_ftc import robot as robot_module
+    root = Path(__file__).resolve().parents[1]
+    setup = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "puma_ftc.urdf" in setup["packages"]
+    assert (root / setup["package-dir"]["puma_ftc.urdf"]).resolve() == PUMA_URDF.parent
+    assert any(PUMA_URDF.match(pattern) for pattern in setup["package-data"]["puma_ftc.urdf"])
+    assert robot_module._PACKAGED_URDF == Path(robot_module.__file__).resolve().parent / "urdf"
+
+
+def test_the_identification_module_runs_as_a_script_without_warnings():
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-W", "error", "-m", "puma_ftc.identification"],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout == PUMA_URDF.read_text() and out.stderr == ""
