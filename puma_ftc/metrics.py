@@ -149,7 +149,7 @@ def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
     ``recovery_time`` [s] (see :func:`recovery_time`), ``IAE_after_fault`` = the IAE
     over the samples t >= onset [rad s] (the fault-tolerance share of the IAE: the
     initial-error transient is excluded) and the ``band`` [rad] used. Joints whose
-    onset is np.inf get NaN for these four.
+    onset is np.inf get NaN for the first three, and for ``band`` unless it was given.
 
     Parameters
     ----------
