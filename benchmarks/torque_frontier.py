@@ -1,7 +1,7 @@
 """Is the Test 1 ranking an artefact of the torque bound? IAE against peak torque.
 
-The tuning protocol (``tune_controllers.py``) caps |u| at 3000 N·m over the run. 96 % of
-AFT2BC's Test 1 IAE is the first 0.5 s (the 0.30/0.25/0.30 rad initial error decaying at
+The tuning protocol (``tune_controllers.py``) caps |u| at 3000 N·m over the run. 92-95 %
+of AFT2BC's Test 1 IAE (per joint) is the first 0.5 s (the 0.30/0.25/0.30 rad initial error decaying at
 rate c1), and its initial torque grows with c1·c2·e1(0) (u_p = c2 e2, e2(0) ≈ c1 e1(0)),
 so the cap is what holds c1 at 10. This script lifts the cap and walks each controller
 along the gain that buys speed with torque: AFT2BC along c1 (and c2), the adaptive

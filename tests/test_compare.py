@@ -89,7 +89,7 @@ def test_measured_ranking_against_the_papers_claim(tables):
 
 def test_ranking_after_the_fault(tables):
     """The IAE from the fault onset on [rad·s], per joint (the initial-error transient,
-    96 % of AFT2BC's Test 1 IAE, excluded):
+    92-95 % of AFT2BC's Test 1 IAE per joint, excluded):
 
     Test 1  aft2bc 0.00140 0.00184 0.00125 | pid 0.0079 0.0122 0.0099
             smc 0.0179 0.0193 0.0166 | rfntsm 0.0175 0.0188 0.0161 | asofntsm 1.0e-4 1.3e-4 0.9e-4
