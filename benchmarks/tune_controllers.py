@@ -18,29 +18,38 @@ ring without it. An accepted step must also run Test 1 with the payload ramp sta
 Test 2 is then run with the chosen gains as a check; it is not tuned on.
 
 Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [--on-test2]
-[--model-error[=S,A]] [names...]`` (both cores; ~1 min per controller). Prints each accepted
-step and the chosen gains. Three sensitivity variants: ``--no-initial-bound``
+[--model-error[=S,A]] [--noise[=SQ,SDQ]] [--tv-bound=B] [names...]`` (both cores; ~1 min
+per controller). Prints each accepted step and the chosen gains. Sensitivity variants:
+``--no-initial-bound``
 (``NO_INITIAL_BOUND``): only the bounds after 0.5 s, as the issue states them;
 ``--on-test2``: the objective and every check on Test 2 (payload-free check on
 ``test2-nominal``, the 20 kg margin on Test 2), Test 1 then run as the check;
 ``--model-error=S,A``: in every run the model-based controllers get a wrong nominal model,
 :func:`puma_ftc.robot.with_model_error` with links' inertial parameters ×S and motor
-inertias ×A (plain ``--model-error``: ``MODEL_ERROR``).
+inertias ×A (plain ``--model-error``: ``MODEL_ERROR``); ``--noise=SQ,SDQ``: every run with
+Gaussian measurement noise of σ_q = SQ rad and σ_q̇ = SDQ rad/s (plain ``--noise``:
+``NOISE``), one fixed realisation, and the smoothness bound after 0.5 s raised to
+``NOISY_SMOOTHNESS_BOUND`` (the noise-free one cannot hold under noise); ``--tv-bound=B``
+sets that bound to B N·m (with or without noise). ``--start=FILE``: start from the gains
+of a gains file (a previous run's ``--write``) instead of ``START``; ``--write=FILE``: write
+the chosen gains as a gains file for ``puma-ftc compare --gains``.
 """
 
 from __future__ import annotations
 
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
 from puma_ftc import metrics
+from puma_ftc.compare import load_gains
 from puma_ftc.controllers import CONTROLLERS, make_controller
 from puma_ftc.payloads import RampPayload
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
-from puma_ftc.simulate import SimulationDiverged, simulate
+from puma_ftc.simulate import SimOptions, SimulationDiverged, simulate
 
 TORQUE_BOUND = 1500.0
 PEAK_TORQUE_BOUND = 3000.0
@@ -58,6 +67,14 @@ NO_INITIAL_BOUND = {"peak": np.inf, "tv_run": np.inf}
 # the nominal model: every link's mass and inertia 20 % low and no motor inertias (the URDF
 # alone, as a designer who skipped the actuators' data would have it).
 MODEL_ERROR = (0.8, 0.0)
+# ``--noise``: Gaussian measurement noise (σ_q [rad], σ_q̇ [rad/s]) in every run, one fixed
+# realisation (seed NOISE_SEED) for all. The smoothness bound of 2000 N·m cannot hold under
+# noise (the noise alone, through a velocity gain K, gives a total variation of about
+# 1.13 K σ_q̇ per sample, 24 500 samples after 0.5 s), so ``--noise`` replaces it with
+# NOISY_SMOOTHNESS_BOUND, or with ``--tv-bound=B``.
+NOISE = (1e-4, 1e-2)
+NOISE_SEED = 0
+NOISY_SMOOTHNESS_BOUND = 3e5
 SEARCHED = {
     "aft2bc": ("c1", "c2", "gamma", "e1_scale"),
     "aft1bc": ("c1", "c2", "gamma", "e1_scale"),
@@ -68,6 +85,13 @@ SEARCHED = {
     "rfntsm": ("k2", "phi", "gamma", "k_max"),
     "asofntsm": ("k2", "phi", "alpha0", "eps"),
 }
+
+
+def smoothness_bounds(tv):
+    """Bounds entries for a smoothness bound of ``tv`` N·m after 0.5 s: the payload-free
+    check's whole-run bound keeps the noise-free allowance for the initial transient on top
+    (``WHOLE_RUN_SMOOTHNESS_BOUND - SMOOTHNESS_BOUND``)."""
+    return {"tv_late": tv, "tv_run": tv + WHOLE_RUN_SMOOTHNESS_BOUND - SMOOTHNESS_BOUND}
 
 
 def nominal_model(model_error=None):
@@ -85,16 +109,25 @@ def torque_figures(tr):
             float(np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max()))
 
 
+def sim_options(noise=None):
+    """The runs' :class:`SimOptions`: noise-free, or ``noise`` = (σ_q [rad], σ_q̇ [rad/s])
+    of Gaussian measurement noise with seed :data:`NOISE_SEED` (the same realisation for
+    every controller and every run)."""
+    if noise is None:
+        return SimOptions()
+    return SimOptions(noise_q=noise[0], noise_dq=noise[1], seed=NOISE_SEED)
+
+
 def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-             model_error=None):
+             model_error=None, noise=None):
     """(total IAE or inf if inadmissible, reason, metrics, excess) of one run: ``excess``
     is the largest ratio of a checked quantity to its bound (admissible: <= 1; inf if the
     run diverged). ``bounds`` overrides entries of :data:`BOUNDS`; ``model_error`` as for
-    :func:`nominal_model`."""
+    :func:`nominal_model`; ``noise`` as for :func:`sim_options`."""
     b = {**BOUNDS, **(bounds or {})}
     try:
         c = make_controller(name, nominal_model(model_error), changes)
-        tr = simulate(load_puma(), c, get_scenario(scenario))
+        tr = simulate(load_puma(), c, get_scenario(scenario), sim_options(noise))
     except (SimulationDiverged, ValueError) as exc:
         return np.inf, str(exc)[:70], None, np.inf
     m = metrics.of_trace(tr)
@@ -126,13 +159,14 @@ START = {
 }
 
 
-def survives_heavy_payload(name, changes, mass=20.0, scenario="test1", model_error=None):
+def survives_heavy_payload(name, changes, mass=20.0, scenario="test1", model_error=None,
+                           noise=None):
     """``scenario`` with its payload ramp starting at ``mass`` kg runs to the end."""
     c = make_controller(name, nominal_model(model_error), changes)
     scenario = get_scenario(scenario)
     scenario = scenario.replace(payload=RampPayload(mass, 2.0, 0.0, scenario.duration))
     try:
-        simulate(load_puma(), c, scenario)
+        simulate(load_puma(), c, scenario, sim_options(noise))
     except SimulationDiverged:
         return False
     return True
@@ -151,15 +185,17 @@ def _rank(result):
     return (cost, 0.0) if np.isfinite(cost) else (np.inf, excess)
 
 
-def tune(name, pool, bounds=None, scenario="test1", model_error=None):
+def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None, start=None):
     """The pattern search (module docstring) for controller ``name`` on ``scenario`` with
-    two workers from ``pool``; returns the chosen gains. From an inadmissible start (which a
-    wrong nominal model can make) the same moves first reduce the excess over the bounds
-    (:func:`_rank`), without the payload-free and 20 kg checks, until a step is admissible."""
+    two workers from ``pool``, from :data:`START` updated with ``start`` (``{name: gains}``,
+    or None); returns ``(chosen gains, whether they are admissible)``. From an inadmissible
+    start (which a wrong nominal model or noise can make) the same moves first reduce the
+    excess over the bounds (:func:`_rank`), without the payload-free and 20 kg checks, until a
+    step is admissible."""
     keys = list(SEARCHED[name])
-    best = dict(START[name])
+    best = {**START[name], **(start or {}).get(name, {})}
     check = "test2" if scenario == "test1" else "test1"
-    start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error)
+    start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error, noise=noise)
     best_key, why = _rank(start), start[1]
     runs, f = 1, 2.0
     print(f"\n{name}: start {best} -> {start[0]:.4f} ({why})", flush=True)
@@ -167,7 +203,7 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None):
         cands = _moves(best, keys, f)
         k = len(cands)
         results = list(pool.map(evaluate, [name] * k, cands, [scenario] * k, [False] * k,
-                                [bounds] * k, [model_error] * k))
+                                [bounds] * k, [model_error] * k, [noise] * k))
         runs += len(cands)
         ranked = sorted((_rank(r), i) for i, r in enumerate(results) if _rank(r) < best_key)
         accepted, checked = None, 0
@@ -180,9 +216,9 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None):
             checked += 1
             runs += 1
             if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds,
-                                     model_error)[0])
+                                     model_error, noise)[0])
                     and survives_heavy_payload(name, cands[i], scenario=scenario,
-                                               model_error=model_error)):
+                                               model_error=model_error, noise=noise)):
                 accepted = (key, cands[i], results[i][1])
                 break
         if accepted is None:
@@ -198,52 +234,118 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None):
         print(f"  WARNING: {name}: no admissible gains found in {runs} runs; the closest "
               f"(excess {best_key[1]:.3g} over the bounds: {why}) are {_short(best)}",
               flush=True)
-        return best
-    _, why2, m2, _ = evaluate(name, best, check, bounds=bounds, model_error=model_error)
-    _, _, m1, _ = evaluate(name, best, scenario, bounds=bounds, model_error=model_error)
+        return best, False
+    _, why2, m2, _ = evaluate(name, best, check, bounds=bounds, model_error=model_error,
+                              noise=noise)
+    _, _, m1, _ = evaluate(name, best, scenario, bounds=bounds, model_error=model_error,
+                           noise=noise)
     print(f"  chosen after {runs} runs: {_short(best)}; {scenario} total IAE {best_cost:.4g}, "
           f"per joint {np.array2string(m1['IAE'], precision=4)}; {check}: "
           + (f"IAE {np.array2string(m2['IAE'], precision=4)} ({why2})" if m2 is not None
              else why2), flush=True)
-    return best
+    return best, True
 
 
 def _short(gains):
-    return {k: float(f"{v:.4g}") for k, v in gains.items()}
+    return {k: float(f"{v:.4g}") if np.ndim(v) == 0 else [float(f"{x:.4g}") for x in v]
+            for k, v in gains.items()}
 
 
-def main(args):
-    flags = {"--no-initial-bound", "--on-test2", "--model-error"}
+def _numbers(arg, count):
+    """The ``count`` comma-separated numbers after the ``=`` of option ``arg``."""
+    try:
+        values = tuple(float(x) for x in arg.split("=", 1)[1].split(","))
+    except ValueError as exc:
+        raise SystemExit(f"{arg.split('=')[0]}: {exc} (got {arg!r})") from None
+    if len(values) != count:
+        raise SystemExit(f"{arg.split('=')[0]} takes {count} number(s), got {arg!r}")
+    return values
+
+
+def parse(args):
+    """``(names, options for tune)`` from the command line (module docstring)."""
+    flags = {"--no-initial-bound", "--on-test2", "--model-error", "--noise"}
+    valued = ("--model-error=", "--noise=", "--tv-bound=", "--start=", "--write=")
     bad = [a for a in args if a.startswith("--") and a not in flags
-           and not a.startswith("--model-error=")]
+           and not a.startswith(valued)]
     if bad:
         raise SystemExit(f"unknown option(s) {bad}; known: {', '.join(sorted(flags))} "
-                         "(--model-error=S,A)")
-    bounds = NO_INITIAL_BOUND if "--no-initial-bound" in args else None
-    scenario = "test2" if "--on-test2" in args else "test1"
-    model_error = None
+                         "(--model-error=S,A, --noise=SQ,SDQ, --tv-bound=B, --start=FILE, "
+                         "--write=FILE)")
+    bounds = dict(NO_INITIAL_BOUND) if "--no-initial-bound" in args else {}
+    opts = {"scenario": "test2" if "--on-test2" in args else "test1",
+            "model_error": None, "noise": None, "start": None}
     for a in args:
         if a == "--model-error":
-            model_error = MODEL_ERROR
+            opts["model_error"] = MODEL_ERROR
         elif a.startswith("--model-error="):
+            opts["model_error"] = _numbers(a, 2)
             try:
-                model_error = tuple(float(x) for x in a.split("=", 1)[1].split(","))
-                if len(model_error) != 2:
-                    raise ValueError("it takes two numbers")
-                with_model_error(load_puma(), *model_error)  # bad factors before the pool
+                with_model_error(load_puma(), *opts["model_error"])  # bad factors before the pool
             except ValueError as exc:
                 raise SystemExit(f"--model-error=S,A: {exc} (got {a!r})") from None
-    if model_error is not None:
-        print(f"nominal model: links x{model_error[0]:g}, motor inertias x{model_error[1]:g}")
+        elif a.startswith("--start="):
+            try:
+                opts["start"] = load_gains(a.split("=", 1)[1])
+            except (OSError, ValueError) as exc:
+                raise SystemExit(f"--start: {exc}") from None
+        elif a == "--noise":
+            opts["noise"] = NOISE
+        elif a.startswith("--noise="):
+            opts["noise"] = _numbers(a, 2)
+            try:
+                sim_options(opts["noise"])
+            except ValueError as exc:
+                raise SystemExit(f"--noise=SQ,SDQ: {exc} (got {a!r})") from None
+    tv = [_numbers(a, 1)[0] for a in args if a.startswith("--tv-bound=")]
+    if opts["noise"] is not None and not tv:
+        tv = [NOISY_SMOOTHNESS_BOUND]
+    if tv:
+        if not tv[-1] > 0:
+            raise SystemExit(f"--tv-bound must be positive, got {tv[-1]:g}")
+        bounds = {**smoothness_bounds(tv[-1]), **bounds}  # --no-initial-bound's inf stays
+    opts["bounds"] = bounds or None
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
     unknown = [n for n in names if n not in SEARCHED]
     if unknown:
         raise SystemExit(f"unknown controller(s) {unknown}; known: {', '.join(SEARCHED)}")
+    return names, opts
+
+
+def gains_toml(chosen, command):
+    """The TOML text of ``chosen`` (``{name: (gains, admissible)}`` from :func:`tune`), for
+    ``puma-ftc compare --gains`` and ``--start``; a header names ``command`` and any
+    controller for which no admissible gains were found."""
+    lines = ["# Gains chosen by the tuning protocol:", f"#   python {command}"]
+    failed = [n for n, (_, ok) in chosen.items() if not ok]
+    if failed:
+        lines.append(f"# NOT admissible (the search's closest gains): {', '.join(failed)}")
+    for name, (gains, _) in chosen.items():
+        lines += ["", f"[{name}]"] + [
+            f"{k} = [{', '.join(repr(float(x)) for x in v)}]" if np.ndim(v) else
+            f"{k} = {float(v)!r}" for k, v in gains.items()]
+    return "\n".join(lines) + "\n"
+
+
+def main(args):
+    names, opts = parse(args)
+    write = [a.split("=", 1)[1] for a in args if a.startswith("--write=")]
+    if opts["model_error"] is not None:
+        print("nominal model: links x{:g}, motor inertias x{:g}".format(*opts["model_error"]))
+    if opts["noise"] is not None:
+        print("measurement noise: sigma_q {:g} rad, sigma_dq {:g} rad/s, seed {}".format(
+            *opts["noise"], NOISE_SEED))
+    if opts["bounds"]:
+        print(f"bounds changed: {opts['bounds']}")
     with ProcessPoolExecutor(2) as pool:
-        chosen = {n: tune(n, pool, bounds, scenario, model_error) for n in names}
+        chosen = {n: tune(n, pool, **opts) for n in names}
     print("\nchosen gains:")
-    for n, g in chosen.items():
-        print(f"  {n}: {g}")
+    for n, (g, ok) in chosen.items():
+        print(f"  {n}: {_short(g)}" + ("" if ok else "  (not admissible)"))
+    if write:
+        Path(write[-1]).write_text(gains_toml(chosen, " ".join(["benchmarks/tune_controllers.py",
+                                                                *args])))
+        print(f"wrote {write[-1]}")
 
 
 if __name__ == "__main__":

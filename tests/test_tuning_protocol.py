@@ -32,7 +32,7 @@ class SerialPool:
 def toy(lo, hi):
     """Admissible iff lo <= x <= hi; IAE smallest at x = 8, y = 1; excess = how far out."""
     def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-                 model_error=None):
+                 model_error=None, noise=None):
         x, y = changes["x"], changes["y"]
         iae = (np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0
         excess = max(lo / x, x / hi)
@@ -54,7 +54,9 @@ def _search(tc, monkeypatch, start, lo, hi, evaluate=None, survives=None):
         accepted.append(" ".join(map(str, args)))
         real_print(*args, **kwargs)
     monkeypatch.setattr("builtins.print", spy)
-    return tc.tune("toy", SerialPool()), accepted
+    best, admissible = tc.tune("toy", SerialPool())
+    accepted.append(f"admissible: {admissible}")
+    return best, accepted
 
 
 def test_from_an_admissible_start_only_admissible_steps(tc, monkeypatch):
@@ -67,12 +69,13 @@ def test_from_an_admissible_start_only_admissible_steps(tc, monkeypatch):
 
 def test_from_an_inadmissible_start_it_walks_to_the_bounds_then_minimises(tc, monkeypatch):
     best, log = _search(tc, monkeypatch, {"x": 0.25, "y": 1.0}, lo=4.0, hi=64.0)
-    assert best == {"x": 8.0, "y": 1.0}
+    assert best == {"x": 8.0, "y": 1.0} and log[-1] == "admissible: True"
     assert any("excess" in line for line in log)  # the feasibility phase ran
 
 
 def test_no_admissible_point_is_reported_not_chosen_silently(tc, monkeypatch):
     best, log = _search(tc, monkeypatch, {"x": 1.0, "y": 1.0}, lo=4.0, hi=2.0)  # empty
+    assert log[-1] == "admissible: False"
     assert any("WARNING: toy: no admissible gains" in line for line in log)
     assert not any("chosen after" in line for line in log)
 
@@ -87,7 +90,7 @@ def test_when_three_admissible_steps_fail_their_checks_the_closest_inadmissible_
     monkeypatch.setitem(tc.SEARCHED, "toy", ("x", "y", "z", "w"))
 
     def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-                 model_error=None):
+                 model_error=None, noise=None):
         x, y = changes["x"], changes["y"]
         m = {"IAE": np.array([(np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0])}
         if x < 1.0:
@@ -105,3 +108,49 @@ def test_when_three_admissible_steps_fail_their_checks_the_closest_inadmissible_
     steps = [line for line in log if " runs: " in line]
     assert "{'x': 0.5, 'y': 1.0, 'z': 1.0, 'w': 1.0} -> excess 2" in steps[0]
     assert len(refused) > 3 and all(c["x"] == 1.0 for c in refused[:3])
+
+
+def test_noise_replaces_the_smoothness_bound_and_bad_options_are_refused(tc):
+    names, opts = tc.parse(["--noise", "pid"])
+    assert names == ["pid"] and opts["noise"] == tc.NOISE
+    assert opts["bounds"]["tv_late"] == tc.NOISY_SMOOTHNESS_BOUND
+    _, opts = tc.parse(["--noise=2e-4,0", "--tv-bound=1e5", "--no-initial-bound"])
+    assert opts["noise"] == (2e-4, 0.0)
+    assert opts["bounds"] == {"tv_late": 1e5, "tv_run": np.inf, "peak": np.inf}
+    assert tc.parse([])[1] == {"scenario": "test1", "model_error": None, "noise": None,
+                               "start": None, "bounds": None}
+    for bad, why in ((["--noise=1,2,3"], "takes 2"), (["--noise=-1,0"], "non-negative"),
+                     (["--tv-bound=0"], "positive"), (["--tv-bound=x"], "could not convert"),
+                     (["--noisy"], "unknown option"), (["nope"], "unknown controller")):
+        with pytest.raises(SystemExit, match=why):
+            tc.parse(bad)
+    # the noise reaches the simulation options, one fixed realisation for every run
+    assert tc.sim_options(None).noise_dq == 0.0
+    o = tc.sim_options((1e-4, 1e-2))
+    assert (o.noise_q, o.noise_dq, o.seed) == (1e-4, 1e-2, tc.NOISE_SEED)
+
+
+def test_chosen_gains_round_trip_through_a_gains_file(tc, tmp_path, monkeypatch):
+    """--write's file is what --start and ``puma-ftc compare --gains`` read, and the search
+    starts from it."""
+    chosen = {"aft2bc": ({"c1": 10.0, "c2": 424.26406871192853, "gamma": 1.6e5,
+                          "e1_scale": 0.2}, True),
+              "pid": ({"kp": 8000.0, "ki": 45254.8, "kd": [400.0, 300.0, 282.8]}, False)}
+    path = tmp_path / "g.toml"
+    path.write_text(tc.gains_toml(chosen, "benchmarks/tune_controllers.py --noise"))
+    text = path.read_text()
+    assert "--noise" in text and "NOT admissible (the search's closest gains): pid" in text
+    _, opts = tc.parse([f"--start={path}", "pid"])
+    assert opts["start"] == {"aft2bc": chosen["aft2bc"][0], "pid": chosen["pid"][0]}
+    seen = []
+
+    def evaluate(name, changes, *args, **kwargs):
+        seen.append(dict(changes))
+        return np.inf, "stop", None, np.inf
+    monkeypatch.setattr(tc, "evaluate", evaluate)
+    monkeypatch.setattr(tc, "BUDGET", 1)
+    tc.tune("pid", SerialPool(), start=opts["start"])
+    assert seen[0] == chosen["pid"][0]  # the start, not START
+    with pytest.raises(SystemExit, match="--start: .*not valid TOML"):
+        (tmp_path / "bad.toml").write_text("[pid\n")
+        tc.parse([f"--start={tmp_path / 'bad.toml'}"])
