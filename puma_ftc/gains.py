@@ -79,8 +79,9 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
       at which u_p alone gives τ_j: χ_j = max(0.05, r_j), so the slope ε̂/χ of the robust
       term (Eq. (27)) adds at most another ρ once ε̂ has grown to τ_j; and the fuzzy
       input scale de1_scale_j = max(1, 4 r_j), so u_a = Wᵀθ (|θ| ~ τ_j) varies with ė1
-      at about c2_j/4. Budget: ρ + ρ + ρ/4 = 1.125 < 2 for the default ρ = 0.5 (close to
-      the hand-tuned defaults on the PUMA's wrist, 600 · 1e-3 / M_33 = 0.47).
+      at about c2_j/4. Budget: ρ + ρ + ρ/4 = 1.125 < 2 for the default ρ = 0.5 (the
+      PUMA defaults on the wrist, tuned by benchmarks/tune_controllers.py, have
+      ρ = 424 · 1e-3 / M_33 = 0.33).
       c1, σ1, σ2 and e1_scale are rates and angles and stay as tuned.
     * ``"ctc"``: M(q) already normalises computed torque, so the defaults carry over; the
       natural frequency √kp is capped at rate/50 (kp and kd scaled together).

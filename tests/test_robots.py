@@ -338,13 +338,14 @@ def test_gain_rules_for_other_controllers():
 # robot -- then max over joints of |q_d - q| on the 1 kHz trace, in three windows:
 #
 #   robot            controller  t in [0.5, 4.8) s   t >= 4.8 s   last 1 s
-#   ur5-3dof         aft2bc      1.73e-4             7.33e-3      8.8e-5
+#   ur5-3dof         aft2bc      5.74e-5             3.40e-3      3.1e-5
 #   ur5-3dof         ctc         5.53e-2             1.10e-1      8.02e-2
-#   double_pendulum  aft2bc      3.73e-2             8.87e-2      1.39e-3
+#   double_pendulum  aft2bc      3.16e-2             4.96e-2      5.33e-4
 #   double_pendulum  ctc         3.38e-1             3.71e-1      1.86e-1
 #
-# (the first 0.5 s is AFT2BC's start-up sag while θ grows from 0). The bounds sit about
-# 1.35 times above the measured numbers.
+# (the first 0.5 s is AFT2BC's start-up sag while θ grows from 0). The computed-torque
+# bounds sit 1.3-1.4 times above the measured numbers, the AFT2BC ones (set before its
+# default gains were re-tuned) 1.6-4.4 times.
 BOUNDS = {("ur5-3dof", "aft2bc"): (2.5e-4, 1e-2, 1.2e-4),
           ("ur5-3dof", "ctc"): (7e-2, 0.15, 0.11),
           ("double_pendulum", "aft2bc"): (5e-2, 0.12, 2e-3),
@@ -378,7 +379,7 @@ def test_aft2bc_beats_computed_torque_after_the_fault(runs):
         for c in ("aft2bc", "ctc"):
             st, tr = runs[name, c]
             peak[c] = np.abs(tr.error[tr.t >= st.scenario.fault.first_onset]).max()
-        assert peak["aft2bc"] < 0.3 * peak["ctc"]  # measured 0.07 (UR5), 0.24 (pendulum)
+        assert peak["aft2bc"] < 0.3 * peak["ctc"]  # measured 0.03 (UR5), 0.13 (pendulum)
 
 
 @pytest.mark.parametrize("name", ["ur5-3dof", "double_pendulum"])
