@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -36,49 +37,66 @@ from puma_ftc.simulate import SimOptions
 
 GAINS = Path(__file__).resolve().parents[1] / "examples" / "gains"
 NAMES = ("aft2bc", "asofntsm", "smc", "rfntsm", "pid")
-# (label, links scale, motor-inertia scale, gains file or None, noise_q [rad], noise_dq [rad/s])
+
+
+class Condition(NamedTuple):
+    """One row: the rivals' nominal model (links ×``scale``, motor inertias ×``armature``),
+    the gains (a file in examples/gains, or None: the defaults), the measurement noise
+    (σ [rad], [rad/s], ``seed``) and the smoothness bound the row is judged by [N·m]."""
+
+    label: str
+    scale: float = 1.0
+    armature: float = 1.0
+    gains_file: str | None = None
+    noise_q: float = 0.0
+    noise_dq: float = 0.0
+    tv_bound: float = SMOOTHNESS_BOUND
+    seed: int = 0
+
+
 CONDITIONS = [
-    ("exact model (defaults)", 1.0, 1.0, None, 0.0, 0.0),
-    ("links ×0.8", 0.8, 1.0, None, 0.0, 0.0),
-    ("links ×1.2", 1.2, 1.0, None, 0.0, 0.0),
-    ("no motor inertias (URDF alone)", 1.0, 0.0, None, 0.0, 0.0),
-    ("no motor inertias, re-tuned", 1.0, 0.0, "model_error_no_armature.toml", 0.0, 0.0),
-    ("links ×0.8, no motor inertias", 0.8, 0.0, None, 0.0, 0.0),
-    ("links ×0.8, no motor inertias, re-tuned", 0.8, 0.0, "model_error.toml", 0.0, 0.0),
-    ("noise 1e-4 rad, 1e-2 rad/s", 1.0, 1.0, None, 1e-4, 1e-2),
+    Condition("exact model (defaults)"),
+    Condition("links ×0.8", 0.8),
+    Condition("links ×1.2", 1.2),
+    Condition("no motor inertias (URDF alone)", 1.0, 0.0),
+    Condition("no motor inertias, re-tuned", 1.0, 0.0, "model_error_no_armature.toml"),
+    Condition("links ×0.8, no motor inertias", 0.8, 0.0),
+    Condition("links ×0.8, no motor inertias, re-tuned", 0.8, 0.0, "model_error.toml"),
+    Condition("noise 1e-4 rad, 1e-2 rad/s", noise_q=1e-4, noise_dq=1e-2),
 ]
 
 
 def run(args):
-    """``{name: (IAE per joint, admissible, reason)}`` of one (condition, test)."""
-    (label, scale, armature, gains_file, nq, ndq), test = args
-    gains = load_gains(GAINS / gains_file) if gains_file else None
-    nominal = with_model_error(load_puma(), scale, armature)
-    traces, failures = compare(test, NAMES, SimOptions(noise_q=nq, noise_dq=ndq),
-                               gains=gains, nominal=nominal)
+    """``{name: (IAE per joint, admissible, reason)}`` of one (:class:`Condition`, test)."""
+    c, test = args
+    gains = load_gains(GAINS / c.gains_file) if c.gains_file else None
+    nominal = with_model_error(load_puma(), c.scale, c.armature)
+    options = SimOptions(noise_q=c.noise_q, noise_dq=c.noise_dq, seed=c.seed)
+    traces, failures = compare(test, NAMES, options, gains=gains, nominal=nominal)
     out = {name: (None, False, msg[:40]) for name, msg in failures.items()}
     for name, tr in traces.items():
         first, peak, tv = torque_figures(tr)
         why = [f"|u| {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
                f"|u| {peak / 1e3:.1f}k late" if peak > TORQUE_BOUND else "",
-               f"TV {tv / 1e3:.0f}k" if tv > SMOOTHNESS_BOUND else ""]
+               f"TV {tv / 1e3:.0f}k" if tv > c.tv_bound else ""]
         why = ", ".join(w for w in why if w)
         out[name] = (metrics.of_trace(tr)["IAE"], not why, why)
     return out
 
 
-def main():
-    jobs = [(c, test) for test in ("test1", "test2") for c in CONDITIONS]
+def main(conditions=CONDITIONS, units=(("test1", 1e-3), ("test2", 1e-5))):
+    """Run every (condition, test) on both cores and print one Markdown table per test."""
+    jobs = [(c, test) for test, _ in units for c in conditions]
     with ProcessPoolExecutor(2) as pool:
-        results = dict(zip(((c[0], t) for c, t in jobs), pool.map(run, jobs)))
-    for test, unit in (("test1", 1e-3), ("test2", 1e-5)):
+        results = dict(zip(((c.label, t) for c, t in jobs), pool.map(run, jobs)))
+    for test, unit in units:
         print(f"\n{test}: IAE per joint [{unit:g} rad·s]; * = outside the protocol's bounds "
               "(which one, and by how much)\n")
         print("| condition | " + " | ".join(NAMES) + " | AFT2BC below every admissible "
               "rival on joints |")
         print("|---|" + "---|" * (len(NAMES) + 1))
-        for c in CONDITIONS:
-            row = results[c[0], test]
+        for c in conditions:
+            row = results[c.label, test]
             cells = []
             for name in NAMES:
                 iae, ok, why = row[name]
@@ -90,7 +108,7 @@ def main():
             else:
                 wins = np.all([row["aft2bc"][0] < r for r in rivals], axis=0)
                 joints = ", ".join(str(j + 1) for j in np.flatnonzero(wins)) or "none"
-            print(f"| {c[0]} | " + " | ".join(cells) + f" | {joints} |")
+            print(f"| {c.label} | " + " | ".join(cells) + f" | {joints} |")
 
 
 if __name__ == "__main__":
