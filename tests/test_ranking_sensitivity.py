@@ -39,21 +39,23 @@ import pytest
 
 from puma_ftc import metrics
 from puma_ftc.compare import load_gains
-from puma_ftc.controllers import make_controller
+from puma_ftc.controllers import DEFAULT_GAINS, make_controller
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
-from puma_ftc.simulate import simulate
+from puma_ftc.simulate import SimOptions, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 # The gains each variant of the protocol chose, as shipped for `puma-ftc compare --gains`.
 UNCAPPED = load_gains(ROOT / "examples" / "gains" / "no_initial_bound.toml")
 ON_TEST2 = load_gains(ROOT / "examples" / "gains" / "on_test2.toml")
 MODEL_ERROR = load_gains(ROOT / "examples" / "gains" / "model_error.toml")
+NOISY = {b: load_gains(ROOT / "examples" / "gains" / f"noise_tv{b}.toml") for b in ("1e5", "3e5")}
+NOISE = SimOptions(noise_q=1e-4, noise_dq=1e-2, seed=0)  # tune_controllers.py --noise
 
 
-def _run(name, test, gains=UNCAPPED):
+def _run(name, test, gains=UNCAPPED, options=SimOptions()):
     c = make_controller(name, load_puma(), gains[name])
-    return simulate(load_puma(), c, get_scenario(test))
+    return simulate(load_puma(), c, get_scenario(test), options)
 
 
 @pytest.fixture(scope="module")
@@ -113,3 +115,23 @@ def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1():
     assert np.all(aso < 0.8 * aft)  # measured 0.34-0.72x
     aft, aso = iae["test2"]
     assert np.all(aft[:2] < 0.9 * aso[:2]) and aso[2] < aft[2]  # measured 0.82, 0.84; 0.93
+
+
+def test_under_noise_each_tuned_the_asofntsm_wins_test1_unless_the_bound_is_tight():
+    """Every controller tuned under the noise (tune_controllers.py --noise --tv-bound=B).
+    Measured IAE on Test 1 [1e-3 rad·s], seed 0 (benchmarks/ranking_under_noise.py):
+    B = 3e5: aft2bc 33.1 32.0 32.8 | asofntsm 21.7 26.4 14.0 | smc 218 255 210 |
+    rfntsm 253 395 203 | pid 39.2 52.0 40.2; B = 1e5 (three budgets): aft2bc 28.0 33.9
+    30.9 | asofntsm 30.9 33.9 28.8."""
+    iae = {n: metrics.of_trace(_run(n, "test1", NOISY["3e5"], NOISE))["IAE"]
+           for n in ("aft2bc", "asofntsm", "smc", "rfntsm", "pid")}
+    assert np.all(iae["asofntsm"] < 0.9 * iae["aft2bc"])
+    for rival in ("smc", "rfntsm", "pid"):
+        assert np.all(iae["aft2bc"] < 0.9 * iae[rival]), rival
+    # The model-free controllers' noise-free defaults are already their noisy optimum.
+    for k, v in NOISY["3e5"]["aft2bc"].items():  # the defaults print c2 = 300√2 rounded
+        assert v == pytest.approx(getattr(DEFAULT_GAINS["aft2bc"], k), rel=1e-5), k
+    aft, aso = (metrics.of_trace(_run(n, "test1", NOISY["1e5"], NOISE))["IAE"]
+                for n in ("aft2bc", "asofntsm"))
+    assert aft[0] < 0.95 * aso[0] and aso[2] < 0.95 * aft[2]  # measured 0.91 and 0.93
+    np.testing.assert_allclose(aft, [0.0280, 0.0339, 0.0309], rtol=0.03)
