@@ -17,7 +17,8 @@ Run: ``python benchmarks/ranking_under_model_error.py`` (both cores, ~1 min). Pr
 Markdown table per test; its last column names the joints on which AFT2BC's IAE is below
 that of every rival that meets the bounds (rivals outside them are not counted, as in the
 protocol; with noise every controller's torque exceeds the smoothness bound, which was set
-for noise-free runs, so those rows compare nothing).
+for noise-free runs, so those rows compare nothing: ``ranking_under_noise.py`` compares
+controllers tuned under the noise).
 """
 
 from __future__ import annotations

@@ -29,7 +29,9 @@ ASOFNTSM then chatters past the smoothness bound; re-tuned by the same protocol
 
 among the model errors tried, the one condition where AFT2BC beats the re-tuned ASOFNTSM
 on any joint (joints 1-2 of Test 2); Test 1 still goes to the ASOFNTSM
-(``benchmarks/ranking_under_model_error.py``).
+(``benchmarks/ranking_under_model_error.py``). Under measurement noise, every controller
+re-tuned for it with a raised smoothness bound B (``examples/gains/noise_tv*.toml``,
+``benchmarks/ranking_under_noise.py``), the ASOFNTSM still wins every joint of Test 1.
 """
 
 from pathlib import Path
@@ -117,12 +119,12 @@ def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1():
     assert np.all(aft[:2] < 0.9 * aso[:2]) and aso[2] < aft[2]  # measured 0.82, 0.84; 0.93
 
 
-def test_under_noise_each_tuned_the_asofntsm_wins_test1_unless_the_bound_is_tight():
+def test_under_noise_each_tuned_the_asofntsm_still_wins_test1():
     """Every controller tuned under the noise (tune_controllers.py --noise --tv-bound=B).
     Measured IAE on Test 1 [1e-3 rad·s], seed 0 (benchmarks/ranking_under_noise.py):
     B = 3e5: aft2bc 33.1 32.0 32.8 | asofntsm 21.7 26.4 14.0 | smc 218 255 210 |
-    rfntsm 253 395 203 | pid 39.2 52.0 40.2; B = 1e5 (three budgets): aft2bc 28.0 33.9
-    30.9 | asofntsm 30.9 33.9 28.8."""
+    rfntsm 253 395 203 | pid 39.2 52.0 40.2; B = 1e5 (four budgets): aft2bc 28.0 33.9
+    30.9 | asofntsm 25.3 27.4 24.2."""
     iae = {n: metrics.of_trace(_run(n, "test1", NOISY["3e5"], NOISE))["IAE"]
            for n in ("aft2bc", "asofntsm", "smc", "rfntsm", "pid")}
     assert np.all(iae["asofntsm"] < 0.9 * iae["aft2bc"])
@@ -133,5 +135,5 @@ def test_under_noise_each_tuned_the_asofntsm_wins_test1_unless_the_bound_is_tigh
         assert v == pytest.approx(getattr(DEFAULT_GAINS["aft2bc"], k), rel=1e-5), k
     aft, aso = (metrics.of_trace(_run(n, "test1", NOISY["1e5"], NOISE))["IAE"]
                 for n in ("aft2bc", "asofntsm"))
-    assert aft[0] < 0.95 * aso[0] and aso[2] < 0.95 * aft[2]  # measured 0.91 and 0.93
+    assert np.all(aso < 0.95 * aft)  # measured 0.78-0.90
     np.testing.assert_allclose(aft, [0.0280, 0.0339, 0.0309], rtol=0.03)
