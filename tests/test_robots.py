@@ -343,12 +343,11 @@ def test_gain_rules_for_other_controllers():
 #   double_pendulum  aft2bc      3.16e-2             4.96e-2      5.33e-4
 #   double_pendulum  ctc         3.38e-1             3.71e-1      1.86e-1
 #
-# (the first 0.5 s is AFT2BC's start-up sag while θ grows from 0). The computed-torque
-# bounds sit 1.3-1.4 times above the measured numbers, the AFT2BC ones (set before its
-# default gains were re-tuned) 1.6-4.4 times.
-BOUNDS = {("ur5-3dof", "aft2bc"): (2.5e-4, 1e-2, 1.2e-4),
+# (the first 0.5 s is AFT2BC's start-up sag while θ grows from 0). The bounds sit 1.3-1.4
+# times above the measured numbers.
+BOUNDS = {("ur5-3dof", "aft2bc"): (8e-5, 4.6e-3, 4.2e-5),
           ("ur5-3dof", "ctc"): (7e-2, 0.15, 0.11),
-          ("double_pendulum", "aft2bc"): (5e-2, 0.12, 2e-3),
+          ("double_pendulum", "aft2bc"): (4.3e-2, 6.7e-2, 7.2e-4),
           ("double_pendulum", "ctc"): (0.45, 0.5, 0.25)}
 
 
