@@ -115,11 +115,12 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             m0 = scenario.payload(t)
             plant.set_payload(m0)
             ref = scenario.reference.sample(t)
-            qm = q if noise_q is None else q + noise_q[k]
-            vm = v if noise_dq is None else v + noise_dq[k]
-            u = controller.step(t, qm, vm, *ref)
-            if k == 0:
-                u = _check_torque(u, n, controller)
+            # copies: a controller that writes into its inputs must not move the plant or
+            # change the recorded reference
+            qm = q.copy() if noise_q is None else q + noise_q[k]
+            vm = v.copy() if noise_dq is None else v + noise_dq[k]
+            u = _check_torque(controller.step(t, qm, vm, *(r.copy() for r in ref)), n,
+                              controller, t)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             rec.record(k, q, v, ref, u, u_f, m0, controller.diagnostics())
@@ -169,11 +170,17 @@ def _noise(rng, std, rows, n):
     return rng.standard_normal((rows, n)) * std
 
 
-def _check_torque(u, n, controller):
+def _check_torque(u, n, controller, t):
+    """``u`` as a float array; ValueError naming the controller unless it has shape (n,)
+    and is finite (checked every sample: a NaN would otherwise surface as a diverged
+    plant)."""
     u = np.asarray(u, dtype=float)
     if u.shape != (n,):
-        raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape}, "
-                         f"expected ({n},)")
+        raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
+                         f"at t = {t:.4f} s, expected ({n},)")
+    if not np.isfinite(u).all():
+        raise ValueError(f"controller {controller.name!r} returned a non-finite torque "
+                         f"{u} at t = {t:.4f} s")
     return u
 
 
@@ -194,9 +201,16 @@ class _Recorder:
         self.u_cmd[k], self.u_applied[k] = u, u_f
         self.payload[k] = m0
         if diag:
-            if self.diag is None:
-                self.diag = {key: np.empty((self.rows,) + np.shape(val)) for key, val in diag.items()}
+            if self.diag is None:  # rows before the first diagnostics stay NaN
+                self.diag = {key: np.full((self.rows,) + np.shape(val), np.nan)
+                             for key, val in diag.items()}
+            if diag.keys() != self.diag.keys():
+                raise ValueError(f"controller diagnostics changed keys at sample {k}: "
+                                 f"{sorted(diag)}, first {sorted(self.diag)}")
             for key, val in diag.items():
+                if np.shape(val) != self.diag[key].shape[1:]:
+                    raise ValueError(f"controller diagnostic {key!r} changed shape at sample "
+                                     f"{k}: {np.shape(val)}, first {self.diag[key].shape[1:]}")
                 self.diag[key][k] = val
 
     def trace(self, dt, scenario, meta) -> Trace:

@@ -219,7 +219,7 @@ def test_bad_input_errors(robot):
     negative = get_scenario("test2").replace(payload=CallablePayload(lambda t: 5.0 - t))
     with pytest.raises(ValueError, match="payload mass"):
         simulate(robot, PID(), negative)
-    with pytest.raises(ValueError, match=r"shape \(2,\), expected \(3,\)"):
+    with pytest.raises(ValueError, match=r"shape \(2,\) at t = 0.0000 s, expected \(3,\)"):
         simulate(robot, WrongShape(), get_scenario("test1-nofault"), SimOptions(duration=0.1))
     with pytest.raises(ValueError, match="gain kp must be positive"):
         PIDGains(kp=-1.0)
@@ -297,3 +297,52 @@ def test_progress_bar_of_an_empty_run_does_not_divide_by_zero():
     out = io.StringIO()
     cli.ProgressBar(delay=0.0, stream=out)(0, 0)
     assert "100.0 %" in out.getvalue() and out.getvalue().endswith("\n")
+
+
+class _PD(Controller):
+    """u = 3000 (qd - q) + 300 (dqd - dq), with optional misbehaviour from sample ``bad_at``."""
+
+    name = "pd-test"
+
+    def __init__(self, misbehave=None, bad_at=5):
+        self.misbehave, self.bad_at, self.k = misbehave, bad_at, 0
+
+    def reset(self, n, dt):
+        super().reset(n, dt)
+        self.k = 0
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        self.k += 1
+        u = 3000.0 * (qd - q) + 300.0 * (dqd - dq)
+        if self.misbehave == "scribble":  # writes into every input
+            for a in (q, dq, qd, dqd, ddqd):
+                a[:] = 0.0
+        late = self.k > self.bad_at
+        if late and self.misbehave == "nan":
+            u[1] = np.nan
+        if late and self.misbehave == "short":
+            u = u[:2]
+        return u
+
+    def diagnostics(self):
+        if self.misbehave == "diag-late" and self.k < 3:
+            return {}
+        if self.misbehave == "diag-keys" and self.k > self.bad_at:
+            return {"other": np.zeros(1)}
+        return {"k": np.array([float(self.k)])}
+
+
+def test_the_controller_contract_is_enforced_every_sample(robot):
+    sc, opts = get_scenario("test2-nominal"), SimOptions(duration=0.2)
+    clean = simulate(robot, _PD(), sc, opts)
+    scribbled = simulate(robot, _PD("scribble"), sc, opts)
+    for field in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd"):
+        assert np.array_equal(getattr(clean, field), getattr(scribbled, field)), field
+    with pytest.raises(ValueError, match=r"'pd-test' returned a non-finite torque .* t = 0.0050"):
+        simulate(robot, _PD("nan"), sc, opts)
+    with pytest.raises(ValueError, match=r"'pd-test' returned torque of shape \(2,\) at t = 0.0050"):
+        simulate(robot, _PD("short"), sc, opts)
+    with pytest.raises(ValueError, match="diagnostics changed keys at sample 5"):
+        simulate(robot, _PD("diag-keys"), sc, opts)
+    late = simulate(robot, _PD("diag-late"), sc, opts).diagnostics["k"]
+    assert np.isnan(late[:2]).all() and late[2, 0] == 3.0  # not uninitialised memory

@@ -32,6 +32,11 @@ class Controller(ABC):
     time; ``step(t, q, dq, qd, dqd, ddqd)`` is called every sample and returns the
     commanded torque (shape (n,), N·m); ``diagnostics()`` returns named fixed-size arrays
     recorded with every sample (adaptive states, estimates, …).
+
+    What :func:`puma_ftc.simulate.simulate` holds a controller to: ``step`` gets copies
+    (writing into them changes nothing else); its torque must have shape (n,) and be
+    finite at every sample, else a ValueError names the controller; the diagnostics'
+    keys and shapes are fixed by the first sample that returns any (earlier rows are NaN).
     """
 
     name: str = "controller"
