@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -61,10 +62,12 @@ class Trace:
                 and all(np.array_equal(v, other.diagnostics[k]) for k, v in self.diagnostics.items()))
 
     def save(self, path: str | Path) -> Path:
-        """Write ``path`` (.npz) atomically: a crash mid-write leaves any old file intact."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
+        """Write ``path`` atomically (a crash mid-write leaves any old file intact) and
+        return where: ``.npz`` is appended unless the name ends in it (``run_0.5`` →
+        ``run_0.5.npz``), and an existing directory gets ``trace.npz`` in it, as
+        :meth:`load` reads them. ``meta`` goes through JSON: tuples come back as lists and
+        dict keys as strings."""
+        path = _npz_path(path)
         arrays = {k: getattr(self, k) for k in ARRAYS}
         arrays.update({f"diag/{k}": v for k, v in self.diagnostics.items()})
         arrays["meta"] = np.array(json.dumps(self.meta))
@@ -84,30 +87,39 @@ class Trace:
 
     @classmethod
     def load(cls, path: str | Path) -> "Trace":
-        """Read a trace written by :meth:`save` from the .npz file ``path`` (a directory
-        means its ``trace.npz``; a path without the .npz suffix gets it, as in
-        :meth:`save`). Raises FileNotFoundError if there is no such file, ValueError if it
-        lacks an array of a trace."""
+        """Read a trace written by :meth:`save` from ``path``, named as :meth:`save` names
+        it (a directory means its ``trace.npz``). Raises FileNotFoundError if there is no
+        such file, ValueError if it is not a readable trace (damaged, another kind of file,
+        a CSV export, an array or its metadata missing or malformed)."""
         path = Path(path)
-        if path.is_dir():
-            path = path / "trace.npz"
-        elif path.suffix != ".npz":
-            path = path.with_suffix(".npz")
+        if path.suffix == ".csv":
+            raise ValueError(f"{path} is a CSV export (Trace.to_csv), which cannot be read "
+                             "back; load the .npz trace")
+        path = _npz_path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no trace file at {path}")
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ARRAYS if k not in z.files]
-            if missing:
-                raise ValueError(f"{path} is not a puma-ftc trace: missing {missing}")
-            kw = {k: z[k] for k in ARRAYS}
-            diag = {k[5:]: z[k] for k in z.files if k.startswith("diag/")}
-            meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = [k for k in ARRAYS if k not in z.files]
+                if missing:
+                    raise ValueError(f"missing {missing}")
+                kw = {k: z[k] for k in ARRAYS}
+                diag = {k[5:]: z[k] for k in z.files if k.startswith("diag/")}
+                meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+            if not isinstance(meta, dict):
+                raise ValueError(f"its metadata is a {type(meta).__name__}, not a JSON object")
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise
+            raise ValueError(f"{path} is not a readable puma-ftc trace: {exc}") from None
         return cls(**kw, diagnostics=diag, meta=meta)
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``path`` (CSV, header line, no suffix added) with one row per sample:
         t, q1…qn, dq1…dqn, q_ref1…, dq_ref1…, u_cmd1…, u_applied1…, payload,
-        fault1…faultn (fault_active as 0/1). Returns the path."""
+        fault1…faultn (fault_active as 0/1), 10 significant digits. Returns the path.
+        An export for other tools, not a file format: it has no reader and leaves out
+        ddq_ref, the diagnostics and meta (:meth:`save` keeps everything)."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
         for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):
@@ -121,3 +133,12 @@ class Trace:
         np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="",
                    fmt="%.10g")
         return path
+
+
+def _npz_path(path) -> Path:
+    """Where :meth:`Trace.save` writes and :meth:`Trace.load` reads ``path``: an existing
+    directory's ``trace.npz``, else ``path`` with ``.npz`` appended unless it ends in it."""
+    path = Path(path)
+    if path.is_dir():
+        return path / "trace.npz"
+    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")

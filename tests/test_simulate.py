@@ -105,6 +105,40 @@ def test_trace_save_load_roundtrip_and_csv(tmp_path):
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (tr.t.size, len(header))
     assert np.allclose(data[:, 1:4], tr.q, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="CSV export .* cannot be read back"):
+        Trace.load(csv)
+
+
+def test_trace_names_with_dots_do_not_overwrite_each_other(tmp_path):
+    a = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"), SimOptions(duration=0.1))
+    b = simulate(load_puma(), make_controller("pid", gains={"kp": 4000.0}),
+                 get_scenario("test1-nofault"), SimOptions(duration=0.1))
+    assert a.save(tmp_path / "kp_0.5").name == "kp_0.5.npz"
+    assert b.save(tmp_path / "kp_0.7").name == "kp_0.7.npz"
+    assert Trace.load(tmp_path / "kp_0.5") == a and Trace.load(tmp_path / "kp_0.7.npz") == b
+    (tmp_path / "run").mkdir()
+    assert a.save(tmp_path / "run") == tmp_path / "run" / "trace.npz"  # as load reads it
+
+
+def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
+    tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"), SimOptions(duration=0.1))
+    good = tr.save(tmp_path / "good.npz").read_bytes()
+    bad = tmp_path / "bad.npz"
+    for content, why in [(good[:len(good) // 2], "not a readable puma-ftc trace"),
+                         (b"hello, not a zip", "not a readable puma-ftc trace")]:
+        bad.write_bytes(content)
+        with pytest.raises(ValueError, match=why):
+            Trace.load(bad)
+    arrays = dict(np.load(tmp_path / "good.npz"))
+    for meta, why in [("{not json", "not a readable"), ("[1, 2]", "metadata is a list")]:
+        np.savez(bad, **{**arrays, "meta": np.array(meta)})
+        with pytest.raises(ValueError, match=why):
+            Trace.load(bad)
+    np.savez(bad, t=arrays["t"])
+    with pytest.raises(ValueError, match="missing"):
+        Trace.load(bad)
+    with pytest.raises(FileNotFoundError):
+        Trace.load(tmp_path / "nothing")
 
 
 def test_save_is_atomic(tmp_path, monkeypatch):
