@@ -209,9 +209,9 @@ def _lock(out: Path):
 
 
 def _run(spec, out, executor, progress, plot, batch, stream, t0):
+    results = ResultsFile(out / RESULTS, columns(spec))  # refuses other columns first
     if spec.source:
         _atomic_write(out / "spec.toml", spec.source)
-    results = ResultsFile(out / RESULTS, columns(spec))
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]

@@ -80,14 +80,16 @@ def _heatmaps(rows, controllers, x, y, metric):
     vmin, vmax = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
     norm = matplotlib.colors.LogNorm(vmin, vmax) if vmin > 0 and vmax / vmin > 20 else None
     for c, ax in enumerate(axes[0]):
-        im = ax.imshow(cells[c], origin="lower", aspect="auto", cmap="viridis", norm=norm,
+        # cells with no finite value (every run diverged) in light grey, under black text
+        cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
+        im = ax.imshow(cells[c], origin="lower", aspect="auto", cmap=cmap, norm=norm,
                        **({} if norm else {"vmin": vmin, "vmax": vmax}))
         for i in range(len(ys)):
             for j in range(len(xs)):
                 text = "-" if np.isnan(cells[c, i, j]) else f"{cells[c, i, j]:.3g}"
                 if diverged[c, i, j]:
                     text += f"\n{diverged[c, i, j]} div."
-                light = np.isfinite(cells[c, i, j]) and im.norm(cells[c, i, j]) > 0.6
+                light = not np.isfinite(cells[c, i, j]) or im.norm(cells[c, i, j]) > 0.6
                 ax.text(j, i, text, ha="center", va="center", fontsize=7,
                         color="k" if light else "w")
         ax.set_title(controllers[c], fontsize=9)

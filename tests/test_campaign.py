@@ -360,3 +360,34 @@ def test_row_gains_replace_fields_of_the_twins_own_defaults():
 def test_campaign_main_reports_a_directory_given_as_spec(tmp_path, capsys):
     assert main([str(tmp_path), "--out", str(tmp_path / "out")]) == 2
     assert "puma-ftc campaign: error:" in capsys.readouterr().err
+
+
+def test_a_refused_rerun_leaves_the_out_dir_as_it_was(tmp_path):
+    """Another spec's columns are refused before anything is written: spec.toml still
+    describes results.csv."""
+    first, other = tmp_path / "a.toml", tmp_path / "b.toml"
+    first.write_text('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\ncontroller = "pid"\n'
+                     '"fault.kind" = "none"\n')
+    other.write_text(first.read_text() + '"noise.dq" = 1e-4\n')
+    out = tmp_path / "out"
+    run_campaign(load_spec(first), out, LocalExecutor(1), progress=False, plot=False)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(SpecError, match="other columns than this spec"):
+        run_campaign(load_spec(other), out, LocalExecutor(1), progress=False, plot=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_heat_map_cell_where_every_run_diverged_is_readable():
+    """Its "-" and divergence count in black on light grey, not white on white."""
+    import matplotlib
+    from puma_ftc.campaign_plot import _heatmaps
+    rows = [{"controller": "pid", "fault.scale": s, "status": st, "IAE_1": v, "IAE_2": v,
+             "IAE_3": v} for s, st, v in ((1.0, "ok", 0.1), (30.0, "diverged", float("nan")))]
+    fig = _heatmaps(rows, ["pid"], "fault.scale", None, "IAE")
+    ax = fig.axes[0]
+    (dead,) = [t for t in ax.texts if "div." in t.get_text()]
+    assert dead.get_text() == "-\n1 div."
+    bad = ax.images[0].cmap.get_bad()
+    assert sum(matplotlib.colors.to_rgba(dead.get_color())[:3]) < 1.5  # dark text
+    assert bad[3] == 1.0 and min(bad[:3]) > 0.5  # an opaque light background
+    matplotlib.pyplot.close(fig)
