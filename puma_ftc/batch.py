@@ -29,7 +29,7 @@ import numpy as np
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
-from .simulate import SimOptions, SimulationDiverged, _rk4
+from .simulate import SimOptions, SimulationDiverged, _rk4, measurement_meta
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -321,7 +321,8 @@ class _History:
         meta = {"scenario": scenario.name, "controller": controller_name, "plant": plant_name,
                 "robot": "puma560_3dof", "rate": options.rate, "substeps": options.substeps,
                 "duration": options.duration or scenario.duration, "seed": options.seed,
-                "fault_onsets": [float(x) for x in scenario.fault.onsets]}
+                "fault_onsets": [float(x) for x in scenario.fault.onsets],
+                **measurement_meta(options, n)}
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
         diag = {key: x[:, b].copy() for key, x in (self.diag or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,

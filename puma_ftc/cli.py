@@ -32,9 +32,17 @@ def _run(args) -> int:
     from .robot import load_puma
     from .simulate import SimOptions, simulate
 
+    from .scenarios import SCENARIOS
+
+    if args.csv and not args.out:
+        raise ValueError("--csv writes trace.csv into --out: give --out DIR")
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
                          seed=args.seed, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
+    if args.scenario not in generic_scenarios.REGISTRY and args.scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {args.scenario!r}; known: the PUMA's "
+                         f"{', '.join(SCENARIOS)}; other robots' "
+                         f"{', '.join(generic_scenarios.REGISTRY)}")
     if args.scenario in generic_scenarios.REGISTRY:
         if args.plant != "pinocchio":
             raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
@@ -72,9 +80,10 @@ def _run(args) -> int:
 
 
 def _playback_args(p):
-    p.add_argument("--port", type=int, default=None,
+    p.add_argument("--port", type=_port, default=None,
                    help="Meshcat web port on 127.0.0.1 (default 7000; 0: any free)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed, trace s per wall s (default 1)")
+    p.add_argument("--speed", type=_positive_float, default=1.0,
+                   help="playback speed, trace s per wall s (default 1)")
     p.add_argument("--open", action="store_true", help="open the viewer in the default browser")
 
 
@@ -190,6 +199,8 @@ def _conditions(args, controllers, gains_rule: bool = False) -> list[str]:
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed}.")
+    if getattr(args, "torque_limit", None) is not None:
+        lines.append(f"Actuator saturation: |u| ≤ {args.torque_limit:g} N·m.")
     return lines
 
 
@@ -331,6 +342,20 @@ def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port, 0 to 65535, got {text}")
     return value
 
 

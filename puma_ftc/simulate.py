@@ -142,8 +142,20 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     meta = {"scenario": scenario.name, "controller": controller.name, "plant": plant.name,
             "robot": robot.name if robot is not None else "puma560_3dof",
             "rate": options.rate, "substeps": options.substeps, "duration": duration,
-            "seed": options.seed, "fault_onsets": [float(x) for x in scenario.fault.onsets]}
+            "seed": options.seed, "fault_onsets": [float(x) for x in scenario.fault.onsets],
+            **measurement_meta(options, n)}
     return rec.trace(dt, scenario, meta)
+
+
+def measurement_meta(options: SimOptions, n: int) -> dict:
+    """The trace metadata of ``options`` that change what the plant got or the controller
+    saw, for ``n`` joints: the noise σ's and the actuator saturation (per joint, N·m;
+    None: off)."""
+    limit = options.torque_limit
+    return {"noise_q": np.asarray(options.noise_q, float).tolist(),
+            "noise_dq": np.asarray(options.noise_dq, float).tolist(),
+            "torque_limit": None if limit is None else
+            np.broadcast_to(np.asarray(limit, float), (n,)).tolist()}
 
 
 def _rk4(f, q, v, tau, dt, substeps):

@@ -380,3 +380,24 @@ def test_the_controller_contract_is_enforced_every_sample(robot):
         simulate(robot, _PD("diag-keys"), sc, opts)
     late = simulate(robot, _PD("diag-late"), sc, opts).diagnostics["k"]
     assert np.isnan(late[:2]).all() and late[2, 0] == 3.0  # not uninitialised memory
+
+
+def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(tmp_path, capsys):
+    out = tmp_path / "sat"
+    assert cli.main(["run", "test2-nofault", "--controller", "pid", "--duration", "0.2",
+                     "--torque-limit", "150", "--noise-q", "1e-4", "--out", str(out)]) == 0
+    saved = json.loads((out / "metrics.json").read_text())
+    assert "Actuator saturation: |u| ≤ 150 N·m." in saved["conditions"]
+    meta = Trace.load(out).meta
+    assert meta["torque_limit"] == [150.0] * 3 and meta["noise_q"] == 1e-4
+    assert cli.main(["run", "test2-nofault", "--duration", "0.2", "--csv"]) == 2
+    assert "--csv writes trace.csv into --out" in capsys.readouterr().err
+    assert cli.main(["run", "ur5", "--duration", "0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown scenario 'ur5'" in err and "ur5-3dof" in err and "test1" in err
+    for flags, why in ((["--port", "70000"], "must be a TCP port"),
+                       (["--port", "-1"], "must be a TCP port"),
+                       (["--speed", "0"], "must be a positive number")):
+        with pytest.raises(SystemExit):  # argparse: before anything runs or serves
+            cli.main(["run", "test2-nofault", "--duration", "0.2", "--meshcat", *flags])
+        assert why in capsys.readouterr().err
