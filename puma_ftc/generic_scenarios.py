@@ -16,7 +16,7 @@ The run starts on the reference (q(0) = q_d(0), q̇(0) = q̇_d(0)) unless ``init
 [rad] is given. The payload (at the tool frame) ramps linearly from
 m_hi = ``payload_fraction`` × (moving mass of the model) down to m_hi/5 over the run
 (Fig. 3's 10 → 2 kg); the default 0.25 gives 9.9 kg on the PUMA (39.4 kg of links),
-4.3 kg on the reduced UR5 (its rated payload is 5 kg), 0.15 kg on the double pendulum.
+4.2 kg on the reduced UR5 (its rated payload is 5 kg), 0.15 kg on the double pendulum.
 The fault is per joint, sized by ``fault_size`` × a torque scale: ``fault_basis="gravity"``
 (default) is the largest |G_j| along the reference with m_hi on the tool
 (:func:`robots.gravity_scale`, joints without gravity raised to 1/4 of the largest);

@@ -42,6 +42,9 @@ class Robot:
         Geometry for viewers.
     name : str
         A short name for messages and file headers.
+
+    Each is kept as the attribute of the same name, with ``data``, ``tool_frame_id`` and
+    ``payload`` (the current payload mass, kg).
     """
 
     def __init__(self, model: pin.Model, tool_frame: str = TOOL_FRAME,
@@ -52,6 +55,7 @@ class Robot:
         self.model = model
         self.data = model.createData()
         self.name = name
+        self.tool_frame = tool_frame
         self.tool_frame_id = model.getFrameId(tool_frame)
         frame = model.frames[self.tool_frame_id]
         self._payload_joint = frame.parentJoint

@@ -160,7 +160,7 @@ def test_ur5_3dof_is_the_ur5_with_its_wrist_locked():
     full = example_robot_data.load("ur5")
     r = robots.load("ur5-3dof")
     assert r.joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
-    assert r.model.frames[r.tool_frame_id].name == "tool0"
+    assert r.model.frames[r.tool_frame_id].name == r.tool_frame == "tool0"
     wrist = np.array([-np.pi / 2, -np.pi / 2, 0.0])
     assert list(r.locked.values()) == pytest.approx(wrist)
     for q in random_states(r, 20, seed=6)[0]:
