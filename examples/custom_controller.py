@@ -1,6 +1,7 @@
-"""Write your own controller in ~30 lines and run it against the paper's AFT2BC.
+"""Write your own controller in ~30 lines and compare it with the paper's AFT2BC.
 
-Run: python examples/custom_controller.py [--scenario test1] [--duration 25]
+Run: python examples/custom_controller.py [--scenario test1] [--duration 25] [--out DIR]
+(with --out: the same report as `puma-ftc compare`, table.md, table.csv and figures).
 """
 
 import argparse
@@ -8,8 +9,8 @@ import argparse
 import numpy as np
 
 import puma_ftc
-from puma_ftc.controllers import Controller, make_controller
-from puma_ftc.scenarios import get_scenario
+from puma_ftc.compare import compare, table, write_report
+from puma_ftc.controllers import Controller
 
 
 class PDPlusAdaptiveBias(Controller):
@@ -38,15 +39,17 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="test1")
     ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
     options = puma_ftc.SimOptions(duration=args.duration)
-    scenario = get_scenario(args.scenario)
-    results = {}
-    for controller in (PDPlusAdaptiveBias(), make_controller("aft2bc")):
-        trace = puma_ftc.simulate(puma_ftc.load_puma(), controller, scenario, options)
-        results[controller.name] = puma_ftc.metrics.of_trace(trace)
+    # an instance runs beside registered controllers named as strings
+    traces, failures = compare(args.scenario, [PDPlusAdaptiveBias(), "aft2bc"], options)
+    results = table(traces)
     for name, m in results.items():
         print(f"{name:>8}: IAE per joint {np.round(m['IAE'], 4)}  max|u| {np.round(m['max_abs_u'], 0)}")
+    if args.out:
+        for path in write_report(args.out, args.scenario, traces, failures):
+            print("wrote", path)
     return results
 
 

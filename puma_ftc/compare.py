@@ -14,7 +14,7 @@ import numpy as np
 
 from . import metrics, plots
 from ._toml import tomllib
-from .controllers import CONTROLLERS, controller_gains, make_controller
+from .controllers import CONTROLLERS, Controller, controller_gains, make_controller
 from .robot import load_puma
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions, SimulationDiverged, simulate
@@ -30,33 +30,41 @@ FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
             proposed: str = "aft2bc", gains=None, nominal=None):
-    """Run ``controllers`` (names, default all registered) on ``scenario`` (a
-    :class:`Scenario` or its name), each on a fresh PUMA, all with the same ``options``;
-    ``proposed`` runs first. ``gains``: ``{controller: {field: value}}`` replacing some
-    default gains (for example from :func:`load_gains`); every named controller must be
-    among those run. ``nominal``: the :class:`~puma_ftc.robot.Robot` whose model the
-    model-based controllers are given (each takes its own copy; default the exact PUMA
-    without payload, :func:`~puma_ftc.robot.load_puma`); a wrong one from
+    """Run ``controllers`` (names, default all registered, or :class:`Controller`
+    instances of your own, mixed freely) on ``scenario`` (a :class:`Scenario` or its
+    name), each on a fresh PUMA, all with the same ``options``; ``proposed`` runs first.
+    An instance is run as given (simulate resets it) under its ``name``, which must not
+    repeat another's. ``gains``: ``{controller: {field: value}}`` replacing some default
+    gains of named controllers (for example from :func:`load_gains`); every named
+    controller must be among those run. ``nominal``: the :class:`~puma_ftc.robot.Robot`
+    whose model the model-based controllers are given (each takes its own copy; default
+    the exact PUMA without payload, :func:`~puma_ftc.robot.load_puma`); a wrong one from
     :func:`~puma_ftc.robot.with_model_error` measures what the exact model is worth.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
-    diverged. ValueError for an unknown or empty list of controllers.
+    diverged. ValueError for an unknown or empty list of controllers, or a repeated name.
     """
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
-    names = list(CONTROLLERS if controllers is None else controllers)
-    if not names:
+    given = list(CONTROLLERS if controllers is None else controllers)
+    if not given:
         raise ValueError("no controller to compare (controllers is empty)")
-    unknown = [c for c in names if c not in CONTROLLERS]
+    unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
     if unknown:
-        raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}")
+        raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)} "
+                         "(or a Controller instance)")
+    names = [c.name if isinstance(c, Controller) else c for c in given]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"controller name(s) {repeated} given twice")
     gains = dict(gains or {})
-    unused = [c for c in gains if c not in names]
+    unused = [c for c in gains if c not in names or not isinstance(given[names.index(c)], str)]
     if unused:
-        raise ValueError(f"gains for {unused}, which this comparison does not run "
+        raise ValueError(f"gains for {unused}, which this comparison does not run by name "
                          f"({', '.join(names)})")
     nominal = load_puma() if nominal is None else nominal
-    built = {name: make_controller(name, nominal, gains.get(name)) for name in names}
+    built = {name: c if isinstance(c, Controller) else make_controller(c, nominal, gains.get(c))
+             for name, c in zip(names, given)}
     names.sort(key=lambda c: c != proposed)
     traces, failures = {}, {}
     for name in names:

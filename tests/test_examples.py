@@ -12,11 +12,30 @@ def _load(name):
     return runpy.run_path(str(EXAMPLES / name), run_name="example")
 
 
-def test_custom_controller_example_runs_against_aft2bc():
-    results = _load("custom_controller.py")["main"](["--scenario", "test2"])
+def test_custom_controller_example_runs_against_aft2bc(tmp_path):
+    results = _load("custom_controller.py")["main"](["--scenario", "test2", "--out", str(tmp_path)])
     assert set(results) == {"pd+bias", "aft2bc"}
     for m in results.values():
         assert np.all(m["IAE"] < 0.05)
+    assert "pd+bias" in (tmp_path / "table.md").read_text()
+
+
+def test_compare_takes_controller_instances_beside_names():
+    import pytest
+
+    from puma_ftc.compare import compare
+    from puma_ftc.controllers import PID, make_controller
+    from puma_ftc.simulate import SimOptions
+    opts = SimOptions(duration=0.3)
+    mine = PID()
+    mine.name = "my-pid"
+    traces, _ = compare("test2-nofault", [mine, "pid"], opts)
+    assert list(traces) == ["my-pid", "pid"]
+    assert np.array_equal(traces["my-pid"].u_cmd, traces["pid"].u_cmd)  # same default gains
+    with pytest.raises(ValueError, match=r"name\(s\) \['pid'\] given twice"):
+        compare("test2-nofault", [make_controller("pid"), "pid"], opts)
+    with pytest.raises(ValueError, match="which this comparison does not run by name"):
+        compare("test2-nofault", [mine], opts, gains={"my-pid": {"kp": 1.0}})
 
 
 def test_compare_example_writes_the_report(tmp_path):
