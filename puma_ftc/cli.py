@@ -92,7 +92,17 @@ def _robot_of(trace):
     from . import robots
 
     name = trace.meta.get("robot", "puma560_3dof")
-    return robots.load("puma" if name == "puma560_3dof" else name, with_geometry=True)
+    hint = ("`puma-ftc play` rebuilds robots by their preset or example-robot-data name only; "
+            "for this one call puma_ftc.playback.play(trace, robot) or "
+            "export_html(trace, path, robot) with the robot it was simulated on")
+    try:
+        robot = robots.load("puma" if name == "puma560_3dof" else name, with_geometry=True)
+    except ValueError as exc:
+        raise ValueError(f"{exc}; {hint}") from None
+    if robot.model.nq != trace.n:
+        raise ValueError(f"the trace has {trace.n} joints but robot {name!r} loads with "
+                         f"{robot.model.nq} (a reduced model?); {hint}")
+    return robot
 
 
 def _watch(trace, port, speed, open_browser) -> int:

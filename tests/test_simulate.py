@@ -401,3 +401,15 @@ def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(t
         with pytest.raises(SystemExit):  # argparse: before anything runs or serves
             cli.main(["run", "test2-nofault", "--duration", "0.2", "--meshcat", *flags])
         assert why in capsys.readouterr().err
+
+
+def test_play_says_which_robots_it_can_rebuild(tmp_path, capsys):
+    tr = simulate(load_puma(), PID(), get_scenario("test2-nofault"), SimOptions(duration=0.1))
+    for robot, why in (("ur5", "the trace has 3 joints but robot 'ur5' loads with 6"),
+                       ("arm", "unknown robot 'arm'")):
+        tr.meta["robot"] = robot
+        tr.save(tmp_path / robot)
+        assert cli.main(["play", str(tmp_path / robot), "--html", str(tmp_path / "x.html")]) == 2
+        err = capsys.readouterr().err
+        assert why in err and "export_html(trace, path, robot)" in err
+    assert not (tmp_path / "x.html").exists()
