@@ -11,10 +11,16 @@ raise AttributeError; the stock server listens on all interfaces and shifts take
 three.js mixer writes a value only when it differs from its own last write, so state sent
 outside the clip (a pose after ``set_animation``, the final frame) shows or not depending on
 order and timing: the state outside the clip is its first frame, ``set_animation`` comes last.
+``static_html()`` breaks that last rule: it writes the scene tree root first, and
+``set_animation`` is stored at the root, so the page starts the clip before the rest of the
+scene is even built, and the t = 0 state arriving later overwrites what the mixer showed
+(on a slow load: the t = 0 label over the current one, links hidden). :func:`export_html`
+reorders the page's commands (:func:`_animation_last`).
 """
 
 from __future__ import annotations
 
+import base64
 import re
 import time
 import uuid
@@ -43,6 +49,11 @@ _Samples = namedtuple("_Samples", "t q q_ref payload fault title label")  # t fr
 
 def _checked(trace, robot) -> _Samples:
     """The trace's arrays, or ValueError saying what does not fit the robot."""
+    meta = getattr(trace, "meta", None) or {}
+    ran_on, name = meta.get("robot"), getattr(robot, "name", None)
+    if ran_on is not None and name is not None and str(ran_on) != str(name):
+        raise ValueError(f"the trace was simulated on robot {ran_on!r}, but the robot given "
+                         f"for playback is {name!r}")
     if robot.visual_model is None:
         raise ValueError("the robot has no visual model: load_puma(with_geometry=True)")
     t, n = np.asarray(trace.t, float), robot.nq
@@ -58,7 +69,6 @@ def _checked(trace, robot) -> _Samples:
         raise ValueError("the trace holds non-finite values (a diverged run?)")
     if np.any(np.diff(t) <= 0) or np.any(m0 < 0):
         raise ValueError("trace.t must increase strictly and trace.payload be non-negative")
-    meta = getattr(trace, "meta", None) or {}
     title = " | ".join(str(meta[k]) for k in ("scenario", "controller") if k in meta)
     duration = t[-1] - t[0]  # time labels every 0.5 s, coarser if that makes more than 100
     label = next(s for s in (0.5, 1, 2, 5, 10, 30, 60, np.inf) if duration / s <= 100)
@@ -250,13 +260,49 @@ def export_html(trace, path, robot=None, fps: float = 30.0) -> Path:
     with MeshcatServer(port=0) as server:
         vis, moving = _build_scene(server, robot, samples)
         _load_clip(vis, robot, moving, samples, fps, play=True)
-        html = vis.static_html()
+        html = _animation_last(vis.static_html())
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")
     return path
+
+
+_VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+_COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)'
+                      r'\s*\.then\(res => res\.arrayBuffer\(\)\)'
+                      r'\s*\.then\(buffer => viewer\.handle_command_bytearray\('
+                      r'new Uint8Array\(buffer\)\)\);')
+_SET_ANIMATION = b"\x84\xa4type\xadset_animation"  # msgpack: {"type": "set_animation", …}
+
+
+def _animation_last(html: str) -> str:
+    """meshcat's page, its drawing commands run in their order and ``set_animation`` last.
+
+    meshcat's page runs each command when its ``fetch`` of a data: URL resolves, in the order
+    of the scene tree, root first: ``set_animation`` (stored at the root) starts the clip,
+    then the scene's nodes and their t = 0 state arrive, while the clip plays (nor is the
+    order of resolution sure). Here all are read at once, then run in order, the animation
+    once the scene is built.
+    RuntimeError if the page is not laid out as meshcat 0.3.2 writes it.
+    """
+    start = html.find(_VIEWER)
+    end = html.find("</script>", max(start, 0))
+    blobs = _COMMAND.findall(html, start, end) if start >= 0 else []
+    last = [k for k, b in enumerate(blobs) if base64.b64decode(b[:32]).startswith(_SET_ANIMATION)]
+    if (start < 0 or len(last) != 1
+            or _COMMAND.sub("", html[start + len(_VIEWER):end]).strip()):
+        raise RuntimeError("meshcat's static page is not laid out as expected (meshcat 0.3.2): "
+                           "cannot order its commands")
+    blobs.append(blobs.pop(last[0]))
+    fetches = ",\n".join(f'fetch("data:application/octet-binary;base64,{b}")' for b in blobs)
+    # All read at once (one after the other is seconds slower), then run in order.
+    script = (f"{_VIEWER}\n(async () => {{ for (const buffer of [\n{fetches}\n]"
+              ".map(fetched => fetched.then(res => res.arrayBuffer()))) {\n"
+              "    try { viewer.handle_command_bytearray(new Uint8Array(await buffer)); }\n"
+              "    catch (e) { console.error(e); }\n} })();\n")
+    return html[:start] + script + html[end:]
 
 
 _URL = re.compile(r"""\b(?:https?|wss?|ftp)://[^\s"'`<>)\\]*""", re.I)

@@ -167,6 +167,23 @@ def test_bad_settings_are_refused(trace, robot, tmp_path):
         play(trace, robot, port=0, server=server)
 
 
+def test_a_trace_of_another_robot_is_refused(trace, robot, tmp_path):
+    from puma_ftc import robots
+
+    ur5 = robots.load("ur5-3dof", with_geometry=True)  # 3 joints too: only the name differs
+    assert trace.meta["robot"] == "puma560_3dof" and ur5.nq == trace.q.shape[1]
+    message = re.escape("simulated on robot 'puma560_3dof', but the robot given for playback "
+                        "is 'ur5-3dof'")
+    before = _listening()
+    with pytest.raises(ValueError, match=message):
+        play(trace, ur5, port=0)
+    with pytest.raises(ValueError, match=message):
+        export_html(trace, tmp_path / "x.html", ur5)
+    assert _listening() == before and not (tmp_path / "x.html").exists()
+    unnamed = dataclasses.replace(trace, meta={k: v for k, v in trace.meta.items()
+                                               if k != "robot"})
+    assert export_html(unnamed, tmp_path / "y.html", robot).exists()  # no name: not checked
+
 def test_external_urls_flags_what_would_leave_the_file():
     assert playback.external_urls('<script src="https://cdn.example/three.js"></script>')
     assert playback.external_urls("<img src='pic.png'>")
@@ -316,3 +333,59 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
     assert not playback.external_urls(a)
     assert cli.main(["play", str(tmp_path / "missing")]) == 2
     assert "no trace file" in capsys.readouterr().err
+
+
+# A page that loads slowly: every drawing command is handled 15 ms late (busy wait, as on a
+# slow machine; about 1.4 s for this page). Each frame the viewer draws while the animation
+# plays is recorded: its time, the time labels drawn, the moving links drawn twice or never
+# (robot and red fault copy: exactly one of them must be drawn).
+SLOW_LOAD_RECORDER = """(() => {
+    let meshcat;
+    Object.defineProperty(window, 'MeshCat', {configurable: true, get: () => meshcat, set: m => {
+        meshcat = m;
+        const handle = m.Viewer.prototype.handle_command;
+        m.Viewer.prototype.handle_command = function (cmd) {
+            const end = performance.now() + 15;
+            while (performance.now() < end);
+            return handle.call(this, cmd);
+        };
+    }});
+    window.__frames = [];
+    const drawn = n => n !== undefined && n.object.visible && n.children['<object>'] !== undefined;
+    const record = () => {
+        requestAnimationFrame(record);
+        if (typeof viewer === 'undefined' || !viewer.animator.playing) return;
+        try {
+            const m = viewer.scene_tree.children.meshcat.children;
+            const robot = m.robot.children.visuals.children;
+            const fault = m.fault.children.visuals.children;
+            window.__frames.push([viewer.animator.time,
+                Object.keys(m.labels.children.time.children)
+                    .filter(k => drawn(m.labels.children.time.children[k])),
+                Object.keys(fault).filter(k => drawn(robot[k]) === drawn(fault[k]))]);
+        } catch (e) { window.__frames.push([viewer.animator.time, null, String(e)]); }
+    };
+    requestAnimationFrame(record);
+})()"""
+LABELS = """() => Object.entries(viewer.scene_tree.children.meshcat.children.labels.children.time
+    .children).filter(([k, n]) => n.object.visible).map(([k, n]) => k)"""
+
+
+def test_exported_html_plays_right_from_the_start_after_a_slow_load(browser, exported, trace):
+    # The reviewer's bug: t = 0 label drawn all through the first playback, over the current
+    # one, and links drawn neither as robot nor as fault copy (set_animation ran first, then
+    # the scene's t = 0 state overwrote what the already playing animation had shown).
+    page = browser.new_page(viewport=VIEWPORT)
+    page.add_init_script(SLOW_LOAD_RECORDER)
+    page.goto(exported.as_uri())
+    page.wait_for_function("() => window.__frames.length > 0 && !viewer.animator.playing",
+                           timeout=30_000)
+    frames, final = page.evaluate("() => window.__frames"), page.evaluate(LABELS)
+    page.close()
+    step = 0.5  # s per time label for a 3.5 s run
+    wrong = [(round(t, 3), labels, links) for t, labels, links in frames
+             if labels is None or links or len(labels) != 1
+             or not int(labels[0]) * step - 0.05 <= t < (int(labels[0]) + 1) * step + 0.05]
+    assert not wrong, f"{len(wrong)} of {len(frames)} frames wrong: {wrong[:3]} ... {wrong[-3:]}"
+    assert len(frames) > 30 and frames[0][0] < step and frames[-1][0] > trace.t[-1] - step
+    assert final == ["0007"]  # the last frame, clamped when the clip ends
