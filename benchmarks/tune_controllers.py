@@ -193,7 +193,8 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None
     excess over the bounds (:func:`_rank`), without the payload-free and 20 kg checks, until a
     step is admissible."""
     keys = list(SEARCHED[name])
-    best = {**START[name], **(start or {}).get(name, {})}
+    best = {**START[name], **{k: np.asarray(v, float) if isinstance(v, list) else v
+                              for k, v in (start or {}).get(name, {}).items()}}
     check = "test2" if scenario == "test1" else "test1"
     start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error, noise=noise)
     best_key, why = _rank(start), start[1]
@@ -305,6 +306,11 @@ def parse(args):
             raise SystemExit(f"--tv-bound must be positive, got {tv[-1]:g}")
         bounds = {**smoothness_bounds(tv[-1]), **bounds}  # --no-initial-bound's inf stays
     opts["bounds"] = bounds or None
+    for a in args:  # checked now, not after the whole search
+        if a.startswith("--write="):
+            target = Path(a.split("=", 1)[1])
+            if not target.name or not target.parent.is_dir():
+                raise SystemExit(f"--write: no directory for {str(target)!r}")
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
     unknown = [n for n in names if n not in SEARCHED]
     if unknown:

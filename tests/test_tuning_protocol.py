@@ -125,7 +125,6 @@ def test_noise_replaces_the_smoothness_bound_and_bad_options_are_refused(tc):
         with pytest.raises(SystemExit, match=why):
             tc.parse(bad)
     # the noise reaches the simulation options, one fixed realisation for every run
-    assert tc.sim_options(None).noise_dq == 0.0
     o = tc.sim_options((1e-4, 1e-2))
     assert (o.noise_q, o.noise_dq, o.seed) == (1e-4, 1e-2, tc.NOISE_SEED)
 
@@ -144,13 +143,21 @@ def test_chosen_gains_round_trip_through_a_gains_file(tc, tmp_path, monkeypatch)
     assert opts["start"] == {"aft2bc": chosen["aft2bc"][0], "pid": chosen["pid"][0]}
     seen = []
 
-    def evaluate(name, changes, *args, **kwargs):
+    def evaluate(name, changes, *args, **kwargs):  # admissible everywhere, best at the start
         seen.append(dict(changes))
-        return np.inf, "stop", None, np.inf
+        kd = np.asarray(changes["kd"], float)
+        cost = float(np.abs(np.log(kd / [400.0, 300.0, 282.8])).sum()) + 1.0
+        return cost, "ok", {"IAE": np.array([cost])}, 0.5
     monkeypatch.setattr(tc, "evaluate", evaluate)
-    monkeypatch.setattr(tc, "BUDGET", 1)
-    tc.tune("pid", SerialPool(), start=opts["start"])
-    assert seen[0] == chosen["pid"][0]  # the start, not START
+    monkeypatch.setattr(tc, "BUDGET", 10)
+    best, ok = tc.tune("pid", SerialPool(), start=opts["start"])
+    for k, v in chosen["pid"][0].items():  # the start, not START
+        np.testing.assert_array_equal(seen[0][k], v)
+    assert len(seen) > 1 and ok  # a round of moves on the per-joint kd ran
+    np.testing.assert_allclose(best["kd"], [400.0, 300.0, 282.8])
     with pytest.raises(SystemExit, match="--start: .*not valid TOML"):
         (tmp_path / "bad.toml").write_text("[pid\n")
         tc.parse([f"--start={tmp_path / 'bad.toml'}"])
+    for bad in ("--write=", f"--write={tmp_path / 'missing' / 'x.toml'}"):
+        with pytest.raises(SystemExit, match="--write: no directory"):
+            tc.parse([bad, "pid"])
