@@ -308,7 +308,8 @@ class _History:
         self.payload[k] = m0
         if diag:
             if self.diag is None:
-                self.diag = {key: np.empty((self.rows,) + np.shape(x)) for key, x in diag.items()}
+                self.diag = {key: np.full((self.rows,) + np.shape(x), np.nan)
+                             for key, x in diag.items()}  # as simulate's: NaN until first set
             for key, x in diag.items():
                 self.diag[key][k] = x
 

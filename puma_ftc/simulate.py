@@ -120,7 +120,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             qm = q.copy() if noise_q is None else q + noise_q[k]
             vm = v.copy() if noise_dq is None else v + noise_dq[k]
             u = _check_torque(controller.step(t, qm, vm, *(r.copy() for r in ref)), n,
-                              controller, t)
+                              controller, t, q, v)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             rec.record(k, q, v, ref, u, u_f, m0, controller.diagnostics())
@@ -182,17 +182,17 @@ def _noise(rng, std, rows, n):
     return rng.standard_normal((rows, n)) * std
 
 
-def _check_torque(u, n, controller, t):
-    """``u`` as a float array; ValueError naming the controller unless it has shape (n,)
-    and is finite (checked every sample: a NaN would otherwise surface as a diverged
-    plant)."""
+def _check_torque(u, n, controller, t, q, v):
+    """``u`` as a float array, checked every sample: ValueError naming the controller
+    unless it has shape (n,); :class:`SimulationDiverged` saying the controller did it
+    (not the plant, as the NaN state it would cause says) if it is not finite."""
     u = np.asarray(u, dtype=float)
     if u.shape != (n,):
         raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
                          f"at t = {t:.4f} s, expected ({n},)")
     if not np.isfinite(u).all():
-        raise ValueError(f"controller {controller.name!r} returned a non-finite torque "
-                         f"{u} at t = {t:.4f} s")
+        raise SimulationDiverged(t, q, v, f"controller {controller.name!r} returned a "
+                                          f"non-finite torque {u}")
     return u
 
 

@@ -32,6 +32,13 @@ def test_compare_takes_controller_instances_beside_names():
     traces, _ = compare("test2-nofault", [mine, "pid"], opts)
     assert list(traces) == ["my-pid", "pid"]
     assert np.array_equal(traces["my-pid"].u_cmd, traces["pid"].u_cmd)  # same default gains
+    class Blowup(PID):
+        name = "blowup"
+
+        def step(self, t, q, dq, qd, dqd, ddqd):
+            return super().step(t, q, dq, qd, dqd, ddqd) * (np.inf if t > 0.1 else 1.0)
+    traces, failures = compare("test2-nofault", ["pid", Blowup()], opts)
+    assert list(traces) == ["pid"] and "'blowup' returned a non-finite torque" in failures["blowup"]
     with pytest.raises(ValueError, match=r"name\(s\) \['pid'\] given twice"):
         compare("test2-nofault", [make_controller("pid"), "pid"], opts)
     with pytest.raises(ValueError, match="which this comparison does not run by name"):

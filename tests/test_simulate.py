@@ -107,6 +107,8 @@ def test_trace_save_load_roundtrip_and_csv(tmp_path):
     assert np.allclose(data[:, 1:4], tr.q, rtol=1e-9, atol=1e-12)
     with pytest.raises(ValueError, match="CSV export .* cannot be read back"):
         Trace.load(csv)
+    with pytest.raises(ValueError, match="a CSV export is Trace.to_csv"):
+        tr.save(tmp_path / "a.csv")
 
 
 def test_trace_names_with_dots_do_not_overwrite_each_other(tmp_path):
@@ -372,8 +374,9 @@ def test_the_controller_contract_is_enforced_every_sample(robot):
     scribbled = simulate(robot, _PD("scribble"), sc, opts)
     for field in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd"):
         assert np.array_equal(getattr(clean, field), getattr(scribbled, field)), field
-    with pytest.raises(ValueError, match=r"'pd-test' returned a non-finite torque .* t = 0.0050"):
-        simulate(robot, _PD("nan"), sc, opts)
+    with pytest.raises(SimulationDiverged, match=r"t = 0.0050 s \(controller 'pd-test' "
+                                                 r"returned a non-finite torque"):
+        simulate(robot, _PD("nan"), sc, opts)  # a diverged run, as compare and campaigns count it
     with pytest.raises(ValueError, match=r"'pd-test' returned torque of shape \(2,\) at t = 0.0050"):
         simulate(robot, _PD("short"), sc, opts)
     with pytest.raises(ValueError, match="diagnostics changed keys at sample 5"):

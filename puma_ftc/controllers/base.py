@@ -34,9 +34,11 @@ class Controller(ABC):
     recorded with every sample (adaptive states, estimates, …).
 
     What :func:`puma_ftc.simulate.simulate` holds a controller to: ``step`` gets copies
-    (writing into them changes nothing else); its torque must have shape (n,) and be
-    finite at every sample, else a ValueError names the controller; the diagnostics'
-    keys and shapes are fixed by the first sample that returns any (earlier rows are NaN).
+    (writing into them changes nothing else); its torque must have shape (n,) at every
+    sample (else a ValueError names the controller) and be finite (else the run counts as
+    diverged, :class:`~puma_ftc.simulate.SimulationDiverged` naming the controller); the
+    diagnostics' keys and shapes are fixed by the first sample that returns any (earlier
+    rows are NaN).
     """
 
     name: str = "controller"
@@ -63,7 +65,8 @@ class Controller(ABC):
 
 def check_positive(x: float, name: str) -> float:
     """``x`` as float if finite and > 0, else a ValueError that names it as ``name``."""
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+    if (isinstance(x, (bool, np.bool_)) or np.ndim(x) != 0
+            or not (isinstance(x, numbers.Real) or np.asarray(x).dtype.kind in "iuf")):
         raise ValueError(f"{name} must be a positive number, got {x!r}")
     v = float(x)
     if not math.isfinite(v) or v <= 0:
