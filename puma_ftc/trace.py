@@ -66,7 +66,9 @@ class Trace:
         return where: ``.npz`` is appended unless the name ends in it (``run_0.5`` →
         ``run_0.5.npz``), and an existing directory gets ``trace.npz`` in it, as
         :meth:`load` reads them. ``meta`` goes through JSON: tuples come back as lists and
-        dict keys as strings."""
+        dict keys as strings. A ``.csv`` name is refused (:meth:`to_csv` writes those)."""
+        if Path(path).suffix == ".csv":
+            raise ValueError(f"{path}: Trace.save writes .npz; a CSV export is Trace.to_csv")
         path = _npz_path(path)
         arrays = {k: getattr(self, k) for k in ARRAYS}
         arrays.update({f"diag/{k}": v for k, v in self.diagnostics.items()})

@@ -387,7 +387,8 @@ def test_an_installed_package_carries_the_urdf():
     assert "puma_ftc.urdf" in setup["packages"]
     assert (root / setup["package-dir"]["puma_ftc.urdf"]).resolve() == PUMA_URDF.parent
     assert any(PUMA_URDF.match(pattern) for pattern in setup["package-data"]["puma_ftc.urdf"])
-    assert robot_module._PACKAGED_URDF == Path(robot_module.__file__).resolve().parent / "urdf"
+    # where an installed package looks first; a checkout has no puma_ftc/urdf and falls back
+    assert robot_module._PACKAGED_URDF.is_dir() == (robot_module.URDF_DIR.parent.name == "puma_ftc")
 
 
 def test_the_identification_module_runs_as_a_script_without_warnings():

@@ -255,6 +255,14 @@ def test_make_controller_overrides_gains_and_names_an_unknown_one():
         make_controller("mpc")
 
 
+def test_check_positive_takes_numpy_scalars_and_refuses_bools_strings_and_arrays():
+    from puma_ftc.controllers.base import check_positive
+    assert check_positive(np.array(0.5), "x") == 0.5 and check_positive(np.float32(2), "x") == 2
+    for bad in (True, "3", np.array([1.0]), None):
+        with pytest.raises(ValueError, match="^x must be a positive number"):
+            check_positive(bad, "x")
+
+
 @pytest.mark.parametrize("bad", [0, -2, 2.5, None, "3", float("nan"), float("inf")])
 def test_check_positive_int_names_the_argument(bad):
     from puma_ftc.controllers.base import check_positive_int
