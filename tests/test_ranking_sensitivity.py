@@ -52,7 +52,8 @@ UNCAPPED = load_gains(ROOT / "examples" / "gains" / "no_initial_bound.toml")
 ON_TEST2 = load_gains(ROOT / "examples" / "gains" / "on_test2.toml")
 MODEL_ERROR = load_gains(ROOT / "examples" / "gains" / "model_error.toml")
 NOISY = {b: load_gains(ROOT / "examples" / "gains" / f"noise_tv{b}.toml") for b in ("1e5", "3e5")}
-NOISE = SimOptions(noise_q=1e-4, noise_dq=1e-2, seed=0)  # tune_controllers.py --noise
+# tune_controllers.py --noise (NOISE, NOISE_SEED), restated: tests do not import benchmarks
+NOISE = SimOptions(noise_q=1e-4, noise_dq=1e-2, seed=0)
 
 
 def _run(name, test, gains=UNCAPPED, options=SimOptions()):
@@ -130,7 +131,8 @@ def test_under_noise_each_tuned_the_asofntsm_still_wins_test1():
     assert np.all(iae["asofntsm"] < 0.9 * iae["aft2bc"])
     for rival in ("smc", "rfntsm", "pid"):
         assert np.all(iae["aft2bc"] < 0.9 * iae[rival]), rival
-    # The model-free controllers' noise-free defaults are already their noisy optimum.
+    # The shipped noisy gains of AFT2BC are its defaults (what the search found at 3e5:
+    # there the noise-free initial-torque cap, not B, holds it; docs/reproduction.md).
     for k, v in NOISY["3e5"]["aft2bc"].items():  # the defaults print c2 = 300√2 rounded
         assert v == pytest.approx(getattr(DEFAULT_GAINS["aft2bc"], k), rel=1e-5), k
     aft, aso = (metrics.of_trace(_run(n, "test1", NOISY["1e5"], NOISE))["IAE"]
