@@ -119,8 +119,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             # change the recorded reference
             qm = q.copy() if noise_q is None else q + noise_q[k]
             vm = v.copy() if noise_dq is None else v + noise_dq[k]
-            u = _check_torque(controller.step(t, qm, vm, *(r.copy() for r in ref)), n,
-                              controller, t, q, v)
+            qd, dqd, ddqd = ref
+            u = _check_torque(controller.step(t, qm, vm, qd.copy(), dqd.copy(), ddqd.copy()),
+                              n, controller, t, q, v)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             rec.record(k, q, v, ref, u, u_f, m0, controller.diagnostics())
@@ -220,10 +221,12 @@ class _Recorder:
                 raise ValueError(f"controller diagnostics changed keys at sample {k}: "
                                  f"{sorted(diag)}, first {sorted(self.diag)}")
             for key, val in diag.items():
-                if np.shape(val) != self.diag[key].shape[1:]:
+                try:
+                    self.diag[key][k] = val
+                except ValueError:  # not broadcastable to the first shape
                     raise ValueError(f"controller diagnostic {key!r} changed shape at sample "
-                                     f"{k}: {np.shape(val)}, first {self.diag[key].shape[1:]}")
-                self.diag[key][k] = val
+                                     f"{k}: {np.shape(val)}, first {self.diag[key].shape[1:]}")\
+                        from None
 
     def trace(self, dt, scenario, meta) -> Trace:
         t = np.arange(self.rows) * dt

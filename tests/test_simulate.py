@@ -365,6 +365,8 @@ class _PD(Controller):
             return {}
         if self.misbehave == "diag-keys" and self.k > self.bad_at:
             return {"other": np.zeros(1)}
+        if self.misbehave == "diag-shape" and self.k > self.bad_at:
+            return {"k": np.zeros(2)}
         return {"k": np.array([float(self.k)])}
 
 
@@ -381,6 +383,8 @@ def test_the_controller_contract_is_enforced_every_sample(robot):
         simulate(robot, _PD("short"), sc, opts)
     with pytest.raises(ValueError, match="diagnostics changed keys at sample 5"):
         simulate(robot, _PD("diag-keys"), sc, opts)
+    with pytest.raises(ValueError, match=r"diagnostic 'k' changed shape at sample 5: \(2,\)"):
+        simulate(robot, _PD("diag-shape"), sc, opts)
     late = simulate(robot, _PD("diag-late"), sc, opts).diagnostics["k"]
     assert np.isnan(late[:2]).all() and late[2, 0] == 3.0  # not uninitialised memory
 
