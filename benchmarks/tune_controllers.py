@@ -290,6 +290,10 @@ def parse(args):
                 opts["start"] = load_gains(a.split("=", 1)[1])
             except (OSError, ValueError) as exc:
                 raise SystemExit(f"--start: {exc}") from None
+        elif a.startswith("--write="):  # checked now, not after the whole search
+            target = Path(a.split("=", 1)[1])
+            if not target.name or not target.parent.is_dir():
+                raise SystemExit(f"--write: no directory for {str(target)!r}")
         elif a == "--noise":
             opts["noise"] = NOISE
         elif a.startswith("--noise="):
@@ -306,11 +310,6 @@ def parse(args):
             raise SystemExit(f"--tv-bound must be positive, got {tv[-1]:g}")
         bounds = {**smoothness_bounds(tv[-1]), **bounds}  # --no-initial-bound's inf stays
     opts["bounds"] = bounds or None
-    for a in args:  # checked now, not after the whole search
-        if a.startswith("--write="):
-            target = Path(a.split("=", 1)[1])
-            if not target.name or not target.parent.is_dir():
-                raise SystemExit(f"--write: no directory for {str(target)!r}")
     names = [a for a in args if not a.startswith("--")] or [n for n in SEARCHED if n in CONTROLLERS]
     unknown = [n for n in names if n not in SEARCHED]
     if unknown:

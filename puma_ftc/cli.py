@@ -29,10 +29,10 @@ def _run(args) -> int:
     from . import generic_scenarios, metrics
     from .controllers import make_controller
     from .plant import make_plant
+    from .compare import notes_text
     from .robot import load_puma
-    from .simulate import SimOptions, simulate
-
     from .scenarios import SCENARIOS
+    from .simulate import SimOptions, simulate
 
     if args.csv and not args.out:
         raise ValueError("--csv writes trace.csv into --out: give --out DIR")
@@ -62,7 +62,7 @@ def _run(args) -> int:
     m = metrics.of_trace(trace)
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
-    print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
+    print(notes_text(notes), end="")
     print(metrics.format_table(m))
     if args.out:
         out = Path(args.out)
@@ -138,7 +138,7 @@ def _play(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import compare, load_gains, markdown, table, write_report
+    from .compare import compare, load_gains, markdown, notes_text, table, write_report
     from .simulate import SimOptions
 
     controllers = None
@@ -157,7 +157,7 @@ def _compare(args) -> int:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
     print(f"{args.scenario}: {len(traces)} controllers in {time.perf_counter() - t0:.1f} s\n")
-    print("".join(f"{line}\n" for line in notes) + ("\n" if notes else ""), end="")
+    print(notes_text(notes), end="")
     print(markdown(table(traces), failures))
     if args.out:
         written = write_report(args.out, args.scenario, traces, failures, notes=notes)

@@ -58,7 +58,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     if repeated:
         raise ValueError(f"controller name(s) {repeated} given twice")
     gains = dict(gains or {})
-    unused = [c for c in gains if c not in names or not isinstance(given[names.index(c)], str)]
+    by_name = [c for c in given if isinstance(c, str)]  # instances take no gains
+    unused = [c for c in gains if c not in by_name]
     if unused:
         raise ValueError(f"gains for {unused}, which this comparison does not run by name "
                          f"({', '.join(names)})")
@@ -126,6 +127,12 @@ def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
     return "\n".join(lines) + "\n"
 
 
+def notes_text(notes) -> str:
+    """``notes`` (lines of the conditions of a run) one per line, then a blank line; ""
+    for none."""
+    return "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
+
+
 def _fmt(x) -> str:
     return "inf" if np.isinf(x) else ("-" if np.isnan(x) else f"{x:.4g}")
 
@@ -160,8 +167,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")
     tab = table(traces)
-    header = f"# {scenario_name}: performance indices\n\n"
-    header += "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
+    header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
     (out / "table.md").write_text(header + markdown(tab, failures))
     written = [out / "table.md", write_csv(out / "table.csv", tab)]
     base = scenario_name.split("-")[0]
