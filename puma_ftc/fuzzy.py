@@ -9,7 +9,8 @@ Pieces, each usable on its own (numpy only):
 * :class:`RuleGrid` -- every combination of one set per input (K1*K2*... rules), product
   t-norm, giving firing intervals [f_lower_r, f_upper_r].
 * :class:`Basis` -- the paper's basis of Eqs. (22)/(25),
-  W(x) = (f_lower/sum f_lower + f_upper/sum f_upper) / 2, precomputed for the controller.
+  W(x) = (f_lower/sum f_lower + f_upper/sum f_upper) / 2, precomputed for the controller;
+  defined in :mod:`puma_ftc.fuzzy_basis`, re-exported here.
 * :class:`IT2System`, :func:`set_centroid` -- a rule grid with interval consequents,
   type-reduced by KM, EKM or Nie-Tan; defined in :mod:`puma_ftc.type_reduction` with
   the algorithms, re-exported here.
@@ -31,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 # Re-exported so that the whole IT2 toolkit is reachable from this module.
+from puma_ftc.fuzzy_basis import Basis  # noqa: F401
 from puma_ftc.type_reduction import IT2System, set_centroid  # noqa: F401
 
 UPPER_SIGMA_PER_SPACING = 0.6
@@ -300,141 +302,3 @@ def _grid_product(memberships):
         f = f[..., :, None] * mu[..., None, :]
         f = f.reshape(f.shape[:-2] + (-1,))
     return f
-
-
-_CHAIN_FROM = 800  # array size from which _last_axis chains (measured crossover ~900)
-
-
-def _last_axis(op, a):
-    """``op`` reduced over the (short) last axis, keeping it: for K = 5 sets a chain of
-    elementwise calls is faster than ``op.reduce`` on batched arrays (27 against 186 µs
-    for 60,000 numbers) and slower on one step's 60 (3.5 against 1.0 µs), so small arrays
-    take ``op.reduce``. Both give the same numbers below 8 sets (numpy's reduce then adds
-    left to right; from 8 on it sums pairwise, so those, and K = 1, always take it)."""
-    if a.size < _CHAIN_FROM or not 2 <= a.shape[-1] < 8:
-        return op.reduce(a, axis=-1, keepdims=True)
-    out = op(a[..., 0], a[..., 1])
-    for k in range(2, a.shape[-1]):
-        op(out, a[..., k], out=out)
-    return out[..., None]
-
-
-@dataclass(frozen=True, eq=False)
-class Basis:
-    """The paper's fuzzy basis, Eqs. (22)/(25): u_hat = W(x)^T theta with::
-
-        W(x) = ( f_lower(x) / sum_r f_lower_r(x) + f_upper(x) / sum_r f_upper_r(x) ) / 2,
-
-    "the average of the corresponding left and right basis functions". W >= 0, sum W = 1,
-    and u_hat is linear in theta. (This is not the Nie-Tan weight (f_lower + f_upper) /
-    sum(f_lower + f_upper): each bound is normalised on its own.)
-
-    Built once per grid for the controller's hot path. It uses that the sum over a full
-    product grid factorises, sum_r prod_i mu_{i,k_i} = prod_i sum_k mu_{i,k}, so each
-    input's memberships are normalised before the outer product; and each input's
-    exponents are shifted by their minimum first, which changes nothing mathematically
-    but keeps W defined far outside [lo, hi] (one-hot at the nearest edge rule when the
-    sets have one width; inputs beyond :data:`FAR` widths are clipped there).
-
-    Parameters
-    ----------
-    grid : RuleGrid
-        Rule grid; every input must have the same number of sets K.
-    """
-
-    grid: RuleGrid
-    _centre: np.ndarray = field(init=False, repr=False)
-    _half_width: np.ndarray = field(init=False, repr=False)
-    _neg_inv_2var: np.ndarray = field(init=False, repr=False)
-    _uncertain_mean: bool = field(init=False, repr=False)
-    _spread: tuple = field(init=False, repr=False)
-    _reach: tuple = field(init=False, repr=False)
-    _inside2: float = field(init=False, repr=False)
-
-    def __post_init__(self):
-        if len(set(self.grid.shape)) != 1:
-            raise ValueError(
-                f"Basis needs the same number of sets on each input, got {self.grid.shape};"
-                " use RuleGrid.firing for unequal partitions"
-            )
-        params = np.stack([p.params for p in self.grid.partitions], axis=1)  # (4, d, K)
-        m1, m2, sigma_lower, sigma_upper = params
-        half, d = 0.5 * (m2 - m1), len(m1)
-        # Axis -2 of the (d, 2, K) tables: 0 = lower MF, 1 = upper MF.
-        tables = {
-            "_centre": (0.5 * (m1 + m2))[:, None, :],
-            "_half_width": np.stack([half, -half], axis=1),
-            "_neg_inv_2var": -0.5 / np.stack([sigma_lower, sigma_upper], axis=1) ** 2,
-        }
-        for name, table in tables.items():
-            table = np.ascontiguousarray(table)
-            table.flags.writeable = False
-            object.__setattr__(self, name, table)
-        object.__setattr__(self, "_uncertain_mean", bool((half > 0).any()))
-        lo, hi = np.array([p.reach for p in self.grid.partitions]).T
-        object.__setattr__(self, "_reach", (lo, hi))
-        # Inputs with x.x below this are inside every reach (0 unless each contains 0).
-        inside = min(-lo.max(), hi.min())
-        object.__setattr__(self, "_inside2", inside**2 if inside > 0 else 0.0)
-        # mu[_spread[i]] places input i's (..., 2, K) memberships on rule axis i of d.
-        object.__setattr__(self, "_spread", tuple(
-            (Ellipsis, i, slice(None)) + tuple(slice(None) if j == i else None
-                                               for j in range(d))
-            for i in range(d)
-        ))
-
-    @property
-    def n_rules(self):
-        """Length R of W."""
-        return self.grid.n_rules
-
-    def _log_memberships(self, x):
-        """-exponents, shape (..., d, 2, K), lower then upper on axis -2."""
-        diff = x[..., None, None] - self._centre
-        if not self._uncertain_mean:
-            diff *= diff
-            return diff * self._neg_inv_2var
-        # |x - c| + h: distance to the farther mean; max(|x - c| - h, 0): to [m1, m2].
-        d = np.abs(diff) + self._half_width
-        np.maximum(d, 0.0, out=d)
-        d *= d
-        d *= self._neg_inv_2var
-        return d
-
-    def _evaluate(self, x):
-        """W for a float array x of shape (..., d) already checked."""
-        # One BLAS call tells the usual input (inside every partition's reach) from NaN,
-        # inf and inputs far out, which are clipped to the reach (see FAR).
-        if not np.vdot(x, x) < self._inside2:
-            if not np.isfinite(x).all():
-                raise ValueError("x must be finite (no NaN or inf)")
-            x = np.clip(x, *self._reach)
-        mu = self._log_memberships(x)
-        mu -= _last_axis(np.maximum, mu)
-        np.exp(mu, out=mu)
-        mu /= _last_axis(np.add, mu)
-        # Outer product over the inputs by broadcasting: (..., 2, K, K, ...).
-        f = mu[self._spread[0]]
-        for index in self._spread[1:]:
-            f = f * mu[index]
-        f = f.reshape(x.shape[:-1] + (2, -1))
-        w = f[..., 0, :] + f[..., 1, :]
-        w *= 0.5
-        return w
-
-    def batch(self, x):
-        """W, shape (..., R), for many input vectors `x` of shape (..., d) sharing this
-        grid: (J, d) for J joints, or (B, J, d) for B simulations of J joints."""
-        x = np.asarray(x, dtype=float)
-        if x.ndim == 0 or x.shape[-1] != self._centre.shape[0]:
-            raise ValueError(f"x must have shape (..., {len(self._centre)}), got {x.shape}")
-        return self._evaluate(x)
-
-    def __call__(self, x):
-        """W(x), shape (R,), for one input vector `x` of shape (d,), e.g. the normalised
-        (e1, de1) of one joint. Bit-identical to the matching row of :meth:`batch`."""
-        x = np.asarray(x, dtype=float)
-        if x.shape != self._centre.shape[:1]:
-            raise ValueError(f"x must have shape ({self._centre.shape[0]},), got {x.shape};"
-                             " use Basis.batch for several input vectors")
-        return self._evaluate(x)

@@ -71,7 +71,7 @@ def test_the_scan_sees_the_package():
     names = {q for q, _, _, _ in API}
     assert len(API) > 250
     for q in ("puma_ftc.simulate.simulate", "puma_ftc.controllers.aft2bc.AFT2BC.step",
-              "puma_ftc.fuzzy.Basis.batch", "puma_ftc.payloads.RampPayload.__call__"):
+              "puma_ftc.fuzzy_basis.Basis.batch", "puma_ftc.payloads.RampPayload.__call__"):
         assert q in names, q
 
 

@@ -330,7 +330,7 @@ def test_batched_basis_is_bit_identical_to_one_call_per_system(name):
     rng = np.random.default_rng(3)
     joints = random_inputs(rng, (3, basis.grid.n_inputs))
     np.testing.assert_array_equal(basis.batch(joints), np.stack([basis(x) for x in joints]))
-    # 8 simulations take op.reduce inside, 64 the elementwise chain (fuzzy._CHAIN_FROM).
+    # 8 simulations take op.reduce inside, 64 the elementwise chain (fuzzy_basis._CHAIN_FROM).
     for runs in (8, 64):
         sims = random_inputs(rng, (runs, 3, basis.grid.n_inputs))
         per_system = np.array([[basis(x) for x in joints_b] for joints_b in sims])
