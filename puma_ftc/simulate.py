@@ -104,10 +104,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     limit = None if options.torque_limit is None else np.broadcast_to(
         np.asarray(options.torque_limit, float), (n,))
 
-    onsets = np.asarray(scenario.fault.onsets, dtype=float)
-    if onsets.shape not in ((0,), (n,)):  # (0,): NoFault without n
-        raise ValueError(f"fault {type(scenario.fault).__name__} has onsets of shape "
-                         f"{onsets.shape}, expected ({n},)")
+    onsets = _checked_onsets(scenario.fault, n)
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
@@ -138,14 +135,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             if k == steps:
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
-            speed = np.abs(v1).max()
-            if not speed < options.max_speed:
-                if not np.isfinite(u_f).all():  # the fault's torque at t did it
-                    raise SimulationDiverged(t, q, v, f"fault {type(scenario.fault).__name__} "
-                                                      f"returned a non-finite torque {u_f}")
-                reason = "non-finite state" if not math.isfinite(speed) else \
-                    f"|dq| = {speed:.6g} > max_speed = {options.max_speed:g} rad/s"
-                raise SimulationDiverged(t + dt, q1, v1, reason)
+            if not np.abs(v1).max() < options.max_speed:
+                _diverged(t, dt, q, v, q1, v1, u_f, scenario.fault, options.max_speed)
             q, v = q1, v1
             if progress is not None and k % 500 == 0:
                 progress(k, steps + 1)
@@ -153,14 +144,39 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             progress(steps + 1, steps + 1)
     finally:
         plant.set_payload(payload_before)
+    return rec.trace(dt, scenario, _run_meta(plant, controller, scenario, options,
+                                             duration, onsets))
+
+
+def _checked_onsets(fault, n: int) -> np.ndarray:
+    """The fault's per-joint onsets [s], shape (n,), or (0,) for a NoFault without n."""
+    onsets = np.asarray(fault.onsets, dtype=float)
+    if onsets.shape not in ((0,), (n,)):
+        raise ValueError(f"fault {type(fault).__name__} has onsets of shape "
+                         f"{onsets.shape}, expected ({n},)")
+    return onsets
+
+
+def _diverged(t, dt, q, v, q1, v1, u_f, fault, max_speed):
+    """Raise the :class:`SimulationDiverged` for a step from (q, v) at t to (q1, v1)."""
+    if not np.isfinite(u_f).all():  # the fault's torque at t did it
+        raise SimulationDiverged(t, q, v, f"fault {type(fault).__name__} "
+                                          f"returned a non-finite torque {u_f}")
+    speed = np.abs(v1).max()
+    reason = "non-finite state" if not math.isfinite(speed) else \
+        f"|dq| = {speed:.6g} > max_speed = {max_speed:g} rad/s"
+    raise SimulationDiverged(t + dt, q1, v1, reason)
+
+
+def _run_meta(plant, controller, scenario, options, duration, onsets) -> dict:
+    """The trace metadata of one :func:`simulate` run."""
     robot = getattr(plant, "robot", None)
-    meta = {"scenario": scenario.name, "controller": controller.name, "plant": plant.name,
+    return {"scenario": scenario.name, "controller": controller.name, "plant": plant.name,
             "robot": robot.name if robot is not None else "puma560_3dof",
             **({"robot_load": robot.load_args()} if hasattr(robot, "load_args") else {}),
             "rate": options.rate, "substeps": options.substeps, "duration": duration,
             "seed": options.seed, "fault_onsets": onsets.tolist(),
-            **measurement_meta(options, n)}
-    return rec.trace(dt, scenario, meta)
+            **measurement_meta(options, plant.nv)}
 
 
 def measurement_meta(options: SimOptions, n: int) -> dict:
