@@ -299,11 +299,31 @@ def build_parser() -> argparse.ArgumentParser:
     cd.add_argument("--urdf", default=None, help="URDF path (default: urdf/puma560_3dof.urdf)")
     cd.set_defaults(func=_check_dynamics)
 
+    _add_run(sub)
+
+    pl = sub.add_parser("play", help="replay a saved run in Meshcat, or write it as HTML")
+    pl.add_argument("run_dir", help="a run directory (with trace.npz) or a trace .npz")
+    pl.add_argument("--html", metavar="PATH", default=None, help="write HTML instead of serving")
+    _playback_args(pl)
+    pl.set_defaults(func=_play)
+
+    _add_compare(sub)
+
+    from .campaign import add_arguments as campaign_arguments
+
+    camp = sub.add_parser("campaign", help="many runs from a TOML spec (docs/campaigns.md): "
+                                           "one CSV table and plots; rerun to resume")
+    campaign_arguments(camp)
+    camp.set_defaults(func=_campaign)
+    return ap
+
+
+def _add_run(sub) -> None:
+    """The ``run`` subcommand."""
     from .controllers import CONTROLLERS
     from .gains import RULED
-    from .scenarios import SCENARIOS
-
     from .generic_scenarios import REGISTRY as GENERIC
+    from .scenarios import SCENARIOS
 
     run = sub.add_parser("run", help="simulate one scenario with one controller")
     run.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}; on other robots "
@@ -332,11 +352,11 @@ def build_parser() -> argparse.ArgumentParser:
     _playback_args(run)
     run.set_defaults(func=_run)
 
-    pl = sub.add_parser("play", help="replay a saved run in Meshcat, or write it as HTML")
-    pl.add_argument("run_dir", help="a run directory (with trace.npz) or a trace .npz")
-    pl.add_argument("--html", metavar="PATH", default=None, help="write HTML instead of serving")
-    _playback_args(pl)
-    pl.set_defaults(func=_play)
+
+def _add_compare(sub) -> None:
+    """The ``compare`` subcommand."""
+    from .controllers import CONTROLLERS
+    from .scenarios import SCENARIOS
 
     cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and Figures 3-11")
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
@@ -352,14 +372,6 @@ def build_parser() -> argparse.ArgumentParser:
     _noise_args(cmp_)
     _model_error_args(cmp_)
     cmp_.set_defaults(func=_compare)
-
-    from .campaign import add_arguments as campaign_arguments
-
-    camp = sub.add_parser("campaign", help="many runs from a TOML spec (docs/campaigns.md): "
-                                           "one CSV table and plots; rerun to resume")
-    campaign_arguments(camp)
-    camp.set_defaults(func=_campaign)
-    return ap
 
 
 def _nonnegative_int(text: str) -> int:
