@@ -3,12 +3,12 @@ model-based controllers get a wrong nominal model, or the measurements are noisy
 
 AFT2BC and PID use no model; the boundary-layer SMC, the RFNTSM and the ASOFNTSM compute
 their equivalent control on a nominal model, by default the exact arm (every link and the
-motor inertias). Each condition below runs Test 1 and Test 2 with
+joint armature). Each condition below runs Test 1 and Test 2 with
 :func:`puma_ftc.compare.compare` and prints, per controller, the IAE per joint and whether
 the run meets the tuning protocol's bounds (|u| <= 3000 N·m over the run, <= 1500 N·m and a
 total variation of u <= 2000 N·m per joint after 0.5 s; ``tune_controllers.py``), so that a
 rival that only wins by chattering or by a torque spike is marked. Conditions: the nominal model from
-:func:`puma_ftc.robot.with_model_error` (links ×S, motor inertias ×A) with the default
+:func:`puma_ftc.robot.with_model_error` (links ×S, armature ×A) with the default
 gains, the same with the gains the protocol re-tuned under that error
 (``examples/gains/model_error*.toml``, from ``tune_controllers.py --model-error=S,A``), and
 measurement noise on the exact model.
@@ -41,7 +41,7 @@ NAMES = ("aft2bc", "asofntsm", "smc", "rfntsm", "pid")
 
 
 class Condition(NamedTuple):
-    """One row: the rivals' nominal model (links ×``scale``, motor inertias ×``armature``),
+    """One row: the rivals' nominal model (links ×``scale``, armature ×``armature``),
     the gains (a file in examples/gains, or None: the defaults), the measurement noise
     (σ [rad], [rad/s], ``seed``) and the smoothness bound the row is judged by [N·m]."""
 
@@ -59,10 +59,10 @@ CONDITIONS = [
     Condition("exact model (defaults)"),
     Condition("links ×0.8", 0.8),
     Condition("links ×1.2", 1.2),
-    Condition("no motor inertias (URDF alone)", 1.0, 0.0),
-    Condition("no motor inertias, re-tuned", 1.0, 0.0, "model_error_no_armature.toml"),
-    Condition("links ×0.8, no motor inertias", 0.8, 0.0),
-    Condition("links ×0.8, no motor inertias, re-tuned", 0.8, 0.0, "model_error.toml"),
+    Condition("no armature (URDF alone)", 1.0, 0.0),
+    Condition("no armature, re-tuned", 1.0, 0.0, "model_error_no_armature.toml"),
+    Condition("links ×0.8, no armature", 0.8, 0.0),
+    Condition("links ×0.8, no armature, re-tuned", 0.8, 0.0, "model_error.toml"),
     Condition("noise 1e-4 rad, 1e-2 rad/s", noise_q=1e-4, noise_dq=1e-2),
 ]
 

@@ -64,7 +64,7 @@ BOUNDS = {"peak": PEAK_TORQUE_BOUND, "late": TORQUE_BOUND, "tv_late": SMOOTHNESS
 # exceeds) is not applied.
 NO_INITIAL_BOUND = {"peak": np.inf, "tv_run": np.inf}
 # ``--model-error``: (scale, armature_scale) of :func:`puma_ftc.robot.with_model_error` for
-# the nominal model: every link's mass and inertia 20 % low and no motor inertias (the URDF
+# the nominal model: every link's mass and inertia 20 % low and no armature (the URDF
 # alone, as a designer who skipped the actuators' data would have it).
 MODEL_ERROR = (0.8, 0.0)
 # ``--noise``: Gaussian measurement noise (σ_q [rad], σ_q̇ [rad/s]) in every run, one fixed
@@ -336,7 +336,7 @@ def main(args):
     names, opts = parse(args)
     write = [a.split("=", 1)[1] for a in args if a.startswith("--write=")]
     if opts["model_error"] is not None:
-        print("nominal model: links x{:g}, motor inertias x{:g}".format(*opts["model_error"]))
+        print("nominal model: links x{:g}, armature x{:g}".format(*opts["model_error"]))
     if opts["noise"] is not None:
         print("measurement noise: sigma_q {:g} rad, sigma_dq {:g} rad/s, seed {}".format(
             *opts["noise"], NOISE_SEED))

@@ -84,7 +84,7 @@ PARAMS = {
     "seed": Param("int", "measurement-noise seed", _ge0),
     "model.scale": Param("float", "the nominal model's link masses and inertias x this", _gt0,
                          used_by=MODEL_BASED),
-    "model.armature_scale": Param("float", "the nominal model's motor inertias x this", _ge0,
+    "model.armature_scale": Param("float", "the nominal model's joint armature x this", _ge0,
                                   used_by=MODEL_BASED),
 }
 

@@ -212,7 +212,7 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
         lines.append(f"Gains replaced from `{args.gains}`.")
     if _model_error(args):
         error = (f"link inertial parameters ×{args.model_scale:g}, "
-                 f"motor inertias ×{args.armature_scale:g}")
+                 f"joint armature ×{args.armature_scale:g}")
         if gains_rule:
             lines.append(f"Nominal model of the gains rule and of a model-based controller: "
                          f"{error}.")
@@ -234,7 +234,8 @@ def _model_error_args(p, other_robots: bool = False):
                    help=f"nominal model of the model-based controllers{also}: every link's "
                         "mass and inertia times this (default 1, exact)")
     p.add_argument("--armature-scale", type=float, default=1.0,
-                   help="and the motor inertias times this (default 1; 0: none)")
+                   help="and the joint armature (model.armature; on the PUMA "
+                        "[0.31, 2.78, 0.83] kg m^2) times this (default 1; 0: none)")
 
 
 def _noise_args(p):

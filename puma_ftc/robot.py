@@ -1,7 +1,8 @@
 """The plant: a Pinocchio model with armature, a tool frame, and a payload at the tool.
 
-``load_puma()`` reads ``urdf/puma560_3dof.urdf`` and sets the motor inertias as
-``model.armature`` (URDF cannot carry them). :class:`Robot` works for any Pinocchio model
+``load_puma()`` reads ``urdf/puma560_3dof.urdf`` and sets ``model.armature`` (URDF cannot
+carry it): the share of the paper's motor inertias I_M that the identified links do not
+carry, [0.31, 2.78, 0.83] kg·m² against I_M = [1.14, 4.71, 0.83] (``docs/identification.md``). :class:`Robot` works for any Pinocchio model
 with a tool frame; nothing in it assumes three joints.
 
 The payload m0 is a point mass at the tool frame. Following Pinocchio's model/data split,
@@ -155,7 +156,7 @@ class Robot:
 
 
 def load_puma(urdf_path: str | Path | None = None, with_geometry: bool = False) -> Robot:
-    """Load the 3-DOF PUMA 560 into Pinocchio with the motor inertias as armature.
+    """Load the 3-DOF PUMA 560 into Pinocchio with its joint armature (module docstring).
 
     ``urdf_path`` defaults to ``urdf/puma560_3dof.urdf``. With ``with_geometry`` the
     visual and collision models are loaded too (for Meshcat).
@@ -179,9 +180,10 @@ def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
     scalar, or one factor per joint in model order. Mass and rotational inertia about the
     centre of mass scale together and the centre of mass stays, so that body's share of
     M(q), C(q, q̇)q̇ and G(q) is multiplied by the factor while the kinematics are exact.
-    ``model.armature`` (the motor inertias, added to M's diagonal) is multiplied by
-    ``armature_scale``: a scalar or one factor per degree of freedom (0 = a model without
-    motor inertias). Factors must be finite, ``scale`` > 0, ``armature_scale`` >= 0.
+    ``model.armature`` (added to M's diagonal) is multiplied by ``armature_scale``: a scalar
+    or one factor per degree of freedom (0 = a model without armature; on the PUMA that
+    removes [0.31, 2.78, 0.83] kg·m², not the whole of the paper's motor inertias, part of
+    which the identified links carry). Factors must be finite, ``scale`` > 0, ``armature_scale`` >= 0.
 
     The copy is of ``robot``'s class and keeps its other attributes (name, tool frame,
     geometry, a :class:`~puma_ftc.robots.LoadedRobot`'s home pose); it carries no payload

@@ -196,7 +196,7 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
                      "--model-scale", "0.8", "--armature-scale", "0", "--noise-q", "1e-5",
                      "--out", str(out)]) == 0
     text = (out / "table.md").read_text()
-    assert "link inertial parameters ×0.8, motor inertias ×0." in text
+    assert "link inertial parameters ×0.8, joint armature ×0." in text
     assert "σ_q = 1e-05 rad" in text and "seed 0" in text
     same = get_scenario("test1-nofault", duration=0.3)  # as the CLI sizes it
     noisy = compare(same, ["ctc"], SimOptions(duration=0.3, noise_q=1e-5),

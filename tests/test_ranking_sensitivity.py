@@ -19,7 +19,7 @@ acceptance line "lower IAE than every rival on every joint of Test 1 and Test 2"
 under all three.
 
 The rivals compute on the exact nominal model. ``tune_controllers.py --model-error`` gives
-them every link's mass and inertia 20 % low and no motor inertias (what a designer working
+them every link's mass and inertia 20 % low and no armature (what a designer working
 from the URDF alone, with a rough identification, would have). With their defaults the
 ASOFNTSM then chatters past the smoothness bound; re-tuned by the same protocol
 (``examples/gains/model_error.toml``) it is smooth again, and IAE per joint:

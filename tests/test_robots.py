@@ -488,4 +488,4 @@ def test_generic_setup_with_a_wrong_nominal_model(tmp_path, capsys):
     assert np.array_equal(runs["wrong"].u_cmd, simulate(*wrong).u_cmd)
     assert not np.allclose(runs["wrong"].u_cmd, runs["exact"].u_cmd)
     assert ("Nominal model of the gains rule and of a model-based controller: link inertial "
-            "parameters ×0.7, motor inertias ×0.") in capsys.readouterr().out
+            "parameters ×0.7, joint armature ×0.") in capsys.readouterr().out

@@ -288,10 +288,10 @@ def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
     out = tmp_path / "wrong"
     assert cli.main(["run", "test2", "--controller", "ctc", "--duration", "4", "--out", str(out),
                      "--model-scale", "1.2", "--armature-scale", "0.5"]) == 0
-    assert "link inertial parameters ×1.2, motor inertias ×0.5" in capsys.readouterr().out
+    assert "link inertial parameters ×1.2, joint armature ×0.5" in capsys.readouterr().out
     saved = json.loads((out / "metrics.json").read_text())
     assert saved["conditions"] == ["Nominal model of the model-based controllers: link inertial "
-                                   "parameters ×1.2, motor inertias ×0.5."]
+                                   "parameters ×1.2, joint armature ×0.5."]
     c = make_controller("ctc", with_model_error(load_puma(), 1.2, 0.5))
     expected = simulate(load_puma(), c, get_scenario("test2", duration=4.0))
     assert np.array_equal(Trace.load(out / "trace.npz").u_cmd, expected.u_cmd)
