@@ -11,11 +11,17 @@ appendix **as printed** and **corrected**; each correction is one named flag of
     row 1, so the printed M is not symmetric.
 ``gravity_with_tool``
     The printed G(q) omits the tool mass m_t that M(q) contains (I2…I8 carry m_t at the
-    wrist point). With it, G_tool = G_printed + m_t Jᵀ(q) g.
+    wrist point). With it, G_tool = G_printed + m_t Jᵀ(q) g (the m_t g l3 c23 part is
+    forced by M; the m_t g l2 c2 part on joint 2 is a reading, erratum A3).
 ``payload_jdot``
     Eqs. (3), (4), (6) print m0·Jᵀ·q̇ where Eq. (2) gives m0·Jᵀ·J̇·q̇.
 ``single_gravity``
     Eq. (6) subtracts G(q) twice.
+
+Two printed inconsistencies are named but not corrected, since M(q) as printed is the
+paper's model: Table 4's link-3 row in another frame (A7,
+:meth:`~puma_ftc.params.PumaParams.link3_axes_swapped`) and I6 without the tool's
+m_t·l2·d2 (A8).
 
 Every function takes joint arrays whose last axis has length 3 and broadcasts over any
 leading (batch) axes: ``q`` of shape (3,) gives M of shape (3, 3); (N, 3) gives (N, 3, 3).

@@ -3,8 +3,11 @@
 Source of every number: Tables 2-4 of the paper in ``shared/paper`` (which in turn cites
 the PUMA 560 model of its references [45], [49]). Units are SI: kg, m, kg·m².
 
-The tables use each link's own Denavit-Hartenberg frame: for link 2 and link 3 the x axis
-points along the link, z along the joint axis, and y completes the frame. The constants
+The constants I1…I9 read the tables in each link's own Denavit-Hartenberg frame: for link 2
+and link 3 the x axis points along the link, z along the joint axis, and y completes the
+frame. (Table 4's link-3 row does not fit that frame: its smallest moment is about y, as
+in Armstrong, Khatib and Burdick's link-3 frame, where the forearm runs along y; see
+:meth:`PumaParams.link3_axes_swapped` and erratum A7 in ``docs/errata.md``.) The constants
 I1…I9 that Appendix A builds M(q) and Vm(q, q̇)q̇ from are derived here exactly as printed,
 with the one elision of the print (``+ … +`` in I1) read as nothing.
 
@@ -20,7 +23,7 @@ Printed oddities recorded here, not corrected (see ``docs/errata.md``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -37,7 +40,8 @@ class PumaParams:
     * masses ``m2``, ``m3``, ``m4``, ``m5``, ``m6`` [kg], Table 2 (link 1 has none);
     * geometry ``d2`` (shoulder offset), ``l2`` (upper arm), ``l3`` (forearm) and ``e``
       (the offset in the d2 + e of I1 and I6) [m], Table 3;
-    * link inertias [kg·m²], Table 4, about each link's centre of mass in its DH frame:
+    * link inertias [kg·m²], Table 4, in each link's DH frame (the paper does not say about
+      which point; I1…I9 use them as they are):
       ``Iyy1`` (link 1's only one); ``Ixx2``, ``Iyy2``, ``Izz2``; ``Ixx3``, ``Iyy3``,
       ``Izz3``; and the tool's ``Ixxt``, ``Iyyt``, ``Izzt``, row "4+5+6";
     * motor inertias ``IM1``, ``IM2``, ``IM3`` [kg·m²], Table 4's column I_Mi, reflected
@@ -83,6 +87,14 @@ class PumaParams:
     def motor_inertias(self) -> np.ndarray:
         """[I_M1, I_M2, I_M3], kg·m²."""
         return np.array([self.IM1, self.IM2, self.IM3])
+
+    def link3_axes_swapped(self) -> "PumaParams":
+        """These parameters with link 3's ``Ixx3`` and ``Iyy3`` exchanged: Table 4's link-3
+        row read in a frame with x, not y, along the forearm (erratum A7). Not the default:
+        the paper's M(q) is built from the row as printed. With the swap, the tables' masses
+        admit a physically valid chain (``identification.identify(p.link3_axes_swapped(),
+        Choices(m3_body=p.m3 + p.mt))``); as printed they need link 3 to weigh 10.49 kg."""
+        return replace(self, Ixx3=self.Iyy3, Iyy3=self.Ixx3)
 
     def constants(self) -> "InertiaConstants":
         """The constants I1…I9 of Appendix A, computed as printed."""

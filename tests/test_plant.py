@@ -1,5 +1,6 @@
 """The PUMA plant: Pinocchio (URDF + armature) against Appendix A, and plant identities."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -247,6 +248,37 @@ def test_tables_masses_cannot_reproduce_M():
     assert 10.4 < h3**2 / Sxx_raw < 10.6
     with pytest.raises(ValueError, match="link 3 is not physically valid"):
         identification.identify(choices=identification.Choices(m3_body=PAPER.m3 + PAPER.mt))
+
+
+def test_with_link3_axes_swapped_the_tables_masses_make_a_valid_chain():
+    """Erratum A7: read Table 4's link-3 row with x along the forearm (Ixx3 <-> Iyy3) and
+    the tables' 6.30 kg suffice (bound 6.20 kg instead of 10.49 kg)."""
+    swapped = PAPER.link3_axes_swapped()
+    assert (swapped.Ixx3, swapped.Iyy3) == (PAPER.Iyy3, PAPER.Ixx3)
+    k = swapped.constants()
+    h3 = (0.5 * PAPER.m3 + PAPER.mt) * PAPER.l3
+    assert 6.1 < h3**2 / (0.5 * (k.I8 + k.I2)) < PAPER.m3 + PAPER.mt
+    chain = identification.identify(swapped, identification.Choices(m3_body=PAPER.m3 + PAPER.mt))
+    for link in chain.links:
+        inertia = pin.Inertia(link.mass, np.array(link.com), link.rotational_inertia)
+        assert inertia_problems(inertia) == []
+    assert chain.links[2].mass == pytest.approx(6.30)
+    assert np.all(chain.armature > 0)
+
+
+def test_tool_mass_enters_M_as_a_point_mass_except_in_I6():
+    """Erratum A8: M's tool terms are m_t JᵀJ of the wrist point, save the m_t l2 d2 s2 that
+    I6 (M12) lacks; checked by adding 1 kg to the tool (M is linear in m_t)."""
+    heavier = ClosedForm(dataclasses.replace(PAPER, m4=PAPER.m4 + 1.0))
+    cf = ClosedForm(PAPER)
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-np.pi, np.pi, (50, 3)):
+        J = cf.jacobian(q)
+        dM = heavier.inertia(q) - cf.inertia(q)
+        missing = np.zeros((3, 3))
+        missing[0, 1] = missing[1, 0] = PAPER.l2 * PAPER.d2 * np.sin(q[1])
+        assert np.abs(dM - (J.T @ J - missing)).max() <= 1e-12
+    assert PAPER.mt * PAPER.l2 * PAPER.d2 == pytest.approx(0.0811, abs=1e-4)
 
 
 def test_armature_and_urdf_are_the_identified_chain(robot):
