@@ -108,11 +108,14 @@ def test_aft2bc_tracks_recovers_and_respects_torque_bound(runs):
     # Regression numbers from this default-gain run (the defaults of tune_controllers.py),
     # Pinocchio plant, 1 kHz: Test 1 IAE [0.03213 0.03138 0.03197], post-fault peak
     # [0.010 0.012 0.007] rad, recovery (back inside the default band) 0.22-0.25 s;
-    # Test 2 IAE [0.00046 0.00061 0.00087], recovery 0.08-0.19 s.
-    expected_iae = {"test1": [0.03213, 0.03138, 0.03197], "test2": [0.00046, 0.00061, 0.00087]}
+    # Test 2 IAE [0.0004559 0.0006122 0.0008674], recovery 0.08-0.19 s. The 5 % band is
+    # relative only: it must exclude the type-1 twin's numbers, 30-36 % higher on Test 2
+    # (on Test 1 it is within 1-3 %; tests/test_compare.py compares the two).
+    expected_iae = {"test1": [0.03213, 0.03138, 0.03197],
+                    "test2": [0.0004559, 0.0006122, 0.0008674]}
     for name, tr in runs.items():
         m = metrics.of_trace(tr)
-        assert np.allclose(m["IAE"], expected_iae[name], rtol=0.05, atol=2e-4)
+        assert np.allclose(m["IAE"], expected_iae[name], rtol=0.05, atol=0.0)
         assert np.all(m["post_fault_peak"] < 0.03)
         assert np.all(m["recovery_time"] < 0.5)
         assert np.abs(tr.u_cmd[tr.t > 0.5]).max() <= 1500.0

@@ -81,15 +81,25 @@ def test_batched_metrics_equal_of_trace(mixed_runs):
 
 
 def test_batch_is_not_looped_per_scenario():
-    """One batch of B does not cost B runs: B = 64 runs in well under 64 × one run."""
-    import time
+    """One batch of B is one loop: the plant is asked for q̈ as often for B = 64 runs as for
+    one (300 samples × 4 RK4 stages), each time for all 64 states at once. (The speed-up
+    itself is measured in benchmarks/bench_campaign.py, not here.)"""
+
+    class Counting(BatchClosedForm):
+        def __init__(self):
+            super().__init__()
+            self.shapes = []
+
+        def acceleration(self, q, dq, u, m0):
+            self.shapes.append(np.shape(q))
+            return super().acceleration(q, dq, u, m0)
+
     s = test1(fault=False, duration=0.3)
-    t0 = time.perf_counter()
-    simulate_batch([s], AFT2BC(), SimOptions(duration=0.3))
-    one = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    simulate_batch([s] * 64, AFT2BC(), SimOptions(duration=0.3))
-    assert time.perf_counter() - t0 < 16 * one
+    one, many = Counting(), Counting()
+    simulate_batch([s], AFT2BC(), SimOptions(duration=0.3), plant=one)
+    simulate_batch([s] * 64, AFT2BC(), SimOptions(duration=0.3), plant=many)
+    assert len(one.shapes) == len(many.shapes) == 300 * 4
+    assert set(many.shapes) == {(64, 3)}
 
 
 def test_pid_batched_equals_single():

@@ -193,8 +193,11 @@ def test_workers_exit_when_the_campaign_is_killed(tmp_path):
 def test_dask_cluster_gives_the_local_table(tmp_path):
     """puma-ftc campaign --executor dask --scheduler tcp://127.0.0.1:PORT, on a LocalCluster
     of this process (worker threads, every socket on the loopback)."""
-    distributed = pytest.importorskip("distributed")
-    psutil = pytest.importorskip("psutil")
+    try:  # a dev dependency (pyproject's [dev]): missing, this test fails, it does not skip
+        import distributed
+        import psutil  # required by distributed
+    except ImportError as exc:
+        pytest.fail(f"{exc}: pip install -e '.[dev]' (dask[distributed])")
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(SPEC_TOML)
     spec = load_spec(spec_path)
