@@ -190,6 +190,16 @@ def test_workers_exit_when_the_campaign_is_killed(tmp_path):
             pass
 
 
+def test_dask_without_a_scheduler_says_so_and_writes_nothing(tmp_path, capsys):
+    from puma_ftc import cli
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(SPEC_TOML)
+    out = tmp_path / "out"
+    assert cli.main(["campaign", str(spec_path), "--out", str(out), "--executor", "dask"]) == 2
+    assert "--executor dask needs --scheduler ADDRESS" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_dask_cluster_gives_the_local_table(tmp_path):
     """puma-ftc campaign --executor dask --scheduler tcp://127.0.0.1:PORT, on a LocalCluster
     of this process (worker threads, every socket on the loopback)."""
@@ -291,6 +301,12 @@ BAD = [
     ({"gains": {"aft2bc": {"c1": [10.0, 10.0, 12.0]}}}, "c1 lists 10.0 twice (a per-joint gain"),
     ({"options": {"duration": 0.0004}, "fixed": {"fault.kind": "none"}},
      "options.duration = 0.0004: shorter than one sample at 1000 Hz"),
+    # one key in two sections: the fixed value would be silently dropped
+    ({"fixed": {"fault.onset": 0.3}, "grid": {"fault.onset": [0.2, 0.4]}},
+     "fault.onset is set in more than one of [fixed], [grid], [random]"),
+    ({"campaign": {"draws": 2}, "grid": {"seed": [1, 2]},
+      "random": {"seed": {"integers": [0, 10]}}},
+     "seed is set in more than one of"),
 ]
 
 

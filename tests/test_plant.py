@@ -295,6 +295,28 @@ def test_kinematics_from_urdf(robot):
     assert robot.model.gravity.linear[2] == pytest.approx(-9.81)
 
 
+def test_check_dynamics_command_passes_and_catches_a_wrong_urdf(tmp_path, capsys):
+    """`puma-ftc check-dynamics`: 0 on the shipped URDF; on one with link 3 heavier and the
+    tool frame 1 cm farther out, every Pinocchio-vs-Appendix-A quantity differs and it
+    returns 1."""
+    from puma_ftc import cli
+    from puma_ftc.checks import compare
+    assert cli.main(["check-dynamics", "-n", "50"]) == 0
+    assert "OK: Pinocchio equals the corrected closed form" in capsys.readouterr().out
+    text = PUMA_URDF.read_text()
+    assert text.count('<mass value="12.0"/>') == 1 and text.count('<origin xyz="0.43307 0 0"') == 1
+    wrong = tmp_path / "wrong.urdf"
+    wrong.write_text(text.replace('<mass value="12.0"/>', '<mass value="12.5"/>')
+                     .replace('<origin xyz="0.43307 0 0"', '<origin xyz="0.44307 0 0"'))
+    worst = compare(load_puma(wrong), n=50, seed=0)
+    pin_keys = [k for k in worst if k.startswith("pin_vs_corrected:")]
+    assert len(pin_keys) == 8
+    assert all(worst[k] > 1e-4 for k in pin_keys), worst
+    assert all(v > 0.5 for k, v in worst.items() if k.startswith("printed")), worst
+    assert cli.main(["check-dynamics", "-n", "50", "--urdf", str(wrong)]) == 1
+    assert "FAIL: 8 quantities differ" in capsys.readouterr().err
+
+
 def test_bad_input_errors(robot, tmp_path):
     with pytest.raises(FileNotFoundError, match="URDF not found"):
         load_puma(tmp_path / "missing.urdf")

@@ -171,6 +171,33 @@ def test_terminal_equivalent_control_holds_the_surface_on_the_exact_model(nomina
     assert np.abs(sdot).max() < 1e-6 * np.abs(sdot_free).max()
 
 
+@pytest.mark.parametrize("cross_term", [True, False])
+def test_backstepping_gives_eq18_on_the_exact_model(nominal, cross_term):
+    """Eq. (18): with the vector law, V2 = ½|e1|² + ½ e2ᵀMe2 decays as V̇2 = −c1|e1|² −
+    c2|e2|²; Eq. (17) as printed (no cross term) leaves e1ᵀe2 over. V̇2 from the plant's q̈
+    (ABA) and Ṁ by central differences of CRBA along q̇."""
+    from puma_ftc.controllers.backstepping import Backstepping, BacksteppingGains
+    g = BacksteppingGains(c1=7.0, c2=30.0, cross_term=cross_term)
+    ctrl = Backstepping(nominal, g)
+    ctrl.reset(3, 1e-3)
+    rng = np.random.default_rng(5)
+    model, data = nominal.model, nominal.model.createData()
+    for _ in range(10):
+        q, dq, qd, dqd, ddqd = (rng.uniform(-1.0, 1.0, 3) for _ in range(5))
+        u = ctrl.step(0.0, q, dq, qd, dqd, ddqd)
+        e1, e2 = qd - q, dqd + g.c1 * (qd - q) - dq
+        de1 = dqd - dq
+        de2 = ddqd + g.c1 * de1 - _plant_qdd(model, q, dq, u)
+        h = 1e-6
+        dM = (pin.crba(model, data, q + h * dq).copy() - pin.crba(model, data, q - h * dq)) / (2 * h)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        dM = np.triu(dM) + np.triu(dM, 1).T
+        dV = e1 @ de1 + e2 @ M @ de2 + 0.5 * e2 @ dM @ e2
+        expected = -g.c1 * e1 @ e1 - g.c2 * e2 @ e2 + (0.0 if cross_term else e1 @ e2)
+        assert dV == pytest.approx(expected, rel=1e-7, abs=1e-9)
+
+
 def test_terminal_laws_are_finite_at_zero_velocity_error(nominal):
     # The nonsingular surface never raises a quantity that can be 0 to a negative power.
     for cls in (FastTerminalSMC, AdaptiveSecondOrderFNTSM):

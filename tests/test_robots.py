@@ -214,6 +214,19 @@ def test_missing_joint_is_named_with_the_model_joints():
         robots.load("ur5", joints=["elbow_joint"], locked={"elbow_joint": 0.0})
 
 
+def test_ambiguous_tool_frame_and_a_locked_array_of_the_wrong_length_are_refused(tmp_path):
+    from puma_ftc.robot import PUMA_URDF
+    # a fixed joint named like the tool link: Pinocchio makes two frames named "tool"
+    twin = tmp_path / "twin.urdf"
+    twin.write_text(PUMA_URDF.read_text().replace('<joint name="tool_joint"', '<joint name="tool"'))
+    with pytest.raises(ValueError, match=r"tool frame 'tool' is ambiguous: 2 frames"):
+        robots.load(str(twin), tool_frame="tool")
+    assert robots.load(str(twin), tool_frame="link3").nv == 3  # another frame is fine
+    with pytest.raises(ValueError, match=r"locked configuration must have nq = 6 entries, "
+                                         r"got shape \(5,\)"):
+        robots.load("ur5", joints=["shoulder_pan_joint"], locked=np.zeros(5))
+
+
 def test_nq_not_nv_is_rejected_or_locked_away():
     with pytest.raises(ValueError, match=r"nq == nv.*joint1 \(JointModelRUBX: nq=2, nv=1\)"):
         robots.load("double_pendulum_continuous")

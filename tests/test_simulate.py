@@ -233,6 +233,23 @@ def test_divergence_is_reported_with_time_and_state(robot):
     assert robot.payload == 0.0  # restored on the way out too
 
 
+def test_substeps_split_each_sample_into_rk4_steps(robot):
+    """substeps = k integrates each sample with k RK4 steps of dt/k: under a constant torque
+    (and no payload change) 100 Hz × 4 substeps takes the very steps of 400 Hz × 1; in
+    closed loop at 1 kHz, 4 substeps agree with 1 to RK4's accuracy (measured 4e-11 rad)."""
+    sc = get_scenario("test1-nominal", duration=0.5)
+    c = ConstantTorque([5.0, 30.0, 10.0])
+    a = simulate(robot, c, sc, SimOptions(rate=100.0, substeps=4))
+    b = simulate(robot, c, sc, SimOptions(rate=400.0))
+    assert len(a.t) == 51 and np.array_equal(a.t, b.t[::4])
+    np.testing.assert_allclose(a.q, b.q[::4], rtol=0.0, atol=1e-12)
+    assert np.abs(a.q[-1] - a.q[0]).max() > 0.1  # the arm moved
+    sc = get_scenario("test1-nofault", duration=0.5)
+    one = simulate(robot, PID(), sc, SimOptions())
+    four = simulate(robot, PID(), sc, SimOptions(substeps=4))
+    assert 0.0 < np.abs(four.q - one.q).max() < 1e-8
+
+
 def test_bad_input_errors(robot):
     with pytest.raises(ValueError, match="unknown scenario 'test3'.*test1"):
         get_scenario("test3")
@@ -248,6 +265,9 @@ def test_bad_input_errors(robot):
         SimOptions(rate=0.0)
     with pytest.raises(ValueError, match="duration must be a positive"):
         SimOptions(duration=-1.0)
+    for bad in (-1.0, 0.0, float("nan"), (100.0, -1.0, 100.0)):
+        with pytest.raises(ValueError, match="torque_limit must be positive"):
+            SimOptions(torque_limit=bad)
     with pytest.raises(ValueError, match="duration must be a positive"):
         test1(duration=0.0)
     with pytest.raises(ValueError, match="q0 must be a finite 1-D"):
@@ -406,6 +426,26 @@ def test_the_controller_contract_is_enforced_every_sample(robot, tmp_path):
     late = tr.diagnostics["k"]
     assert np.isnan(late[:2]).all() and late[2, 0] == 3.0  # not uninitialised memory
     assert tr == tr and Trace.load(tr.save(tmp_path / "late")) == tr  # NaN rows compare equal
+
+
+def test_trace_equality_sees_every_difference(robot):
+    """Trace == is the oracle of the determinism, reset and round-trip tests: it must tell
+    apart traces that differ in any array, the metadata or a diagnostic."""
+    from dataclasses import replace
+
+    from puma_ftc.controllers import AFT2BC
+    tr = simulate(robot, AFT2BC(), get_scenario("test1-nofault", duration=0.05))
+    assert tr == replace(tr)
+    for name in ("t", "q", "dq", "q_ref", "u_cmd", "u_applied", "payload"):
+        assert tr != replace(tr, **{name: getattr(tr, name) + 1e-12}), name
+    active = tr.fault_active.copy()
+    active[0, 0] = not active[0, 0]
+    assert tr != replace(tr, fault_active=active)
+    assert tr != replace(tr, meta={**tr.meta, "seed": 1})
+    key = next(iter(tr.diagnostics))
+    assert tr != replace(tr, diagnostics={**tr.diagnostics, key: tr.diagnostics[key] + 1e-12})
+    assert tr != replace(tr, diagnostics={k: v for k, v in tr.diagnostics.items() if k != key})
+    assert tr.__eq__("not a trace") is NotImplemented
 
 
 def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(tmp_path, capsys):
