@@ -177,6 +177,7 @@ def load(name: str = "puma", joints=None, locked=None, tool_frame: str | None = 
 
 
 def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_geometry):
+    key = name  # the robot's source: load_args() rebuilds it through the preset, frames and all
     if preset.source == "puma":
         puma = load_puma(with_geometry=with_geometry)
         model, visual, collision = puma.model, puma.visual_model, puma.collision_model
@@ -196,7 +197,7 @@ def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_
         home = preset.home
     arm = preset.armature if armature is None else armature
     return _assemble(model, visual, collision, q_ref, joints, locked,
-                     tool_frame or preset.tool_frame, arm, home, name, preset.source)
+                     tool_frame or preset.tool_frame, arm, home, name, key)
 
 
 def _from_example_robot_data(name, with_geometry):

@@ -499,6 +499,19 @@ def test_play_rebuilds_a_reduced_robot_loaded_from_a_urdf_path(tmp_path, monkeyp
         cli._robot_of(Trace.load(tmp_path / "gone"))
 
 
+@pytest.mark.parametrize("preset", ["ur5-3dof", "panda-3dof"])
+def test_play_rebuilds_a_preset_robot_under_its_own_name(tmp_path, preset):
+    """A preset whose model is another robot reduced (ur5 -> ur5-3dof) records the preset,
+    so `run --html` and `play` rebuild the robot the trace names (they refused it as 'ur5')."""
+    out = tmp_path / "run"
+    assert cli.main(["run", preset, "--controller", "pid", "--duration", "0.1", "--out", str(out),
+                     "--html", str(tmp_path / "run.html")]) == 0
+    tr = Trace.load(out)
+    assert tr.meta["robot"] == preset and tr.meta["robot_load"]["name"] == preset
+    assert cli.main(["play", str(out), "--html", str(tmp_path / "play.html")]) == 0
+    assert (tmp_path / "play.html").stat().st_size > 100_000
+
+
 def test_play_says_which_robots_it_can_rebuild(tmp_path, capsys):
     tr = simulate(load_puma(), PID(), get_scenario("test2-nofault"), SimOptions(duration=0.1))
     for robot, why in (("ur5", "the trace has 3 joints but robot 'ur5' loads with 6"),
