@@ -250,8 +250,11 @@ def run_args(args) -> int:
     """``puma-ftc campaign`` with parsed ``args``."""
     if args.batch is not None and args.batch < 1:
         raise ValueError(f"--batch must be >= 1, got {args.batch}")
+    from .cli import check_writable
+
     spec = load_spec(args.spec)
     runs = spec.runs()
+    check_writable(args.out, "--out", directory=True)
     if args.dry_run:
         print(f"{args.spec}: {len(runs)} runs, parameters: {', '.join(spec.params())}")
         return 0

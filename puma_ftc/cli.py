@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -25,6 +26,25 @@ def _check_dynamics(args) -> int:
     return 0
 
 
+def check_writable(path, flag: str, directory: bool) -> None:
+    """Refuse, before anything runs, a ``flag`` path that cannot be written: a directory
+    (``directory``, made with its parents when written) or a file (its parent directory
+    made likewise)."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists() and p.is_dir() != directory:
+        raise ValueError(f"{flag} {path}: exists and is "
+                         + ("not a directory" if directory else "a directory"))
+    ancestor = p if directory else p.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{flag} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path}: {ancestor} is not writable")
+
+
 def _run(args) -> int:
     from . import generic_scenarios, metrics
     from .controllers import make_controller
@@ -37,6 +57,8 @@ def _run(args) -> int:
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
         if getattr(args, flag) and not args.out:
             raise ValueError(f"--{flag} writes {what} into --out: give --out DIR")
+    check_writable(args.out, "--out", directory=True)
+    check_writable(args.html, "--html", directory=False)
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
                          seed=args.seed, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
@@ -137,6 +159,7 @@ def _export_html(trace, path) -> None:
 def _play(args) -> int:
     from .trace import Trace
 
+    check_writable(args.html, "--html", directory=False)
     trace = Trace.load(args.run_dir)
     if args.html:
         _export_html(trace, args.html)
@@ -148,6 +171,7 @@ def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, notes_text, table, write_report
     from .simulate import SimOptions
 
+    check_writable(args.out, "--out", directory=True)
     controllers = None
     if args.controllers is not None:
         controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]

@@ -1,6 +1,7 @@
 """The closed loop: accuracy, determinism, files, backends, and errors."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -510,6 +511,22 @@ def test_play_rebuilds_a_preset_robot_under_its_own_name(tmp_path, preset):
     assert tr.meta["robot"] == preset and tr.meta["robot_load"]["name"] == preset
     assert cli.main(["play", str(out), "--html", str(tmp_path / "play.html")]) == 0
     assert (tmp_path / "play.html").stat().st_size > 100_000
+
+
+def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("x")
+    spec = Path(__file__).parents[1] / "examples" / "campaign.toml"
+    for argv, message in (
+            (["run", "test1", "--out", str(a_file)], "exists and is not a directory"),
+            (["compare", "test1", "--out", str(a_file / "x")], f"{a_file} is not a directory"),
+            (["run", "test1", "--html", str(tmp_path)], "exists and is a directory"),
+            (["run", "test1", "--html", str(a_file / "p.html")], "is not a directory"),
+            (["campaign", str(spec), "--out", str(a_file)], "exists and is not a directory")):
+        assert cli.main(argv) == 2, argv
+        captured = capsys.readouterr()
+        assert message in captured.err and captured.out == "", argv  # nothing simulated
+    assert a_file.read_text() == "x"
 
 
 def test_play_says_which_robots_it_can_rebuild(tmp_path, capsys):
