@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .campaign_spec import PARAMS  # noqa: E402
-from .compare import UNITS  # noqa: E402
+from .metrics import UNITS  # noqa: E402
 
 
 def _unit_of(param):

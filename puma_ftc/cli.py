@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -86,7 +87,12 @@ def _run(args) -> int:
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
     print(notes_text(notes), end="")
-    print(metrics.format_table(m))
+    print(metrics.format_table(m, units=metrics.UNITS))
+    print("\n" + textwrap.fill(metrics.LEGEND, 90))
+    if args.torque_limit is not None:
+        applied = abs(trace.u_applied).max(axis=0)
+        print("max |u| applied (saturated, then the fault) [N·m]: "
+              + ", ".join(f"{x:.4g}" for x in applied))
     if args.out:
         out = Path(args.out)
         trace.save(out / "trace.npz")

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics, plots
+from .metrics import UNITS  # noqa: F401  (re-exported: compare.UNITS was its first home)
 from ._toml import tomllib
 from .controllers import (CONTROLLERS, Controller, NominalModelController, controller_gains,
                           make_controller)
@@ -23,9 +24,6 @@ from .simulate import SimOptions, SimulationDiverged, simulate
 
 TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
               "max_abs_u", "chattering")
-UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE": "rad·s²",
-         "ISV": "N²·m²·s", "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m",
-         "chattering": "N·m"}
 # Figure numbers of the paper for each test: payload, tracking, errors, torques.
 FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
 

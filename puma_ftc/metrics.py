@@ -137,6 +137,18 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
             "band": bands}
 
 
+UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE": "rad·s²",
+         "ISV": "N²·m²·s", "post_fault_peak": "rad", "recovery_time": "s", "max_abs_u": "N·m",
+         "chattering": "N·m", "band": "rad"}
+"""The unit of each index of :func:`indices`."""
+
+LEGEND = ("ISV, max_abs_u and chattering are of the commanded torque (the controller's "
+          "output, before saturation and the fault). recovery_time: from the fault's onset "
+          "until |e| stays inside band for good (inf: not by the end); band: twice the largest "
+          "|e| over the last second before the onset, at least 1 mrad.")
+"""One paragraph explaining the indices of :func:`of_trace` that are not self-evident."""
+
+
 def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
     """Performance indices per joint, each an array of shape (n,).
 
@@ -182,7 +194,7 @@ def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
     return out
 
 
-def format_table(metrics: dict, names=None, fmt: str = "{:.4g}") -> str:
+def format_table(metrics: dict, names=None, fmt: str = "{:.4g}", units=None) -> str:
     """A Markdown table of ``metrics``: one row per index, one column per joint.
 
     Parameters
@@ -193,6 +205,9 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}") -> str:
         Column headers, default "joint 1" ... "joint n".
     fmt : str
         Format of each number, default ``"{:.4g}"``.
+    units : dict[str, str], optional
+        Units by index, shown as "IAE [rad·s]" (e.g. :data:`UNITS`); indices without one
+        keep their bare name.
     """
     if not metrics:
         raise ValueError("metrics is empty")
@@ -207,7 +222,8 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}") -> str:
     lines = ["| index | " + " | ".join(names) + " |",
              "|---|" + "---:|" * n]
     for key, values in rows.items():
-        lines.append(f"| {key} | " + " | ".join(fmt.format(v) for v in values) + " |")
+        label = f"{key} [{units[key]}]" if units and key in units else key
+        lines.append(f"| {label} | " + " | ".join(fmt.format(v) for v in values) + " |")
     return "\n".join(lines)
 
 

@@ -137,6 +137,8 @@ def test_format_table():
     assert lines[3] == "| ISV | 1e+05 | inf |"
     default = metrics.format_table({"IAE": [1.0, 2.0, 3.0]})
     assert default.splitlines()[0] == "| index | joint 1 | joint 2 | joint 3 |"
+    with_units = metrics.format_table({"IAE": [1.0], "mine": [2.0]}, units=metrics.UNITS)
+    assert with_units.splitlines()[2:] == ["| IAE [rad·s] | 1 |", "| mine | 2 |"]
 
 
 @pytest.mark.parametrize("table, names, message", [

@@ -291,7 +291,8 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     code = cli.main(["run", "test2", "--controller", "ctc", "--duration", "4", "--out", str(out), "--csv"])
     assert code == 0
     printed = capsys.readouterr().out
-    assert "| IAE |" in printed
+    assert "| IAE [rad·s] |" in printed and "| band [rad] |" in printed
+    assert "of the commanded torque" in printed  # the legend
     saved = json.loads((out / "metrics.json").read_text())
     tr = Trace.load(out / "trace.npz")
     assert saved["meta"]["controller"] == "ctc" and tr.meta["scenario"] == "test2"
@@ -455,6 +456,10 @@ def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(t
                      "--torque-limit", "150", "--noise-q", "1e-4", "--out", str(out)]) == 0
     saved = json.loads((out / "metrics.json").read_text())
     assert "Actuator saturation: |u| ≤ 150 N·m." in saved["conditions"]
+    printed = capsys.readouterr().out  # the table's max_abs_u is commanded; this line applied
+    applied = np.abs(Trace.load(out).u_applied).max(axis=0)
+    assert ("max |u| applied (saturated, then the fault) [N·m]: "
+            + ", ".join(f"{x:.4g}" for x in applied)) in printed
     meta = Trace.load(out).meta
     assert meta["torque_limit"] == [150.0] * 3 and meta["noise_q"] == 1e-4
     assert cli.main(["run", "test2-nofault", "--duration", "0.2", "--csv"]) == 2
