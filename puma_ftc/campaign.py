@@ -239,7 +239,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--workers", type=int, default=None,
                     help="local processes (default: min(2, cores); 1 = in this process)")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://host:port")
-    ap.add_argument("--batch", type=int, default=None, help="max runs per lock-step batch")
+    ap.add_argument("--batch", type=int, default=None, help="max runs per lock-step batch (default: the spec's "
+                                                          "campaign.batch, 500)")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG figures")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--dry-run", action="store_true", help="check the spec, count runs, exit")

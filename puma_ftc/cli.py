@@ -260,10 +260,10 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
 
 def _model_error_args(p, other_robots: bool = False):
     also = " (on other robots also of the gains rule)" if other_robots else ""
-    p.add_argument("--model-scale", type=float, default=1.0,
+    p.add_argument("--model-scale", type=_positive_float, default=1.0,
                    help=f"nominal model of the model-based controllers{also}: every link's "
                         "mass and inertia times this (default 1, exact)")
-    p.add_argument("--armature-scale", type=float, default=1.0,
+    p.add_argument("--armature-scale", type=_nonnegative_float, default=1.0,
                    help="and the joint armature (model.armature; on the PUMA "
                         "[0.31, 2.78, 0.83] kg m^2) times this (default 1; 0: none)")
 
@@ -271,15 +271,26 @@ def _model_error_args(p, other_robots: bool = False):
 def _noise_args(p):
     p.add_argument("--seed", type=_nonnegative_int, default=0,
                    help="measurement-noise seed (default 0)")
-    p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad")
-    p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s")
+    p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad (default 0: none)")
+    p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s (default 0: none)")
 
 
 def _scenario(name: str, duration: float | None):
-    """A PUMA scenario by name; with ``duration`` its payload ramp spans that run."""
+    """A PUMA scenario by name; with ``duration`` its payload ramp spans that run. Checked
+    here (``Scenario.validate``), so that a fault outside a short run is refused with a hint
+    before anything runs."""
     from .scenarios import get_scenario
 
-    return get_scenario(name, **({"duration": duration} if duration else {}))
+    scenario = get_scenario(name, **({"duration": duration} if duration else {}))
+    try:
+        scenario.validate(scenario.duration)
+        return scenario
+    except ValueError as exc:
+        if "lie outside the run" not in str(exc) or name.endswith(("-nofault", "-nominal")):
+            raise
+        base = name.split("-")[0]
+        alt = f"{base}-nominal" if name.endswith("-nopayload") else f"{base}-nofault"
+        raise ValueError(f"{exc}; a shorter run without the fault: {alt}") from None
 
 
 def _write_json(path: Path, obj) -> None:
@@ -326,8 +337,11 @@ def build_parser() -> argparse.ArgumentParser:
     cd = sub.add_parser("check-dynamics", help="Pinocchio vs the paper's closed-form dynamics")
     cd.add_argument("-n", type=_positive_int, default=1000, help="number of random states (default 1000)")
     cd.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    cd.add_argument("--tol", type=float, default=1e-10, help="pass/fail tolerance (default 1e-10)")
-    cd.add_argument("--urdf", default=None, help="URDF path (default: urdf/puma560_3dof.urdf)")
+    cd.add_argument("--tol", type=_positive_float, default=1e-10,
+                    help="pass/fail bound on the largest absolute difference, in each "
+                         "quantity's SI unit (default 1e-10)")
+    cd.add_argument("--urdf", default=None, help="URDF path (default: the package's PUMA URDF, "
+                                                  "urdf/puma560_3dof.urdf in the source tree)")
     cd.set_defaults(func=_check_dynamics)
 
     _add_run(sub)
@@ -362,16 +376,19 @@ def _add_run(sub) -> None:
     run.add_argument("--controller", default="pid",
                      help=f"one of: {', '.join(CONTROLLERS)} (default pid); on robots other "
                      f"than the PUMA one of: {', '.join(RULED)}")
-    run.add_argument("--out", default=None, help="directory for trace.npz and metrics.json")
+    run.add_argument("--out", default=None, help="directory for trace.npz and metrics.json, made if missing "
+                                                  "(default: none, only the table is printed)")
     run.add_argument("--plant", default="pinocchio", choices=["pinocchio", "closed-form"],
                      help="plant backend (default pinocchio)")
     run.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
     run.add_argument("--substeps", type=_positive_int, default=1, help="RK4 steps per sample (default 1)")
     run.add_argument("--duration", type=float, default=None,
-                     help="seconds (default: the scenario's; the payload ramp spans the run)")
+                     help="seconds (default: the scenario's; the payload ramp spans the run; "
+                          "fault onsets must lie inside it, so for short trials use a "
+                          "-nofault scenario)")
     _noise_args(run)
     _model_error_args(run, other_robots=True)
-    run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation, N m")
+    run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation |u| <= this, N m (default: none)")
     run.add_argument("--csv", action="store_true", help="also write trace.csv")
     run.add_argument("--figures", action="store_true",
                      help="also write payload, tracking, errors, torques (and adaptive_states) "
@@ -391,11 +408,14 @@ def _add_compare(sub) -> None:
 
     cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and Figures 3-11")
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
-    cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures")
+    cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
+                                                   "missing (default: none, only the table is "
+                                                   "printed; compare saves no traces)")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default all)")
     cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
-    cmp_.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's)")
+    cmp_.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's; fault onsets must lie "
+                                                  "inside it)")
     cmp_.add_argument("--gains", default=None, metavar="FILE",
                       help="TOML file of gains replacing defaults, one table per controller "
                            "(examples/gains/*.toml); with --controllers, the tables of the "
@@ -423,6 +443,13 @@ def _positive_float(text: str) -> float:
     value = float(text)
     if not 0 < value < math.inf:
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    value = float(text)
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
     return value
 
 

@@ -104,8 +104,10 @@ class Trace:
         if path.suffix == ".csv":
             raise ValueError(f"{path} is a CSV export (Trace.to_csv), which cannot be read "
                              "back; load the .npz trace")
-        path = _npz_path(path)
+        given, path = path, _npz_path(path)
         if not path.is_file():
+            if given.is_file():  # README.md, metrics.json: not a trace, nor beside one
+                raise FileNotFoundError(f"{given} is neither a run directory nor a .npz trace")
             raise FileNotFoundError(f"no trace file at {path}")
         try:
             with np.load(path, allow_pickle=False) as z:

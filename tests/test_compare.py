@@ -204,11 +204,14 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     row = table({"ctc": noisy})["ctc"]["IAE"]
     assert all(f"{x:.4g}" in text for x in row)  # the CLI ran exactly this comparison
     capsys.readouterr()
-    for flags, message in [(["--model-scale", "0"], "scale must be finite and > 0"),
-                           (["--armature-scale", "-1"], "armature_scale must be finite"),
-                           (["--noise-q", "-1"], "noise_q")]:
-        assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.1",
-                         *flags]) == 2
+    assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.1",
+                     "--noise-q", "-1"]) == 2
+    assert "noise_q" in capsys.readouterr().err
+    for flags, message in [(["--model-scale", "0"], "argument --model-scale: must be a positive"),
+                           (["--armature-scale", "-1"], "argument --armature-scale: must be a "
+                                                        "non-negative")]:
+        with pytest.raises(SystemExit):  # argparse: usage and the flag, exit status 2
+            cli.main(["compare", "test1-nofault", "--controllers", "ctc", *flags])
         assert re.search(message, capsys.readouterr().err), flags
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--armature-scale", "0"]) == 0

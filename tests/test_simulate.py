@@ -534,6 +534,24 @@ def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
     assert a_file.read_text() == "x"
 
 
+def test_cli_errors_say_what_to_do(tmp_path, capsys):
+    """A run shorter than its fault's onset is refused before it runs, naming the scenario
+    without the fault; a file that is no trace, and bad model-error flags, are named."""
+    for argv, message in (
+            (["run", "test1", "--duration", "2"], "outside the run [0, 2.0) s; a shorter run "
+                                                  "without the fault: test1-nofault"),
+            (["compare", "test2-nopayload", "--duration", "1"], "without the fault: test2-nominal"),
+            (["play", str(Path(__file__))], "is neither a run directory nor a .npz trace")):
+        assert cli.main(argv) == 2, argv
+        captured = capsys.readouterr()
+        assert message in captured.err and captured.out == "", argv
+    for flag, value, message in (("--model-scale", "-1", "must be a positive number"),
+                                 ("--armature-scale", "-1", "must be a non-negative number")):
+        with pytest.raises(SystemExit):
+            cli.main(["run", "test1", flag, value])
+        assert f"argument {flag}: {message}" in capsys.readouterr().err
+
+
 def test_play_says_which_robots_it_can_rebuild(tmp_path, capsys):
     tr = simulate(load_puma(), PID(), get_scenario("test2-nofault"), SimOptions(duration=0.1))
     for robot, why in (("ur5", "the trace has 3 joints but robot 'ur5' loads with 6"),
