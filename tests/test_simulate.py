@@ -505,15 +505,20 @@ def test_play_rebuilds_a_reduced_robot_loaded_from_a_urdf_path(tmp_path, monkeyp
         cli._robot_of(Trace.load(tmp_path / "gone"))
 
 
-@pytest.mark.parametrize("preset", ["ur5-3dof", "panda-3dof"])
-def test_play_rebuilds_a_preset_robot_under_its_own_name(tmp_path, preset):
+def test_play_rebuilds_a_preset_robot_under_its_own_name(tmp_path):
     """A preset whose model is another robot reduced (ur5 -> ur5-3dof) records the preset,
     so `run --html` and `play` rebuild the robot the trace names (they refused it as 'ur5')."""
+    from puma_ftc import robots
+    for preset in robots.PRESETS:
+        robot = robots.load(preset)
+        again = robots.load(**robot.load_args())
+        assert again.name == robot.name and again.nq == robot.nq, preset  # (home: not rebuilt)
+        assert again.tool_frame == robot.tool_frame, preset
     out = tmp_path / "run"
-    assert cli.main(["run", preset, "--controller", "pid", "--duration", "0.1", "--out", str(out),
-                     "--html", str(tmp_path / "run.html")]) == 0
+    assert cli.main(["run", "ur5-3dof", "--controller", "pid", "--duration", "0.1",
+                     "--out", str(out), "--html", str(tmp_path / "run.html")]) == 0
     tr = Trace.load(out)
-    assert tr.meta["robot"] == preset and tr.meta["robot_load"]["name"] == preset
+    assert tr.meta["robot"] == "ur5-3dof" and tr.meta["robot_load"]["name"] == "ur5-3dof"
     assert cli.main(["play", str(out), "--html", str(tmp_path / "play.html")]) == 0
     assert (tmp_path / "play.html").stat().st_size > 100_000
 
