@@ -29,7 +29,7 @@ import numpy as np
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
-from .simulate import SimOptions, SimulationDiverged, _rk4, measurement_meta
+from .simulate import SimOptions, SimulationDiverged, _rk4, measurement_meta, sample_times
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -141,7 +141,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     if steps < 1:
         raise ValueError(f"duration {duration} s is shorter than one sample at {o0.rate} Hz")
     ctrl = _batched(controller, n, dt, B)
-    loop = _Loop(scenarios, opts, ctrl, plant, n, dt, steps, traces)
+    loop = _Loop(scenarios, opts, ctrl, plant, n, o0.rate, steps, traces)
     loop.run(max(1, int(chunk)), progress)
     return loop.result(time.perf_counter() - t_start)
 
@@ -173,12 +173,12 @@ def _options(options, B):
 class _Loop:
     """The state of a batched run; :meth:`run` advances it chunk by chunk."""
 
-    def __init__(self, scenarios, opts, ctrl, plant, n, dt, steps, traces):
+    def __init__(self, scenarios, opts, ctrl, plant, n, rate, steps, traces):
         B = len(scenarios)
         self.scenarios, self.opts, self.ctrl, self.plant = scenarios, opts, ctrl, plant
-        self.B, self.n, self.dt, self.steps = B, n, dt, steps
+        self.B, self.n, self.rate, self.dt, self.steps = B, n, rate, 1.0 / rate, steps
         self.substeps = opts[0].substeps
-        self.inputs = BatchInputs(scenarios, opts, n, dt, steps + 1)
+        self.inputs = BatchInputs(scenarios, opts, n, rate, steps + 1)
         self.q = np.stack([s.q0 for s in scenarios])
         self.v = np.stack([s.dq0 for s in scenarios])
         limits = [np.inf if o.torque_limit is None else o.torque_limit for o in opts]
@@ -192,7 +192,7 @@ class _Loop:
             if o.size:
                 onsets[b] = o
                 faulty[b] = bool(np.isfinite(o).any())
-        self.indices = StreamingIndices(dt, steps + 1, onsets, faulty)
+        self.indices = StreamingIndices(rate, steps + 1, onsets, faulty)
         self.alive = np.ones(B, bool)
         self.messages = [""] * B
         self.held = [None] * self.inputs.depth  # Stuck: held torque and latch per stage
@@ -218,7 +218,7 @@ class _Loop:
         accel, limit, substeps, rec = self.plant.acceleration, self.limit, self.substeps, self.record
         q, v = self.q, self.v
         for i, k in enumerate(range(k0, k1)):
-            t = k * dt
+            t = sample_times(k, self.rate)
             qm = q if nq_c is None else q + nq_c[i]
             vm = v if ndq_c is None else v + ndq_c[i]
             u = ctrl.step(t, qm, vm, qd_c[i], dqd_c[i], ddqd_c[i])
@@ -284,7 +284,7 @@ class _Loop:
         status = ["ok" if a else "diverged" for a in self.alive]
         traces = None
         if self.record is not None:
-            traces = [self.record.trace(b, s, o, self.dt, self.ctrl.name, self.plant.name)
+            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant.name)
                       if self.alive[b] else None
                       for b, (s, o) in enumerate(zip(self.scenarios, self.opts))]
         return BatchResult(metrics, status, self.messages, traces, wall, self.steps)
@@ -313,8 +313,8 @@ class _History:
             for key, x in diag.items():
                 self.diag[key][k] = x
 
-    def trace(self, b, scenario, options, dt, controller_name, plant_name) -> Trace:
-        t = np.arange(self.rows) * dt
+    def trace(self, b, scenario, options, rate, controller_name, plant_name) -> Trace:
+        t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
         active = np.asarray(scenario.fault.active(t[:, None]), dtype=bool)
         active = np.broadcast_to(active, (self.rows, n)).copy() if active.size else \

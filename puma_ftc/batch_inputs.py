@@ -2,7 +2,7 @@
 
 The batched loop (:mod:`puma_ftc.batch`) advances B scenarios in lock-step. Everything
 that is a known function of time — reference, payload m0(t), fault coefficients — and the
-measurement noise is evaluated here for a chunk of samples t_k = k·dt, k0 ≤ k < k1, as
+measurement noise is evaluated here for a chunk of samples t_k = k / rate, k0 ≤ k < k1, as
 arrays with axes (sample, scenario, joint), so the loop itself has no Python loop over
 scenarios. Each value equals what :func:`puma_ftc.simulate.simulate` computes at the same
 sample:
@@ -29,6 +29,7 @@ import numpy as np
 
 from . import faults as F
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
+from .simulate import sample_times
 
 _ADDITIVE = (F.Additive, F.Drift, F.Intermittent)  # u_f = u + b(t)
 _SCALING = (F.LossOfEffectiveness,)  # u_f = a(t) u
@@ -110,12 +111,12 @@ class BatchInputs:
     """Reference, payload, fault stages and noise of B scenarios, by chunk of samples.
 
     ``scenarios``: the B scenarios (n joints each); ``options``: B ``SimOptions`` (noise
-    and seed are read); ``dt``: the sample period [s]; ``rows``: samples per run
+    and seed are read); ``rate``: the sample rate [Hz]; ``rows``: samples per run
     (steps + 1).
     """
 
-    def __init__(self, scenarios, options, n: int, dt: float, rows: int):
-        self.B, self.n, self.dt = len(scenarios), n, dt
+    def __init__(self, scenarios, options, n: int, rate: float, rows: int):
+        self.B, self.n, self.rate = len(scenarios), n, rate
         self._refs = _groups([s.reference for s in scenarios], _reference_key)
         self._payloads = _groups([s.payload for s in scenarios], _payload_key)
         stages = [fault_stages(s.fault) for s in scenarios]
@@ -128,8 +129,9 @@ class BatchInputs:
         self.noisy_dq = [b for b, z in enumerate(self._noise) if z.rng_dq is not None]
 
     def times(self, k0: int, k1: int) -> np.ndarray:
-        """The sample times t_k = k·dt [s] for k0 ≤ k < k1, shape (C,) with C = k1 − k0."""
-        return np.arange(k0, k1) * self.dt
+        """The sample times t_k = k / rate [s] for k0 ≤ k < k1, shape (C,) with C = k1 − k0
+        (:func:`puma_ftc.simulate.sample_times`)."""
+        return sample_times(np.arange(k0, k1), self.rate)
 
     def reference(self, t):
         """(q_d, q̇_d, q̈_d) at the sample times ``t`` [s] (C,), each (C, B, n)."""

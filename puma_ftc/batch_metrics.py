@@ -4,7 +4,7 @@ A batch of B runs of N samples does not keep its error and torque histories (B·
 numbers each); it hands them to :class:`StreamingIndices` in chunks of samples
 (axes: sample, run, joint) and gets at the end, per run, the dictionary that
 ``metrics.of_trace`` would return for the full trace: the same integrals, the IAE after
-the fault included (trapezoidal rule on t_k = k·dt, summed chunk by chunk, so they differ
+the fault included (trapezoidal rule on t_k = k / rate, summed chunk by chunk, so they differ
 from the one-shot sums only by rounding) and the same maxima, post-fault peak, default
 band and recovery time (exact: the window before the onset is complete before the first
 sample at or after it).
@@ -15,13 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from .metrics import MIN_BAND, PRE_FAULT_WINDOW
+from .simulate import sample_times
 
 INTEGRALS = ("IAE", "ISE", "IATE", "ISV")
 FAULT_KEYS = ("post_fault_peak", "recovery_time", "IAE_after_fault", "band")
 
 
 class StreamingIndices:
-    """Indices of B runs of ``rows`` samples each, sampled every ``dt`` [s], fed with
+    """Indices of B runs of ``rows`` samples each, sampled at ``rate`` [Hz], fed with
     :meth:`update`.
 
     ``onsets`` (B, n): per-run, per-joint fault onset [s] (np.inf: healthy joint);
@@ -29,8 +30,8 @@ class StreamingIndices:
     when its fault has any finite onset).
     """
 
-    def __init__(self, dt: float, rows: int, onsets: np.ndarray, faulty: np.ndarray):
-        self.dt, self.rows = dt, rows
+    def __init__(self, rate: float, rows: int, onsets: np.ndarray, faulty: np.ndarray):
+        self.rate, self.rows = rate, rows
         self.onsets = np.asarray(onsets, float)
         self.faulty = np.asarray(faulty, bool)
         shape = self.onsets.shape
@@ -47,7 +48,7 @@ class StreamingIndices:
     def update(self, k0: int, e: np.ndarray, u: np.ndarray) -> None:
         """Samples k0 … k0 + C − 1: tracking error ``e`` and torque ``u``, (C, B, n)."""
         k = np.arange(k0, k0 + e.shape[0])
-        t = k * self.dt
+        t = sample_times(k, self.rate)
         abs_e = np.abs(e)
         f = {"IAE": abs_e, "ISE": e * e, "IATE": t[:, None, None] * abs_e, "ISV": u * u}
         w = np.diff(t)[:, None, None]
@@ -92,7 +93,7 @@ class StreamingIndices:
             onset = self.onsets[b]
             finite = np.isfinite(onset)
             last = self._last_out[b]
-            t_after = (last + 1) * self.dt
+            t_after = sample_times(last + 1, self.rate)
             recovery = np.where(last < 0, 0.0,
                                 np.where(last == self.rows - 1, np.inf, t_after - onset))
             out["post_fault_peak"] = np.where(finite, self._peak[b], np.nan)

@@ -112,7 +112,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     payload_before = plant.payload  # restored after the run, diverged or not
     try:
         for k in range(steps + 1):
-            t = k * dt
+            t = sample_times(k, options.rate)
             m0 = scenario.payload(t)
             plant.set_payload(m0)
             ref = scenario.reference.sample(t)
@@ -144,8 +144,17 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             progress(steps + 1, steps + 1)
     finally:
         plant.set_payload(payload_before)
-    return rec.trace(dt, scenario, _run_meta(plant, controller, scenario, options,
-                                             duration, onsets))
+    return rec.trace(options.rate, scenario, _run_meta(plant, controller, scenario, options,
+                                                       duration, onsets))
+
+
+def sample_times(k, rate: float):
+    """The sample times t_k = k / rate [s] of sample indices ``k`` (int or array).
+
+    Not k·dt with dt = 1/rate: that product is not correctly rounded, and at 3 kHz
+    51·dt = 0.016999999999999998, so a fault starting at 0.017 s would start a sample late
+    (at 1 kHz no onset on the millisecond grid is missed either way)."""
+    return k / rate
 
 
 def _checked_onsets(fault, n: int) -> np.ndarray:
@@ -285,8 +294,8 @@ class _Recorder:
                                      f"{val!r} at sample {k}")
                 row[k] = a
 
-    def trace(self, dt, scenario, meta) -> Trace:
-        t = np.arange(self.rows) * dt
+    def trace(self, rate, scenario, meta) -> Trace:
+        t = sample_times(np.arange(self.rows), rate)
         active = np.zeros((self.rows, self.n), dtype=bool)
         for k, tk in enumerate(t):
             a = np.asarray(scenario.fault.active(tk), dtype=bool)

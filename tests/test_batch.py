@@ -154,7 +154,7 @@ def test_fault_stages_apply_exactly_like_the_fault():
     """The batched u_f = a ⊙ u + b (and the Stuck latch) is bit-identical to fault.apply."""
     s = test1(fault=False, duration=1.0)
     scenarios = [s.replace(fault=f) for f in FAULTS]
-    inputs = BatchInputs(scenarios, [SimOptions()] * len(FAULTS), 3, 1e-3, 1001)
+    inputs = BatchInputs(scenarios, [SimOptions()] * len(FAULTS), 3, 1000.0, 1001)
     from puma_ftc.batch import _Loop
     loop = _Loop.__new__(_Loop)
     loop.held = [None] * inputs.depth
@@ -182,15 +182,15 @@ def test_payload_values_equal_the_schedule():
 
 def test_streaming_indices_equal_indices_in_chunks():
     rng = np.random.default_rng(7)
-    rows, n, dt = 1201, 3, 1e-3
-    t = np.arange(rows) * dt
+    rows, n, rate = 1201, 3, 1000.0
+    t = np.arange(rows) / rate
     e = rng.standard_normal((rows, 2, n)) * 1e-3
     e[700:, 0] *= 20  # a fault-like excursion that ends
     e[1100:, 0] *= 0.01
     e[-1, 1, 2] = 1.0  # still outside the band at the last sample: recovery inf
     u = rng.standard_normal((rows, 2, n)) * 100
     onsets = np.array([[0.7, 0.7, np.inf], [0.5, 0.9, 1.1]])
-    acc = StreamingIndices(dt, rows, onsets, np.array([True, True]))
+    acc = StreamingIndices(rate, rows, onsets, np.array([True, True]))
     for k0 in range(0, rows, 250):
         acc.update(k0, e[k0:k0 + 250], u[k0:k0 + 250])
     for b in range(2):

@@ -251,6 +251,23 @@ def test_substeps_split_each_sample_into_rk4_steps(robot):
     assert 0.0 < np.abs(four.q - one.q).max() < 1e-8
 
 
+def test_a_fault_starts_on_its_own_sample_at_any_rate(robot):
+    """t_k = k / rate: at 3 kHz, k * (1/rate) put sample 51 at 0.016999999999999998 s and
+    a fault with onset 0.017 s started a sample late; likewise in the batch."""
+    from puma_ftc.batch import simulate_batch
+    from puma_ftc.simulate import sample_times
+    for rate in (3000.0, 6000.0, 7000.0):
+        k = int(round(0.017 * rate))
+        assert sample_times(k, rate) == 0.017
+        sc = get_scenario("test1-nofault", duration=0.03).replace(
+            fault=Additive(10.0, onset=0.017, n=3))
+        single = simulate(robot, PID(), sc, SimOptions(rate=rate))
+        batched = simulate_batch([sc], PID(), SimOptions(rate=rate), traces=True).traces[0]
+        for tr in (single, batched):
+            assert tr.t[k] == 0.017 and not tr.fault_active[k - 1].any() and tr.fault_active[k].all()
+            np.testing.assert_allclose(tr.u_applied[k] - tr.u_cmd[k], 10.0, rtol=1e-12)
+
+
 def test_bad_input_errors(robot):
     with pytest.raises(ValueError, match="unknown scenario 'test3'.*test1"):
         get_scenario("test3")
