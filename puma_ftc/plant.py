@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .closed_form import CORRECTED, ClosedForm, Errata, check_mass
+from .closed_form import CORRECTED, ClosedForm, Errata, _trig, check_mass
 from .robot import Robot
 
 
@@ -67,8 +67,15 @@ class ClosedFormPlant:
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ [rad/s²] of Eq. (3)/(4) at ``q`` [rad], ``v`` = q̇ [rad/s] under the applied
-        torque ``tau`` [N·m], with the current payload."""
-        return self.cf.forward_dynamics(q, v, tau, self.payload)
+        torque ``tau`` [N·m], with the current payload.
+
+        Unchecked, as Pinocchio's ABA is (``ClosedForm.forward_dynamics`` checks its
+        arguments): a state that turns non-finite inside an RK4 step gives a non-finite q̈,
+        which :func:`~puma_ftc.simulate.simulate` reports as :class:`SimulationDiverged`
+        like on the Pinocchio plant, not as a ValueError."""
+        Mp, rhs = self.cf._forward_terms(_trig(np.asarray(q, float)), np.asarray(v, float),
+                                         np.asarray(tau, float), np.asarray(self.payload))
+        return np.linalg.solve(Mp, rhs[..., None])[..., 0]
 
 
 def make_plant(kind: str, robot: Robot | None = None):

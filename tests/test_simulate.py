@@ -232,6 +232,12 @@ def test_divergence_is_reported_with_time_and_state(robot):
     with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.\d+ s .*q = "):
         simulate(robot, Exploding(), get_scenario("test1"))
     assert robot.payload == 0.0  # restored on the way out too
+    # a state that turns non-finite inside an RK4 step: the same report on both plants
+    huge = get_scenario("test1-nofault", duration=0.5).replace(fault=Additive(1e300, onset=0.3, n=3))
+    for kind in ("pinocchio", "closed-form"):
+        with np.errstate(over="ignore", invalid="ignore"), pytest.raises(
+                SimulationDiverged, match=r"diverged at t = 0.3010 s \(non-finite state\)"):
+            simulate(make_plant(kind, robot), PID(), huge)
 
 
 def test_substeps_split_each_sample_into_rk4_steps(robot):
