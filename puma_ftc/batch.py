@@ -29,7 +29,8 @@ import numpy as np
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
-from .simulate import SimOptions, SimulationDiverged, _rk4, measurement_meta, sample_times
+from .simulate import (SimOptions, SimulationDiverged, _rk4, measurement_meta,
+                       nonfinite_torque_reason, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -224,6 +225,8 @@ class _Loop:
             u = ctrl.step(t, qm, vm, qd_c[i], dqd_c[i], ddqd_c[i])
             if k == 0:
                 u = self._check_torque(u)
+            if not np.isfinite(u).all():  # as simulate: the controller's (or reference's) fault
+                self._nonfinite_torque(t, q, v, u, (qd_c[i], dqd_c[i], ddqd_c[i]))
             u_f = u if limit is None else np.clip(u, -limit, limit)
             for d, (a, b, latch) in enumerate(stages):
                 u_f = self._stage(d, i, u_f, a, b, latch)
@@ -262,6 +265,14 @@ class _Loop:
             raise ValueError(f"controller {self.ctrl.name!r} returned torque of shape {u.shape} "
                              f"in batch mode, expected ({self.B}, {self.n})")
         return u
+
+    def _nonfinite_torque(self, t, q, v, u, ref):
+        """Mark the live runs whose torque at t is not finite, with simulate's message; the
+        state they step into is then put back at rest by :meth:`_diverged`."""
+        for b in np.flatnonzero(~np.isfinite(u).all(axis=1) & self.alive):
+            reason = nonfinite_torque_reason(self.ctrl.name, u[b], [x[b] for x in ref])
+            self.messages[b] = str(SimulationDiverged(t, q[b].copy(), v[b].copy(), reason))
+            self.alive[b] = False
 
     def _diverged(self, t, q, v, speed):
         """Mark the runs that just left the admissible region and put every dead run back

@@ -233,12 +233,19 @@ def _check_torque(u, n, controller, t, q, v, ref):
         raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
                          f"at t = {t:.4f} s, expected ({n},)")
     if not np.isfinite(u).all():
-        bad = [name for name, x in zip(("q_d", "dq_d", "ddq_d"), ref) if not np.isfinite(x).all()]
-        who = (f"the reference returned a non-finite {', '.join(bad)}, and controller "
-               f"{controller.name!r} a non-finite torque {u}") if bad else \
-            f"controller {controller.name!r} returned a non-finite torque {u}"
-        raise SimulationDiverged(t, q, v, who)
+        raise SimulationDiverged(t, q, v, nonfinite_torque_reason(controller.name, u, ref))
     return u
+
+
+def nonfinite_torque_reason(name: str, u, ref) -> str:
+    """Why controller ``name`` returned the non-finite torque ``u``: the reference ``ref``
+    (q_d, q̇_d, q̈_d) if that was not finite, else the controller (for the message of
+    :class:`SimulationDiverged`; the batched loop words it the same)."""
+    bad = [k for k, x in zip(("q_d", "dq_d", "ddq_d"), ref) if not np.isfinite(x).all()]
+    if bad:
+        return (f"the reference returned a non-finite {', '.join(bad)}, and controller "
+                f"{name!r} a non-finite torque {u}")
+    return f"controller {name!r} returned a non-finite torque {u}"
 
 
 def _check_reference(ref, n, reference):

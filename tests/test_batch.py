@@ -219,3 +219,35 @@ def test_bad_batches_are_refused():
 
     with pytest.raises(ValueError, match="Odd has no batched form"):
         simulate_batch([s.replace(fault=Odd(1.0, 0.05, n=3))], AFT2BC(), SimOptions(duration=0.1))
+
+
+class _NaNAfter:
+    """A reference that turns non-finite (q_d = NaN) from t0 on."""
+
+    def __init__(self, ref, t0):
+        self.ref, self.t0, self.n = ref, t0, ref.n
+
+    def sample(self, t):
+        qd, dqd, ddqd = self.ref.sample(t)
+        return (qd * np.nan if t >= self.t0 else qd), dqd, ddqd
+
+    def evaluate(self, t):
+        qd, dqd, ddqd = self.ref.evaluate(t)
+        return np.where(np.asarray(t)[..., None] >= self.t0, np.nan, qd), dqd, ddqd
+
+
+def test_a_non_finite_torque_is_reported_as_simulate_does():
+    """The batch checks every sample's torque: a run whose reference turns NaN at 0.5 s
+    dies then, blamed on the reference as simulate blames it (not 'non-finite state' a
+    sample later); the other run is untouched."""
+    from puma_ftc.simulate import SimulationDiverged
+    good = test1(fault=False, duration=1.0)
+    bad = good.replace(reference=_NaNAfter(good.reference, 0.5))
+    with pytest.raises(SimulationDiverged) as single:
+        simulate(ClosedFormPlant(), PID(), bad)
+    res = simulate_batch([bad, good], PID(), SimOptions(), traces=True)
+    assert res.status == ["diverged", "ok"]
+    assert res.messages[0] == str(single.value)
+    assert "t = 0.5000 s (the reference returned a non-finite q_d" in res.messages[0]
+    alone = simulate_batch([good], PID(), SimOptions(), traces=True)
+    assert res.traces[1] == alone.traces[0]
