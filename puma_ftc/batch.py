@@ -30,7 +30,7 @@ from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
 from .simulate import (SimOptions, SimulationDiverged, _rk4, measurement_meta,
-                       nonfinite_torque_reason, sample_times)
+                       nonfinite_torque_reason, sample_count, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -138,9 +138,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     duration = durations.pop()
     _validate(scenarios, n, duration)
     dt = 1.0 / o0.rate
-    steps = int(round(duration * o0.rate))
-    if steps < 1:
-        raise ValueError(f"duration {duration} s is shorter than one sample at {o0.rate} Hz")
+    steps = sample_count(duration, o0.rate)
     ctrl = _batched(controller, n, dt, B)
     loop = _Loop(scenarios, opts, ctrl, plant, n, o0.rate, steps, traces)
     loop.run(max(1, int(chunk)), progress)

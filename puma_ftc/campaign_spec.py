@@ -174,14 +174,16 @@ def _typed(table, types, where):
 
 
 def _check_options(options):
-    from .simulate import SimOptions
+    from .simulate import SimOptions, sample_count
     try:
         opts = SimOptions(**options)
     except ValueError as exc:
         raise SpecError(f"[options]: {exc}") from None
-    if "duration" in options and round(opts.duration * opts.rate) < 1:  # as simulate counts
-        raise SpecError(f"options.duration = {opts.duration}: shorter than one sample at "
-                        f"{opts.rate:g} Hz")
+    if "duration" in options:
+        try:
+            sample_count(opts.duration, opts.rate)  # as simulate counts
+        except ValueError as exc:
+            raise SpecError(f"options.duration = {opts.duration}: {exc}") from None
 
 
 def _flat(table, where, prefix=""):

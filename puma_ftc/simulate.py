@@ -95,9 +95,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         raise ValueError(f"scenario {scenario.name!r} has {scenario.n} joints, the plant has {n}")
     scenario.validate(duration)
     dt = 1.0 / options.rate
-    steps = int(round(duration * options.rate))
-    if steps < 1:
-        raise ValueError(f"duration {duration} s is shorter than one sample at {options.rate} Hz")
+    steps = sample_count(duration, options.rate)
     rng = np.random.default_rng(options.seed)
     noise_q = _noise(rng, options.noise_q, steps + 1, n)
     noise_dq = _noise(rng, options.noise_dq, steps + 1, n)
@@ -146,6 +144,22 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         plant.set_payload(payload_before)
     return rec.trace(options.rate, scenario, _run_meta(plant, controller, scenario, options,
                                                        duration, onsets))
+
+
+def sample_count(duration: float, rate: float) -> int:
+    """The number of control steps of a run of ``duration`` s at ``rate`` Hz (its samples
+    are 0 … steps). ValueError unless that is a whole number (to 1e-6 samples) of at least
+    one: the run would end before ``duration``, and a fault's onset could lie after its
+    last sample though inside the duration it was checked against."""
+    exact = duration * rate
+    steps = int(round(exact))
+    if steps < 1:
+        raise ValueError(f"duration {duration} s is shorter than one sample at {rate:g} Hz")
+    if abs(exact - steps) > 1e-6:
+        below, above = math.floor(exact), math.ceil(exact)
+        raise ValueError(f"duration {duration} s is {exact:.6g} samples at {rate:g} Hz, not a "
+                         f"whole number: take {below / rate:g} or {above / rate:g} s")
+    return steps
 
 
 def sample_times(k, rate: float):

@@ -300,7 +300,9 @@ BAD = [
     ({"gains": {"aft2bc": {"c1": [[10.0, 10.0]]}}}, "c1 has 2 entries for 3 joints"),
     ({"gains": {"aft2bc": {"c1": [10.0, 10.0, 12.0]}}}, "c1 lists 10.0 twice (a per-joint gain"),
     ({"options": {"duration": 0.0004}, "fixed": {"fault.kind": "none"}},
-     "options.duration = 0.0004: shorter than one sample at 1000 Hz"),
+     "options.duration = 0.0004: duration 0.0004 s is shorter than one sample at 1000 Hz"),
+    ({"options": {"duration": 1.0004}}, "options.duration = 1.0004: duration 1.0004 s is "
+                                        "1000.4 samples at 1000 Hz, not a whole number"),
     # one key in two sections: the fixed value would be silently dropped
     ({"fixed": {"fault.onset": 0.3}, "grid": {"fault.onset": [0.2, 0.4]}},
      "fault.onset is set in more than one of [fixed], [grid], [random]"),
