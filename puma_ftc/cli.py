@@ -149,7 +149,7 @@ def _watch(trace, port, speed, open_browser) -> int:
             print(f"Meshcat viewer: {server.url} (Ctrl-C to quit)", flush=True)
             play(trace, _robot_of(trace), speed=speed, server=server, open_browser=open_browser,
                  wait=math.inf)
-            print("played; the run stays in the viewer as an animation", flush=True)
+            print("playing in the viewer (replay it from Open Controls > Animations)", flush=True)
             while True:
                 time.sleep(1.0)
     except KeyboardInterrupt:

@@ -18,10 +18,11 @@ import time
 
 import meshcat
 import zmq
-from meshcat.servers.tree import SceneTree
+from meshcat.servers.tree import SceneTree, walk
 from meshcat.servers.zmqserver import (VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache,
                                        WebSocketHandler, ZMQWebSocketBridge)
 from tornado import httpserver, ioloop, netutil, web
+from tornado.websocket import WebSocketClosedError
 from zmq.eventloop.zmqstream import ZMQStream
 
 LOOPBACK = "127.0.0.1"
@@ -37,6 +38,16 @@ def _raise_bind_error(exc, port, what: str):
         raise PortInUseError(errno.EADDRINUSE, f"{what} port {port} on {LOOPBACK} is already in "
                              "use; choose another (0 picks any free port)") from exc
     raise exc
+
+
+def _write(websocket, pool, message) -> None:
+    """Send ``message`` to ``websocket``, dropping it from ``pool`` if it has closed."""
+    try:
+        future = websocket.write_message(message, binary=True)
+    except WebSocketClosedError:
+        pool.discard(websocket)
+        return
+    future.add_done_callback(lambda f: f.exception() and pool.discard(websocket))
 
 
 class _QuietWebSocket(WebSocketHandler):  # meshcat's, without a print per open and close
@@ -59,6 +70,27 @@ class _LoopbackBridge(ZMQWebSocketBridge):
         self.zmq_socket, self.zmq_url, self.web_url = zmq_socket, zmq_url, web_url
         self.zmq_stream = ZMQStream(zmq_socket)
         self.zmq_stream.on_recv(self.handle_zmq)
+
+    def send_scene(self, websocket):
+        """The scene to a browser that connects, animations last: meshcat sends each node's
+        animation with it, root first, so the clip (stored at /meshcat) would start before
+        the objects it animates exist (see :mod:`puma_ftc.playback`)."""
+        animations = []
+        for node in walk(self.tree):
+            for message in (node.object, *node.properties, node.transform):
+                if message is not None:
+                    _write(websocket, self.websocket_pool, message)
+            if node.animation is not None:
+                animations.append(node.animation)
+        for message in animations:
+            _write(websocket, self.websocket_pool, message)
+
+    def forward_to_websockets(self, frames):
+        """Forward a command to every open browser; a closed one is dropped, not raised
+        about (closing a tab printed thousands of WebSocketClosedError tracebacks)."""
+        _cmd, _path, data = frames
+        for websocket in list(self.websocket_pool):
+            _write(websocket, self.websocket_pool, data)
 
     def make_app(self):
         return web.Application([

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import base64
 import re
-import time
 import uuid
 import webbrowser
 from collections import namedtuple
@@ -91,13 +90,15 @@ def _placements(model: pin.Model, geom: pin.GeometryModel, Q: np.ndarray) -> np.
 _Frames = namedtuple("_Frames", "times poses visible")  # (F,), path -> (F, 4, 4) / (F,) bool
 
 
-def _frames(robot, moving, s: _Samples, step: float) -> _Frames:
-    """Sample the run every ``step`` s of trace time (nearest sample; last frame at the end)."""
+def _frames(robot, geoms, s: _Samples, step: float) -> _Frames:
+    """Sample the run every ``step`` s of trace time (nearest sample; last frame at the end);
+    ``geoms``: the (visual, moving) geometry models of :func:`_build_scene`."""
+    visual, moving = geoms
     times = np.append(np.arange(0.0, s.t[-1] * (1 - 1e-9), step), s.t[-1])
     i = np.clip(np.searchsorted(s.t, times), 1, s.t.size - 1)
     i -= (times - s.t[i - 1]) < (s.t[i] - times)
     q, poses, visible = s.q[i], {}, {}
-    for prefix, geom, Q in (("robot", robot.visual_model, q), ("ghost", moving, s.q_ref[i]),
+    for prefix, geom, Q in (("robot", visual, q), ("ghost", moving, s.q_ref[i]),
                             ("fault", moving, q)):
         P = _placements(robot.model, geom, Q)
         for j, obj in enumerate(geom.geometryObjects):
@@ -131,13 +132,33 @@ class _TextSprite(mg.Object):
                            "matrix": np.diag([self.size] * 3 + [1.0]).flatten().tolist()}}
 
 
+def _viewable(geom: pin.GeometryModel) -> pin.GeometryModel:
+    """A copy of ``geom`` whose file meshes reach Meshcat as triangles from memory.
+
+    meshcat 0.3.2's Collada loader draws the UR5's and the Panda's .dae meshes incompletely
+    (links seem apart), colours them only with ``overrideMaterial`` (so the red fault copy
+    and the translucent ghost kept the files' grey), and Pinocchio sends each file whole once
+    per object (a 2 s UR5 page: 27 MB). Coal's BVH of a loaded mesh holds its vertices
+    already scaled, so the copies' meshScale is 1."""
+    import coal
+
+    out = pin.GeometryModel()
+    for obj in geom.geometryObjects:
+        obj = obj.copy()
+        if obj.meshPath and isinstance(obj.geometry, coal.BVHModelBase):
+            obj.meshPath, obj.meshScale = "", np.ones(3)
+        out.addGeometryObject(obj)
+    return out
+
+
 def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
     """A client of ``server`` showing the three robots, the tool paths, the payload, labels;
-    and the robot's moving geometry (the base never faults nor needs a ghost)."""
-    vis, moving = server.visualizer(), pin.GeometryModel()
-    for obj in (o for o in robot.visual_model.geometryObjects if o.parentJoint > 0):
+    and (visual, moving): the robot's geometry as drawn, and its moving part (the base never
+    faults nor needs a ghost)."""
+    vis, visual, moving = server.visualizer(), _viewable(robot.visual_model), pin.GeometryModel()
+    for obj in (o for o in visual.geometryObjects if o.parentJoint > 0):
         moving.addGeometryObject(obj)
-    for root, geom, rgba in (("robot", robot.visual_model, None), ("ghost", moving, GHOST_RGBA),
+    for root, geom, rgba in (("robot", visual, None), ("ghost", moving, GHOST_RGBA),
                              ("fault", moving, FAULT_RGBA)):
         viz = MeshcatVisualizer(robot.model, None, geom)
         viz.initViewer(viewer=vis)
@@ -158,22 +179,21 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
     d = np.subtract(CAMERA_POSITION, CAMERA_TARGET)
     vis["/Cameras/default"].set_transform(tf.translation_matrix(CAMERA_TARGET))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [d[0], d[2], -d[1]])
-    return vis, moving
+    return vis, (visual, moving)
 
 
-def _send_frame(vis, frames: _Frames, k: int, previous: int | None = None) -> None:
-    """Show frame ``k`` live, sending only what changed since frame ``previous``."""
+def _send_frame(vis, frames: _Frames, k: int) -> None:
+    """Show frame ``k``: every pose and visibility (the state outside the clip)."""
     for path, T in frames.poses.items():
-        if previous is None or not np.array_equal(T[k], T[previous]):
-            vis[path].set_transform(T[k])
+        vis[path].set_transform(T[k])
     for path, on in frames.visible.items():
-        if previous is None or on[k] != on[previous]:
-            vis[path].set_property("visible", bool(on[k]))
+        vis[path].set_property("visible", bool(on[k]))
 
 
-def _animation(vis, frames: _Frames, fps: float) -> Animation:
-    """The frames as a meshcat Animation, one clip per node (key times in frames)."""
-    keys, tracks = (frames.times * fps).tolist(), {}
+def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animation:
+    """The frames as a meshcat Animation, one clip per node (key times in frames of 1/fps
+    wall seconds: the clip runs ``speed`` trace seconds per second)."""
+    keys, tracks = (frames.times * fps / speed).tolist(), {}
     for path, T in frames.poses.items():
         scale = np.linalg.norm(T[:, :3, :3], axis=1)  # column norms
         quat = [pin.Quaternion(R).coeffs().tolist() for R in T[:, :3, :3] / scale[:, None, :]]
@@ -198,35 +218,32 @@ def _prepare(trace, robot, fps: float, speed: float = 1.0):
     return robot, _checked(trace, robot), float(fps), float(speed)
 
 
-def _load_clip(vis, robot, moving, s: _Samples, fps: float, play: bool) -> None:
-    """Show the first frame, then load the clip: ``set_animation`` must be the last command."""
-    frames = _frames(robot, moving, s, 1.0 / fps)
+def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
+               speed: float = 1.0) -> None:
+    """Show the first frame, then load the clip (``speed`` trace s per s, a frame every
+    1/fps s): ``set_animation`` must be the last command."""
+    frames = _frames(robot, geoms, s, speed / fps)
     _send_frame(vis, frames, 0)
-    vis.set_animation(_animation(vis, frames, fps), play=play)
-
-
-def _stream(vis, frames: _Frames, speed: float) -> None:
-    """Send each frame at its time divided by ``speed``; skip it if the next one is due."""
-    due, last = time.perf_counter() + frames.times / speed, None
-    for k in range(len(due)):
-        if k + 1 < len(due) and due[k + 1] <= time.perf_counter():
-            continue
-        time.sleep(max(0.0, due[k] - time.perf_counter()))
-        _send_frame(vis, frames, k, last)
-        last = k
+    vis.set_animation(_animation(vis, frames, fps, speed), play=play)
 
 
 def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
          open_browser: bool = False, *, server: MeshcatServer | None = None,
          fps: float = 30.0, wait: float = 0.0) -> MeshcatServer:
-    """Play ``trace`` live in a Meshcat viewer, then rewind it to t = 0 as an animation.
+    """Play ``trace`` in a Meshcat viewer served on 127.0.0.1, as an animation that starts
+    in each browser once that browser has built the scene (every page, including one opened
+    later, gets the scene and then the clip); replay it from the viewer's Animations
+    controls.
 
     ``robot``: the robot of the run (default: the PUMA with geometry). ``speed``: trace
-    seconds per wall-clock second. ``port``: web port of a new server (default 7000).
-    ``open_browser``: open the page in the default browser. ``server``: a running
-    :class:`MeshcatServer` to use instead. ``fps``: frames per second, live (wall clock)
-    and in the animation (trace time). ``wait``: seconds to wait for a browser first.
+    seconds per wall-clock second (the clip's time axis is wall seconds). ``port``: web port
+    of a new server (default 7000). ``open_browser``: open the page in the default browser.
+    ``server``: a running :class:`MeshcatServer` to use instead. ``fps``: animation frames
+    per wall-clock second. ``wait``: seconds to wait for a browser before loading the clip.
     Returns the server; if play started it (and printed its URL), the caller closes it.
+
+    (The run is not streamed frame by frame: a browser still building a heavy scene, the
+    UR5's or the Panda's meshes, drew a streamed run late, fast or not at all.)
     """
     robot, samples, fps, speed = _prepare(trace, robot, fps, speed)
     if server is not None and port is not None:
@@ -234,14 +251,13 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     own = server is None
     server = MeshcatServer(port) if own else server
     try:
-        vis, moving = _build_scene(server, robot, samples)
+        vis, geoms = _build_scene(server, robot, samples)
         if own:
             print(f"Meshcat viewer: {server.url}", flush=True)
         if open_browser:
             webbrowser.open(server.url, new=2)
         server.wait_for_browser(wait)
-        _stream(vis, _frames(robot, moving, samples, speed / fps), speed)
-        _load_clip(vis, robot, moving, samples, fps, play=False)
+        _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
     except BaseException:
         if own:
             server.close()
@@ -258,8 +274,8 @@ def export_html(trace, path, robot=None, fps: float = 30.0) -> Path:
     """
     robot, samples, fps, _ = _prepare(trace, robot, fps)
     with MeshcatServer(port=0) as server:
-        vis, moving = _build_scene(server, robot, samples)
-        _load_clip(vis, robot, moving, samples, fps, play=True)
+        vis, geoms = _build_scene(server, robot, samples)
+        _load_clip(vis, robot, geoms, samples, fps, play=True)
         html = _animation_last(vis.static_html())
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")

@@ -303,18 +303,20 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
         page.goto(server.url)
         page.wait_for_function("() => typeof viewer !== 'undefined' && "
                                "viewer.connection.readyState === 1", timeout=30_000)
-        assert play(trace, robot, speed=5.0, server=server, wait=10.0) is server
+        assert play(trace, robot, speed=0.5, server=server, wait=10.0) is server
         page.wait_for_function(READY, timeout=30_000)
-        _assert_scene(page, trace.t[-1])
+        _assert_scene(page, trace.t[-1] / 0.5)  # the clip runs at speed 0.5: wall seconds
         pixels = _robot_pixels(page, tmp_path / "live.png")
-        assert pixels > 3000  # measured: 12.7k at t = 0 (play rewinds to the start)
-        late = browser.new_page(viewport=VIEWPORT)  # a page opened after the playback
+        assert pixels > 3000  # measured: 12.7k
+        late = browser.new_page(viewport=VIEWPORT)  # a page opened after play returned
         late.goto(server.url)
         late.wait_for_function(READY, timeout=30_000)
-        _assert_scene(late, trace.t[-1])
-        streamed = page.evaluate("() => viewer.num_messages_received")
-        scene_only = late.evaluate("() => viewer.num_messages_received")
-        assert streamed > scene_only + 100  # the first page also got the live frames
+        _assert_scene(late, trace.t[-1] / 0.5)
+        # each page plays the clip from its start once it has the scene: the late page's
+        # clip time is behind the first page's (it arrived with the scene, animation last)
+        for p in (page, late):
+            p.wait_for_function("() => viewer.animator.actions.some(a => a.time > 0.05)",
+                                timeout=30_000)
         page.close()
         late.close()
 

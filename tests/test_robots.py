@@ -468,8 +468,18 @@ def test_playback_exports_another_robot_with_its_own_meshes(tmp_path):
     assert tr.meta["robot"] == "ur5-3dof"
     html = playback.export_html(tr, tmp_path / "ur5.html", robots.load("ur5-3dof", with_geometry=True))
     text = html.read_text()
-    assert len(text) > 5_000_000  # the UR5's meshes are embedded (the PUMA's primitives: ~1 MB)
+    # the UR5's meshes are embedded (the PUMA's primitives: ~1 MB), as triangles: with the
+    # .dae files, sent whole once per object and three times (robot, ghost, fault), 27 MB
+    assert 5_000_000 < len(text) < 12_000_000
     assert not playback.external_urls(text)
+    # Pinocchio's MeshcatVisualizer then loads triangles from memory, coloured by
+    # visual_color (the red fault copy, the green ghost), not meshcat's Collada loader
+    from pinocchio.visualize.meshcat_visualizer import hasMeshFileInfo
+    visual = robots.load("ur5-3dof", with_geometry=True).visual_model
+    shown = playback._viewable(visual)
+    assert shown.ngeoms == visual.ngeoms and all(hasMeshFileInfo(o) for o in visual.geometryObjects)
+    assert not any(hasMeshFileInfo(o) for o in shown.geometryObjects)
+    assert [o.name for o in shown.geometryObjects] == [o.name for o in visual.geometryObjects]
 
 
 def test_gain_rules_on_the_plain_puma_use_its_zero_configuration():
