@@ -238,7 +238,7 @@ class _Loop:
             q, v = _rk4(lambda q_, v_, tau: accel(q_, v_, tau, m0), q, v, u_f, dt, substeps)
             speed = np.abs(v).max(axis=1)
             if not np.all(speed < self.max_speed):
-                q, v = self._diverged(t + dt, q, v, speed)
+                q, v = self._diverged(sample_times(k + 1, self.rate), q, v, speed)
         self.q, self.v = q, v
         self.indices.update(k0, e_c, u_c)
 

@@ -273,6 +273,7 @@ def run_key(params: dict, options: dict, plant: str) -> str:
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
     from .campaign_build import build_scenario, run_duration
+    from .simulate import sample_count
     runs = spec.runs()
     used = set()
     for run in runs:
@@ -283,6 +284,10 @@ def _check_runs(spec: Spec) -> None:
             if not users or kind in users or profile in users or p["controller"] in users:
                 used.add(name)
         duration = run_duration(p, spec.options)
+        try:  # a whole number of samples: the scenario's own duration too
+            sample_count(duration, spec.options.get("rate", 1000.0))
+        except ValueError as exc:
+            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         onset = p.get("fault.onset")
         if onset is not None and kind != "none" and onset >= duration:
             raise SpecError(f"fault.onset = {onset} s lies outside the run (duration {duration} s)")

@@ -37,6 +37,8 @@ def check_writable(path, flag: str, directory: bool) -> None:
     if p.exists() and p.is_dir() != directory:
         raise ValueError(f"{flag} {path}: exists and is "
                          + ("not a directory" if directory else "a directory"))
+    if p.is_file() and not os.access(p, os.W_OK):
+        raise ValueError(f"{flag} {path}: exists and is not writable")
     ancestor = p if directory else p.parent
     while not ancestor.exists() and ancestor != ancestor.parent:
         ancestor = ancestor.parent
@@ -286,7 +288,8 @@ def _scenario(name: str, duration: float | None):
         scenario.validate(scenario.duration)
         return scenario
     except ValueError as exc:
-        if "lie outside the run" not in str(exc) or name.endswith(("-nofault", "-nominal")):
+        late = [x for x in scenario.fault.onsets if scenario.duration <= x < math.inf]
+        if not late or name.endswith(("-nofault", "-nominal")):
             raise
         base = name.split("-")[0]
         alt = f"{base}-nominal" if name.endswith("-nopayload") else f"{base}-nofault"

@@ -82,12 +82,13 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
     if kind == "sinusoid":
         w = 2 * np.pi / duration if omega is None else float(omega)
         ref = Sinusoid(offset=home, amplitude=A, omega=w, phase=(np.arange(n) % 2) * np.pi / 2)
-        onset = np.full(n, 0.48 * duration)
+        onset = np.full(n, round(0.48 * duration, 9))  # 0.4 * 1.5 = 0.6000000000000001: a
+        # fault of an onset meant to fall on a sample would start a sample late
         meta = {"omega": w}
     else:
         tf = duration / 2
         ref = Cycloid(home, home + A * np.where(np.arange(n) < n - 1, 1.0, -1.0), tf)
-        onset = np.where(np.arange(n) < n - 1, 0.4 * tf, 0.6 * tf)
+        onset = np.where(np.arange(n) < n - 1, round(0.4 * tf, 9), round(0.6 * tf, 9))
         meta = {"tf": tf}
     t = np.linspace(0.0, duration, 201)
     q_path = ref.evaluate(t)[0]

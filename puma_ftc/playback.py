@@ -40,6 +40,7 @@ from .robot import load_puma
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
 CAMERA_POSITION, CAMERA_TARGET = [0.8, -1.2, 0.65], [0.1, 0.0, 0.0]  # world, m
+MAX_FRAMES = 3000  # a clip's frames: a 25 s run at 30 fps has 751; at --speed 0.01, 75,001
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
 
@@ -221,8 +222,9 @@ def _prepare(trace, robot, fps: float, speed: float = 1.0):
 def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
                speed: float = 1.0) -> None:
     """Show the first frame, then load the clip (``speed`` trace s per s, a frame every
-    1/fps s): ``set_animation`` must be the last command."""
-    frames = _frames(robot, geoms, s, speed / fps)
+    1/fps s, at most :data:`MAX_FRAMES`: three.js interpolates between them):
+    ``set_animation`` must be the last command."""
+    frames = _frames(robot, geoms, s, max(speed / fps, s.t[-1] / MAX_FRAMES))
     _send_frame(vis, frames, 0)
     vis.set_animation(_animation(vis, frames, fps, speed), play=play)
 

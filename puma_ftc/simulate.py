@@ -1,6 +1,6 @@
 """The closed loop: a sampled controller on a continuous plant.
 
-At every sample t_k = k·dt (dt = 1/rate) the loop
+At every sample t_k = k / rate (:func:`sample_times`; the period dt = 1/rate) the loop
 
 1. sets the payload m0(t_k) on the plant (the plant's own payload is restored after the run),
 2. samples the reference and the (optionally noisy) measurement,
@@ -134,7 +134,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
             if not np.abs(v1).max() < options.max_speed:
-                _diverged(t, dt, q, v, q1, v1, u_f, scenario.fault, options.max_speed)
+                _diverged(t, sample_times(k + 1, options.rate), q, v, q1, v1, u_f,
+                          scenario.fault, options.max_speed)
             q, v = q1, v1
             if progress is not None and k % 500 == 0:
                 progress(k, steps + 1)
@@ -152,13 +153,14 @@ def sample_count(duration: float, rate: float) -> int:
     one: the run would end before ``duration``, and a fault's onset could lie after its
     last sample though inside the duration it was checked against."""
     exact = duration * rate
-    steps = int(round(exact))
-    if steps < 1:
+    if exact < 1 - 1e-6:
         raise ValueError(f"duration {duration} s is shorter than one sample at {rate:g} Hz")
+    steps = int(round(exact))
     if abs(exact - steps) > 1e-6:
-        below, above = math.floor(exact), math.ceil(exact)
-        raise ValueError(f"duration {duration} s is {exact:.6g} samples at {rate:g} Hz, not a "
-                         f"whole number: take {below / rate:g} or {above / rate:g} s")
+        # k / rate itself passes this check: printed in full (repr), it can be given back
+        take = [repr(k / rate) for k in (math.floor(exact), math.ceil(exact)) if k >= 1]
+        raise ValueError(f"duration {duration} s is {exact!r} samples at {rate:g} Hz, not a "
+                         f"whole number: take {' or '.join(take)} s")
     return steps
 
 
@@ -180,15 +182,15 @@ def _checked_onsets(fault, n: int) -> np.ndarray:
     return onsets
 
 
-def _diverged(t, dt, q, v, q1, v1, u_f, fault, max_speed):
-    """Raise the :class:`SimulationDiverged` for a step from (q, v) at t to (q1, v1)."""
+def _diverged(t, t1, q, v, q1, v1, u_f, fault, max_speed):
+    """Raise the :class:`SimulationDiverged` for a step from (q, v) at t to (q1, v1) at t1."""
     if not np.isfinite(u_f).all():  # the fault's torque at t did it
         raise SimulationDiverged(t, q, v, f"fault {type(fault).__name__} "
                                           f"returned a non-finite torque {u_f}")
     speed = np.abs(v1).max()
     reason = "non-finite state" if not math.isfinite(speed) else \
         f"|dq| = {speed:.6g} > max_speed = {max_speed:g} rad/s"
-    raise SimulationDiverged(t + dt, q1, v1, reason)
+    raise SimulationDiverged(t1, q1, v1, reason)
 
 
 def _run_meta(plant, controller, scenario, options, duration, onsets) -> dict:

@@ -303,6 +303,8 @@ BAD = [
      "options.duration = 0.0004: duration 0.0004 s is shorter than one sample at 1000 Hz"),
     ({"options": {"duration": 1.0004}}, "options.duration = 1.0004: duration 1.0004 s is "
                                         "1000.4 samples at 1000 Hz, not a whole number"),
+    # no duration given: the scenario's own 25 s at a rate that does not divide it
+    ({"options": {"rate": 666.67}}, "duration 25.0 s is 16666.75 samples at 666.67 Hz"),
     # one key in two sections: the fixed value would be silently dropped
     ({"fixed": {"fault.onset": 0.3}, "grid": {"fault.onset": [0.2, 0.4]}},
      "fault.onset is set in more than one of [fixed], [grid], [random]"),

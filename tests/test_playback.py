@@ -312,8 +312,8 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
         late.goto(server.url)
         late.wait_for_function(READY, timeout=30_000)
         _assert_scene(late, trace.t[-1] / 0.5)
-        # each page plays the clip from its start once it has the scene: the late page's
-        # clip time is behind the first page's (it arrived with the scene, animation last)
+        # each page plays the clip once it has the scene (the late page gets the animation
+        # after the scene, not first as meshcat's own server sends it)
         for p in (page, late):
             p.wait_for_function("() => viewer.animator.actions.some(a => a.time > 0.05)",
                                 timeout=30_000)

@@ -512,3 +512,14 @@ def test_generic_setup_with_a_wrong_nominal_model(tmp_path, capsys):
     assert not np.allclose(runs["wrong"].u_cmd, runs["exact"].u_cmd)
     assert ("Nominal model of the gains rule and of a model-based controller: link inertial "
             "parameters ×0.7, joint armature ×0.") in capsys.readouterr().out
+
+
+def test_generic_onsets_fall_on_their_sample():
+    """0.4 * tf with tf = 1.5 s is 0.6000000000000001: rounded to 1e-9 s, the fault starts at
+    the sample t = 0.6 s, not one later."""
+    robot, controller, scenario = generic_scenarios.setup("double_pendulum-cycloid", "pid",
+                                                          duration=3.0)
+    assert list(scenario.fault.onsets) == [0.6, 0.9]
+    tr = simulate(robot, controller, scenario)
+    k = int(np.flatnonzero(tr.t == 0.6)[0])
+    assert not tr.fault_active[k - 1, 0] and tr.fault_active[k, 0]

@@ -292,7 +292,7 @@ def test_bad_input_errors(robot):
     late = get_scenario("test1-nofault", duration=1.0004).replace(
         fault=Additive(10.0, onset=1.0002, n=3))  # after the last sample, t = 1.000 s
     with pytest.raises(ValueError, match=r"duration 1.0004 s is 1000.4 samples at 1000 Hz, not "
-                                         r"a whole number: take 1 or 1.001 s"):
+                                         r"a whole number: take 1.0 or 1.001 s"):
         simulate(robot, PID(), late)
     from puma_ftc.batch import simulate_batch
     with pytest.raises(ValueError, match="not a whole number"):
