@@ -251,7 +251,7 @@ def run_args(args) -> int:
     """``puma-ftc campaign`` with parsed ``args``."""
     if args.batch is not None and args.batch < 1:
         raise ValueError(f"--batch must be >= 1, got {args.batch}")
-    from .cli import check_writable
+    from .cli_util import check_writable
 
     spec = load_spec(args.spec)
     runs = spec.runs()

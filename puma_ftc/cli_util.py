@@ -1,0 +1,105 @@
+"""Small parts of the command line shared by :mod:`puma_ftc.cli` and the campaign command
+(:mod:`puma_ftc.campaign`): argument types, the check of output paths before anything
+runs, the progress bar, and atomic JSON files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+
+def check_writable(path, flag: str, directory: bool) -> None:
+    """Refuse, before anything runs, a ``flag`` path that cannot be written: a directory
+    (``directory``, made with its parents when written) or a file (its parent directory
+    made likewise)."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists() and p.is_dir() != directory:
+        raise ValueError(f"{flag} {path}: exists and is "
+                         + ("not a directory" if directory else "a directory"))
+    if p.is_file() and not os.access(p, os.W_OK):
+        raise ValueError(f"{flag} {path}: exists and is not writable")
+    ancestor = p if directory else p.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{flag} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path}: {ancestor} is not writable")
+
+
+def _write_json(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n")
+    tmp.replace(path)
+
+
+def _json_default(x):
+    v = float(x)
+    return v if math.isfinite(v) else None
+
+
+class ProgressBar:
+    """A one-line progress bar on ``stream`` (default ``sys.stderr``), shown only once
+    ``delay`` s of wall time (default 2) have passed since it was made."""
+
+    def __init__(self, delay: float = 2.0, stream=None):
+        self.delay, self.stream = delay, stream or sys.stderr
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, k: int, total: int) -> None:
+        """Show ``k`` of ``total`` samples done (the ``progress`` callback of ``simulate``);
+        ends the line once ``k >= total``."""
+        elapsed = time.perf_counter() - self.start
+        if elapsed < self.delay and not self.shown:
+            return
+        self.shown = True
+        frac = k / total if total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f} % {elapsed:6.1f} s")
+        if k >= total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    value = float(text)
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port, 0 to 65535, got {text}")
+    return value
