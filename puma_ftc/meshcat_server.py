@@ -47,7 +47,8 @@ def _write(websocket, pool, message) -> None:
     except WebSocketClosedError:
         pool.discard(websocket)
         return
-    future.add_done_callback(lambda f: f.exception() and pool.discard(websocket))
+    if future is not None:  # tornado >= 5: a write that fails later drops it too
+        future.add_done_callback(lambda f: f.exception() and pool.discard(websocket))
 
 
 class _QuietWebSocket(WebSocketHandler):  # meshcat's, without a print per open and close

@@ -271,7 +271,8 @@ def export_html(trace, path, robot=None, fps: float = 30.0) -> Path:
     """Write the run as ONE self-contained HTML file (no server, no network); return its path.
 
     ``trace``: the run. ``path``: the file to write. ``robot``: as in :func:`play`.
-    ``fps``: animation frames per second of trace time. The page plays once on opening.
+    ``fps``: animation frames per second of trace time (at most :data:`MAX_FRAMES` in all).
+    The page plays once on opening.
     RuntimeError if the page would refer to an external resource (:func:`external_urls`).
     """
     robot, samples, fps, _ = _prepare(trace, robot, fps)
