@@ -217,7 +217,7 @@ class _Loop:
         accel, limit, substeps, rec = self.plant.acceleration, self.limit, self.substeps, self.record
         q, v = self.q, self.v
         for i, k in enumerate(range(k0, k1)):
-            t = sample_times(k, self.rate)
+            t = float(t_chunk[i])  # = sample_times(k, rate), computed for the chunk
             qm = q if nq_c is None else q + nq_c[i]
             vm = v if ndq_c is None else v + ndq_c[i]
             u = ctrl.step(t, qm, vm, qd_c[i], dqd_c[i], ddqd_c[i])

@@ -181,7 +181,12 @@ class ClosedForm:
         """
         T = _trig(check_joint_array(q, "q"))
         dq, u = check_joint_array(dq, "dq"), check_joint_array(u, "u")
-        Mp, rhs = self._forward_terms(T, dq, u, np.asarray(check_mass(m0)))
+        return self._forward(T, dq, u, np.asarray(check_mass(m0)))
+
+    def _forward(self, T, dq, u, m0):
+        """q̈ of :meth:`forward_dynamics` from checked arrays (``T`` = ``_trig(q)``); the
+        closed-form plant calls it unchecked."""
+        Mp, rhs = self._forward_terms(T, dq, u, m0)
         return np.linalg.solve(Mp, rhs[..., None])[..., 0]
 
     def kinetic_energy(self, q, dq) -> np.ndarray:

@@ -73,9 +73,8 @@ class ClosedFormPlant:
         arguments): a state that turns non-finite inside an RK4 step gives a non-finite q̈,
         which :func:`~puma_ftc.simulate.simulate` reports as :class:`SimulationDiverged`
         like on the Pinocchio plant, not as a ValueError."""
-        Mp, rhs = self.cf._forward_terms(_trig(np.asarray(q, float)), np.asarray(v, float),
-                                         np.asarray(tau, float), np.asarray(self.payload))
-        return np.linalg.solve(Mp, rhs[..., None])[..., 0]
+        return self.cf._forward(_trig(np.asarray(q, float)), np.asarray(v, float),
+                                np.asarray(tau, float), np.asarray(self.payload))
 
 
 def make_plant(kind: str, robot: Robot | None = None):
