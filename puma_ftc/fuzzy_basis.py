@@ -16,6 +16,11 @@ if TYPE_CHECKING:
     from puma_ftc.fuzzy import RuleGrid
 
 
+_TINY = 1e-200
+"""A group's membership sum from which it is normalised as it stands: every normal
+membership keeps its full precision, and those that underflow are below 2e-108 of the sum."""
+_PLAIN_EXPONENT = 450.0  # exp(-450) = 3.5e-196 > _TINY, with room for rounding
+
 _CHAIN_FROM = 800  # array size from which _last_axis chains (measured crossover ~900)
 
 
@@ -45,10 +50,14 @@ class Basis:
 
     Built once per grid for the controller's hot path. It uses that the sum over a full
     product grid factorises, sum_r prod_i mu_{i,k_i} = prod_i sum_k mu_{i,k}, so each
-    input's memberships are normalised before the outer product; and each input's
-    exponents are shifted by their minimum first, which changes nothing mathematically
-    but keeps W defined far outside [lo, hi] (one-hot at the nearest edge rule when the
-    sets have one width; inputs beyond :data:`puma_ftc.fuzzy.FAR` widths are clipped there).
+    input's memberships are normalised before the outer product. Near the sets (every
+    |x_i| within a radius where no input's sum of memberships can fall below 1e-200) they
+    are normalised as they stand. Farther out, an input whose memberships all underflow has
+    its exponents shifted by their maximum first, which changes nothing mathematically but
+    keeps W defined far outside [lo, hi] (one-hot at the nearest edge rule when the sets
+    have one width; inputs beyond :data:`puma_ftc.fuzzy.FAR` widths are clipped there).
+    Which of the two an input takes depends on that input alone, so a batch gives every
+    system the bits it gets alone.
 
     Parameters
     ----------
@@ -63,7 +72,7 @@ class Basis:
     _uncertain_mean: bool = field(init=False, repr=False)
     _spread: tuple = field(init=False, repr=False)
     _reach: tuple = field(init=False, repr=False)
-    _inside2: float = field(init=False, repr=False)
+    _plain2: float = field(init=False, repr=False)
 
     def __post_init__(self):
         if len(set(self.grid.shape)) != 1:
@@ -87,9 +96,13 @@ class Basis:
         object.__setattr__(self, "_uncertain_mean", bool((half > 0).any()))
         lo, hi = np.array([p.reach for p in self.grid.partitions]).T
         object.__setattr__(self, "_reach", (lo, hi))
-        # Inputs with x.x below this are inside every reach (0 unless each contains 0).
-        inside = min(-lo.max(), hi.min())
-        object.__setattr__(self, "_inside2", inside**2 if inside > 0 else 0.0)
+        # Inputs with x.x below _plain2 are inside every reach and no (input, bound) sum of
+        # memberships can fall below _TINY there: for |x_i| < r, the set k of half-width h
+        # keeps exp(-(r + |c_k| + h)^2 / (2 sigma^2)) >= exp(-_PLAIN_EXPONENT).
+        widest = np.sqrt(2.0 * _PLAIN_EXPONENT) * np.stack([sigma_lower, sigma_upper])
+        plain = (widest - np.abs(0.5 * (m1 + m2)) - half).max(axis=-1).min()
+        plain = min(plain, -lo.max(), hi.min())
+        object.__setattr__(self, "_plain2", plain**2 if plain > 0 else 0.0)
         # mu[_spread[i]] places input i's (..., 2, K) memberships on rule axis i of d.
         object.__setattr__(self, "_spread", tuple(
             (Ellipsis, i, slice(None)) + tuple(slice(None) if j == i else None
@@ -117,22 +130,52 @@ class Basis:
 
     def _evaluate(self, x):
         """W for a float array x of shape (..., d) already checked."""
-        # One BLAS call tells the usual input (inside every partition's reach) from NaN,
-        # inf and inputs far out, which are clipped to the reach (see fuzzy.FAR).
-        if not np.vdot(x, x) < self._inside2:
-            if not np.isfinite(x).all():
-                raise ValueError("x must be finite (no NaN or inf)")
-            x = np.clip(x, *self._reach)
-        mu = self._log_memberships(x)
-        mu -= _last_axis(np.maximum, mu)
-        np.exp(mu, out=mu)
-        mu /= _last_axis(np.add, mu)
-        # Outer product over the inputs by broadcasting: (..., 2, K, K, ...).
-        f = mu[self._spread[0]]
-        for index in self._spread[1:]:
-            f = f * mu[index]
-        f = f.reshape(x.shape[:-1] + (2, -1))
-        w = f[..., 0, :] + f[..., 1, :]
+        # One BLAS call tells the usual input (x.x < _plain2: no sum of memberships can
+        # fall below _TINY) from NaN, inf and inputs farther out.
+        if np.vdot(x, x) < self._plain2:
+            mu = self._log_memberships(x)
+            np.exp(mu, out=mu)
+            mu /= _last_axis(np.add, mu)
+        else:
+            mu = self._far_memberships(x)
+        return self._outer(mu, x.shape[:-1])
+
+    def _far_memberships(self, x):
+        """Normalised memberships, shape (..., d, 2, K), for any finite x: each (input,
+        bound) group whose sum does not underflow is normalised as near 0 (so a batch gives
+        each row the bits that row gives alone); the others have their exponents shifted
+        by their maximum first, which resolves the nearest set however far out x is."""
+        if not np.isfinite(x).all():
+            raise ValueError("x must be finite (no NaN or inf)")
+        log_mu = self._log_memberships(np.clip(x, *self._reach))
+        mu = np.exp(log_mu)
+        total = _last_axis(np.add, mu)
+        with np.errstate(divide="ignore", invalid="ignore"):  # the low groups, replaced
+            mu /= total
+        low = ~(total >= _TINY)[..., 0]
+        if low.any():
+            shifted = log_mu[low]
+            shifted -= _last_axis(np.maximum, shifted)
+            np.exp(shifted, out=shifted)
+            shifted /= _last_axis(np.add, shifted)
+            mu[low] = shifted
+        return mu
+
+    def _outer(self, mu, lead):
+        """W, shape lead + (R,), from normalised memberships (..., d, 2, K): the outer
+        product over the inputs, lower and upper averaged. Two inputs take one matmul of
+        (K, 2) by (2, K) per system, which sums the two bounds' products as it multiplies
+        (and gives each system the same bits in a batch as alone: one BLAS call of those
+        sizes per system); more inputs broadcast."""
+        if len(self._spread) == 2:
+            w = np.matmul(mu[..., 0, :, :].swapaxes(-1, -2), mu[..., 1, :, :])
+        else:
+            f = mu[self._spread[0]]
+            for index in self._spread[1:]:
+                f = f * mu[index]
+            f = f.reshape(lead + (2, -1))
+            w = f[..., 0, :] + f[..., 1, :]
+        w = w.reshape(lead + (-1,))
         w *= 0.5
         return w
 

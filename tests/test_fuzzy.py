@@ -295,6 +295,47 @@ def test_basis_far_outside_is_the_corner_rule():
         assert system.output(x) == 20.0
 
 
+def _softmax_basis(grid, x):
+    """W of Eq. (22) from each input's exponents by log-sum-exp: defined where every
+    membership underflows."""
+    w = 0.0
+    for bound in (0, 1):
+        f = np.ones(1)
+        for i, partition in enumerate(grid.partitions):
+            e = -partition.exponents(np.float64(x[i]))[bound]
+            p = np.exp(e - e.max())
+            f = np.outer(f, p / p.sum()).ravel()
+        w = w + 0.5 * f
+    return w
+
+
+NARROW = Basis(RuleGrid.uniform(sigma=(0.004, 0.005)))  # memberships underflow between sets
+
+
+def test_basis_between_narrow_sets_where_every_membership_underflows():
+    assert np.exp(-NARROW.grid.partitions[0].exponents(np.float64(0.25))[0]).max() == 0.0
+    rng = np.random.default_rng(5)
+    for x in [np.array([0.25, -0.75]), np.array([0.0, 0.26])] + list(rng.uniform(-1.2, 1.2, (50, 2))):
+        w = NARROW(x)
+        np.testing.assert_allclose(w, _softmax_basis(NARROW.grid, x), rtol=1e-12, atol=1e-300)
+        assert w.sum() == pytest.approx(1.0, abs=1e-14)
+
+
+@pytest.mark.parametrize("basis", list(BASES.values()) + [NARROW], ids=list(BASES) + ["narrow"])
+def test_near_path_holds_to_its_radius(basis):
+    """Inside x.x < _plain2 no input's membership sum underflows: there the far path
+    (which shifts the groups that do) gives the same bits as the near one."""
+    from puma_ftc import fuzzy_basis
+    d, radius = basis.grid.n_inputs, np.sqrt(basis._plain2)
+    assert radius > 0.1
+    rng = np.random.default_rng(6)
+    for direction in np.vstack([np.eye(d), -np.eye(d), rng.normal(size=(20, d))]):
+        x = direction / np.linalg.norm(direction) * radius * (1 - 1e-9)
+        log_mu = basis._log_memberships(x)
+        assert (np.exp(log_mu).sum(axis=-1) >= fuzzy_basis._TINY).all()
+        np.testing.assert_array_equal(basis(x), basis._outer(basis._far_memberships(x), ()))
+
+
 def test_far_inputs_are_clipped_to_each_partitions_reach():
     # A partition far from 0 (the fast path's "inside every reach" test cannot hold there).
     partition = IT2Partition.uniform(lo=1e9, hi=1e9 + 2.0)

@@ -102,34 +102,44 @@ class AFT2BC(Controller):
         self.inv_e1 = 1.0 / gain(g.e1_scale, "e1_scale", n)
         self.inv_de1 = 1.0 / gain(g.de1_scale, "de1_scale", n)
         # Euler step of Eqs. (26), (28), rearranged: θ ← (1 − dt σ1) θ + dt γ e2 W.
-        self._theta_decay = (1.0 - dt * self.sigma1)[:, None]
+        lead = () if batch is None else (int(batch),)
+        self._theta_decay = np.broadcast_to((1.0 - dt * self.sigma1)[:, None],
+                                            lead + (n, self.basis.n_rules)).copy()
         self._dt_gamma = dt * self.gamma
         self._eps_decay = 1.0 - dt * self.sigma2
         self._dt_eta = dt * self.eta
-        lead = () if batch is None else (int(batch),)
         self._x = np.empty(lead + (n, 2))
         self.theta = np.zeros(lead + (n, self.basis.n_rules))  # θ(0) = 0, Eq. (26)
         self.eps = np.zeros(lead + (n,))  # ε̂(0) = 0, Eq. (28)
         self._parts = (self.eps.copy(), self.eps.copy(), self.eps.copy())
 
     def step(self, t, q, dq, qd, dqd, ddqd):
+        # Written for speed (one step is ~30 numpy calls on 3-vectors, each costing about
+        # as much as the arithmetic in it): same-shape operations, in place where possible.
         e1 = qd - q
         de1 = dqd - dq
-        e2 = de1 + self.c1 * e1
+        e2 = self.c1 * e1
+        e2 += de1
         x = self._x
         np.multiply(e1, self.inv_e1, out=x[..., 0])
         np.multiply(de1, self.inv_de1, out=x[..., 1])
-        W = self.basis.batch(x)  # (..., n, R)
-        u_a = np.add.reduce(W * self.theta, axis=-1)
+        W = self.basis._evaluate(x)  # (..., n, R); x is our own float buffer of the shape
+        theta, eps = self.theta, self.eps
+        u_a = np.vecdot(W, theta)
         th = np.tanh(e2 / self.chi)
-        u_r = self.eps * th
+        u_r = eps * th
         u_p = self.c2 * e2
-        self.theta *= self._theta_decay
-        self.theta += (self._dt_gamma * e2)[..., None] * W
-        self.eps *= self._eps_decay
-        self.eps += self._dt_eta * e2 * th
+        theta *= self._theta_decay
+        W *= (self._dt_gamma * e2)[..., None]
+        theta += W
+        eps *= self._eps_decay
+        e2 *= self._dt_eta
+        e2 *= th
+        eps += e2
         self._parts = (u_a, u_r, u_p)
-        return u_a + u_r + u_p
+        u = u_a + u_r
+        u += u_p
+        return u
 
     def diagnostics(self):
         u_a, u_r, u_p = self._parts
