@@ -143,7 +143,7 @@ class AFT2BC(Controller):
 
     def diagnostics(self):
         u_a, u_r, u_p = self._parts
-        return {"eps_hat": self.eps.copy(), "theta_norm": np.sqrt(np.add.reduce(self.theta**2, axis=-1)),
+        return {"eps_hat": self.eps.copy(), "theta_norm": np.sqrt(np.vecdot(self.theta, self.theta)),
                 "u_a": u_a, "u_r": u_r, "u_p": u_p}
 
 
