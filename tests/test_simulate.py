@@ -663,3 +663,37 @@ def test_a_callable_fault_on_one_joint_is_that_joints_fault(robot):
     assert np.isnan(m["recovery_time"][[0, 2]]).all() and np.isfinite(m["IAE_after_fault"][1])
     with pytest.raises(ValueError, match="fn must be callable"):
         faults.CallableFault(3.0, onset=0.0, n=3)
+
+
+def test_a_shed_payload_takes_its_own_energy_with_it(robot):
+    """docs/scenarios.md: with u = 0 the arm's energy is conserved on either side of a
+    payload drop, and at the drop it falls by exactly the shed mass's own energy at the tool,
+    ½ Δm |v_tool|² + Δm g z_tool (point mass, velocities continuous: no impulse)."""
+    from dataclasses import replace
+
+    from puma_ftc.payloads import StaircasePayload
+
+    sc = replace(get_scenario("test1-nominal"), payload=StaircasePayload((0.0, 0.5), (10.0, 2.0)),
+                 duration=1.0)
+    tr = simulate(robot, ConstantTorque(np.zeros(3)), sc)
+    model, data = robot.model, robot.data
+
+    def energy(k, m0):
+        robot.set_payload(m0)
+        return (pin.computeKineticEnergy(model, data, tr.q[k], tr.dq[k])
+                + pin.computePotentialEnergy(model, data, tr.q[k]))
+
+    drop = 500  # t = 0.5 s, the first sample at 2 kg
+    assert tr.payload[drop - 1] == 10.0 and tr.payload[drop] == 2.0
+    before = [energy(k, 10.0) for k in range(drop)]
+    after = [energy(k, 2.0) for k in range(drop, len(tr.t))]
+    assert np.ptp(before) < 1e-7 and np.ptp(after) < 1e-7
+    assert np.abs(tr.dq[drop]).max() > 0.5  # the arm is moving when the mass leaves
+    robot.set_payload(0.0)
+    pin.forwardKinematics(model, data, tr.q[drop], tr.dq[drop])
+    pin.updateFramePlacements(model, data)
+    v_tool = pin.getFrameVelocity(model, data, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED).linear
+    z_tool = data.oMf[robot.tool_frame_id].translation[2]
+    shed = 8.0 * (0.5 * v_tool @ v_tool + 9.81 * z_tool)
+    assert after[0] - before[-1] == pytest.approx(-shed, abs=1e-6)
+    robot.set_payload(0.0)
