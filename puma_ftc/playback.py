@@ -39,7 +39,8 @@ from .robot import load_puma
 
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
-CAMERA_POSITION, CAMERA_TARGET = [0.8, -1.2, 0.65], [0.1, 0.0, 0.0]  # world, m
+VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
+LABEL_RADIUS = 0.67  # m: the half-diagonal of the PUMA's drawing, for which labels are 0.6 m
 MAX_FRAMES = 3000  # a clip's frames: a 25 s run at 30 fps has 751; at --speed 0.01, 75,001
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
@@ -170,17 +171,56 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
         vis["paths"][name].set_object(mg.Line(mg.PointsGeometry(points),
                                               mg.LineBasicMaterial(color=color)))
     vis["payload"].set_object(mg.Sphere(1.0), mg.MeshPhongMaterial(color=PAYLOAD_COLOR))
-    vis["labels/title"].set_object(_TextSprite(s.title or "puma-ftc"))
-    vis["labels/title"].set_transform(tf.translation_matrix([0.0, 0.0, 0.88]))
+    target, camera, (title_at, time_at), size = _framing(*_drawn_box(robot, (visual, moving), s))
+    vis["labels/title"].set_object(_TextSprite(s.title or "puma-ftc", size=size))
+    vis["labels/title"].set_transform(tf.translation_matrix(title_at))
     for k in range(int(s.t[-1] // s.label) + 1):
-        vis[f"labels/time/{k:04d}"].set_object(_TextSprite(f"t = {k * s.label:g} s"))
-        vis[f"labels/time/{k:04d}"].set_transform(tf.translation_matrix([0.0, 0.0, 0.78]))
+        vis[f"labels/time/{k:04d}"].set_object(_TextSprite(f"t = {k * s.label:g} s", size=size))
+        vis[f"labels/time/{k:04d}"].set_transform(tf.translation_matrix(time_at))
     vis["/Grid"].set_property("visible", False)  # at z = 0 it would cut the arm's base
-    # Camera (not Pinocchio's setCameraPosition: see above); its (x, y, z) is our (x, z, -y).
-    d = np.subtract(CAMERA_POSITION, CAMERA_TARGET)
-    vis["/Cameras/default"].set_transform(tf.translation_matrix(CAMERA_TARGET))
+    # The viewer's orbit controls look at the world origin whatever the camera's parent
+    # transform, so the drawing is moved to put the box's centre there (the world axes, drawn
+    # to the drawing's scale, with it). Camera: not Pinocchio's setCameraPosition (see
+    # above); its (x, y, z) is our (x, z, -y).
+    vis.set_transform(tf.translation_matrix(-target))
+    vis["/Axes"].set_transform(tf.translation_matrix(-target) @ np.diag([size / 0.6] * 3 + [1.0]))
+    d = camera - target
     vis["/Cameras/default/rotated/<object>"].set_property("position", [d[0], d[2], -d[1]])
     return vis, (visual, moving)
+
+
+def _drawn_box(robot, geoms, s: _Samples, frames: int = 100):
+    """(lo, hi) [m, world]: a box holding every drawn object (their local bounding boxes'
+    corners) at ~``frames`` configurations of the run, the robot's and the ghost's."""
+    visual, moving = geoms
+    pick = np.unique(np.linspace(0, s.t.size - 1, frames).round().astype(int))
+    corners = []
+    for geom, Q in ((visual, s.q[pick]), (moving, s.q_ref[pick])):
+        local = []
+        for obj in geom.geometryObjects:
+            obj.geometry.computeLocalAABB()
+            lo, hi = np.array(obj.geometry.aabb_local.min_), np.array(obj.geometry.aabb_local.max_)
+            local.append([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                          for z in (lo[2], hi[2])])
+        P = _placements(robot.model, geom, Q)  # (F, G, 4, 4), meshScale included
+        corners.append(np.einsum("fgij,gcj->fgci", P, np.array(local))[..., :3].reshape(-1, 3))
+    corners = np.vstack(corners)
+    return corners.min(axis=0), corners.max(axis=0)
+
+
+def _framing(lo, hi):
+    """Camera target and position, the title's and time labels' positions, and the labels'
+    size [m], for a drawing inside the box [lo, hi]: the camera looks along
+    :data:`VIEW_DIRECTION` at the box's centre from 2.2 half-diagonals, so that the whole box
+    stays inside meshcat's 75-degree view with a margin; the labels sit above it (1.1 and
+    0.97 half-diagonals over the centre), scaled with it. Every robot, from the 0.3 m
+    pendulum to the PUMA on its pedestal, is drawn at one size on the screen."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    centre = 0.5 * (lo + hi)
+    r = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
+    camera = centre + 2.2 * r * VIEW_DIRECTION
+    title_at, time_at = centre + [0.0, 0.0, 1.1 * r], centre + [0.0, 0.0, 0.97 * r]
+    return centre, camera, (title_at, time_at), 0.6 * r / LABEL_RADIUS
 
 
 def _send_frame(vis, frames: _Frames, k: int) -> None:

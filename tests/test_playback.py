@@ -184,6 +184,47 @@ def test_a_trace_of_another_robot_is_refused(trace, robot, tmp_path):
                                                if k != "robot"})
     assert export_html(unnamed, tmp_path / "y.html", robot).exists()  # no name: not checked
 
+def _ndc(camera, target, points, aspect=VIEWPORT["width"] / VIEWPORT["height"], fov=75.0):
+    """Where ``points`` land on the screen of a z-up camera at ``camera`` looking at
+    ``target`` (meshcat's default 75-degree vertical view): (x, y) in [-1, 1] if visible."""
+    f = np.subtract(target, camera) / np.linalg.norm(np.subtract(target, camera))
+    right = np.cross(f, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, f)
+    rel = np.asarray(points, float) - camera
+    depth, half = rel @ f, np.tan(np.radians(fov / 2))
+    assert np.all(depth > 0)
+    return np.stack([rel @ right / (depth * half * aspect), rel @ up / (depth * half)], axis=-1)
+
+
+@pytest.mark.parametrize("lo, hi", [([-0.15, -0.11, -0.7], [0.77, 0.42, 0.1]),  # the PUMA
+                                    ([-0.3, -0.13, 0.0], [0.4, 0.13, 0.78]),  # the Panda
+                                    ([-0.04, -0.32, 0.0], [0.03, 0.03, 0.06]),  # the pendulum
+                                    ([5.0, 5.0, 5.0], [5.0, 5.0, 5.0])])  # one point
+def test_every_robot_is_framed_whole_with_its_labels_above_it(lo, hi):
+    target, camera, (title, time), size = playback._framing(lo, hi)
+    corners = [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    box = _ndc(camera, target, corners)
+    assert np.abs(box).max() < 0.8  # the whole drawing on screen, with a margin
+    labels = _ndc(camera, target, [title, time])
+    assert np.abs(labels[:, 0]).max() < 0.1  # centred
+    assert box[:, 1].max() < labels[1, 1] < labels[0, 1] < 0.85  # above it, title on top
+    scale = 0.5 * np.linalg.norm(np.subtract(hi, lo))
+    if scale > 0.05:  # labels as big beside the robot whatever its size
+        assert size == pytest.approx(0.6 * scale / playback.LABEL_RADIUS)
+
+
+def test_the_drawn_box_holds_the_robot_and_its_ghost_over_the_run(robot, trace):
+    visual = playback._viewable(robot.visual_model)
+    moving = visual.copy()
+    samples = playback._checked(trace, robot)
+    lo, hi = playback._drawn_box(robot, (visual, moving), samples)
+    tools = np.array([robot.tool_position(q) for q in np.vstack([trace.q, trace.q_ref])])
+    assert np.all(tools >= lo) and np.all(tools <= hi)
+    assert lo[2] < -0.6  # the pedestal, below the shoulder at z = 0
+    assert np.all(hi - lo < 2.0)  # and nothing far beyond the arm
+
+
 def test_external_urls_flags_what_would_leave_the_file():
     assert playback.external_urls('<script src="https://cdn.example/three.js"></script>')
     assert playback.external_urls("<img src='pic.png'>")
@@ -274,7 +315,7 @@ def test_exported_html_plays_offline_in_a_browser(browser, exported, trace, robo
         page.evaluate(NEXT_FRAME)
         shot = exported.with_name(f"exported_t{t}.png")
         pixels[t] = _robot_pixels(page, shot), _red_pixels(mpimg.imread(shot)[..., :3])
-    # Measured at 800x600: 12.7k and 15.7k robot pixels; 0 red pixels at 1 s, 3.0k at 2.5 s.
+    # Measured at 800x600: 11.0k and 12.9k robot pixels; 0 red pixels at 1 s, 1.6k at 2.5 s.
     assert pixels[1.0][0] > 3000 and pixels[2.5][0] > 3000
     assert pixels[1.0][1] < 50 < 500 < pixels[2.5][1]
     nodes = page.evaluate("""() => { const m = viewer.scene_tree.children.meshcat.children;
