@@ -40,7 +40,8 @@ from .robot import load_puma
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
 VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
-LABEL_RADIUS = 0.67  # m: the half-diagonal of the PUMA's drawing, for which labels are 0.6 m
+LABEL_RADIUS = 0.67  # m: a drawing of this half-diagonal gets labels 0.6 m wide (the size
+# they had, beside the PUMA, before the view was framed by the drawing)
 MAX_FRAMES = 3000  # a clip's frames: a 25 s run at 30 fps has 751; at --speed 0.01, 75,001
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
@@ -190,22 +191,38 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
 
 
 def _drawn_box(robot, geoms, s: _Samples, frames: int = 100):
-    """(lo, hi) [m, world]: a box holding every drawn object (their local bounding boxes'
-    corners) at ~``frames`` configurations of the run, the robot's and the ghost's."""
+    """(lo, hi) [m, world]: a box holding every drawn object (the corners of its local
+    bounding box) at ~``frames`` configurations of the run, the robot's and the ghost's,
+    and the tool's path. Objects without a finite bounding box (a half-space, a plane, no
+    geometry) are left out; with none left the box is the tool's path alone."""
     visual, moving = geoms
     pick = np.unique(np.linspace(0, s.t.size - 1, frames).round().astype(int))
-    corners = []
+    points = [np.array([robot.tool_position(q) for q in Q]) for Q in (s.q[pick], s.q_ref[pick])]
     for geom, Q in ((visual, s.q[pick]), (moving, s.q_ref[pick])):
-        local = []
-        for obj in geom.geometryObjects:
-            obj.geometry.computeLocalAABB()
-            lo, hi = np.array(obj.geometry.aabb_local.min_), np.array(obj.geometry.aabb_local.max_)
-            local.append([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                          for z in (lo[2], hi[2])])
-        P = _placements(robot.model, geom, Q)  # (F, G, 4, 4), meshScale included
-        corners.append(np.einsum("fgij,gcj->fgci", P, np.array(local))[..., :3].reshape(-1, 3))
-    corners = np.vstack(corners)
-    return corners.min(axis=0), corners.max(axis=0)
+        index, local = _local_boxes(geom)
+        if index:
+            P = _placements(robot.model, geom, Q)[:, index]  # (F, G, 4, 4), meshScale included
+            points.append(np.einsum("fgij,gcj->fgci", P, local)[..., :3].reshape(-1, 3))
+    points = np.vstack(points)
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _local_boxes(geom):
+    """Indices of ``geom``'s objects with a finite local bounding box, and the boxes'
+    corners (G, 8, 4) in homogeneous coordinates of each object's frame."""
+    index, local = [], []
+    for i, obj in enumerate(geom.geometryObjects):
+        if obj.geometry is None:
+            continue
+        obj.geometry.computeLocalAABB()
+        lo, hi = np.array(obj.geometry.aabb_local.min_), np.array(obj.geometry.aabb_local.max_)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))
+                and np.all(np.abs([lo, hi]) < 1e6)):
+            continue
+        index.append(i)
+        local.append([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                      for z in (lo[2], hi[2])])
+    return index, np.array(local).reshape(-1, 8, 4)
 
 
 def _framing(lo, hi):

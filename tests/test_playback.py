@@ -6,6 +6,7 @@ is a test failure, so that CI cannot pass without looking; ``PUMA_FTC_NO_BROWSER
 them on a machine without a browser.
 """
 
+import copy
 import dataclasses
 import io
 import os
@@ -15,6 +16,7 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from matplotlib import image as mpimg
 from pinocchio.visualize import MeshcatVisualizer
@@ -214,15 +216,39 @@ def test_every_robot_is_framed_whole_with_its_labels_above_it(lo, hi):
         assert size == pytest.approx(0.6 * scale / playback.LABEL_RADIUS)
 
 
+def _box(robot, trace, visual=None):
+    visual = playback._viewable(robot.visual_model) if visual is None else visual
+    moving = pin.GeometryModel()
+    for obj in (o for o in visual.geometryObjects if o.parentJoint > 0):
+        moving.addGeometryObject(obj)
+    return playback._drawn_box(robot, (visual, moving), playback._checked(trace, robot))
+
+
 def test_the_drawn_box_holds_the_robot_and_its_ghost_over_the_run(robot, trace):
-    visual = playback._viewable(robot.visual_model)
-    moving = visual.copy()
-    samples = playback._checked(trace, robot)
-    lo, hi = playback._drawn_box(robot, (visual, moving), samples)
-    tools = np.array([robot.tool_position(q) for q in np.vstack([trace.q, trace.q_ref])])
-    assert np.all(tools >= lo) and np.all(tools <= hi)
+    lo, hi = _box(robot, trace)
     assert lo[2] < -0.6  # the pedestal, below the shoulder at z = 0
     assert np.all(hi - lo < 2.0)  # and nothing far beyond the arm
+    away = dataclasses.replace(trace, q_ref=trace.q_ref + [1.5, -1.0, 1.0])  # a far ghost
+    lo, hi = _box(robot, away)
+    visual = playback._viewable(robot.visual_model)
+    for Q in (away.q[::50], away.q_ref[::50]):  # every drawn object's origin, robot and ghost
+        origins = playback._placements(robot.model, visual, Q)[..., :3, 3].reshape(-1, 3)
+        assert np.all(origins >= lo - 1e-12) and np.all(origins <= hi + 1e-12)
+
+
+def test_objects_without_a_finite_box_are_left_out_of_the_framing(robot, trace, tmp_path):
+    import coal
+    visual = playback._viewable(robot.visual_model)
+    box = _box(robot, trace, visual)
+    floor = pin.GeometryObject("floor", 0, pin.SE3.Identity(), coal.Halfspace(np.array([0, 0, 1.0]), -1.0))
+    visual.addGeometryObject(floor)
+    assert np.array_equal(_box(robot, trace, visual), box)
+    bare = copy.copy(robot)
+    bare.visual_model = pin.GeometryModel()  # nothing drawn: the tool's path frames the view
+    lo, hi = _box(bare, trace)
+    assert np.all(np.isfinite([lo, hi])) and np.all(hi - lo < 2.0)
+    export_html(trace, tmp_path / "bare.html", bare)
+    assert (tmp_path / "bare.html").stat().st_size > 0
 
 
 def test_external_urls_flags_what_would_leave_the_file():
@@ -265,7 +291,8 @@ SCENE = """() => {
             clips: viewer.animator.actions.map(a => a.getClip().duration)};
 }"""
 NEXT_FRAME = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
-SHOW = """(on) => { for (const k of ['robot', 'ghost', 'fault', 'payload'])
+ROBOTS = ['robot', 'ghost', 'fault', 'payload']
+SHOW = """([on, nodes]) => { for (const k of nodes)
     viewer.scene_tree.children.meshcat.children[k].object.visible = on; viewer.set_dirty(); }"""
 
 
@@ -283,16 +310,32 @@ def _image(page, path=None):
     return mpimg.imread(io.BytesIO(page.screenshot(path=path)), format="png")[..., :3]
 
 
-def _robot_pixels(page, path) -> int:
-    """Pixels that change when the robots and the payload are hidden (the screenshot saved)."""
-    with_robot = _image(page, path)
-    page.evaluate(SHOW, False)
+def _mask(page, nodes=ROBOTS, path=None) -> np.ndarray:
+    """Pixels that change when ``nodes`` (of /meshcat) are hidden (the screenshot saved)."""
+    shown = _image(page, path)
+    page.evaluate(SHOW, [False, nodes])
     page.evaluate(NEXT_FRAME)
     without = _image(page)
-    page.evaluate(SHOW, True)
+    page.evaluate(SHOW, [True, nodes])
     page.evaluate(NEXT_FRAME)
     assert np.ptp(without) > 0.2  # the page rendered (meshcat's sky gradient), not a blank
-    return int((np.abs(with_robot - without).max(axis=-1) > 0.1).sum())
+    return np.abs(shown - without).max(axis=-1) > 0.1
+
+
+def _robot_pixels(page, path) -> int:
+    """Pixels of the robots and the payload (the screenshot saved)."""
+    return int(_mask(page, path=path).sum())
+
+
+def _assert_framed(page):
+    """The robots whole on the screen, the labels above them and not cut at the top."""
+    robot, labels = _mask(page), _mask(page, ["labels"])
+    rows, cols = np.nonzero(robot)
+    label_rows = np.nonzero(labels.any(axis=1))[0]
+    height, width = robot.shape
+    assert rows.min() > 0.05 * height and rows.max() < 0.95 * height
+    assert cols.min() > 0.05 * width and cols.max() < 0.95 * width
+    assert 0.02 * height < label_rows.min() and label_rows.max() < rows.min()
 
 
 def _red_pixels(image) -> int:
@@ -309,12 +352,21 @@ def test_exported_html_plays_offline_in_a_browser(browser, exported, trace, robo
     assert all(u.startswith(("file:", "data:")) for u in requests), requests
     _assert_scene(page, trace.t[-1])
     page.evaluate("() => { viewer.animator.pause(); viewer.scene_tree.children.Axes.object.visible = false; }")
+    # The framing the page shows: the drawing moved to put its box's centre at the orbit
+    # centre (the world origin), the camera at the offset meshcat reads as (x, z, -y).
+    target, camera, _, _ = playback._framing(*_box(robot, trace))
+    shown = page.evaluate("""() => [viewer.scene_tree.children.meshcat.object.position.toArray(),
+                                    viewer.camera.position.toArray()]""")
+    d = camera - target
+    assert np.allclose(shown[0], -target, atol=1e-6)
+    assert np.allclose(shown[1], [d[0], d[2], -d[1]], atol=1e-6)
     pixels = {}
     for t in (1.0, 2.5):  # before and after the fault onset of joints 1 and 2 (2 s)
         page.evaluate(f"() => viewer.animator.seek({t})")
         page.evaluate(NEXT_FRAME)
         shot = exported.with_name(f"exported_t{t}.png")
         pixels[t] = _robot_pixels(page, shot), _red_pixels(mpimg.imread(shot)[..., :3])
+        _assert_framed(page)
     # Measured at 800x600: 11.0k and 12.9k robot pixels; 0 red pixels at 1 s, 1.6k at 2.5 s.
     assert pixels[1.0][0] > 3000 and pixels[2.5][0] > 3000
     assert pixels[1.0][1] < 50 < 500 < pixels[2.5][1]
