@@ -50,14 +50,15 @@ class Basis:
 
     Built once per grid for the controller's hot path. It uses that the sum over a full
     product grid factorises, sum_r prod_i mu_{i,k_i} = prod_i sum_k mu_{i,k}, so each
-    input's memberships are normalised before the outer product. Near the sets (every
-    |x_i| within a radius where no input's sum of memberships can fall below 1e-200) they
-    are normalised as they stand. Farther out, an input whose memberships all underflow has
-    its exponents shifted by their maximum first, which changes nothing mathematically but
-    keeps W defined far outside [lo, hi] (one-hot at the nearest edge rule when the sets
-    have one width; inputs beyond :data:`puma_ftc.fuzzy.FAR` widths are clipped there).
-    Which of the two an input takes depends on that input alone, so a batch gives every
-    system the bits it gets alone.
+    input's memberships are normalised before the outer product, each (input, bound) group
+    of K memberships on its own. A group whose sum is at least 1e-200 is normalised as it
+    stands; a smaller one (its memberships underflow) has its exponents shifted by their
+    maximum first, which changes nothing mathematically but keeps W defined far outside
+    [lo, hi] (one-hot at the nearest edge rule when the sets have one width; inputs beyond
+    :data:`puma_ftc.fuzzy.FAR` widths are clipped there). Which formula a group takes depends
+    on that group alone, so a batch gives every system the bits it gets alone. The sums are
+    only looked at when the whole array is not within a radius of 0 where none can be small
+    (one dot product of x with itself tells).
 
     Parameters
     ----------
@@ -142,9 +143,9 @@ class Basis:
 
     def _far_memberships(self, x):
         """Normalised memberships, shape (..., d, 2, K), for any finite x: each (input,
-        bound) group whose sum does not underflow is normalised as near 0 (so a batch gives
-        each row the bits that row gives alone); the others have their exponents shifted
-        by their maximum first, which resolves the nearest set however far out x is."""
+        bound) group whose sum is at least _TINY is normalised as it stands, as near 0 (so a
+        batch gives each row the bits that row gives alone); the others have their exponents
+        shifted by their maximum first, which resolves the nearest set however far out x is."""
         if not np.isfinite(x).all():
             raise ValueError("x must be finite (no NaN or inf)")
         log_mu = self._log_memberships(np.clip(x, *self._reach))

@@ -310,24 +310,27 @@ def _softmax_basis(grid, x):
 
 
 NARROW = Basis(RuleGrid.uniform(sigma=(0.004, 0.005)))  # memberships underflow between sets
+NARROW_SPREAD = Basis(RuleGrid.uniform(sigma=(0.004, 0.0048), spread=0.04))  # means 10 σ wide
 
 
 def test_basis_between_narrow_sets_where_every_membership_underflows():
     assert np.exp(-NARROW.grid.partitions[0].exponents(np.float64(0.25))[0]).max() == 0.0
     rng = np.random.default_rng(5)
-    for x in [np.array([0.25, -0.75]), np.array([0.0, 0.26])] + list(rng.uniform(-1.2, 1.2, (50, 2))):
-        w = NARROW(x)
-        np.testing.assert_allclose(w, _softmax_basis(NARROW.grid, x), rtol=1e-12, atol=1e-300)
-        assert w.sum() == pytest.approx(1.0, abs=1e-14)
+    for basis in (NARROW, NARROW_SPREAD):
+        for x in [np.array([0.25, -0.75]), np.array([0.0, 0.26])] + list(rng.uniform(-1.2, 1.2, (50, 2))):
+            w = basis(x)
+            np.testing.assert_allclose(w, _softmax_basis(basis.grid, x), rtol=1e-12, atol=1e-300)
+            assert w.sum() == pytest.approx(1.0, abs=1e-14)
 
 
-@pytest.mark.parametrize("basis", list(BASES.values()) + [NARROW], ids=list(BASES) + ["narrow"])
+@pytest.mark.parametrize("basis", list(BASES.values()) + [NARROW, NARROW_SPREAD],
+                         ids=list(BASES) + ["narrow", "narrow with uncertain means"])
 def test_near_path_holds_to_its_radius(basis):
     """Inside x.x < _plain2 no input's membership sum underflows: there the far path
     (which shifts the groups that do) gives the same bits as the near one."""
     from puma_ftc import fuzzy_basis
     d, radius = basis.grid.n_inputs, np.sqrt(basis._plain2)
-    assert radius > 0.1
+    assert radius > 0.05
     rng = np.random.default_rng(6)
     for direction in np.vstack([np.eye(d), -np.eye(d), rng.normal(size=(20, d))]):
         x = direction / np.linalg.norm(direction) * radius * (1 - 1e-9)
