@@ -152,3 +152,18 @@ def test_diagnostics_are_snapshots_not_live_state():
         c.step(1e-3, q, z, z, z, z)
         assert np.array_equal(d[key], kept), key  # the next step did not write into it
         assert not np.array_equal(c.diagnostics()[key], kept), key
+
+
+def test_the_numpy_1_path_gives_the_same_controller(monkeypatch):
+    """numpy < 2.0 has no np.vecdot: the fallback sum gives the same torques and states (to
+    rounding) over 300 steps of Test 2."""
+    from puma_ftc.controllers import aft2bc
+    from puma_ftc.simulate import SimOptions
+
+    fast = simulate(load_puma(), AFT2BC(), get_scenario("test2-nofault"), SimOptions(duration=0.3))
+    monkeypatch.setattr(aft2bc, "_vecdot", aft2bc._vecdot_numpy1)
+    slow = simulate(load_puma(), AFT2BC(), get_scenario("test2-nofault"), SimOptions(duration=0.3))
+    assert np.abs(fast.u_cmd).max() > 10.0
+    np.testing.assert_allclose(slow.u_cmd, fast.u_cmd, rtol=1e-9, atol=1e-9)
+    for key in ("eps_hat", "theta_norm"):
+        np.testing.assert_allclose(slow.diagnostics[key], fast.diagnostics[key], rtol=1e-9, atol=1e-12)

@@ -34,6 +34,14 @@ from ..fuzzy import Basis, RuleGrid
 from .base import Controller, gain
 
 
+def _vecdot_numpy1(a, b):
+    """Σ a b over the last axis: np.vecdot where numpy < 2.0 has none."""
+    return np.add.reduce(a * b, axis=-1)
+
+
+_vecdot = getattr(np, "vecdot", _vecdot_numpy1)
+
+
 @dataclass(frozen=True)
 class AFT2BCGains:
     """Gains with the paper's symbols (scalars or per joint), units SI.
@@ -125,7 +133,7 @@ class AFT2BC(Controller):
         np.multiply(de1, self.inv_de1, out=x[..., 1])
         W = self.basis._evaluate(x)  # (..., n, R); x is our own float buffer of the shape
         theta, eps = self.theta, self.eps
-        u_a = np.vecdot(W, theta)
+        u_a = _vecdot(W, theta)
         th = np.tanh(e2 / self.chi)
         u_r = eps * th
         u_p = self.c2 * e2
@@ -143,7 +151,7 @@ class AFT2BC(Controller):
 
     def diagnostics(self):
         u_a, u_r, u_p = self._parts
-        return {"eps_hat": self.eps.copy(), "theta_norm": np.sqrt(np.vecdot(self.theta, self.theta)),
+        return {"eps_hat": self.eps.copy(), "theta_norm": np.sqrt(_vecdot(self.theta, self.theta)),
                 "u_a": u_a, "u_r": u_r, "u_p": u_p}
 
 
