@@ -667,7 +667,7 @@ def test_a_callable_fault_on_one_joint_is_that_joints_fault(robot):
 
 def test_a_shed_payload_takes_its_own_energy_with_it(robot):
     """docs/scenarios.md: with u = 0 the arm's energy is conserved on either side of a
-    payload drop, and at the drop it falls by exactly the shed mass's own energy at the tool,
+    payload drop, and at the drop it changes by exactly the shed mass's own energy at the tool,
     ½ Δm |v_tool|² + Δm g z_tool (point mass, velocities continuous: no impulse)."""
     from dataclasses import replace
 
@@ -687,7 +687,7 @@ def test_a_shed_payload_takes_its_own_energy_with_it(robot):
     assert tr.payload[drop - 1] == 10.0 and tr.payload[drop] == 2.0
     before = [energy(k, 10.0) for k in range(drop)]
     after = [energy(k, 2.0) for k in range(drop, len(tr.t))]
-    assert np.ptp(before) < 1e-7 and np.ptp(after) < 1e-7
+    assert np.ptp(before) < 1e-8 and np.ptp(after) < 1e-8  # measured 8e-10 and 4e-10 J
     assert np.abs(tr.dq[drop]).max() > 0.5  # the arm is moving when the mass leaves
     robot.set_payload(0.0)
     pin.forwardKinematics(model, data, tr.q[drop], tr.dq[drop])
@@ -695,5 +695,6 @@ def test_a_shed_payload_takes_its_own_energy_with_it(robot):
     v_tool = pin.getFrameVelocity(model, data, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED).linear
     z_tool = data.oMf[robot.tool_frame_id].translation[2]
     shed = 8.0 * (0.5 * v_tool @ v_tool + 9.81 * z_tool)
-    assert after[0] - before[-1] == pytest.approx(-shed, abs=1e-6)
+    assert after[0] - before[-1] == pytest.approx(-shed, abs=1e-9)  # measured 3e-11 J
+    assert after[0] - before[-1] == pytest.approx(40.30, abs=0.005)  # the figure in the docs
     robot.set_payload(0.0)
