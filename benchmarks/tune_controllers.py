@@ -18,8 +18,9 @@ ring without it. An accepted step must also run Test 1 with the payload ramp sta
 Test 2 is then run with the chosen gains as a check; it is not tuned on.
 
 Run: ``python benchmarks/tune_controllers.py [--no-initial-bound] [--on-test2]
-[--model-error[=S,A]] [--noise[=SQ,SDQ]] [--tv-bound=B] [names...]`` (both cores; ~1 min
-per controller). Prints each accepted step and the chosen gains. Sensitivity variants:
+[--model-error[=S,A]] [--noise[=SQ,SDQ]] [--tv-bound=B] [--fast-reference] [names...]``
+(both cores; ~1 min per controller). Prints each accepted step and the chosen gains.
+Sensitivity variants:
 ``--no-initial-bound``
 (``NO_INITIAL_BOUND``): only the bounds after 0.5 s, as the issue states them;
 ``--on-test2``: the objective and every check on Test 2 (payload-free check on
@@ -30,9 +31,12 @@ inertias ×A (plain ``--model-error``: ``MODEL_ERROR``); ``--noise=SQ,SDQ``: eve
 Gaussian measurement noise of σ_q = SQ rad and σ_q̇ = SDQ rad/s (plain ``--noise``:
 ``NOISE``), one fixed realisation, and the smoothness bound after 0.5 s raised to
 ``NOISY_SMOOTHNESS_BOUND`` (the noise-free one cannot hold under noise); ``--tv-bound=B``
-sets that bound to B N·m (with or without noise). ``--start=FILE``: start from the gains
-of a gains file (a previous run's ``--write``) instead of ``START``; ``--write=FILE``: write
-the chosen gains as a gains file for ``puma-ftc compare --gains``.
+sets that bound to B N·m (with or without noise); ``--fast-reference``: every Test 1 run
+(the objective, the payload-free check on ``test1-nominal``, the 20 kg margin) follows
+Eq. (50) at ω = 8π/5 rad/s (``reference.OMEGA_EQ50_ALT``) instead of 8/(5π); Test 2 (its own
+cycloid) is unchanged. ``--start=FILE``: start from the gains of a gains file (a previous
+run's ``--write``) instead of ``START``; ``--write=FILE``: write the chosen gains as a gains
+file for ``puma-ftc compare --gains``.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from puma_ftc import metrics
 from puma_ftc.compare import load_gains
 from puma_ftc.controllers import CONTROLLERS, make_controller
 from puma_ftc.payloads import RampPayload
+from puma_ftc.reference import OMEGA_EQ50_ALT
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import SimOptions, SimulationDiverged, simulate
@@ -118,16 +123,25 @@ def sim_options(noise=None):
     return SimOptions(noise_q=noise[0], noise_dq=noise[1], seed=NOISE_SEED)
 
 
+def scenario_of(name, omega=None):
+    """Scenario ``name``, a Test 1 one with Eq. (50) at ``omega`` rad/s (None: the default
+    reading); Test 2 has its own cycloid and no ω."""
+    if omega is None or not name.startswith("test1"):
+        return get_scenario(name)
+    return get_scenario(name, omega=omega)
+
+
 def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-             model_error=None, noise=None):
+             model_error=None, noise=None, omega=None):
     """(total IAE or inf if inadmissible, reason, metrics, excess) of one run: ``excess``
     is the largest ratio of a checked quantity to its bound (admissible: <= 1; inf if the
     run diverged). ``bounds`` overrides entries of :data:`BOUNDS`; ``model_error`` as for
-    :func:`nominal_model`; ``noise`` as for :func:`sim_options`."""
+    :func:`nominal_model`; ``noise`` as for :func:`sim_options`; ``omega`` as for
+    :func:`scenario_of`."""
     b = {**BOUNDS, **(bounds or {})}
     try:
         c = make_controller(name, nominal_model(model_error), changes)
-        tr = simulate(load_puma(), c, get_scenario(scenario), sim_options(noise))
+        tr = simulate(load_puma(), c, scenario_of(scenario, omega), sim_options(noise))
     except (SimulationDiverged, ValueError) as exc:
         return np.inf, str(exc)[:70], None, np.inf
     m = metrics.of_trace(tr)
@@ -160,10 +174,10 @@ START = {
 
 
 def survives_heavy_payload(name, changes, mass=20.0, scenario="test1", model_error=None,
-                           noise=None):
+                           noise=None, omega=None):
     """``scenario`` with its payload ramp starting at ``mass`` kg runs to the end."""
     c = make_controller(name, nominal_model(model_error), changes)
-    scenario = get_scenario(scenario)
+    scenario = scenario_of(scenario, omega)
     scenario = scenario.replace(payload=RampPayload(mass, 2.0, 0.0, scenario.duration))
     try:
         simulate(load_puma(), c, scenario, sim_options(noise))
@@ -185,18 +199,20 @@ def _rank(result):
     return (cost, 0.0) if np.isfinite(cost) else (np.inf, excess)
 
 
-def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None, start=None):
+def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None, start=None,
+         omega=None):
     """The pattern search (module docstring) for controller ``name`` on ``scenario`` with
     two workers from ``pool``, from :data:`START` updated with ``start`` (``{name: gains}``,
-    or None); returns ``(chosen gains, whether they are admissible)``. From an inadmissible
-    start (which a wrong nominal model or noise can make) the same moves first reduce the
-    excess over the bounds (:func:`_rank`), without the payload-free and 20 kg checks, until a
-    step is admissible."""
+    or None), Test 1 at ``omega`` (:func:`scenario_of`); returns ``(chosen gains, whether
+    they are admissible)``. From an inadmissible start (which a wrong nominal model, noise or
+    the fast reference can make) the same moves first reduce the excess over the bounds
+    (:func:`_rank`), without the payload-free and 20 kg checks, until a step is admissible."""
     keys = list(SEARCHED[name])
     best = {**START[name], **{k: np.asarray(v, float) if isinstance(v, list) else v
                               for k, v in (start or {}).get(name, {}).items()}}
     check = "test2" if scenario == "test1" else "test1"
-    start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error, noise=noise)
+    start = evaluate(name, best, scenario, bounds=bounds, model_error=model_error, noise=noise,
+                     omega=omega)
     best_key, why = _rank(start), start[1]
     runs, f = 1, 2.0
     print(f"\n{name}: start {best} -> {start[0]:.4f} ({why})", flush=True)
@@ -204,7 +220,7 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None
         cands = _moves(best, keys, f)
         k = len(cands)
         results = list(pool.map(evaluate, [name] * k, cands, [scenario] * k, [False] * k,
-                                [bounds] * k, [model_error] * k, [noise] * k))
+                                [bounds] * k, [model_error] * k, [noise] * k, [omega] * k))
         runs += len(cands)
         ranked = sorted((_rank(r), i) for i, r in enumerate(results) if _rank(r) < best_key)
         accepted, checked = None, 0
@@ -217,9 +233,10 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None
             checked += 1
             runs += 1
             if (np.isfinite(evaluate(name, cands[i], f"{scenario}-nominal", True, bounds,
-                                     model_error, noise)[0])
+                                     model_error, noise, omega)[0])
                     and survives_heavy_payload(name, cands[i], scenario=scenario,
-                                               model_error=model_error, noise=noise)):
+                                               model_error=model_error, noise=noise,
+                                               omega=omega)):
                 accepted = (key, cands[i], results[i][1])
                 break
         if accepted is None:
@@ -237,9 +254,9 @@ def tune(name, pool, bounds=None, scenario="test1", model_error=None, noise=None
               flush=True)
         return best, False
     _, why2, m2, _ = evaluate(name, best, check, bounds=bounds, model_error=model_error,
-                              noise=noise)
+                              noise=noise, omega=omega)
     _, _, m1, _ = evaluate(name, best, scenario, bounds=bounds, model_error=model_error,
-                           noise=noise)
+                           noise=noise, omega=omega)
     print(f"  chosen after {runs} runs: {_short(best)}; {scenario} total IAE {best_cost:.4g}, "
           f"per joint {np.array2string(m1['IAE'], precision=4)}; {check}: "
           + (f"IAE {np.array2string(m2['IAE'], precision=4)} ({why2})" if m2 is not None
@@ -265,7 +282,7 @@ def _numbers(arg, count):
 
 def parse(args):
     """``(names, options for tune)`` from the command line (module docstring)."""
-    flags = {"--no-initial-bound", "--on-test2", "--model-error", "--noise"}
+    flags = {"--no-initial-bound", "--on-test2", "--model-error", "--noise", "--fast-reference"}
     valued = ("--model-error=", "--noise=", "--tv-bound=", "--start=", "--write=")
     bad = [a for a in args if a.startswith("--") and a not in flags
            and not a.startswith(valued)]
@@ -275,7 +292,8 @@ def parse(args):
                          "--write=FILE)")
     bounds = dict(NO_INITIAL_BOUND) if "--no-initial-bound" in args else {}
     opts = {"scenario": "test2" if "--on-test2" in args else "test1",
-            "model_error": None, "noise": None, "start": None}
+            "model_error": None, "noise": None, "start": None,
+            "omega": OMEGA_EQ50_ALT if "--fast-reference" in args else None}
     for a in args:
         if a == "--model-error":
             opts["model_error"] = MODEL_ERROR
@@ -340,6 +358,8 @@ def main(args):
     if opts["noise"] is not None:
         print("measurement noise: sigma_q {:g} rad, sigma_dq {:g} rad/s, seed {}".format(
             *opts["noise"], NOISE_SEED))
+    if opts["omega"] is not None:
+        print(f"Test 1 reference: Eq. (50) at omega = {opts['omega']:.4g} rad/s")
     if opts["bounds"]:
         print(f"bounds changed: {opts['bounds']}")
     with ProcessPoolExecutor(2) as pool:

@@ -32,7 +32,7 @@ class SerialPool:
 def toy(lo, hi):
     """Admissible iff lo <= x <= hi; IAE smallest at x = 8, y = 1; excess = how far out."""
     def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-                 model_error=None, noise=None):
+                 model_error=None, noise=None, omega=None):
         x, y = changes["x"], changes["y"]
         iae = (np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0
         excess = max(lo / x, x / hi)
@@ -90,7 +90,7 @@ def test_when_three_admissible_steps_fail_their_checks_the_closest_inadmissible_
     monkeypatch.setitem(tc.SEARCHED, "toy", ("x", "y", "z", "w"))
 
     def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
-                 model_error=None, noise=None):
+                 model_error=None, noise=None, omega=None):
         x, y = changes["x"], changes["y"]
         m = {"IAE": np.array([(np.log2(x) - 3.0) ** 2 + np.log2(y) ** 2 + 1.0])}
         if x < 1.0:
@@ -118,12 +118,19 @@ def test_noise_replaces_the_smoothness_bound_and_bad_options_are_refused(tc):
     assert opts["noise"] == (2e-4, 0.0)
     assert opts["bounds"] == {"tv_late": 1e5, "tv_run": np.inf, "peak": np.inf}
     assert tc.parse([])[1] == {"scenario": "test1", "model_error": None, "noise": None,
-                               "start": None, "bounds": None}
+                               "start": None, "omega": None, "bounds": None}
     for bad, why in ((["--noise=1,2,3"], "takes 2"), (["--noise=-1,0"], "non-negative"),
                      (["--tv-bound=0"], "positive"), (["--tv-bound=x"], "could not convert"),
                      (["--noisy"], "unknown option"), (["nope"], "unknown controller")):
         with pytest.raises(SystemExit, match=why):
             tc.parse(bad)
+    # --fast-reference: Test 1 runs (objective and checks) at 8 pi / 5, Test 2 unchanged
+    names, opts = tc.parse(["--fast-reference", "pid"])
+    assert names == ["pid"] and opts["omega"] == tc.OMEGA_EQ50_ALT and opts["bounds"] is None
+    for name in ("test1", "test1-nominal"):
+        assert tc.scenario_of(name, opts["omega"]).meta["omega"] == tc.OMEGA_EQ50_ALT
+        assert tc.scenario_of(name).meta["omega"] == tc.get_scenario(name).meta["omega"]
+    assert tc.scenario_of("test2", opts["omega"]).meta == tc.get_scenario("test2").meta
     # the noise reaches the simulation options, one fixed realisation for every run
     o = tc.sim_options((1e-4, 1e-2))
     assert (o.noise_q, o.noise_dq, o.seed) == (1e-4, 1e-2, tc.NOISE_SEED)
@@ -161,3 +168,25 @@ def test_chosen_gains_round_trip_through_a_gains_file(tc, tmp_path, monkeypatch)
     for bad in ("--write=", f"--write={tmp_path / 'missing' / 'x.toml'}"):
         with pytest.raises(SystemExit, match="--write: no directory"):
             tc.parse([bad, "pid"])
+
+
+def test_fast_reference_reaches_every_run_of_the_search(tc, monkeypatch):
+    """--fast-reference's omega goes to the objective, the payload-free check, the 20 kg
+    margin and the final runs alike (Test 2's check ignores it: scenario_of)."""
+    seen = []
+    base = toy(0.5, 4.0)
+
+    def evaluate(name, changes, scenario="test1", whole_run_tv=False, bounds=None,
+                 model_error=None, noise=None, omega=None):
+        seen.append((scenario, omega))
+        return base(name, changes)
+
+    def survives(name, changes, **kwargs):
+        seen.append(("20 kg", kwargs.get("omega")))
+        return True
+    monkeypatch.setitem(tc.START, "toy", {"x": 1.0, "y": 4.0})
+    monkeypatch.setattr(tc, "evaluate", evaluate)
+    monkeypatch.setattr(tc, "survives_heavy_payload", survives)
+    tc.tune("toy", SerialPool(), omega=tc.OMEGA_EQ50_ALT)
+    assert {s for s, _ in seen} == {"test1", "test1-nominal", "20 kg", "test2"}
+    assert all(omega == tc.OMEGA_EQ50_ALT for _, omega in seen)
