@@ -68,7 +68,8 @@ def test_every_shipped_gain_set_builds_its_controllers():
     from puma_ftc.controllers import make_controller
     from puma_ftc.robot import load_puma
     files = sorted((EXAMPLES / "gains").glob("*.toml"))
-    assert [f.name for f in files] == ["model_error.toml", "model_error_no_armature.toml",
+    assert [f.name for f in files] == ["fast_reference_tv5e4.toml", "model_error.toml",
+                                       "model_error_no_armature.toml",
                                        "no_initial_bound.toml", "noise_tv1e5.toml",
                                        "noise_tv1e6.toml", "noise_tv3e5.toml", "on_test2.toml"]
     for path in files:

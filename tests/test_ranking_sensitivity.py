@@ -139,3 +139,24 @@ def test_under_noise_each_tuned_the_asofntsm_still_wins_test1():
                 for n in ("aft2bc", "asofntsm"))
     assert np.all(aso < 0.95 * aft)  # measured 0.78-0.90
     np.testing.assert_allclose(aft, [0.0280, 0.0339, 0.0309], rtol=0.03)
+
+
+def test_at_the_other_reading_of_eq50_the_smcs_win_test1():
+    """Test 1 at ω = 8π/5 (reference.OMEGA_EQ50_ALT), every controller tuned on it with the
+    smoothness bound raised to 50 kN·m, twice what tracking this q_d takes at all
+    (tune_controllers.py --fast-reference --tv-bound=50000). Measured IAE [1e-3 rad·s]
+    (benchmarks/ranking_fast_reference.py): aft2bc 198 350 158 | smc 104 152 93 | rfntsm
+    117 351 83 | pid 344 607 213; the ASOFNTSM (23 35 11) keeps a 5.7 kN·m initial peak."""
+    from puma_ftc.reference import OMEGA_EQ50_ALT
+    from puma_ftc.scenarios import test1
+
+    gains = load_gains(ROOT / "examples" / "gains" / "fast_reference_tv5e4.toml")
+    runs = {n: simulate(load_puma(), make_controller(n, load_puma(), gains[n]),
+                        test1(omega=OMEGA_EQ50_ALT)) for n in ("aft2bc", "smc", "rfntsm")}
+    iae = {n: metrics.of_trace(tr)["IAE"] for n, tr in runs.items()}
+    for name, tr in runs.items():  # admissible: the protocol's torque bounds hold
+        assert np.abs(tr.u_cmd).max() <= 3000.0 and _late(tr)[0] <= 1500.0, name
+        assert _late(tr)[1] <= 5e4, name
+    assert np.all(iae["smc"] < 0.7 * iae["aft2bc"])  # measured 0.43-0.59x
+    ratio = iae["rfntsm"] / iae["aft2bc"]  # measured 0.59, 1.004, 0.53
+    assert ratio[0] < 0.7 and ratio[2] < 0.7 and abs(ratio[1] - 1.0) < 0.02
