@@ -31,7 +31,9 @@ among the model errors tried, the one condition where AFT2BC beats the re-tuned 
 on any joint (joints 1-2 of Test 2); Test 1 still goes to the ASOFNTSM
 (``benchmarks/ranking_under_model_error.py``). Under measurement noise, every controller
 re-tuned for it with a raised smoothness bound B (``examples/gains/noise_tv*.toml``,
-``benchmarks/ranking_under_noise.py``), the ASOFNTSM still wins every joint of Test 1.
+``benchmarks/ranking_under_noise.py``), the ASOFNTSM still wins every joint of Test 1. At
+the other reading of Eq. (50)'s frequency, re-tuned there (``fast_reference_tv5e4.toml``),
+the boundary-layer SMC wins every joint of Test 1.
 """
 
 from pathlib import Path
