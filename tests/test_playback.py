@@ -186,6 +186,7 @@ def test_a_trace_of_another_robot_is_refused(trace, robot, tmp_path):
                                                if k != "robot"})
     assert export_html(unnamed, tmp_path / "y.html", robot).exists()  # no name: not checked
 
+
 def _ndc(camera, target, points, aspect=VIEWPORT["width"] / VIEWPORT["height"], fov=75.0):
     """Where ``points`` land on the screen of a z-up camera at ``camera`` looking at
     ``target`` (meshcat's default 75-degree vertical view): (x, y) in [-1, 1] if visible."""
