@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tune_controllers import PEAK_TORQUE_BOUND, SMOOTHNESS_BOUND, TORQUE_BOUND, torque_figures
+from ranking_under_model_error import outside_bounds
+from tune_controllers import SMOOTHNESS_BOUND, torque_figures
 
 from puma_ftc import metrics
 from puma_ftc.compare import compare, load_gains
@@ -70,12 +71,7 @@ def run(condition):
     traces, failures = compare(test1(omega=OMEGA_EQ50_ALT), list(CONTROLLERS), gains=gains)
     out = {name: (None, np.nan, np.nan, np.nan, msg[:50]) for name, msg in failures.items()}
     for name, tr in traces.items():
-        first, peak, tv = torque_figures(tr)
-        why = [f"peak {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
-               f"{peak / 1e3:.1f}k after 0.5 s" if peak > TORQUE_BOUND else "",
-               f"TV {tv / 1e3:.1f}k" if tv > tv_bound else ""]
-        out[name] = (metrics.of_trace(tr)["IAE"], first, peak, tv,
-                     ", ".join(w for w in why if w))
+        out[name] = (metrics.of_trace(tr)["IAE"], *torque_figures(tr), outside_bounds(tr, tv_bound))
     return out
 
 

@@ -76,13 +76,20 @@ def run(args):
     traces, failures = compare(test, NAMES, options, gains=gains, nominal=nominal)
     out = {name: (None, False, msg[:40]) for name, msg in failures.items()}
     for name, tr in traces.items():
-        first, peak, tv = torque_figures(tr)
-        why = [f"|u| {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
-               f"|u| {peak / 1e3:.1f}k late" if peak > TORQUE_BOUND else "",
-               f"TV {tv / 1e3:.0f}k" if tv > c.tv_bound else ""]
-        why = ", ".join(w for w in why if w)
+        why = outside_bounds(tr, c.tv_bound)
         out[name] = (metrics.of_trace(tr)["IAE"], not why, why)
     return out
+
+
+def outside_bounds(tr, tv_bound=SMOOTHNESS_BOUND) -> str:
+    """Which of the protocol's bounds the run ``tr`` breaks, and by how much ("" if none):
+    |u| over the run, |u| after 0.5 s ("late"), and the total variation after 0.5 s
+    against ``tv_bound`` [N·m]."""
+    first, peak, tv = torque_figures(tr)
+    why = [f"|u| {first / 1e3:.1f}k" if first > PEAK_TORQUE_BOUND else "",
+           f"|u| {peak / 1e3:.1f}k late" if peak > TORQUE_BOUND else "",
+           f"TV {tv / 1e3:.0f}k" if tv > tv_bound else ""]
+    return ", ".join(w for w in why if w)
 
 
 def main(conditions=CONDITIONS, units=(("test1", 1e-3), ("test2", 1e-5))):
