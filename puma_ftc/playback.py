@@ -40,8 +40,9 @@ from .robot import load_puma
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
 VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
-LABEL_RADIUS = 0.67  # m: a drawing of this half-diagonal gets labels 0.6 m wide (the size
-# they had, beside the PUMA, before the view was framed by the drawing)
+LABEL_SIZE = 0.6  # m: the labels' width beside a drawing of half-diagonal LABEL_RADIUS
+LABEL_RADIUS = 0.67  # m (the labels had that size beside the PUMA before the view was
+# framed by the drawing); the labels and the world axes scale with the drawing
 MAX_FRAMES = 3000  # a clip's frames: a 25 s run at 30 fps has 751; at --speed 0.01, 75,001
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
@@ -120,7 +121,7 @@ def _frames(robot, geoms, s: _Samples, step: float) -> _Frames:
 class _TextSprite(mg.Object):
     """A camera-facing text: a Sprite mapped with meshcat's "_text" texture (viewer/src)."""
 
-    def __init__(self, text: str, size: float = 0.6, font_size: int = 40):
+    def __init__(self, text: str, size: float = LABEL_SIZE, font_size: int = 40):
         mg.SceneElement.__init__(self)
         self.text, self.size, self.font_size = text, size, font_size
 
@@ -184,7 +185,8 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
     # to the drawing's scale, with it). Camera: not Pinocchio's setCameraPosition (see
     # above); its (x, y, z) is our (x, z, -y).
     vis.set_transform(tf.translation_matrix(-target))
-    vis["/Axes"].set_transform(tf.translation_matrix(-target) @ np.diag([size / 0.6] * 3 + [1.0]))
+    vis["/Axes"].set_transform(tf.translation_matrix(-target)
+                               @ np.diag([size / LABEL_SIZE] * 3 + [1.0]))
     d = camera - target
     vis["/Cameras/default/rotated/<object>"].set_property("position", [d[0], d[2], -d[1]])
     return vis, (visual, moving)
@@ -216,8 +218,7 @@ def _local_boxes(geom):
             continue
         obj.geometry.computeLocalAABB()
         lo, hi = np.array(obj.geometry.aabb_local.min_), np.array(obj.geometry.aabb_local.max_)
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))
-                and np.all(np.abs([lo, hi]) < 1e6)):
+        if not np.all(np.abs([lo, hi]) < 1e6):  # also False for NaN and inf
             continue
         index.append(i)
         local.append([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
@@ -237,7 +238,7 @@ def _framing(lo, hi):
     r = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
     camera = centre + 2.2 * r * VIEW_DIRECTION
     title_at, time_at = centre + [0.0, 0.0, 1.1 * r], centre + [0.0, 0.0, 0.97 * r]
-    return centre, camera, (title_at, time_at), 0.6 * r / LABEL_RADIUS
+    return centre, camera, (title_at, time_at), LABEL_SIZE * r / LABEL_RADIUS
 
 
 def _send_frame(vis, frames: _Frames, k: int) -> None:

@@ -214,7 +214,7 @@ def test_every_robot_is_framed_whole_with_its_labels_above_it(lo, hi):
     assert box[:, 1].max() < labels[1, 1] < labels[0, 1] < 0.85  # above it, title on top
     scale = 0.5 * np.linalg.norm(np.subtract(hi, lo))
     if scale > 0.05:  # labels as big beside the robot whatever its size
-        assert size == pytest.approx(0.6 * scale / playback.LABEL_RADIUS)
+        assert size == pytest.approx(playback.LABEL_SIZE * scale / playback.LABEL_RADIUS)
 
 
 def _box(robot, trace, visual=None):
