@@ -8,8 +8,8 @@ scenarios. Each value equals what :func:`puma_ftc.simulate.simulate` computes at
 sample:
 
 * references by their ``evaluate(t)`` (vectorised over time);
-* payload schedules by the same arithmetic as their ``__call__`` (``evaluate`` for unknown
-  kinds);
+* payload schedules by their ``evaluate(t)`` (for the built-in ones, the arithmetic of
+  their ``__call__``, vectorised);
 * faults as a series of stages ``u ← a(t) ⊙ u + b(t)`` (additive, loss of effectiveness,
   drift, intermittent and compositions of them), with a latch for :class:`faults.Stuck`;
   the coefficients come from the fault's own ``apply``/``active`` called with a column of
@@ -28,7 +28,6 @@ import dataclasses
 import numpy as np
 
 from . import faults as F
-from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .simulate import sample_times
 
 _ADDITIVE = (F.Additive, F.Drift, F.Intermittent)  # u_f = u + b(t)
@@ -69,22 +68,6 @@ def _payload_key(payload):
     except TypeError:
         return ("id", id(payload))
     return payload
-
-
-def payload_values(payload, t: np.ndarray) -> np.ndarray:
-    """m0 at the times ``t`` [s], the same numbers as ``payload(t_k)`` for every k."""
-    kind = type(payload)
-    if kind is ConstantPayload:
-        return np.full(t.shape, payload.mass)
-    if kind is RampPayload:
-        s = (t - payload.t_start) / (payload.t_end - payload.t_start)
-        m = payload.m_start + s * (payload.m_end - payload.m_start)
-        m = np.where(t >= payload.t_end, payload.m_end, m)
-        return np.where(t <= payload.t_start, payload.m_start, m)
-    if kind is StaircasePayload:
-        i = np.searchsorted(payload.times, t, side="right") - 1
-        return np.asarray(payload.masses)[np.maximum(i, 0)]
-    return np.asarray(payload.evaluate(t), dtype=float)
 
 
 class _Noise:
@@ -145,7 +128,7 @@ class BatchInputs:
         """m0 [kg] at the sample times ``t`` [s] (C,), shape (C, B)."""
         m = np.empty((t.size, self.B))
         for pay, idx in self._payloads:
-            m[:, idx] = payload_values(pay, t)[:, None]
+            m[:, idx] = np.asarray(pay.evaluate(t), dtype=float)[:, None]
         return m
 
     def fault(self, t):

@@ -1,8 +1,8 @@
 """Payload schedules m0(t): the mass carried at the tool frame, in kg, as a function of time.
 
 Each schedule is a frozen dataclass with ``__call__(t) -> float``, ``evaluate(t)`` for an
-array of times and ``validate(duration)``, which rejects negative or non-finite masses
-anywhere on the run. The simulator puts m0(t) at the tool frame as a point mass.
+array of times (the numbers of ``__call__`` at each time, bit for bit) and
+``validate(duration)``, which rejects negative or non-finite masses anywhere on the run. The simulator puts m0(t) at the tool frame as a point mass.
 """
 
 from __future__ import annotations
@@ -55,6 +55,10 @@ class ConstantPayload(_Payload):
         """m0 [kg] at time ``t`` [s]."""
         return self.mass
 
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """m0 [kg] at each time of the array ``t`` [s]."""
+        return np.full(np.shape(t), self.mass)
+
 
 @dataclass(frozen=True)
 class RampPayload(_Payload):
@@ -87,6 +91,14 @@ class RampPayload(_Payload):
         s = (t - self.t_start) / (self.t_end - self.t_start)
         return self.m_start + s * (self.m_end - self.m_start)
 
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """m0 [kg] at each time of the array ``t`` [s], by the arithmetic of ``__call__``."""
+        t = np.asarray(t, dtype=float)
+        s = (t - self.t_start) / (self.t_end - self.t_start)
+        m = self.m_start + s * (self.m_end - self.m_start)
+        m = np.where(t >= self.t_end, self.m_end, m)
+        return np.where(t <= self.t_start, self.m_start, m)
+
 
 @dataclass(frozen=True)
 class StaircasePayload(_Payload):
@@ -116,6 +128,11 @@ class StaircasePayload(_Payload):
     def __call__(self, t: float) -> float:
         """m0 [kg] at time ``t`` [s]."""
         return self.masses[max(bisect.bisect_right(self.times, t) - 1, 0)]
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """m0 [kg] at each time of the array ``t`` [s]."""
+        i = np.searchsorted(self.times, np.asarray(t, dtype=float), side="right") - 1
+        return np.asarray(self.masses)[np.maximum(i, 0)]
 
 
 @dataclass(frozen=True)

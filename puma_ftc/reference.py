@@ -241,7 +241,7 @@ class Cycloid:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n)."""
         t = _times(t)
         inside = ((t > 0.0) & (t < self.tf))[:, None]
-        x = (2.0 * np.pi / self.tf) * np.clip(t, 0.0, self.tf)[:, None]
+        x = (2.0 * np.pi * np.clip(t, 0.0, self.tf) / self.tf)[:, None]  # as sample's x
         q = self.q0 + self._d * ((x - np.sin(x)) / (2.0 * np.pi))
         q = np.where(t[:, None] >= self.tf, self.qf, q)
         dq = np.where(inside, self._d * ((1.0 - np.cos(x)) / self.tf), 0.0)

@@ -6,7 +6,7 @@ import pytest
 from puma_ftc import faults as F
 from puma_ftc import metrics
 from puma_ftc.batch import BatchClosedForm, simulate_batch, solve3, supports_batch
-from puma_ftc.batch_inputs import BatchInputs, payload_values
+from puma_ftc.batch_inputs import BatchInputs
 from puma_ftc.batch_metrics import StreamingIndices
 from puma_ftc.closed_form import PRINTED, ClosedForm
 from puma_ftc.controllers import AFT2BC, PID, ComputedTorque
@@ -170,14 +170,6 @@ def test_fault_stages_apply_exactly_like_the_fault():
             got = loop._stage(d, i, got, *stage)
         for b, f in enumerate(FAULTS):
             assert np.array_equal(got[b], f.apply(tk, u[b])), (type(f).__name__, tk)
-
-
-def test_payload_values_equal_the_schedule():
-    t = np.arange(0, 3001) * 1e-3
-    for p in (F.RampPayload(10.0, 2.0, 0.5, 2.5), F.ConstantPayload(4.0),
-              F.StaircasePayload((0.2, 1.0, 2.0), (1.0, 5.0, 0.0)),
-              F.CallablePayload(lambda x: 1.0 + x)):
-        assert np.array_equal(payload_values(p, t), [p(float(x)) for x in t]), p
 
 
 def test_streaming_indices_equal_indices_in_chunks():

@@ -185,6 +185,19 @@ def test_payload_schedules():
         schedule.validate(30.0)
 
 
+def test_payload_evaluate_gives_the_schedules_numbers_bit_for_bit():
+    # simulate() and the batched loop take m0 from evaluate: it must be __call__'s m0,
+    # on the sample grid and at the ends and switches themselves
+    t = np.concatenate([np.arange(-100, 3001) * 1e-3, [0.5, 2.5, 0.2, 1.0, 2.0, 1e9]])
+    for p in (faults.RampPayload(10.0, 2.0, 0.5, 2.5), faults.RampPayload(),
+              faults.ConstantPayload(4.0),
+              faults.StaircasePayload((0.2, 1.0, 2.0), (1.0, 5.0, 0.0)),
+              faults.CallablePayload(lambda x: 1.0 + x)):
+        got = p.evaluate(t)
+        assert got.shape == t.shape
+        assert np.array_equal(got, [p(float(x)) for x in t]), p
+
+
 @pytest.mark.parametrize("make", [
     lambda: faults.ConstantPayload(-1.0),
     lambda: faults.RampPayload(m_end=-2.0),

@@ -110,14 +110,17 @@ def test_cycloid_holds_outside_the_motion(t):
         np.testing.assert_array_equal(ddq_fd, 0.0)
 
 
-@pytest.mark.parametrize("reference", SINUSOIDS + [CYCLOID, ref.Constant([0.1, -0.4, 2.0])])
-def test_evaluate_equals_looping_sample(reference):
-    t = np.concatenate([np.linspace(-1.0, 6.0, 71), [0.0, 4.0]])
+@pytest.mark.parametrize("reference", SINUSOIDS + [
+    CYCLOID, ref.Cycloid(q0=[0.1, -0.5, 1.0], qf=[1.2, 0.3, -0.4], tf=5.0),  # tf not 2^k
+    ref.Constant([0.1, -0.4, 2.0])])
+def test_evaluate_equals_looping_sample_bit_for_bit(reference):
+    # simulate() takes the reference of its samples from evaluate: it must be sample's
+    t = np.concatenate([np.linspace(-1.0, 6.0, 71), np.arange(6001) / 1000.0, [0.0, 4.0]])
     batch = reference.evaluate(t)
-    loop = [np.array([reference.sample(ti)[k] for ti in t]) for k in range(3)]
+    loop = [np.array([reference.sample(float(ti))[k] for ti in t]) for k in range(3)]
     for b, lp in zip(batch, loop):
         assert b.shape == (t.size, reference.n)
-        np.testing.assert_allclose(b, lp, rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(b, lp)
 
 
 def test_constant_is_a_set_point():
