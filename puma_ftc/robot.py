@@ -84,7 +84,9 @@ class Robot:
         if m0 == 0.0:  # the kept original itself: adding a zero mass moves the lever by ulps
             self.model.inertias[self._payload_joint] = self._nominal_inertia.copy()
         else:
-            point = pin.Inertia(m0, np.zeros(3), np.zeros((3, 3)))
+            # a sphere of radius 0 is the point mass (the same numbers as Inertia(m0, 0, 0)),
+            # built without converting two arrays: this runs every sample of a ramp
+            point = pin.Inertia.FromSphere(m0, 0.0)
             self.model.inertias[self._payload_joint] = (
                 self._nominal_inertia + self._payload_placement.act(point))
         self.payload = m0

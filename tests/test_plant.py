@@ -130,6 +130,21 @@ def test_payload_torque_eq2_equals_point_mass_in_pinocchio(robot, states, cf, m0
     assert np.abs(np.array(loaded) - np.array(bare) - u_m0).max() <= 1e-10
 
 
+def test_payload_is_the_point_mass_at_the_tool_frame_bit_for_bit():
+    # set_payload builds the point mass as a sphere of radius 0, for speed: it must be the
+    # nominal inertia plus the frame placement acting on Inertia(m0, 0, 0), to the last bit
+    robot = load_puma()
+    frame = robot.model.frames[robot.tool_frame_id]
+    nominal = robot.model.inertias[frame.parentJoint].copy()
+    for m0 in [10.0, 9.999680000000001, 3.3, 1e-12, 7.1]:
+        robot.set_payload(m0)
+        point = frame.placement.act(pin.Inertia(m0, np.zeros(3), np.zeros((3, 3))))
+        got, want = robot.model.inertias[frame.parentJoint], nominal + point
+        assert got.mass == want.mass, m0
+        assert np.array_equal(got.lever, want.lever), m0
+        assert np.array_equal(got.inertia, want.inertia), m0
+
+
 def test_payload_restores_model_exactly():
     robot = load_puma()  # fresh: the shared fixture has been through payloads already
     before = [robot.model.inertias[j].copy() for j in range(robot.model.njoints)]
