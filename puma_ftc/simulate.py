@@ -10,10 +10,12 @@ At every sample t_k = k / rate (:func:`sample_times`; the period dt = 1/rate) th
    with ``substeps`` classical RK4 steps, forward dynamics by the plant backend
    (``pinocchio.aba`` by default).
 
-Payload and fault are thus evaluated at the control rate, like the torque itself. A run
-whose state turns non-finite or whose speed exceeds ``max_speed`` stops with
-:class:`SimulationDiverged`, naming the time and the state. Nothing here assumes three
-joints or the PUMA.
+Payload and fault are thus evaluated at the control rate, like the torque itself. The
+reference and the payload, functions of time alone, are sampled for the whole run before
+the loop starts, into the trace's rows (the built-in kinds by their ``evaluate``, which
+gives the same numbers, a block of samples at a time). A run whose state turns non-finite
+or whose speed exceeds ``max_speed`` stops with :class:`SimulationDiverged`, naming the
+time and the state. Nothing here assumes three joints or the PUMA.
 """
 
 from __future__ import annotations
@@ -23,11 +25,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import faults
 from .controllers.base import Controller, check_positive, check_positive_int
+from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
+from .reference import Constant, Cycloid, Sinusoid
 from .robot import Robot
 from .scenarios import Scenario
 from .trace import Trace
+
+#: The reference and payload kinds whose ``evaluate(t)`` gives their ``sample(t_k)`` and
+#: ``m0(t_k)`` bit for bit (tests/test_reference.py, tests/test_faults.py): the loop takes
+#: those for a block of samples at once. Any other kind is called sample by sample.
+_EVALUATED = (Sinusoid, Cycloid, Constant, ConstantPayload, RampPayload, StaircasePayload)
+_BLOCK = 4096  # samples per evaluate() call: bounds the temporaries of long runs
+#: The fault kinds whose ``active(t)`` is elementwise in t, so that a column of times gives
+#: every sample's row in one call (as the batched loop uses it).
+_ACTIVE_BY_COLUMN = (faults.Additive, faults.LossOfEffectiveness, faults.Drift, faults.Stuck,
+                     faults.Intermittent, faults.CallableFault)
 
 
 class SimulationDiverged(RuntimeError):
@@ -106,34 +121,34 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
+    rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
+    speed2 = options.max_speed**2
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
     try:
         for k in range(steps + 1):
             t = sample_times(k, options.rate)
-            m0 = scenario.payload(t)
+            m0 = float(rec.payload[k])
             plant.set_payload(m0)
-            ref = scenario.reference.sample(t)
-            if k == 0:
-                ref = _check_reference(ref, n, scenario.reference)
+            ref = qd, dqd, ddqd = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
             # copies: a controller that writes into its inputs must not move the plant or
             # change the recorded reference
             qm = q.copy() if noise_q is None else q + noise_q[k]
             vm = v.copy() if noise_dq is None else v + noise_dq[k]
-            qd, dqd, ddqd = ref  # np.array: copies, and arrays whatever sample returned
-            u = _check_torque(controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
-                                              np.array(ddqd, float)),
+            u = _check_torque(controller.step(t, qm, vm, qd.copy(), dqd.copy(), ddqd.copy()),
                               n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             if k == 0 and np.shape(u_f) != (n,):
                 raise ValueError(f"fault {type(scenario.fault).__name__}.apply returned shape "
                                  f"{np.shape(u_f)}, expected ({n},)")
-            rec.record(k, q, v, ref, u, u_f, m0, controller.diagnostics())
+            rec.record(k, q, v, u, u_f, controller.diagnostics())
             if k == steps:
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
-            if not np.abs(v1).max() < options.max_speed:
+            # |q̇|² < max_speed² already puts every |q̇_i| below it (one product, which NaN
+            # and inf fail too); only otherwise the exact test
+            if not v1.dot(v1) < speed2 and not np.abs(v1).max() < options.max_speed:
                 _diverged(t, sample_times(k + 1, options.rate), q, v, q1, v1, u_f,
                           scenario.fault, options.max_speed)
             q, v = q1, v1
@@ -244,6 +259,10 @@ def _check_torque(u, n, controller, t, q, v, ref):
     unless it has shape (n,); :class:`SimulationDiverged` saying the controller did it
     (not the plant, as the NaN state it would cause says), or the reference ``ref`` if that
     was not finite, if it is not finite."""
+    if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == (n,) and \
+            math.isfinite(u.dot(u)):
+        return u  # the usual case; u·u is not finite if any u_i is NaN or ±inf (or if
+        # |u| > ~1e154: the full checks below then pass it)
     u = np.asarray(u, dtype=float)
     if u.shape != (n,):
         raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
@@ -290,11 +309,30 @@ class _Recorder:
         self.payload = np.empty(rows)
         self.diag = None
 
-    def record(self, k, q, v, ref, u, u_f, m0, diag):
+    def fill_inputs(self, reference, payload, rate):
+        """Write every sample's reference (q_d, q̇_d, q̈_d) and payload m0 before the loop
+        runs (they are functions of time alone); the loop reads its inputs from these rows.
+        The kinds in ``_EVALUATED`` are evaluated a block of samples at a time, any other
+        sample by sample (its first sample checked by ``_check_reference``)."""
+        for k0 in range(0, self.rows, _BLOCK):
+            k1 = min(k0 + _BLOCK, self.rows)
+            if type(reference) in _EVALUATED:
+                parts = reference.evaluate(sample_times(np.arange(k0, k1), rate))
+                self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = parts
+            else:
+                for k in range(k0, k1):
+                    ref = reference.sample(sample_times(k, rate))
+                    if k == 0:
+                        ref = _check_reference(ref, self.n, reference)
+                    self.q_ref[k], self.dq_ref[k], self.ddq_ref[k] = ref
+            if type(payload) in _EVALUATED:
+                self.payload[k0:k1] = payload.evaluate(sample_times(np.arange(k0, k1), rate))
+            else:
+                self.payload[k0:k1] = [payload(sample_times(k, rate)) for k in range(k0, k1)]
+
+    def record(self, k, q, v, u, u_f, diag):
         self.q[k], self.dq[k] = q, v
-        self.q_ref[k], self.dq_ref[k], self.ddq_ref[k] = ref
         self.u_cmd[k], self.u_applied[k] = u, u_f
-        self.payload[k] = m0
         if diag or self.diag is not None:
             if not isinstance(diag, dict):
                 raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
@@ -320,9 +358,12 @@ class _Recorder:
     def trace(self, rate, scenario, meta) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         active = np.zeros((self.rows, self.n), dtype=bool)
-        for k, tk in enumerate(t):
-            a = np.asarray(scenario.fault.active(tk), dtype=bool)
-            active[k] = a if a.size else False  # NoFault without n says nothing per joint
+        if type(scenario.fault) in _ACTIVE_BY_COLUMN:
+            active[:] = scenario.fault.active(t[:, None])
+        elif type(scenario.fault) is not faults.NoFault:
+            for k, tk in enumerate(t):
+                a = np.asarray(scenario.fault.active(tk), dtype=bool)
+                active[k] = a if a.size else False  # a Compose of sizeless NoFaults
         return Trace(t=t, q=self.q, dq=self.dq, q_ref=self.q_ref, dq_ref=self.dq_ref,
                      ddq_ref=self.ddq_ref, u_cmd=self.u_cmd, u_applied=self.u_applied,
                      payload=self.payload, fault_active=active, diagnostics=self.diag or {},

@@ -698,3 +698,56 @@ def test_a_shed_payload_takes_its_own_energy_with_it(robot):
     assert after[0] - before[-1] == pytest.approx(-shed, abs=1e-9)  # measured 3e-11 J
     assert after[0] - before[-1] == pytest.approx(40.30, abs=0.005)  # the figure in the docs
     robot.set_payload(0.0)
+
+
+class _SampledOnly:
+    """A reference or payload seen only through sample(t) / __call__(t), so simulate()
+    calls it sample by sample instead of evaluating the built-in kind in blocks."""
+
+    def __init__(self, inner):
+        self.inner, self.n = inner, getattr(inner, "n", None)
+
+    def sample(self, t):
+        assert type(t) is float  # as before the loop evaluated blocks: the sample time itself
+        return self.inner.sample(t)
+
+    def __call__(self, t):
+        assert type(t) is float
+        return self.inner(t)
+
+    def validate(self, duration):
+        self.inner.validate(duration)
+
+
+@pytest.mark.parametrize("name", ["test1-nofault", "test2"])
+def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(robot, name):
+    # simulate() takes the built-in references and payloads from evaluate() in blocks of
+    # 4096 samples; the same objects called at each sample must give the same run
+    sc = get_scenario(name)
+    opts = SimOptions(duration=5.0)  # > one block, and Test 2's cycloid ends at t_f = 5 s
+    blocks = simulate(robot, make_controller("aft2bc"), sc, opts)
+    single = simulate(robot, make_controller("aft2bc"),
+                      sc.replace(reference=_SampledOnly(sc.reference),
+                                 payload=_SampledOnly(sc.payload)), opts)
+    assert blocks == single
+    assert not np.array_equal(blocks.payload[:4096], blocks.payload[4096:8192])
+
+
+def test_fault_active_is_each_samples_active_for_every_fault_kind(robot):
+    from puma_ftc import faults
+
+    kinds = [faults.Additive([10.0, 0.0, 5.0], onset=[0.1, np.inf, 0.2], end=0.3),
+             faults.LossOfEffectiveness(0.3, 0.15, n=3),
+             faults.Drift(20.0, 0.1, limit=30.0, joints=(2,), n=3),
+             faults.Stuck(0.25, joints=(0,), n=3),
+             faults.Intermittent(40.0, 0.05, period=0.1, duty=0.3, n=3),
+             faults.CallableFault(lambda t, u: u + 1.0, onset=0.33, joints=(1,), n=3),
+             faults.Compose(faults.Additive(5.0, 0.12, n=3), faults.Stuck(0.2, joints=(2,), n=3)),
+             faults.NoFault(n=3), faults.NoFault()]
+    sc = get_scenario("test2-nominal")
+    for f in kinds:
+        tr = simulate(robot, make_controller("pid"), sc.replace(fault=f), SimOptions(duration=0.4))
+        want = [np.asarray(f.active(float(t)), bool) for t in tr.t]
+        want = np.array([w if w.size else np.zeros(3, bool) for w in want])
+        assert np.array_equal(tr.fault_active, want), type(f).__name__
+        assert tr.fault_active.any() == (type(f) is not faults.NoFault), type(f).__name__
