@@ -218,9 +218,11 @@ class _Loop:
         q, v = self.q, self.v
         for i, k in enumerate(range(k0, k1)):
             t = float(t_chunk[i])  # = sample_times(k, rate), computed for the chunk
-            qm = q if nq_c is None else q + nq_c[i]
-            vm = v if ndq_c is None else v + ndq_c[i]
-            u = ctrl.step(t, qm, vm, qd_c[i], dqd_c[i], ddqd_c[i])
+            # copies, as simulate gives: a controller that writes into its inputs must not
+            # move the plant or change the recorded reference (B × n each: cheap here)
+            qm = q.copy() if nq_c is None else q + nq_c[i]
+            vm = v.copy() if ndq_c is None else v + ndq_c[i]
+            u = ctrl.step(t, qm, vm, qd_c[i].copy(), dqd_c[i].copy(), ddqd_c[i].copy())
             if k == 0:
                 u = self._check_torque(u)
             if not np.isfinite(u).all():  # as simulate: the controller's (or reference's) fault

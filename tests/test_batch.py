@@ -213,6 +213,26 @@ def test_bad_batches_are_refused():
         simulate_batch([s.replace(fault=Odd(1.0, 0.05, n=3))], AFT2BC(), SimOptions(duration=0.1))
 
 
+class _Scribbler(PID):
+    """PID that overwrites every input array after using it (legal: they are its own)."""
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        u = super().step(t, q, dq, qd, dqd, ddqd)
+        for x in (q, dq, qd, dqd, ddqd):
+            x[...] = 1e3
+        return u
+
+
+def test_a_controller_writing_into_its_inputs_moves_nothing_but_itself():
+    s = test1(fault=False, duration=0.3)
+    res = simulate_batch([s, s], _Scribbler(), SimOptions(), traces=True)
+    single = simulate(ClosedFormPlant(), _Scribbler(), s)
+    assert res.status == ["ok", "ok"]
+    for tr in res.traces:
+        for name in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd"):
+            assert _close(getattr(tr, name), getattr(single, name)), name
+
+
 class _NaNAfter:
     """A reference that turns non-finite (q_d = NaN) from t0 on."""
 
