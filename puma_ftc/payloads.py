@@ -2,7 +2,8 @@
 
 Each schedule is a frozen dataclass with ``__call__(t) -> float``, ``evaluate(t)`` for an
 array of times (the numbers of ``__call__`` at each time, bit for bit) and
-``validate(duration)``, which rejects negative or non-finite masses anywhere on the run. The simulator puts m0(t) at the tool frame as a point mass.
+``validate(duration)``, which rejects negative or non-finite masses anywhere on the run.
+The simulator puts m0(t) at the tool frame as a point mass.
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ class _Payload:
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """m0 [kg] at each time of the 1-D array ``t`` [s]."""
         return np.array([self(float(ti)) for ti in np.asarray(t, dtype=float).ravel()])
+
+    def _own_call(self, cls) -> bool:
+        """Whether m0(t) is still ``cls``'s own, so that ``cls``'s vectorised evaluate
+        holds (a subclass with its own ``__call__`` is evaluated by calling it)."""
+        return type(self).__call__ is cls.__call__
 
     def validate(self, duration: float, samples: int = 1001) -> None:
         """Sample m0 at ``samples`` points on [0, duration] s; raise ValueError if any
@@ -57,6 +63,8 @@ class ConstantPayload(_Payload):
 
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """m0 [kg] at each time of the array ``t`` [s]."""
+        if not self._own_call(ConstantPayload):
+            return super().evaluate(t)
         return np.full(np.shape(t), self.mass)
 
 
@@ -93,6 +101,8 @@ class RampPayload(_Payload):
 
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """m0 [kg] at each time of the array ``t`` [s], by the arithmetic of ``__call__``."""
+        if not self._own_call(RampPayload):
+            return super().evaluate(t)
         t = np.asarray(t, dtype=float)
         s = (t - self.t_start) / (self.t_end - self.t_start)
         m = self.m_start + s * (self.m_end - self.m_start)
@@ -131,6 +141,8 @@ class StaircasePayload(_Payload):
 
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """m0 [kg] at each time of the array ``t`` [s]."""
+        if not self._own_call(StaircasePayload):
+            return super().evaluate(t)
         i = np.searchsorted(self.times, np.asarray(t, dtype=float), side="right") - 1
         return np.asarray(self.masses)[np.maximum(i, 0)]
 

@@ -11,9 +11,9 @@ At every sample t_k = k / rate (:func:`sample_times`; the period dt = 1/rate) th
    (``pinocchio.aba`` by default).
 
 Payload and fault are thus evaluated at the control rate, like the torque itself. The
-reference and the payload, functions of time alone, are sampled for the whole run before
-the loop starts, into the trace's rows (the built-in kinds by their ``evaluate``, which
-gives the same numbers, a block of samples at a time). A run whose state turns non-finite
+built-in references and payload schedules are evaluated for the whole run before the loop
+starts, into the trace's rows, by their ``evaluate`` (the same numbers, a block of samples
+at a time); any other kind is called at each sample. A run whose state turns non-finite
 or whose speed exceeds ``max_speed`` stops with :class:`SimulationDiverged`, naming the
 time and the state. Nothing here assumes three joints or the PUMA.
 """
@@ -35,9 +35,11 @@ from .scenarios import Scenario
 from .trace import Trace
 
 #: The reference and payload kinds whose ``evaluate(t)`` gives their ``sample(t_k)`` and
-#: ``m0(t_k)`` bit for bit (tests/test_reference.py, tests/test_faults.py): the loop takes
-#: those for a block of samples at once. Any other kind is called sample by sample.
-_EVALUATED = (Sinusoid, Cycloid, Constant, ConstantPayload, RampPayload, StaircasePayload)
+#: ``m0(t_k)`` bit for bit (tests/test_reference.py, tests/test_faults.py): they are
+#: evaluated for the whole run before the loop, a block of samples at a time. Any other
+#: kind, subclasses included, is called inside the loop, sample by sample.
+_EVALUATED_REFERENCES = (Sinusoid, Cycloid, Constant)
+_EVALUATED_PAYLOADS = (ConstantPayload, RampPayload, StaircasePayload)
 _BLOCK = 4096  # samples per evaluate() call: bounds the temporaries of long runs
 #: The fault kinds whose ``active(t)`` is elementwise in t, so that a column of times gives
 #: every sample's row in one call (as the batched loop uses it).
@@ -67,6 +69,7 @@ class SimOptions:
     and q̇ [rad/s] (scalar or per joint). ``seed``: seed of that noise.
     ``max_speed``: |q̇| bound beyond which the run counts as diverged, rad/s.
     ``duration``: overrides the scenario's duration, s.
+    ``rate``, ``max_speed`` and ``duration`` are stored as Python floats.
     """
 
     rate: float = 1000.0
@@ -79,11 +82,10 @@ class SimOptions:
     duration: float | None = None
 
     def __post_init__(self):
-        check_positive(self.rate, "rate")
+        # kept as Python floats: with a float32 rate, k / rate would be float32 times
+        for name in ("rate", "max_speed") + (("duration",) if self.duration is not None else ()):
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
         check_positive_int(self.substeps, "substeps")
-        check_positive(self.max_speed, "max_speed")
-        if self.duration is not None:
-            check_positive(self.duration, "duration")
         for name in ("noise_q", "noise_dq"):
             v = np.asarray(getattr(self, name), float)
             if not np.all(np.isfinite(v)) or np.any(v < 0):
@@ -121,28 +123,36 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
-    rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
+    ref_rows, payload_rows = rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
     speed2 = options.max_speed**2
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
     try:
         for k in range(steps + 1):
             t = sample_times(k, options.rate)
-            m0 = float(rec.payload[k])
+            m0 = float(rec.payload[k]) if payload_rows else scenario.payload(t)
             plant.set_payload(m0)
-            ref = qd, dqd, ddqd = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
+            if ref_rows:
+                ref = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
+            else:
+                ref = scenario.reference.sample(t)
+                if k == 0:
+                    ref = _check_reference(ref, n, scenario.reference)
             # copies: a controller that writes into its inputs must not move the plant or
             # change the recorded reference
             qm = q.copy() if noise_q is None else q + noise_q[k]
             vm = v.copy() if noise_dq is None else v + noise_dq[k]
-            u = _check_torque(controller.step(t, qm, vm, qd.copy(), dqd.copy(), ddqd.copy()),
+            qd, dqd, ddqd = ref  # np.array: copies, and arrays whatever sample returned
+            u = _check_torque(controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
+                                              np.array(ddqd, float)),
                               n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             if k == 0 and np.shape(u_f) != (n,):
                 raise ValueError(f"fault {type(scenario.fault).__name__}.apply returned shape "
                                  f"{np.shape(u_f)}, expected ({n},)")
-            rec.record(k, q, v, u, u_f, controller.diagnostics())
+            rec.record(k, q, v, None if ref_rows else ref, u, u_f, None if payload_rows else m0,
+                       controller.diagnostics())
             if k == steps:
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
@@ -259,10 +269,11 @@ def _check_torque(u, n, controller, t, q, v, ref):
     unless it has shape (n,); :class:`SimulationDiverged` saying the controller did it
     (not the plant, as the NaN state it would cause says), or the reference ``ref`` if that
     was not finite, if it is not finite."""
+    # The usual case in one product: u·u is not finite if any u_i is NaN or ±inf (and if
+    # |u| > ~1e154, which the full checks below then pass).
     if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == (n,) and \
             math.isfinite(u.dot(u)):
-        return u  # the usual case; u·u is not finite if any u_i is NaN or ±inf (or if
-        # |u| > ~1e154: the full checks below then pass it)
+        return u
     u = np.asarray(u, dtype=float)
     if u.shape != (n,):
         raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
@@ -309,30 +320,33 @@ class _Recorder:
         self.payload = np.empty(rows)
         self.diag = None
 
-    def fill_inputs(self, reference, payload, rate):
-        """Write every sample's reference (q_d, q̇_d, q̈_d) and payload m0 before the loop
-        runs (they are functions of time alone); the loop reads its inputs from these rows.
-        The kinds in ``_EVALUATED`` are evaluated a block of samples at a time, any other
-        sample by sample (its first sample checked by ``_check_reference``)."""
+    def fill_inputs(self, reference, payload, rate) -> tuple[bool, bool]:
+        """Write the reference (q_d, q̇_d, q̈_d) and the payload m0 of every sample into
+        their rows before the loop runs, if their kinds are in ``_EVALUATED_REFERENCES`` and
+        ``_EVALUATED_PAYLOADS`` (by ``evaluate``, a block of samples at a time). Returns
+        whether each was written; the loop calls the others at each sample, as the user's
+        own may depend on the order of calls."""
+        ref_rows = type(reference) in _EVALUATED_REFERENCES
+        payload_rows = type(payload) in _EVALUATED_PAYLOADS
+        if not (ref_rows or payload_rows):
+            return False, False
         for k0 in range(0, self.rows, _BLOCK):
             k1 = min(k0 + _BLOCK, self.rows)
-            if type(reference) in _EVALUATED:
-                parts = reference.evaluate(sample_times(np.arange(k0, k1), rate))
-                self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = parts
-            else:
-                for k in range(k0, k1):
-                    ref = reference.sample(sample_times(k, rate))
-                    if k == 0:
-                        ref = _check_reference(ref, self.n, reference)
-                    self.q_ref[k], self.dq_ref[k], self.ddq_ref[k] = ref
-            if type(payload) in _EVALUATED:
-                self.payload[k0:k1] = payload.evaluate(sample_times(np.arange(k0, k1), rate))
-            else:
-                self.payload[k0:k1] = [payload(sample_times(k, rate)) for k in range(k0, k1)]
+            t = sample_times(np.arange(k0, k1), rate)
+            if ref_rows:
+                self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = reference.evaluate(t)
+            if payload_rows:
+                self.payload[k0:k1] = payload.evaluate(t)
+        return ref_rows, payload_rows
 
-    def record(self, k, q, v, u, u_f, diag):
+    def record(self, k, q, v, ref, u, u_f, m0, diag):
+        """Row k; ``ref`` and ``m0`` are None where :meth:`fill_inputs` wrote them."""
         self.q[k], self.dq[k] = q, v
+        if ref is not None:
+            self.q_ref[k], self.dq_ref[k], self.ddq_ref[k] = ref
         self.u_cmd[k], self.u_applied[k] = u, u_f
+        if m0 is not None:
+            self.payload[k] = m0
         if diag or self.diag is not None:
             if not isinstance(diag, dict):
                 raise TypeError(f"controller diagnostics() must return a dict of arrays, got "

@@ -198,6 +198,21 @@ def test_payload_evaluate_gives_the_schedules_numbers_bit_for_bit():
         assert np.array_equal(got, [p(float(x)) for x in t]), p
 
 
+@pytest.mark.parametrize("kind", [faults.ConstantPayload, faults.RampPayload,
+                                  faults.StaircasePayload])
+def test_a_payload_subclass_with_its_own_m0_is_evaluated_and_validated_by_it(kind):
+    class Lighter(kind):
+        def __call__(self, t):
+            return super().__call__(t) - 20.0
+
+    p = Lighter(*{faults.ConstantPayload: (4.0,), faults.RampPayload: (),
+                  faults.StaircasePayload: ((0.0, 1.0), (5.0, 1.0))}[kind])
+    t = np.linspace(0.0, 2.0, 11)
+    assert np.array_equal(p.evaluate(t), [p(float(x)) for x in t])
+    with pytest.raises(ValueError, match="payload mass must be finite and >= 0 kg"):
+        p.validate(2.0)
+
+
 @pytest.mark.parametrize("make", [
     lambda: faults.ConstantPayload(-1.0),
     lambda: faults.RampPayload(m_end=-2.0),

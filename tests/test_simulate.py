@@ -1,6 +1,7 @@
 """The closed loop: accuracy, determinism, files, backends, and errors."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -730,7 +731,65 @@ def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(ro
                       sc.replace(reference=_SampledOnly(sc.reference),
                                  payload=_SampledOnly(sc.payload)), opts)
     assert blocks == single
-    assert not np.array_equal(blocks.payload[:4096], blocks.payload[4096:8192])
+    assert blocks.t.size > 4096  # more than one block
+
+
+def test_your_own_reference_and_payload_are_called_at_their_sample_in_turn_with_the_controller(robot):
+    # only the built-in kinds are evaluated before the loop: anything else (a subclass
+    # too) is called at each sample, between the controller's steps, as it may depend on it
+    calls = []
+
+    class Ref(Sinusoid):
+        def sample(self, t):
+            calls.append(("ref", t))
+            qd, dqd, ddqd = super().sample(t)
+            return qd + 0.01, dqd, ddqd
+
+    class Load(ConstantPayload):
+        def __call__(self, t):
+            calls.append(("payload", t))
+            return 2.0 + t
+
+    class Logged(PID):
+        def step(self, t, *args):
+            calls.append(("step", t))
+            return super().step(t, *args)
+
+    base = get_scenario("test1-nofault")
+    sc = base.replace(reference=Ref(**{k: getattr(base.reference, k)
+                                      for k in ("offset", "amplitude", "omega", "phase")}),
+                      payload=Load(0.0))
+    tr = simulate(robot, Logged(), sc, SimOptions(duration=0.01))
+    run = calls[calls.index(("ref", 0.0)) - 1:]  # before it: the payload's validation
+    t = [k / 1000.0 for k in range(11)]
+    assert run == [(what, tk) for tk in t for what in ("payload", "ref", "step")]
+    np.testing.assert_array_equal(tr.payload, 2.0 + np.array(t))
+    np.testing.assert_array_equal(tr.q_ref, base.reference.evaluate(np.array(t))[0] + 0.01)
+
+
+def test_the_speed_bound_is_each_joints_speed(robot):
+    # the loop's first test is |q̇|² < max_speed²; a run whose fastest joint passes the
+    # bound by a hair must still stop, and one that stays a hair below must not
+    sc, pid = get_scenario("test1-nofault"), make_controller("pid")
+    free = simulate(robot, pid, sc, SimOptions(duration=0.2))
+    peak = np.abs(free.dq).max()
+    norms = np.sqrt((free.dq**2).sum(axis=1))
+    assert norms.max() > 1.2 * peak  # other joints move too: the two tests differ here
+    with pytest.raises(SimulationDiverged, match="max_speed"):
+        simulate(robot, make_controller("pid"), sc, SimOptions(duration=0.2, max_speed=peak * (1 - 1e-12)))
+    again = simulate(robot, make_controller("pid"), sc,
+                     SimOptions(duration=0.2, max_speed=peak * (1 + 1e-12)))
+    assert again == replace(free, meta=again.meta)
+
+
+def test_rate_and_speed_bound_of_any_float_type_are_python_floats(robot):
+    opts = SimOptions(rate=np.float32(1000.0), max_speed=np.float32(7.7), duration=np.int64(1))
+    assert [type(x) for x in (opts.rate, opts.max_speed, opts.duration)] == [float] * 3
+    assert opts.max_speed == float(np.float32(7.7))
+    sc = get_scenario("test1-nofault")
+    a = simulate(robot, make_controller("pid"), sc, SimOptions(rate=np.float32(1000.0), duration=0.1))
+    b = simulate(robot, make_controller("pid"), sc, SimOptions(rate=1000.0, duration=0.1))
+    assert a == b
 
 
 def test_fault_active_is_each_samples_active_for_every_fault_kind(robot):
