@@ -465,7 +465,6 @@ def test_the_controller_contract_is_enforced_every_sample(robot, tmp_path):
 def test_trace_equality_sees_every_difference(robot):
     """Trace == is the oracle of the determinism, reset and round-trip tests: it must tell
     apart traces that differ in any array, the metadata or a diagnostic."""
-    from dataclasses import replace
 
     from puma_ftc.controllers import AFT2BC
     tr = simulate(robot, AFT2BC(), get_scenario("test1-nofault", duration=0.05))
@@ -670,7 +669,6 @@ def test_a_shed_payload_takes_its_own_energy_with_it(robot):
     """docs/scenarios.md: with u = 0 the arm's energy is conserved on either side of a
     payload drop, and at the drop it changes by exactly the shed mass's own energy at the tool,
     ½ Δm |v_tool|² + Δm g z_tool (point mass, velocities continuous: no impulse)."""
-    from dataclasses import replace
 
     from puma_ftc.payloads import StaircasePayload
 
