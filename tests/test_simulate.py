@@ -707,7 +707,7 @@ class _SampledOnly:
         self.inner, self.n = inner, getattr(inner, "n", None)
 
     def sample(self, t):
-        assert type(t) is float  # as before the loop evaluated blocks: the sample time itself
+        assert type(t) is float  # the loop's own sample time k / rate, as before blocks
         return self.inner.sample(t)
 
     def __call__(self, t):
