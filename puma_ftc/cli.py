@@ -167,6 +167,8 @@ def _compare(args) -> int:
     from .simulate import SimOptions
 
     check_writable(args.out, "--out", directory=True)
+    if args.traces and not args.out:
+        raise ValueError("--traces writes into the --out directory: give --out DIR")
     controllers = None
     if args.controllers is not None:
         controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -192,7 +194,8 @@ def _compare(args) -> int:
     print(notes_text(notes), end="")
     print(markdown(table(traces), failures))
     if args.out:
-        written = write_report(args.out, args.scenario, traces, failures, notes=notes)
+        written = write_report(args.out, args.scenario, traces, failures, notes=notes,
+                               save_traces=args.traces)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 
@@ -364,7 +367,10 @@ def _add_compare(sub) -> None:
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
     cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
                                                    "missing (default: none, only the table is "
-                                                   "printed; compare saves no traces)")
+                                                   "printed)")
+    cmp_.add_argument("--traces", action="store_true",
+                      help="also save every run as OUT/traces/<controller>.npz, for "
+                           "`puma-ftc play` (5-8 MB each on Test 1)")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default all)")
     cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")

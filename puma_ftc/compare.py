@@ -2,12 +2,14 @@
 
 ``compare(scenario)`` runs each named controller (default: all registered) on a fresh
 plant with the same options; ``write_report(out, ...)`` writes ``table.md``, ``table.csv``
-and the figures. A controller whose run diverges is reported as such, not dropped.
+and the figures (and, asked, every trace). A controller whose run diverges is reported as
+such, not dropped.
 """
 
 from __future__ import annotations
 
 import csv
+import re
 import warnings
 from pathlib import Path
 
@@ -26,6 +28,8 @@ TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak",
               "max_abs_u", "chattering")
 # Figure numbers of the paper for each test: payload, tracking, errors, torques.
 FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
+# A controller's name as the file name of its trace (write_report(save_traces=True)).
+_FILE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9_.+-]*")
 
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
@@ -161,20 +165,28 @@ def write_csv(path: Path, tab: dict) -> Path:
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
-                 proposed: str = "aft2bc", notes=()) -> list[Path]:
+                 proposed: str = "aft2bc", notes=(), save_traces: bool = False) -> list[Path]:
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
 
     ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
     ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
     :func:`compare`; the single-run figures (payload, torques, adaptive states) show
     ``proposed``, or the first trace if it is missing; ``notes``: lines written under the
-    title of ``table.md`` (the conditions of the comparison). Returns the paths written;
-    ValueError if ``traces`` is empty (every controller diverged).
+    title of ``table.md`` (the conditions of the comparison). ``save_traces``: also each
+    trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`; ``puma-ftc play`` replays
+    one; 5-8 MB each for Test 1). Returns the paths written; ValueError, before
+    anything is written, if ``traces`` is empty (every controller diverged) or, with
+    ``save_traces``, a name is not a plain file name.
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")
+    if save_traces:
+        bad = [n for n in traces if not _FILE_NAME.fullmatch(n)]
+        if bad:
+            raise ValueError(f"controller name(s) {bad} cannot name a trace file (letters, "
+                             "digits and _ . + - only, not starting with a dot)")
+    out.mkdir(parents=True, exist_ok=True)
     tab = table(traces)
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
     (out / "table.md").write_text(header + markdown(tab, failures))
@@ -193,6 +205,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     if "eps_hat" in main.diagnostics:
         figs["adaptive_states.png"] = plots.adaptive_states(main, f"AFT2BC adaptive states ({scenario_name})")
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
+    if save_traces:
+        written += [tr.save(out / "traces" / f"{name}.npz") for name, tr in traces.items()]
     return written
 
 

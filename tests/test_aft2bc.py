@@ -100,8 +100,10 @@ def test_wind_up_with_small_leakage_destabilises_test1():
 
 
 @pytest.fixture(scope="module")
-def runs():
-    return {name: simulate(load_puma(), AFT2BC(), get_scenario(name)) for name in ("test1", "test2")}
+def runs(default_runs):
+    """Default-gain AFT2BC on Test 1 and Test 2 (``simulate(load_puma(), AFT2BC(), ...)``,
+    as ``puma-ftc compare`` saved them; tests/conftest.py)."""
+    return {name: default_runs["aft2bc", name] for name in ("test1", "test2")}
 
 
 def test_aft2bc_tracks_recovers_and_respects_torque_bound(runs):

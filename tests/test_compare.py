@@ -1,6 +1,7 @@
 """`puma-ftc compare`: every controller on Test 1 and Test 2, Table 1 and the figures."""
 
 import csv
+import json
 import re
 from pathlib import Path
 
@@ -9,21 +10,17 @@ import pytest
 from matplotlib import image as mpimg
 
 from puma_ftc import cli
-from puma_ftc.compare import TABLE_ROWS, compare, load_gains, markdown, table
-from puma_ftc.controllers import CONTROLLERS
+from puma_ftc.compare import TABLE_ROWS, compare, load_gains, markdown, table, write_report
+from puma_ftc.controllers import CONTROLLERS, make_controller
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
-from puma_ftc.simulate import SimOptions
+from puma_ftc.simulate import SimOptions, simulate
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = {}
-    for name in ("test1", "test2"):
-        d = tmp_path_factory.mktemp(name)
-        assert cli.main(["compare", name, "--out", str(d)]) == 0
-        out[name] = d
-    return out
+def report(compare_report):
+    """``puma-ftc compare test1|test2 --out DIR --traces`` (tests/conftest.py)."""
+    return compare_report
 
 
 @pytest.mark.parametrize("name, figures", [("test1", (3, 4, 5, 6)), ("test2", (7, 8, 9, 10))])
@@ -43,6 +40,31 @@ def test_compare_writes_table_and_all_figures(report, name, figures):
         rows = list(csv.DictReader(f))
     assert len(rows) == len(CONTROLLERS) * len(TABLE_ROWS) * 3
     assert {r["unit"] for r in rows if r["index"] == "IAE"} == {"rad·s"}
+    assert sorted(p.name for p in (d / "traces").iterdir()) == sorted(f"{c}.npz" for c in CONTROLLERS)
+
+
+@pytest.mark.parametrize("name", ["aft2bc", "smc"])
+def test_saved_traces_are_the_runs(default_runs, name):
+    """What --traces saved is the run itself (the other test modules check these files):
+    a fresh run of a model-free and a model-based controller on Test 2, to the bit."""
+    fresh = simulate(load_puma(), make_controller(name, load_puma()), get_scenario("test2"))
+    fresh.meta = json.loads(json.dumps(fresh.meta))  # as Trace.save stores it
+    assert default_runs[name, "test2"] == fresh
+
+
+def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--traces"]) == 2
+    assert "--traces writes into the --out directory" in capsys.readouterr().err
+    traces = compare("test1-nofault", ["pid"], SimOptions(duration=0.1))[0]
+    for bad in ("../pid", ".pid", "a/b", ""):
+        with pytest.raises(ValueError, match="cannot name a trace file"):
+            write_report(tmp_path / "r", "test1-nofault", {bad: traces["pid"]}, {},
+                         save_traces=True)
+        assert not (tmp_path / "r").exists()  # refused before anything is written
+    paths = write_report(tmp_path / "r", "test1-nofault", {"pid-2.b": traces["pid"]}, {},
+                         save_traces=True)
+    assert tmp_path / "r" / "traces" / "pid-2.b.npz" in paths
 
 
 def test_compare_rejects_unknown_controllers():
@@ -117,17 +139,14 @@ def test_type2_against_its_type1_twin(tables):
     assert np.all(t2 < 0.8 * t1) and np.all(t2 > 0.6 * t1)
 
 
-def test_type2_at_equal_gains():
+def test_type2_at_equal_gains(default_runs):
     """At AFT2BC's own gains the type-1 sets cost 1-3 % of IAE on Test 1 and 21-27 % on
     Test 2 (type-1 IAE 0.0325/0.0322/0.0326 and 0.00060/0.00083/0.00110)."""
-    from puma_ftc.controllers import AFT2BC, AFT2BCGains, type1_twin
+    from puma_ftc.controllers import AFT2BCGains, type1_twin
     from puma_ftc.metrics import of_trace
-    from puma_ftc.robot import load_puma
-    from puma_ftc.scenarios import get_scenario
-    from puma_ftc.simulate import simulate
 
     for name, lo, hi in (("test1", 0.0, 0.05), ("test2", 0.15, 0.35)):
-        t2 = of_trace(simulate(load_puma(), AFT2BC(), get_scenario(name)))["IAE"]
+        t2 = of_trace(default_runs["aft2bc", name])["IAE"]
         t1 = of_trace(simulate(load_puma(), type1_twin(AFT2BCGains()), get_scenario(name)))["IAE"]
         assert np.all(t2 < (1 - lo) * t1) and np.all(t2 > (1 - hi) * t1), name
 

@@ -103,7 +103,7 @@ def _late(tr):
             np.abs(np.diff(tr.u_cmd[late], axis=0)).sum(axis=0).max())
 
 
-def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1():
+def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1(default_runs):
     def wrong(name, test, gains=None):
         c = make_controller(name, with_model_error(load_puma(), 0.8, 0.0), gains)
         return simulate(load_puma(), c, get_scenario(test))
@@ -114,7 +114,7 @@ def test_with_a_wrong_model_the_asofntsm_must_be_retuned_and_still_wins_test1():
         assert _late(default)[1] > 2000.0, test  # its defaults chatter past the bound
         retuned = wrong("asofntsm", test, MODEL_ERROR["asofntsm"])
         assert all(x <= b for x, b in zip(_late(retuned), (1500.0, 2000.0))), test
-        aft = simulate(load_puma(), make_controller("aft2bc"), get_scenario(test))
+        aft = default_runs["aft2bc", test]  # AFT2BC is given no model (tests/conftest.py)
         iae[test] = metrics.of_trace(aft)["IAE"], metrics.of_trace(retuned)["IAE"]
     aft, aso = iae["test1"]
     assert np.all(aso < 0.8 * aft)  # measured 0.34-0.72x

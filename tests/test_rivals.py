@@ -47,12 +47,12 @@ def nominal():
 
 
 @pytest.fixture(scope="module")
-def runs(nominal):
-    """One default-gain run of every rival and of PID on Test 1 and Test 2."""
-    out = {}
+def runs(default_runs):
+    """One default-gain run of every rival (``simulate(load_puma(), cls(load_puma()), ...)``,
+    as ``puma-ftc compare`` saved it; tests/conftest.py) and of PID_GAINS's PID on Test 1
+    and Test 2."""
+    out = {key: default_runs[key] for key in default_runs if key[0] in RIVALS}
     for test in ("test1", "test2"):
-        for name, cls in RIVALS.items():
-            out[name, test] = simulate(load_puma(), cls(nominal), get_scenario(test))
         out["pid", test] = simulate(load_puma(), PID(PID_GAINS), get_scenario(test))
     return out
 

@@ -1,0 +1,34 @@
+"""Runs shared by several test modules.
+
+Every registered controller with its default gains on Test 1 and Test 2 is what
+``puma-ftc compare`` runs, and what ``test_compare``, ``test_aft2bc``, ``test_rivals`` and
+``test_ranking_sensitivity`` check: the command runs once per session (about 30 s of the
+suite) and its saved traces serve the others.
+"""
+
+import pytest
+
+from puma_ftc import cli
+from puma_ftc.controllers import CONTROLLERS
+from puma_ftc.trace import Trace
+
+
+@pytest.fixture(scope="session")
+def compare_report(tmp_path_factory):
+    """``{test: directory}`` of ``puma-ftc compare TEST --out DIR --traces`` for Test 1
+    and Test 2."""
+    out = {}
+    for name in ("test1", "test2"):
+        d = tmp_path_factory.mktemp(name)
+        assert cli.main(["compare", name, "--out", str(d), "--traces"]) == 0
+        out[name] = d
+    return out
+
+
+@pytest.fixture(scope="session")
+def default_runs(compare_report):
+    """``{(controller, test): Trace}``: every registered controller with its default
+    gains (the model-based ones on the exact nominal PUMA) on a fresh PUMA, Test 1 and
+    Test 2, as ``compare`` saved them."""
+    return {(c, test): Trace.load(d / "traces" / f"{c}.npz")
+            for test, d in compare_report.items() for c in CONTROLLERS}
