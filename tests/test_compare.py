@@ -52,6 +52,16 @@ def test_saved_traces_are_the_runs(default_runs, name):
     assert default_runs[name, "test2"] == fresh
 
 
+def test_a_saved_trace_plays(report, tmp_path):
+    """`play D/traces/NAME.npz --html` gives the scene `run --html` gives for that run: the
+    same commands and sizes (meshcat's random object UUIDs are the only difference)."""
+    a, b = tmp_path / "run.html", tmp_path / "play.html"
+    assert cli.main(["run", "test2", "--controller", "aft2bc", "--html", str(a)]) == 0
+    assert cli.main(["play", str(report["test2"] / "traces" / "aft2bc.npz"), "--html", str(b)]) == 0
+    a, b = a.read_text(), b.read_text()
+    assert len(a) > 100_000 and len(a) == len(b) and a.count("data:") == b.count("data:")
+
+
 def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--traces"]) == 2
