@@ -8,8 +8,9 @@ protocol:
   in rad, rad/s and rad/s^2. It is called once per controller sample, so it does
   only the arithmetic it needs;
 * ``evaluate(t) -> (q_d, dq_d, ddq_d)`` -- a 1-D array of times, three arrays of
-  shape ``(len(t), n)``; the same numbers as looping :meth:`sample`, for plots and
-  metrics.
+  shape ``(len(t), n)``; the same numbers as looping :meth:`sample`, for plots,
+  metrics and the batched simulation (a subclass of a built-in reference that overrides
+  ``sample`` alone is evaluated by looping its ``sample``).
 
 Time is in seconds, angles in radians. The derivatives are written out by hand
 (no numerical differentiation); ``tests/test_reference.py`` checks them against
@@ -93,6 +94,16 @@ def _joint_count(n: int | None, **arrays) -> int:
     return 1 if implied is None else int(implied)
 
 
+def _sampled(ref, t) -> Sample:
+    """``ref.evaluate(t)`` by calling ``ref.sample`` at each time (as Python floats): what a
+    built-in reference's vectorised ``evaluate`` gives way to in a subclass that has its
+    own ``sample`` and not its own ``evaluate``, so that the two still agree."""
+    t = _times(t)
+    rows = [ref.sample(float(tk)) for tk in t]
+    return tuple(np.array([np.asarray(r[i], dtype=float) for r in rows]).reshape(t.size, ref.n)
+                 for i in range(3))
+
+
 def _times(t) -> np.ndarray:
     """``t`` as a finite 1-D float array."""
     arr = np.asarray(t, dtype=float)
@@ -153,7 +164,10 @@ class Sinusoid:
         return self.offset + self.amplitude * c, self._aw * s, self._aw2 * c
 
     def evaluate(self, t: np.ndarray) -> Sample:
-        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n)."""
+        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
+        :meth:`sample` in a subclass that has its own ``sample`` only)."""
+        if type(self).sample is not Sinusoid.sample:
+            return _sampled(self, t)
         arg = np.outer(_times(t), self.omega) + self.phase
         s, c = np.sin(arg), np.cos(arg)
         return self.offset + self.amplitude * c, self._aw * s, self._aw2 * c
@@ -238,7 +252,10 @@ class Cycloid:
         return q, self._d * ((1.0 - cx) / self.tf), self._d * (2.0 * np.pi * sx / self.tf**2)
 
     def evaluate(self, t: np.ndarray) -> Sample:
-        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n)."""
+        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
+        :meth:`sample` in a subclass that has its own ``sample`` only)."""
+        if type(self).sample is not Cycloid.sample:
+            return _sampled(self, t)
         t = _times(t)
         inside = ((t > 0.0) & (t < self.tf))[:, None]
         x = (2.0 * np.pi * np.clip(t, 0.0, self.tf) / self.tf)[:, None]  # as sample's x
@@ -276,7 +293,10 @@ class Constant:
         return self.q.copy(), self._zeros.copy(), self._zeros.copy()
 
     def evaluate(self, t: np.ndarray) -> Sample:
-        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n)."""
+        """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
+        :meth:`sample` in a subclass that has its own ``sample`` only)."""
+        if type(self).sample is not Constant.sample:
+            return _sampled(self, t)
         shape = (_times(t).size, self.n)
         return np.broadcast_to(self.q, shape).copy(), np.zeros(shape), np.zeros(shape)
 

@@ -110,6 +110,27 @@ def test_pid_batched_equals_single():
         assert _close(bt.q, st.q) and _close(bt.u_cmd, st.u_cmd)
 
 
+def test_a_reference_subclass_runs_its_own_sample_in_the_batch():
+    # the batch evaluates references ahead by evaluate: a subclass that changes sample
+    # only must still be followed as simulate follows it (sample at each step)
+    base = test1(fault=False, duration=0.3)
+
+    class Lifted(type(base.reference)):
+        def sample(self, t):
+            q, dq, ddq = super().sample(t)
+            return q + 0.05 * t, dq + 0.05, ddq
+
+    lifted = base.replace(reference=Lifted(**{k: getattr(base.reference, k)
+                                              for k in ("offset", "amplitude", "omega", "phase")}))
+    opts = SimOptions(duration=0.3)
+    batch = simulate_batch([lifted, base], AFT2BC(), opts, traces=True)
+    for bt, sc in zip(batch.traces, (lifted, base)):
+        st = simulate(ClosedFormPlant(), AFT2BC(), sc, opts)
+        assert _close(bt.q_ref, st.q_ref) and _close(bt.dq_ref, st.dq_ref)
+        assert _close(bt.q, st.q) and _close(bt.u_cmd, st.u_cmd)
+    assert np.abs(batch.traces[0].q_ref - batch.traces[1].q_ref).max() > 0.01
+
+
 def test_divergence_marks_the_run_and_the_others_go_on():
     s = test1(fault=False, duration=0.5)
     slow = SimOptions(duration=0.5, max_speed=0.05)

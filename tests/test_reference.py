@@ -123,6 +123,33 @@ def test_evaluate_equals_looping_sample_bit_for_bit(reference):
         np.testing.assert_array_equal(b, lp)
 
 
+@pytest.mark.parametrize("base", [SINUSOIDS[0], CYCLOID, ref.Constant([0.1, -0.4, 2.0])])
+def test_a_subclass_with_its_own_sample_is_evaluated_by_it(base):
+    # the built-in evaluate is vectorised by hand; a subclass that changes sample (and not
+    # evaluate) must not get its parent's numbers where the batch and the plots evaluate it
+    class Shifted(type(base)):
+        def sample(self, t):
+            q, dq, ddq = super().sample(t)
+            return q + t**2, dq + 2 * t, ddq + 2.0
+
+    shifted = Shifted(**{f: getattr(base, f) for f in base.__dataclass_fields__
+                         if not f.startswith("_")})
+    t = np.linspace(-0.5, 6.0, 27)
+    got = shifted.evaluate(t)
+    for k, (g, b) in enumerate(zip(got, base.evaluate(t))):
+        assert g.shape == (t.size, base.n)
+        np.testing.assert_array_equal(g, [shifted.sample(float(ti))[k] for ti in t])
+        assert not np.array_equal(g, b)
+    assert [x.shape for x in shifted.evaluate(np.array([]))] == [(0, base.n)] * 3
+
+    class OwnEvaluate(Shifted):  # a subclass's own evaluate is its own business
+        def evaluate(self, t):
+            return tuple(np.zeros((len(t), self.n)) for _ in range(3))
+
+    assert not np.any(OwnEvaluate(**{f: getattr(base, f) for f in base.__dataclass_fields__
+                                     if not f.startswith("_")}).evaluate(t)[0])
+
+
 def test_constant_is_a_set_point():
     c = ref.Constant(0.7, n=3)
     q, dq, ddq = c.sample(12.0)
