@@ -137,6 +137,8 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
         raise ValueError(f"the runs of a batch must have one duration; got {sorted(durations)}")
     duration = durations.pop()
     _validate(scenarios, n, duration)
+    for o in opts:
+        o.check_joints(n)
     dt = 1.0 / o0.rate
     steps = sample_count(duration, o0.rate)
     ctrl = _batched(controller, n, dt, B)

@@ -21,6 +21,7 @@ time and the state. Nothing here assumes three joints or the PUMA.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +70,10 @@ class SimOptions:
     and q̇ [rad/s] (scalar or per joint). ``seed``: seed of that noise.
     ``max_speed``: |q̇| bound beyond which the run counts as diverged, rad/s.
     ``duration``: overrides the scenario's duration, s.
-    ``rate``, ``max_speed`` and ``duration`` are stored as Python floats.
+    ``rate``, ``max_speed`` and ``duration`` are stored as Python floats, ``substeps`` and
+    ``seed`` (a non-negative integer) as Python ints. ValueError, naming the field, for a
+    value out of range; a run also refuses a per-joint value whose length is not its
+    number of joints (:meth:`check_joints`).
     """
 
     rate: float = 1000.0
@@ -85,15 +89,44 @@ class SimOptions:
         # kept as Python floats: with a float32 rate, k / rate would be float32 times
         for name in ("rate", "max_speed") + (("duration",) if self.duration is not None else ()):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
-        check_positive_int(self.substeps, "substeps")
+        object.__setattr__(self, "substeps", check_positive_int(self.substeps, "substeps"))
+        object.__setattr__(self, "seed", _check_seed(self.seed))
         for name in ("noise_q", "noise_dq"):
-            v = np.asarray(getattr(self, name), float)
+            v = _per_joint_array(getattr(self, name), name)
             if not np.all(np.isfinite(v)) or np.any(v < 0):
                 raise ValueError(f"{name} must be non-negative, got {getattr(self, name)!r}")
         if self.torque_limit is not None:
-            v = np.asarray(self.torque_limit, float)
+            v = _per_joint_array(self.torque_limit, "torque_limit")
             if not np.all(np.isfinite(v)) or np.any(v <= 0):
                 raise ValueError(f"torque_limit must be positive, got {self.torque_limit!r}")
+
+    def check_joints(self, n: int) -> None:
+        """ValueError, naming the field, if ``noise_q``, ``noise_dq`` or ``torque_limit``
+        is per joint with a length other than ``n`` (a run of ``n`` joints calls this)."""
+        for name in ("noise_q", "noise_dq", "torque_limit"):
+            value = getattr(self, name)
+            if value is not None and np.size(value) not in (1, n):
+                raise ValueError(f"{name} has {np.size(value)} entries for {n} joints (give one "
+                                 f"value, or one per joint): {value!r}")
+
+
+def _per_joint_array(value, name: str) -> np.ndarray:
+    """``value`` (a number, or one per joint) as a float array; ValueError naming ``name``."""
+    try:
+        v = np.asarray(value, float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or one number per joint, got {value!r}") from None
+    if v.ndim > 1 or v.size == 0:
+        raise ValueError(f"{name} must be a number or one number per joint, got {value!r}")
+    return v
+
+
+def _check_seed(seed) -> int:
+    """``seed`` as a Python int if it is a whole number >= 0 (numpy integers included)."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (numbers.Integral, np.integer)) \
+            or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
 
 
 def simulate(plant, controller: Controller, scenario: Scenario,
@@ -110,6 +143,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     duration = options.duration or scenario.duration
     if scenario.n != n:
         raise ValueError(f"scenario {scenario.name!r} has {scenario.n} joints, the plant has {n}")
+    options.check_joints(n)
     scenario.validate(duration)
     dt = 1.0 / options.rate
     steps = sample_count(duration, options.rate)

@@ -72,14 +72,16 @@ class Trace:
         """Write ``path`` atomically (a crash mid-write leaves any old file intact) and
         return where: ``.npz`` is appended unless the name ends in it (``run_0.5`` →
         ``run_0.5.npz``), and an existing directory gets ``trace.npz`` in it, as
-        :meth:`load` reads them. ``meta`` goes through JSON: tuples come back as lists and
-        dict keys as strings. A ``.csv`` name is refused (:meth:`to_csv` writes those)."""
+        :meth:`load` reads them. ``meta`` goes through JSON: tuples come back as lists, numpy
+        numbers and arrays as Python numbers and lists, and dict keys as strings (TypeError,
+        nothing written, for what JSON cannot hold). A ``.csv`` name is refused
+        (:meth:`to_csv` writes those)."""
         if Path(path).suffix == ".csv":
             raise ValueError(f"{path}: Trace.save writes .npz; a CSV export is Trace.to_csv")
         path = _npz_path(path)
         arrays = {k: getattr(self, k) for k in ARRAYS}
         arrays.update({f"diag/{k}": v for k, v in self.diagnostics.items()})
-        arrays["meta"] = np.array(json.dumps(self.meta))
+        arrays["meta"] = np.array(json.dumps(self.meta, default=_json_value))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz.tmp")
         try:
@@ -144,6 +146,13 @@ class Trace:
         np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="",
                    fmt="%.10g")
         return path
+
+
+def _json_value(x):
+    """numpy scalars and arrays in ``meta`` as the Python numbers and lists they hold."""
+    if isinstance(x, (np.generic, np.ndarray)):
+        return x.tolist()
+    raise TypeError(f"trace meta holds a {type(x).__name__}, which JSON cannot store: {x!r}")
 
 
 def _npz_path(path) -> Path:

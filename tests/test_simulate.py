@@ -124,6 +124,17 @@ def test_trace_names_with_dots_do_not_overwrite_each_other(tmp_path):
     assert a.save(tmp_path / "run") == tmp_path / "run" / "trace.npz"  # as load reads it
 
 
+def test_numpy_values_in_meta_are_saved_as_numbers(tmp_path):
+    tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"), SimOptions(duration=0.01))
+    tr.meta.update(trial=np.int64(7), gains=np.array([1.5, 2.0]), ok=np.bool_(True))
+    back = Trace.load(tr.save(tmp_path / "a"))
+    assert back.meta["trial"] == 7 and back.meta["gains"] == [1.5, 2.0] and back.meta["ok"] is True
+    tr.meta["robot_obj"] = object()
+    with pytest.raises(TypeError, match="trace meta holds a object"):
+        tr.save(tmp_path / "b")
+    assert not list(tmp_path.glob("*b*"))  # nothing written
+
+
 def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
     tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"), SimOptions(duration=0.1))
     good = tr.save(tmp_path / "good.npz").read_bytes()
@@ -273,6 +284,35 @@ def test_a_fault_starts_on_its_own_sample_at_any_rate(robot):
         for tr in (single, batched):
             assert tr.t[k] == 0.017 and not tr.fault_active[k - 1].any() and tr.fault_active[k].all()
             np.testing.assert_allclose(tr.u_applied[k] - tr.u_cmd[k], 10.0, rtol=1e-12)
+
+
+def test_options_keep_whole_numbers_as_ints_and_refuse_bad_ones_up_front(robot, tmp_path):
+    # a numpy seed (rng.integers) or a float substeps used to fail late: at the first RK4
+    # step, or in Trace.save at the end of the run (int64 is not JSON)
+    o = SimOptions(duration=0.05, substeps=2.0, seed=np.int64(3), noise_q=1e-5)
+    assert type(o.substeps) is int and type(o.seed) is int
+    tr = simulate(robot, PID(), get_scenario("test2-nominal"), o)
+    assert Trace.load(tr.save(tmp_path / "a")).meta["seed"] == 3
+    same = simulate(robot, PID(), get_scenario("test2-nominal"),
+                    SimOptions(duration=0.05, substeps=2, seed=3, noise_q=1e-5))
+    assert np.array_equal(tr.q, same.q)
+    for bad in (-1, 1.5, True, "3", None):
+        with pytest.raises(ValueError, match="seed must be a non-negative integer"):
+            SimOptions(seed=bad)
+    for bad in (0, 1.5, True, -2):
+        with pytest.raises(ValueError, match="substeps must be a positive integer"):
+            SimOptions(substeps=bad)
+    for name, bad in (("noise_q", [[1e-4]]), ("noise_dq", "a"), ("torque_limit", [])):
+        with pytest.raises(ValueError, match=f"{name} must be a number or one number per joint"):
+            SimOptions(**{name: bad})
+    from puma_ftc.batch import simulate_batch
+    for name, value in (("noise_q", [1e-4, 0.0]), ("noise_dq", [1e-3] * 4),
+                        ("torque_limit", [100.0, 200.0])):
+        o = SimOptions(duration=0.05, **{name: value})
+        for run in (lambda: simulate(robot, PID(), get_scenario("test2-nominal"), o),
+                    lambda: simulate_batch([get_scenario("test2-nominal")], PID(), o)):
+            with pytest.raises(ValueError, match=rf"{name} has {len(value)} entries for 3 joints"):
+                run()
 
 
 def test_bad_input_errors(robot):

@@ -76,9 +76,10 @@ def check_positive(x: float, name: str) -> float:
 
 
 def check_positive_int(x, name: str) -> int:
-    """``x`` as int if it is an integer value >= 1, else a ValueError naming it ``name``."""
+    """``x`` as int if it is an integer value >= 1 (not a bool), else a ValueError naming
+    it ``name``."""
     try:
-        ok = int(x) == x and x >= 1
+        ok = not isinstance(x, (bool, np.bool_)) and int(x) == x and x >= 1
     except (TypeError, ValueError, OverflowError):  # None, "3", nan, inf
         ok = False
     if not ok:
