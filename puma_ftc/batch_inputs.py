@@ -7,9 +7,10 @@ arrays with axes (sample, scenario, joint), so the loop itself has no Python loo
 scenarios. Each value equals what :func:`puma_ftc.simulate.simulate` computes at the same
 sample:
 
-* references by their ``evaluate(t)`` (vectorised over time);
+* references by their ``evaluate(t)`` (vectorised over time; one that has only ``sample``
+  by calling it at each time);
 * payload schedules by their ``evaluate(t)`` (for the built-in ones, the arithmetic of
-  their ``__call__``, vectorised);
+  their ``__call__``, vectorised; one that has only ``__call__`` by calling it);
 * faults as a series of stages ``u ← a(t) ⊙ u + b(t)`` (additive, loss of effectiveness,
   drift, intermittent and compositions of them), with a latch for :class:`faults.Stuck`;
   the coefficients come from the fault's own ``apply``/``active`` called with a column of
@@ -28,6 +29,7 @@ import dataclasses
 import numpy as np
 
 from . import faults as F
+from .reference import evaluate_by_sampling
 from .simulate import sample_times
 
 _ADDITIVE = (F.Additive, F.Drift, F.Intermittent)  # u_f = u + b(t)
@@ -120,7 +122,8 @@ class BatchInputs:
         """(q_d, q̇_d, q̈_d) at the sample times ``t`` [s] (C,), each (C, B, n)."""
         out = [np.empty((t.size, self.B, self.n)) for _ in range(3)]
         for ref, idx in self._refs:
-            for dst, src in zip(out, ref.evaluate(t)):
+            rows = ref.evaluate(t) if hasattr(ref, "evaluate") else evaluate_by_sampling(ref, t)
+            for dst, src in zip(out, rows):
                 dst[:, idx] = src[:, None, :]
         return out
 
@@ -128,7 +131,8 @@ class BatchInputs:
         """m0 [kg] at the sample times ``t`` [s] (C,), shape (C, B)."""
         m = np.empty((t.size, self.B))
         for pay, idx in self._payloads:
-            m[:, idx] = np.asarray(pay.evaluate(t), dtype=float)[:, None]
+            values = pay.evaluate(t) if hasattr(pay, "evaluate") else [pay(float(x)) for x in t]
+            m[:, idx] = np.asarray(values, dtype=float)[:, None]
         return m
 
     def fault(self, t):

@@ -94,10 +94,12 @@ def _joint_count(n: int | None, **arrays) -> int:
     return 1 if implied is None else int(implied)
 
 
-def _sampled(ref, t) -> Sample:
-    """``ref.evaluate(t)`` by calling ``ref.sample`` at each time (as Python floats): what a
-    built-in reference's vectorised ``evaluate`` gives way to in a subclass that has its
-    own ``sample`` and not its own ``evaluate``, so that the two still agree."""
+def evaluate_by_sampling(ref, t) -> Sample:
+    """(q_d, dq_d, ddq_d) of ``ref`` at the times ``t`` (N,), each of shape (N, n), by
+    calling ``ref.sample`` at each time (as a Python float): the ``evaluate`` of a
+    reference that has only ``sample`` (the batched simulation uses it for one), and
+    what a built-in reference's vectorised ``evaluate`` gives way to in a subclass that
+    has its own ``sample`` and not its own ``evaluate``, so that the two still agree."""
     t = _times(t)
     rows = [ref.sample(float(tk)) for tk in t]
     return tuple(np.array([np.asarray(r[i], dtype=float) for r in rows]).reshape(t.size, ref.n)
@@ -167,7 +169,7 @@ class Sinusoid:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
         if type(self).sample is not Sinusoid.sample:
-            return _sampled(self, t)
+            return evaluate_by_sampling(self, t)
         arg = np.outer(_times(t), self.omega) + self.phase
         s, c = np.sin(arg), np.cos(arg)
         return self.offset + self.amplitude * c, self._aw * s, self._aw2 * c
@@ -255,7 +257,7 @@ class Cycloid:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
         if type(self).sample is not Cycloid.sample:
-            return _sampled(self, t)
+            return evaluate_by_sampling(self, t)
         t = _times(t)
         inside = ((t > 0.0) & (t < self.tf))[:, None]
         x = (2.0 * np.pi * np.clip(t, 0.0, self.tf) / self.tf)[:, None]  # as sample's x
@@ -296,7 +298,7 @@ class Constant:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
         if type(self).sample is not Constant.sample:
-            return _sampled(self, t)
+            return evaluate_by_sampling(self, t)
         shape = (_times(t).size, self.n)
         return np.broadcast_to(self.q, shape).copy(), np.zeros(shape), np.zeros(shape)
 

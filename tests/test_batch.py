@@ -131,6 +131,31 @@ def test_a_reference_subclass_runs_its_own_sample_in_the_batch():
     assert np.abs(batch.traces[0].q_ref - batch.traces[1].q_ref).max() > 0.01
 
 
+def test_a_reference_and_a_payload_of_ones_own_without_evaluate_run_in_the_batch():
+    # a Scenario needs only sample (reference) and __call__, validate (payload)
+    base = test2(fault=False, duration=0.3)
+
+    class OnlySample:
+        n = 3
+
+        def sample(self, t):
+            return np.full(3, 0.1 * t), np.full(3, 0.1), np.zeros(3)
+
+    class OnlyCall:
+        def __call__(self, t):
+            return 4.0 + t
+
+        def validate(self, duration):
+            pass
+
+    sc = base.replace(reference=OnlySample(), payload=OnlyCall())
+    opts = SimOptions(duration=0.3)
+    bt = simulate_batch([sc], PID(), opts, traces=True).traces[0]
+    st = simulate(ClosedFormPlant(), PID(), sc, opts)
+    assert np.array_equal(bt.payload, st.payload) and np.array_equal(bt.q_ref, st.q_ref)
+    assert _close(bt.q, st.q) and _close(bt.u_cmd, st.u_cmd)
+
+
 def test_divergence_marks_the_run_and_the_others_go_on():
     s = test1(fault=False, duration=0.5)
     slow = SimOptions(duration=0.5, max_speed=0.05)
