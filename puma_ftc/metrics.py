@@ -246,12 +246,14 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
 
 
 def to_jsonable(metrics: dict) -> dict[str, list]:
-    """Metrics as plain lists for JSON; non-finite numbers (no recovery, no fault) as None.
+    """Metrics as plain lists for strict JSON. Non-finite numbers are the strings ``"inf"``
+    (for example never recovered), ``"-inf"`` and ``"nan"`` (for example no fault on this
+    joint), which ``float()`` and ``np.asarray(values, dtype=float)`` read back.
 
     Parameters
     ----------
     metrics : dict[str, array (n,)]
         For example the result of :func:`indices`; scalars become one-element lists.
     """
-    return {k: [float(x) if np.isfinite(x) else None for x in np.atleast_1d(v)]
+    return {k: [float(x) if np.isfinite(x) else str(float(x)) for x in np.atleast_1d(v)]
             for k, v in metrics.items()}

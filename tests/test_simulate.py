@@ -368,7 +368,11 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     saved = json.loads((out / "metrics.json").read_text())
     tr = Trace.load(out / "trace.npz")
     assert saved["meta"]["controller"] == "ctc" and tr.meta["scenario"] == "test2"
-    assert np.allclose(saved["metrics"]["IAE"], metrics.of_trace(tr)["IAE"], rtol=1e-12)
+    m = metrics.of_trace(tr)
+    for key, value in m.items():  # nothing lost: never recovered (inf) is not no fault (nan)
+        np.testing.assert_allclose(np.asarray(saved["metrics"][key], dtype=float),
+                                   np.atleast_1d(value), rtol=1e-12, err_msg=key)
+    assert np.isinf(m["recovery_time"]).any() and "inf" in saved["metrics"]["recovery_time"]
     assert (out / "trace.csv").is_file()
     assert saved["conditions"] == []
     assert cli.main(["run", "nope"]) == 2
