@@ -240,7 +240,7 @@ class CallableFault(_Fault):
     def _apply(self, t: float, u: np.ndarray) -> np.ndarray:
         on = self.active(t)
         if not on.any():
-            return u
+            return u.copy()  # a new array, as every fault's apply returns
         out = np.asarray(self.fn(t, u.copy()), dtype=float)
         if out.shape != u.shape:
             raise ValueError(f"CallableFault fn returned shape {out.shape} at t = {t:g} s, "

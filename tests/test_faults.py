@@ -145,6 +145,20 @@ def test_validate_accepts_fitting_fault_and_ignores_never_faulty_joints():
     faults.Additive(1.0, onset=[1.0, np.inf]).validate(2, 5.0)
 
 
+@pytest.mark.parametrize("fault", [
+    faults.NoFault(n=3), faults.Additive(U, onset=1.0), faults.LossOfEffectiveness(0.5, 1.0, n=3),
+    faults.Drift(10.0, 1.0, n=3), faults.Stuck(1.0, n=3), faults.Intermittent(5.0, 1.0, period=0.5, duty=0.5, n=3),
+    faults.CallableFault(lambda t, u: u, onset=1.0, n=3),
+    faults.Compose(faults.CallableFault(lambda t, u: u, onset=1.0, n=3))], ids=lambda f: type(f).__name__)
+def test_apply_returns_a_new_array_before_and_after_the_onset(fault):
+    for t in (0.0, 2.0):  # before and after the onset
+        u = U.copy()
+        out = fault.apply(t, u)
+        assert out is not u and not np.shares_memory(out, u), t
+        out += 1.0
+        np.testing.assert_array_equal(u, U)
+
+
 def test_apply_checks_torque_shape():
     with pytest.raises(ValueError, match="shape"):
         faults.test1_fault().apply(0.0, np.zeros(2))
