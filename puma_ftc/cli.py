@@ -387,12 +387,16 @@ def _add_compare(sub) -> None:
 
 def main(argv=None) -> int:
     """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
-    status, or 2 after printing a ValueError, OSError or RuntimeError."""
+    status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError as exc:  # e.g. --rate 1e11: a run's trace does not fit in memory
+        print(f"puma-ftc: error: out of memory ({exc or 'no details'}); a shorter "
+              "--duration or a lower --rate needs less", file=sys.stderr)
         return 2
 
 

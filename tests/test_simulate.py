@@ -379,6 +379,13 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     assert "unknown scenario" in capsys.readouterr().err
 
 
+def test_cli_run_too_large_for_memory_is_a_clear_error(capsys):
+    # 10^14 samples: 2 PiB per trace array, beyond any address space, so refused at once
+    assert cli.main(["run", "test1-nofault", "--rate", "1e14", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("puma-ftc: error: out of memory (") and "lower --rate" in err
+
+
 def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
     """--model-scale/--armature-scale reach the controller's nominal model and are recorded."""
     from puma_ftc.controllers import make_controller
