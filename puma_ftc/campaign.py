@@ -30,6 +30,7 @@ from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _atomic_write, _table_row, columns, param_columns,
     read_results, _write_parquet)
+from .cli_util import _positive_int, check_writable
 from .executors import DaskExecutor, LocalExecutor, Task, run_task
 
 CONDITIONS = "conditions.json"  # the [options] and campaign.plant the rows ran under
@@ -236,10 +237,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                                                  "(rerun with the same --out to resume)")
     ap.add_argument("--executor", choices=["local", "dask"], default="local",
                     help="local processes (default) or a Dask cluster")
-    ap.add_argument("--workers", type=int, default=None,
+    ap.add_argument("--workers", type=_positive_int, default=None,
                     help="local processes (default: min(2, cores); 1 = in this process)")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://host:port")
-    ap.add_argument("--batch", type=int, default=None, help="max runs per lock-step batch (default: the spec's "
+    ap.add_argument("--batch", type=_positive_int, default=None, help="max runs per lock-step batch (default: the spec's "
                                                           "campaign.batch, 500)")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG figures")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -249,9 +250,6 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run_args(args) -> int:
     """``puma-ftc campaign`` with parsed ``args``."""
-    if args.batch is not None and args.batch < 1:
-        raise ValueError(f"--batch must be >= 1, got {args.batch}")
-    from .cli_util import check_writable
 
     spec = load_spec(args.spec)
     runs = spec.runs()

@@ -293,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     cd = sub.add_parser("check-dynamics", help="Pinocchio vs the paper's closed-form dynamics")
     cd.add_argument("-n", type=_positive_int, default=1000, help="number of random states (default 1000)")
-    cd.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    cd.add_argument("--seed", type=_nonnegative_int, default=0, help="random seed (default 0)")
     cd.add_argument("--tol", type=_positive_float, default=1e-10,
                     help="pass/fail bound on the largest absolute difference, in each "
                          "quantity's SI unit (default 1e-10)")

@@ -335,6 +335,11 @@ def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
     with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
         LocalExecutor(0)
     assert "fault.onset: empty" in capsys.readouterr().err
+    for flag in ("--workers", "--batch"):  # refused by the parser, --dry-run or not
+        with pytest.raises(SystemExit):
+            main([str(ROOT / "examples" / "campaign.toml"), "--out", str(tmp_path), flag, "0",
+                  "--dry-run"])
+        assert f"argument {flag}: must be a positive integer, got 0" in capsys.readouterr().err
 
 
 def test_random_draws_are_seeded_and_keys_stable():

@@ -637,6 +637,9 @@ def test_cli_errors_say_what_to_do(tmp_path, capsys):
         with pytest.raises(SystemExit):
             cli.main(["run", "test1", flag, value])
         assert f"argument {flag}: {message}" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["check-dynamics", "--seed", "-1"])
+    assert "argument --seed: must be a non-negative integer" in capsys.readouterr().err
 
 
 def test_play_says_which_robots_it_can_rebuild(tmp_path, capsys):
