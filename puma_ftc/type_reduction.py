@@ -191,6 +191,8 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
     Returns
     -------
     (y_l, y_r) : tuple of float
+        y_l <= y_r always (where rounding would invert a point interval by a few ulps,
+        both are its midpoint).
     """
     if method not in CENTROID_METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {CENTROID_METHODS}")
@@ -201,6 +203,8 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
     # EKM starting points of Wu & Mendel (2009); for y_r mirrored onto the negated problem.
     y_l = _min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5))
     y_r = -_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5))
+    if y_l > y_r:  # only by rounding, when the interval is a point (lower = upper, crisp c)
+        y_l = y_r = 0.5 * (y_l + y_r)
     return y_l, y_r
 
 

@@ -142,6 +142,7 @@ def test_type1_limit_km_collapses_to_the_weighted_average():
         for method in tr.CENTROID_METHODS:
             y_l, y_r = tr.centroid(f, f, c, method=method)
             assert abs(y_l - weighted_average) <= TOL and abs(y_r - weighted_average) <= TOL
+            assert y_l <= y_r  # rounding inverted about a third of these point intervals
         assert abs(tr.nie_tan(f, f, c) - weighted_average) <= TOL
 
 
