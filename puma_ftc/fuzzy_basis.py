@@ -186,6 +186,8 @@ class Basis:
         x = np.asarray(x, dtype=float)
         if x.ndim == 0 or x.shape[-1] != self._centre.shape[0]:
             raise ValueError(f"x must have shape (..., {len(self._centre)}), got {x.shape}")
+        if x.size == 0:  # no input vector: no row of W
+            return np.zeros(x.shape[:-1] + (self.n_rules,))
         return self._evaluate(x)
 
     def __call__(self, x):

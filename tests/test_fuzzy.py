@@ -380,6 +380,8 @@ def test_batched_basis_is_bit_identical_to_one_call_per_system(name):
         sims = random_inputs(rng, (runs, 3, basis.grid.n_inputs))
         per_system = np.array([[basis(x) for x in joints_b] for joints_b in sims])
         np.testing.assert_array_equal(basis.batch(sims), per_system)
+    for lead in ((0,), (0, 3), (4, 0)):  # no input vector at all: W with no rows
+        assert basis.batch(np.zeros(lead + (basis.grid.n_inputs,))).shape == lead + (basis.n_rules,)
 
 
 # ---------------------------------------------------------------- IT2 system
