@@ -176,7 +176,7 @@ def _compare(args) -> int:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
-    gains, skipped = load_gains(args.gains) if args.gains else None, []
+    gains, skipped = load_gains(args.gains, n=3) if args.gains else None, []  # the PUMA's
     if gains and controllers is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(controllers))
         gains = {k: v for k, v in gains.items() if k in controllers}

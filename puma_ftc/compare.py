@@ -89,11 +89,13 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     return traces, failures
 
 
-def load_gains(path) -> dict:
+def load_gains(path, n: int | None = None) -> dict:
     """``{controller: {field: value}}`` from the TOML file ``path``: one table per
     controller, e.g. ``[aft2bc]`` then ``c1 = 80.0`` (arrays are per-joint gains).
-    ValueError if it is not valid TOML or not tables of gains; the names themselves are
-    checked when the controllers are built (:func:`controllers.controller_gains`)."""
+    ValueError naming the file and the table if it is not valid TOML, not tables of
+    gains, names an unknown controller or gain, holds a value the gains refuse
+    (:func:`controllers.controller_gains`) or, given the joint count ``n``, an array of
+    another length."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -107,6 +109,10 @@ def load_gains(path) -> dict:
             controller_gains(name, table)  # unknown controllers and gains, bad values
         except ValueError as exc:
             raise ValueError(f"{path}: [{name}]: {exc}") from None
+        for key, value in table.items():
+            if n is not None and isinstance(value, list) and len(value) != n:
+                raise ValueError(f"{path}: [{name}]: gain {key} has {len(value)} entries for "
+                                 f"{n} joints")
     return data
 
 

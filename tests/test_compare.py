@@ -177,7 +177,8 @@ def test_compare_with_a_gains_file(tmp_path, capsys):
                           ("[pid]\nkp = -1.0\n", "gain kp must be positive"),
                           ("[pid]\nkp = true\n", r"bad.toml: \[pid\]: gain kp must be a number"),
                           ('[pid]\nkd = "ten"\n', r"\[pid\]: gain kd must be a number"),
-                          ("[pid]\nkp = 1.0\n[smc]\nlam = -1.0\n", r"\[smc\]: gain lam must be")]:
+                          ("[pid]\nkp = 1.0\n[smc]\nlam = -1.0\n", r"\[smc\]: gain lam must be"),
+                          ("[pid]\nkd = [1.0, 2.0]\n", r"bad.toml: \[pid\]: gain kd has 2 entries for 3 joints")]:
         bad = tmp_path / "bad.toml"
         bad.write_text(text)
         assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
