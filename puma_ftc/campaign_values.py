@@ -167,6 +167,10 @@ def distribution(name, value):
     if kind != "choice":
         if len(args) != 2 or not all(isinstance(a, (int, float)) for a in args):
             raise SpecError(f"{where}: {kind} needs [low, high] numbers")
+        if kind == "integers" and not all(isinstance(a, int) and not isinstance(a, bool)
+                                          and -2**63 <= a < 2**63 for a in args):
+            raise SpecError(f"{where}: integers needs [low, high] whole numbers within "
+                            f"±2^63, got {args!r}")
         lo, hi = args
         empty = {"uniform": hi <= lo, "loguniform": not 0 < lo < hi, "integers": hi <= lo,
                  "normal": hi <= 0}[kind]

@@ -277,6 +277,8 @@ BAD = [
     ({"fixed": {"controller": "mpc"}}, "controller = 'mpc'"),
     ({"fixed": {"seed": 1.5}}, "seed = 1.5"),
     ({"random": {"seed": {"integers": [0, 10]}}}, "campaign.draws"),
+    ({"campaign": {"draws": 2}, "random": {"seed": {"integers": [0, 1e30]}}},
+     "[random] seed: integers needs [low, high] whole numbers within ±2^63"),
     ({"grid": {"fault.scale": [1.0, 1.0]}}, "same parameters"),
     ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"x": "fault.onset"}}, "plot.x"),
     ({"plot": {"metric": "IAEE"}}, "plot.metric"),
