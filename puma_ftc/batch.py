@@ -29,8 +29,8 @@ import numpy as np
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
-from .simulate import (SimOptions, SimulationDiverged, _rk4, measurement_meta,
-                       nonfinite_torque_reason, sample_count, sample_times)
+from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
+                       measurement_meta, nonfinite_torque_reason, sample_count, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -329,9 +329,7 @@ class _History:
     def trace(self, b, scenario, options, rate, controller_name, plant_name) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
-        active = np.asarray(scenario.fault.active(t[:, None]), dtype=bool)
-        active = np.broadcast_to(active, (self.rows, n)).copy() if active.size else \
-            np.zeros((self.rows, n), bool)
+        active = fault_active_rows(scenario.fault, t, n)
         meta = {"scenario": scenario.name, "controller": controller_name, "plant": plant_name,
                 "robot": "puma560_3dof", "rate": options.rate, "substeps": options.substeps,
                 "duration": options.duration or scenario.duration, "seed": options.seed,

@@ -284,8 +284,9 @@ class Compose(_Timed):
 
     def active(self, t: float) -> np.ndarray:
         """Joints on which any of the composed faults is active at time ``t`` [s]."""
-        sized = [f.active(t) for f in self.faults if f.n is not None]
-        return np.any(sized, axis=0) if sized else np.zeros(0, dtype=bool)
+        sized = [np.asarray(f.active(t), dtype=bool) for f in self.faults if f.n is not None]
+        # broadcast: for a column of times NoFault's (n,) meets the others' (N, n)
+        return np.any(np.broadcast_arrays(*sized), axis=0) if sized else np.zeros(0, dtype=bool)
 
     def reset(self) -> None:
         """Reset every composed fault."""

@@ -43,9 +43,33 @@ _EVALUATED_REFERENCES = (Sinusoid, Cycloid, Constant)
 _EVALUATED_PAYLOADS = (ConstantPayload, RampPayload, StaircasePayload)
 _BLOCK = 4096  # samples per evaluate() call: bounds the temporaries of long runs
 #: The fault kinds whose ``active(t)`` is elementwise in t, so that a column of times gives
-#: every sample's row in one call (as the batched loop uses it).
+#: every sample's row in one call (and a Compose of them; :func:`fault_active_rows`).
 _ACTIVE_BY_COLUMN = (faults.Additive, faults.LossOfEffectiveness, faults.Drift, faults.Stuck,
-                     faults.Intermittent, faults.CallableFault)
+                     faults.Intermittent, faults.CallableFault, faults.NoFault)
+
+
+def _active_by_column(fault) -> bool:
+    """Whether ``fault.active`` is elementwise in t: one of the built-in kinds (exact type:
+    a subclass may change ``active``) or a Compose of them."""
+    if type(fault) is faults.Compose:
+        return all(_active_by_column(f) for f in fault.faults)
+    return type(fault) in _ACTIVE_BY_COLUMN
+
+
+def fault_active_rows(fault, t: np.ndarray, n: int) -> np.ndarray:
+    """A trace's ``fault_active``: bools of shape (len(t), n), row k ``fault.active(t[k])``
+    (no joint where it returns an empty array, as a Compose of sizeless NoFaults does).
+    One call on the column ``t[:, None]`` for the built-in kinds, one per sample otherwise."""
+    active = np.zeros((t.size, n), dtype=bool)
+    if _active_by_column(fault):
+        a = np.asarray(fault.active(t[:, None]), dtype=bool)
+        if a.size:
+            active[:] = a
+    else:
+        for k, tk in enumerate(t):
+            a = np.asarray(fault.active(tk), dtype=bool)
+            active[k] = a if a.size else False
+    return active
 
 
 class SimulationDiverged(RuntimeError):
@@ -405,13 +429,7 @@ class _Recorder:
 
     def trace(self, rate, scenario, meta) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
-        active = np.zeros((self.rows, self.n), dtype=bool)
-        if type(scenario.fault) in _ACTIVE_BY_COLUMN:
-            active[:] = scenario.fault.active(t[:, None])
-        elif type(scenario.fault) is not faults.NoFault:
-            for k, tk in enumerate(t):
-                a = np.asarray(scenario.fault.active(tk), dtype=bool)
-                active[k] = a if a.size else False  # a Compose of sizeless NoFaults
+        active = fault_active_rows(scenario.fault, t, self.n)
         return Trace(t=t, q=self.q, dq=self.dq, q_ref=self.q_ref, dq_ref=self.dq_ref,
                      ddq_ref=self.ddq_ref, u_cmd=self.u_cmd, u_applied=self.u_applied,
                      payload=self.payload, fault_active=active, diagnostics=self.diag or {},

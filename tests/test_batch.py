@@ -156,6 +156,16 @@ def test_a_reference_and_a_payload_of_ones_own_without_evaluate_run_in_the_batch
     assert _close(bt.q, st.q) and _close(bt.u_cmd, st.u_cmd)
 
 
+def test_a_compose_with_a_sized_no_fault_traces_as_simulate():
+    # Compose.active on a column of times met NoFault's (n,) with the others' (N, n)
+    s = test1(fault=False, duration=0.3).replace(
+        fault=F.Compose(F.NoFault(n=3), F.Additive(1.0, onset=0.1, joints=(2,), n=3)))
+    bt = simulate_batch([s], PID(), SimOptions(duration=0.3), traces=True).traces[0]
+    st = simulate(ClosedFormPlant(), PID(), s, SimOptions(duration=0.3))
+    assert np.array_equal(bt.fault_active, st.fault_active) and bt.fault_active[:, 2].sum() == 201
+    assert not bt.fault_active[:, :2].any() and _close(bt.u_applied, st.u_applied)
+
+
 def test_divergence_marks_the_run_and_the_others_go_on():
     s = test1(fault=False, duration=0.5)
     slow = SimOptions(duration=0.5, max_speed=0.05)

@@ -847,6 +847,10 @@ def test_rate_and_speed_bound_of_any_float_type_are_python_floats(robot):
 def test_fault_active_is_each_samples_active_for_every_fault_kind(robot):
     from puma_ftc import faults
 
+    class Late(faults.Additive):  # active from 0.05 s after its onset; one time at a time
+        def active(self, t):
+            return np.asarray(super().active(float(t) - 0.05))
+
     kinds = [faults.Additive([10.0, 0.0, 5.0], onset=[0.1, np.inf, 0.2], end=0.3),
              faults.LossOfEffectiveness(0.3, 0.15, n=3),
              faults.Drift(20.0, 0.1, limit=30.0, joints=(2,), n=3),
@@ -854,6 +858,8 @@ def test_fault_active_is_each_samples_active_for_every_fault_kind(robot):
              faults.Intermittent(40.0, 0.05, period=0.1, duty=0.3, n=3),
              faults.CallableFault(lambda t, u: u + 1.0, onset=0.33, joints=(1,), n=3),
              faults.Compose(faults.Additive(5.0, 0.12, n=3), faults.Stuck(0.2, joints=(2,), n=3)),
+             faults.Compose(faults.NoFault(n=3), faults.Additive(5.0, 0.12, joints=(1,), n=3)),
+             faults.Compose(faults.NoFault(), Late(5.0, 0.12, n=3)),  # per sample: a subclass
              faults.NoFault(n=3), faults.NoFault()]
     sc = get_scenario("test2-nominal")
     for f in kinds:
