@@ -168,7 +168,7 @@ class Sinusoid:
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Sinusoid.sample:
+        if type(self).sample is not Sinusoid.sample and type(self).evaluate is Sinusoid.evaluate:
             return evaluate_by_sampling(self, t)
         arg = np.outer(_times(t), self.omega) + self.phase
         s, c = np.sin(arg), np.cos(arg)
@@ -256,7 +256,7 @@ class Cycloid:
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Cycloid.sample:
+        if type(self).sample is not Cycloid.sample and type(self).evaluate is Cycloid.evaluate:
             return evaluate_by_sampling(self, t)
         t = _times(t)
         inside = ((t > 0.0) & (t < self.tf))[:, None]
@@ -297,7 +297,7 @@ class Constant:
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
         :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Constant.sample:
+        if type(self).sample is not Constant.sample and type(self).evaluate is Constant.evaluate:
             return evaluate_by_sampling(self, t)
         shape = (_times(t).size, self.n)
         return np.broadcast_to(self.q, shape).copy(), np.zeros(shape), np.zeros(shape)

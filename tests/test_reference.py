@@ -149,6 +149,18 @@ def test_a_subclass_with_its_own_sample_is_evaluated_by_it(base):
     assert not np.any(OwnEvaluate(**{f: getattr(base, f) for f in base.__dataclass_fields__
                                      if not f.startswith("_")}).evaluate(t)[0])
 
+    class Both(type(base)):  # its evaluate builds on the parent's vectorised one
+        def sample(self, t):
+            q, dq, ddq = super().sample(t)
+            return q + 0.1, dq, ddq
+
+        def evaluate(self, t):
+            q, dq, ddq = super().evaluate(t)
+            return q + 0.1, dq, ddq
+
+    both = Both(**{f: getattr(base, f) for f in base.__dataclass_fields__ if not f.startswith("_")})
+    np.testing.assert_array_equal(both.evaluate(t)[0], [both.sample(float(ti))[0] for ti in t])
+
 
 def test_constant_is_a_set_point():
     c = ref.Constant(0.7, n=3)
