@@ -164,6 +164,7 @@ def _play(args) -> int:
 
 def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, notes_text, table, write_report
+    from .robot import load_puma
     from .simulate import SimOptions
 
     check_writable(args.out, "--out", directory=True)
@@ -176,7 +177,7 @@ def _compare(args) -> int:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
-    gains, skipped = load_gains(args.gains, n=3) if args.gains else None, []  # the PUMA's
+    gains, skipped = load_gains(args.gains, load_puma()) if args.gains else None, []
     if gains and controllers is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(controllers))
         gains = {k: v for k, v in gains.items() if k in controllers}

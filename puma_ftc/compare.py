@@ -89,13 +89,14 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     return traces, failures
 
 
-def load_gains(path, n: int | None = None) -> dict:
+def load_gains(path, robot=None) -> dict:
     """``{controller: {field: value}}`` from the TOML file ``path``: one table per
-    controller, e.g. ``[aft2bc]`` then ``c1 = 80.0`` (arrays are per-joint gains).
-    ValueError naming the file and the table if it is not valid TOML, not tables of
-    gains, names an unknown controller or gain, holds a value the gains refuse
-    (:func:`controllers.controller_gains`) or, given the joint count ``n``, an array of
-    another length."""
+    controller, e.g. ``[aft2bc]`` then ``c1 = 80.0`` (arrays are per-joint gains, or
+    the gain's own pair such as AFT2BC's ``sigma``). ValueError naming the file and the
+    table if it is not valid TOML, not tables of gains, names an unknown controller or
+    gain, holds a value the gains refuse (:func:`controllers.controller_gains`) or, given
+    a ``robot``, a value the controller refuses when a run on that robot resets it (a
+    per-joint gain of another length, for example)."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -107,12 +108,10 @@ def load_gains(path, n: int | None = None) -> dict:
     for name, table in data.items():
         try:
             controller_gains(name, table)  # unknown controllers and gains, bad values
+            if robot is not None:  # what every run does first: lengths, sets, ...
+                make_controller(name, robot, table).reset(robot.nv, 1e-3)
         except ValueError as exc:
             raise ValueError(f"{path}: [{name}]: {exc}") from None
-        for key, value in table.items():
-            if n is not None and isinstance(value, list) and len(value) != n:
-                raise ValueError(f"{path}: [{name}]: gain {key} has {len(value)} entries for "
-                                 f"{n} joints")
     return data
 
 

@@ -170,6 +170,10 @@ def test_compare_with_a_gains_file(tmp_path, capsys):
     tuned = compare("test1-nofault", ["pid"], SimOptions(duration=0.3),
                     gains={"pid": {"kp": 16000.0, "kd": [400.0, 500.0, 600.0]}})[0]["pid"]
     assert not np.allclose(default.u_cmd, tuned.u_cmd)
+    sets = tmp_path / "sets.toml"  # sigma is the sets' (lower, upper) pair, not per joint
+    sets.write_text("[aft2bc]\nsigma = [0.3, 0.45]\n")
+    assert cli.main(["compare", "test1-nofault", "--controllers", "aft2bc", "--duration", "0.3",
+                     "--gains", str(sets)]) == 0
     for text, message in [("[pid]\nkq = 1.0\n", r"unknown gain\(s\) \['kq'\]"),
                           ("[lqr]\nq = 1.0\n", "unknown controller 'lqr'"),
                           ("pid = 3\n", "must be tables of gains"),
@@ -178,7 +182,8 @@ def test_compare_with_a_gains_file(tmp_path, capsys):
                           ("[pid]\nkp = true\n", r"bad.toml: \[pid\]: gain kp must be a number"),
                           ('[pid]\nkd = "ten"\n', r"\[pid\]: gain kd must be a number"),
                           ("[pid]\nkp = 1.0\n[smc]\nlam = -1.0\n", r"\[smc\]: gain lam must be"),
-                          ("[pid]\nkd = [1.0, 2.0]\n", r"bad.toml: \[pid\]: gain kd has 2 entries for 3 joints")]:
+                          ("[pid]\nkd = [1.0, 2.0]\n", r"bad.toml: \[pid\]: gain kd has 2 entries for 3 joints"),
+                          ("[aft2bc]\nsigma = [0.3, -0.45]\n", r"bad.toml: \[aft2bc\]: .*sigma")]:
         bad = tmp_path / "bad.toml"
         bad.write_text(text)
         assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
