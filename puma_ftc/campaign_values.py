@@ -167,7 +167,7 @@ def distribution(name, value):
     if kind != "choice":
         if len(args) != 2 or not all(isinstance(a, (int, float)) for a in args):
             raise SpecError(f"{where}: {kind} needs [low, high] numbers")
-        if kind == "integers" and not all(isinstance(a, int) and not isinstance(a, bool)
+        if kind == "integers" and not all(not isinstance(a, bool) and float(a).is_integer()
                                           and -2**63 <= a < 2**63 for a in args):
             raise SpecError(f"{where}: integers needs [low, high] whole numbers within "
                             f"±2^63, got {args!r}")

@@ -279,6 +279,8 @@ BAD = [
     ({"random": {"seed": {"integers": [0, 10]}}}, "campaign.draws"),
     ({"campaign": {"draws": 2}, "random": {"seed": {"integers": [0, 1e30]}}},
      "[random] seed: integers needs [low, high] whole numbers within ±2^63"),
+    ({"campaign": {"draws": 2}, "random": {"seed": {"integers": [0, 10.5]}}},
+     "[random] seed: integers needs [low, high] whole numbers"),
     ({"grid": {"fault.scale": [1.0, 1.0]}}, "same parameters"),
     ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"x": "fault.onset"}}, "plot.x"),
     ({"plot": {"metric": "IAEE"}}, "plot.metric"),
@@ -347,6 +349,8 @@ def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
 def test_random_draws_are_seeded_and_keys_stable():
     a, b = parse_spec(SPEC).runs(), parse_spec(SPEC).runs()
     assert [r.key for r in a] == [r.key for r in b]
+    whole = parse_spec({**SPEC, "random": {**SPEC["random"], "seed": {"integers": [0.0, 1000.0]}}})
+    assert [r.params["seed"] for r in whole.runs()] == [r.params["seed"] for r in a]  # TOML 0.0
     other = parse_spec({**SPEC, "campaign": {**SPEC["campaign"], "seed": 4}}).runs()
     assert {r.key for r in a}.isdisjoint(r.key for r in other)
     # every controller and grid point sees the same draws (paired comparisons)
