@@ -396,7 +396,7 @@ def main(argv=None) -> int:
         print(f"puma-ftc: error: {exc}", file=sys.stderr)
         return 2
     except MemoryError as exc:  # e.g. --rate 1e11: a run's trace does not fit in memory
-        print(f"puma-ftc: error: out of memory ({exc or 'no details'}); a shorter "
+        print(f"puma-ftc: error: out of memory ({str(exc) or 'no details'}); a shorter "
               "--duration or a lower --rate needs less", file=sys.stderr)
         return 2
 

@@ -181,7 +181,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`; ``puma-ftc play`` replays
     one; 5-8 MB each for Test 1). Returns the paths written; ValueError, before
     anything is written, if ``traces`` is empty (every controller diverged) or, with
-    ``save_traces``, a name is not a plain file name.
+    ``save_traces``, a name is not a plain file name or differs from another only in case.
     """
     out = Path(out)
     if not traces:
@@ -191,6 +191,10 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         if bad:
             raise ValueError(f"controller name(s) {bad} cannot name a trace file (letters, "
                              "digits and _ . + - only, not starting with a dot)")
+        folded = [n for n in traces if [m.lower() for m in traces].count(n.lower()) > 1]
+        if folded:  # one file on a case-insensitive file system
+            raise ValueError(f"controller names {folded} differ only in case: their trace "
+                             "files would overwrite each other")
     out.mkdir(parents=True, exist_ok=True)
     tab = table(traces)
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)

@@ -3,7 +3,8 @@
 Every registered controller with its default gains on Test 1 and Test 2 is what
 ``puma-ftc compare`` runs, and what ``test_compare``, ``test_aft2bc``, ``test_rivals`` and
 ``test_ranking_sensitivity`` check: the command runs once per session (about 30 s of the
-suite) and its saved traces serve the others.
+suite) and its saved traces serve the others. The price: running one of those modules
+alone pays for the whole comparison (16 runs and the figures) first.
 """
 
 import pytest

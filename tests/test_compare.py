@@ -72,6 +72,10 @@ def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
             write_report(tmp_path / "r", "test1-nofault", {bad: traces["pid"]}, {},
                          save_traces=True)
         assert not (tmp_path / "r").exists()  # refused before anything is written
+    with pytest.raises(ValueError, match=r"\['pid', 'PID'\] differ only in case"):
+        write_report(tmp_path / "r", "test1-nofault", {"pid": traces["pid"], "PID": traces["pid"]},
+                     {}, save_traces=True)
+    assert not (tmp_path / "r").exists()
     paths = write_report(tmp_path / "r", "test1-nofault", {"pid-2.b": traces["pid"]}, {},
                          save_traces=True)
     assert tmp_path / "r" / "traces" / "pid-2.b.npz" in paths
@@ -199,6 +203,7 @@ def test_a_subset_run_uses_its_tables_of_a_gains_file_and_says_so(tmp_path, caps
                      "--gains", path, "--out", str(out)]) == 0
     note = f"Gains of aft2bc, asofntsm, rfntsm, smc in `{path}` not used"
     text = (out / "table.md").read_text()
+    assert not (out / "traces").exists()  # traces only with --traces
     assert note in capsys.readouterr().out and note in text
     gains = load_gains(path)
     same = get_scenario("test2-nofault", duration=0.3)  # as the CLI sizes it
