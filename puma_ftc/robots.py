@@ -187,14 +187,23 @@ def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_
     for frame_name, joint, xyz in preset.frames:
         model.addFrame(pin.Frame(frame_name, _joint_id(model, joint),
                                  pin.SE3(np.eye(3), np.asarray(xyz)), pin.FrameType.OP_FRAME))
+    preset_kept = _kept_names(model, preset.joints, dict(preset.locked))
     if joints is None and locked is None:
         joints, locked = preset.joints, dict(preset.locked)
+    elif joints is None and isinstance(locked, dict):  # lock these on top of the preset
+        if preset.joints is not None:
+            joints = [j for j in preset_kept if j not in locked]
+        locked = {**preset.locked, **locked}
     elif locked is None:  # the preset's locked values still hold for joints locked here
         locked = {k: v for k, v in preset.locked.items() if k not in set(joints)}
-    same_joints = (joints is None) == (preset.joints is None) and \
-        (joints is None or tuple(joints) == preset.joints)
-    if home is None and same_joints:
+    kept = _kept_names(model, joints, locked)
+    if home is None and kept == preset_kept:
         home = preset.home
+    elif home is None and all(model.joints[model.getJointId(j)].nq == 1 for j in kept):
+        # the preset's home where it has the joint, else the reference posture's value
+        given = dict(zip(preset_kept, preset.home))
+        ref = _reference_configuration(model, q_ref, locked)
+        home = [given.get(j, ref[model.joints[model.getJointId(j)].idx_q]) for j in kept]
     arm = preset.armature if armature is None else armature
     return _assemble(model, visual, collision, q_ref, joints, locked,
                      tool_frame or preset.tool_frame, arm, home, name, key)
@@ -238,6 +247,7 @@ def _assemble(model, visual, collision, q_ref, joints, locked, tool_frame, armat
     names = list(model.names)[1:]
     q_ref = _reference_configuration(model, q_ref, locked)
     lock = _joints_to_lock(model, joints, locked)
+    _check_locked_values(model, q_ref, lock)
     locked_values = {model.names[j]: _q_of(model, q_ref, j) for j in lock}
     kept_q = np.concatenate([_q_of(model, q_ref, j) for j in range(1, model.njoints)
                              if j not in lock] or [[]])
@@ -281,11 +291,40 @@ def _reference_configuration(model, q_ref, locked) -> np.ndarray:
     return q
 
 
+def _check_locked_values(model, q, lock) -> None:
+    """ValueError unless every locked joint's value in ``q`` is finite and within the
+    model's position limits where it has any (finite, lower < upper: a URDF without limits
+    gives 0 and 0)."""
+    for j in lock:
+        i, nq = model.joints[j].idx_q, model.joints[j].nq
+        value = q[i:i + nq]
+        lo, hi = model.lowerPositionLimit[i:i + nq], model.upperPositionLimit[i:i + nq]
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"joint {model.names[j]!r} is locked at {value.tolist()}: must be "
+                             "finite")
+        limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+        outside = limited & ((value < lo) | (value > hi))
+        if outside.any():
+            raise ValueError(f"joint {model.names[j]!r} is locked at {value.tolist()}, outside "
+                             f"its limits [{lo.tolist()}, {hi.tolist()}]")
+
+
+def _kept_names(model, joints, locked) -> list[str]:
+    """The joints that ``joints`` and ``locked`` keep, in the model's order."""
+    lock = set(_joints_to_lock(model, joints, locked))
+    return [model.names[j] for j in range(1, model.njoints) if j not in lock]
+
+
 def _joints_to_lock(model, joints, locked) -> list[int]:
-    """Ids of the joints to lock: all but ``joints`` if given, else the keys of a
-    ``locked`` dict, else none."""
+    """Ids of the joints to lock: all but ``joints`` if given (in the model's order: a
+    reduced model keeps it), else the keys of a ``locked`` dict, else none."""
     if joints is not None:
-        keep = {_joint_id(model, j) for j in joints}
+        ids = [_joint_id(model, j) for j in joints]
+        if ids != sorted(set(ids)):
+            order = [model.names[j] for j in sorted(set(ids))]
+            raise ValueError(f"joints {list(joints)} must be listed once each, in the model's "
+                             f"order {order} (the reduced model keeps that order)")
+        keep = set(ids)
         if isinstance(locked, dict):
             both = [j for j in locked if model.getJointId(j) in keep]
             if both:

@@ -214,6 +214,37 @@ def test_missing_joint_is_named_with_the_model_joints():
         robots.load("ur5", joints=["elbow_joint"], locked={"elbow_joint": 0.0})
 
 
+def test_locking_more_joints_of_a_preset():
+    # locked={...} without joints locks the named joints on top of the preset (its own
+    # locks and joint subset kept), with the preset's home for the joints left
+    pend = robots.load("double_pendulum", locked={"joint1": 0.5})
+    assert pend.joint_names == ["joint2"] and pend.home.tolist() == [0.0]
+    puma = robots.load("puma", locked={"joint3": 0.0})
+    np.testing.assert_array_equal(puma.home, np.radians(robots.PUMA_HOME_DEG[:2]))
+    ur5 = robots.load("ur5-3dof", locked={"elbow_joint": 0.3})
+    assert ur5.joint_names == ["shoulder_pan_joint", "shoulder_lift_joint"]
+    assert ur5.locked["wrist_1_joint"] == -np.pi / 2 and ur5.locked["elbow_joint"] == 0.3
+    np.testing.assert_array_equal(ur5.home, [0.0, -np.pi / 2])
+    again = robots.load(**ur5.load_args())  # as play rebuilds it
+    assert again.joint_names == ur5.joint_names and again.locked == ur5.locked
+    np.testing.assert_array_equal(again.home, ur5.home)
+    full = robots.load("ur5", locked={**ur5.locked})  # the same robot from the full UR5
+    q = np.array([0.1, -0.7])
+    np.testing.assert_allclose(ur5.inertia(q), full.inertia(q), atol=1e-12)
+
+
+def test_locked_values_and_joint_order_are_checked():
+    with pytest.raises(ValueError, match="'wrist_1_joint' is locked at \\[nan\\]: must be finite"):
+        robots.load("ur5", locked={"wrist_1_joint": np.nan})
+    with pytest.raises(ValueError, match="'wrist_1_joint' is locked at \\[100.0\\], outside its limits"):
+        robots.load("ur5", locked={"wrist_1_joint": 100.0})
+    with pytest.raises(ValueError, match="in the model's order \\['shoulder_pan_joint', 'elbow_joint'\\]"):
+        robots.load("ur5", joints=["elbow_joint", "shoulder_pan_joint"])
+    with pytest.raises(ValueError, match="listed once each"):
+        robots.load("ur5", joints=["elbow_joint", "elbow_joint"])
+    assert robots.load("double_pendulum", locked={"joint1": 3.0}).nv == 1  # no limits: any
+
+
 def test_ambiguous_tool_frame_and_a_locked_array_of_the_wrong_length_are_refused(tmp_path):
     from puma_ftc.robot import PUMA_URDF
     # a fixed joint named like the tool link: Pinocchio makes two frames named "tool"
