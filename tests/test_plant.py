@@ -265,6 +265,24 @@ def test_tables_masses_cannot_reproduce_M():
         identification.identify(choices=identification.Choices(m3_body=PAPER.m3 + PAPER.mt))
 
 
+def test_identify_refuses_what_is_not_a_number_or_not_a_mass():
+    from dataclasses import replace
+    C = identification.Choices
+    for params, choices, message in [
+            (PAPER, C(m3_body=np.nan), "Choices.m3_body must be a finite number"),
+            (PAPER, C(sigma_y=np.inf), "Choices.sigma_y must be a finite number"),
+            (replace(PAPER, m2=np.nan), C(), "PumaParams.m2 must be a finite number"),
+            (replace(PAPER, m2=0.0), C(), "PumaParams.m2 must be positive"),
+            (PAPER, C(m3_body=-12.0), "Choices.m3_body must be positive"),
+            (PAPER, C(m3_body=True), "Choices.m3_body must be a finite number")]:
+        with pytest.raises(ValueError, match=message):
+            identification.identify(params, choices)
+    # the one mass that leaves link 2 without a first moment (x2 = y2 = 0/0)
+    k = 0.5 * PAPER.m2 + PAPER.m3 + PAPER.mt
+    with pytest.raises(ValueError, match="leaves link 2 no first moment"):
+        identification.identify(choices=C(m3_body=k))
+
+
 def test_with_link3_axes_swapped_the_tables_masses_make_a_valid_chain():
     """Erratum A7: read Table 4's link-3 row with x along the forearm (Ixx3 <-> Iyy3) and
     the tables' 6.30 kg suffice (bound 6.20 kg instead of 10.49 kg)."""
