@@ -93,7 +93,7 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
     t = np.linspace(0.0, duration, 201)
     q_path = ref.evaluate(t)[0]
     _check_limits(robot, q_path)
-    m_hi = payload_fraction * sum(i.mass for i in list(robot.model.inertias)[1:])
+    m_hi = payload_fraction * robot.moving_mass  # not a payload already on the robot
     schedule = _payload(payload, m_hi, duration)
     fault_obj = _fault(fault, robot, q_path, m_hi, onset, fault_size, fault_basis)
     q0, dq0, _ = ref.sample(0.0)

@@ -74,6 +74,12 @@ class Robot:
     def nv(self) -> int:
         return self.model.nv
 
+    @property
+    def moving_mass(self) -> float:
+        """Total mass of the model's bodies without the payload, kg."""
+        return float(sum(self._nominal_inertia.mass if j == self._payload_joint else i.mass
+                         for j, i in enumerate(self.model.inertias) if j > 0))
+
     def set_payload(self, m0: float) -> None:
         """Put a point mass of ``m0`` kg at the tool frame (0 restores the model exactly)."""
         m0 = float(m0)

@@ -303,6 +303,16 @@ def test_scenario_for_scales_to_the_robot(name, kind):
     assert np.all(np.isfinite(sc.fault.onsets)) and np.all(sc.fault.onsets < sc.duration)
 
 
+def test_scenario_for_ignores_a_payload_already_on_the_robot():
+    r = robots.load("ur5-3dof")
+    bare = generic_scenarios.scenario_for(r)
+    r.set_payload(3.0)
+    loaded = generic_scenarios.scenario_for(r)
+    assert loaded.meta["payload_max"] == bare.meta["payload_max"] and r.payload == 3.0
+    np.testing.assert_array_equal(loaded.fault.U0, bare.fault.U0)
+    assert r.moving_mass == robots.load("ur5-3dof").moving_mass
+
+
 def test_scenario_options_and_errors():
     r = robots.load("ur5-3dof")
     for fault, kind in (("loe", faults.LossOfEffectiveness), ("drift", faults.Drift),
