@@ -7,6 +7,7 @@ import math
 import sys
 import textwrap
 import time
+import warnings
 from pathlib import Path
 
 from .cli_util import (ProgressBar, _nonnegative_float, _nonnegative_int, _port,
@@ -118,7 +119,9 @@ def _robot_of(trace):
             "export_html(trace, path, robot) with the robot it was simulated on")
     try:
         if isinstance(args, dict):  # recorded by simulate for a robots.load robot
-            robot = robots.load(**args, with_geometry=True)
+            with warnings.catch_warnings():  # playback draws kinematics: no armature needed
+                warnings.filterwarnings("ignore", "the PUMA's URDF cannot carry")
+                robot = robots.load(**args, with_geometry=True)
         else:  # older traces, and robot.load_puma()'s: by name
             robot = robots.load("puma" if name == "puma560_3dof" else name, with_geometry=True)
     except (ValueError, TypeError, OSError) as exc:  # TypeError: a damaged robot_load

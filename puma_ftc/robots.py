@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from .robot import TOOL_FRAME, Robot, build_from_urdf, load_puma
+from .robot import PUMA_URDF, TOOL_FRAME, Robot, build_from_urdf, load_puma
 
 PUMA_HOME_DEG = (17.2, 14.3, 17.2)  # the paper's Test 1 start, q(0)
 
@@ -168,6 +169,10 @@ def load(name: str = "puma", joints=None, locked=None, tool_frame: str | None = 
     if str(name).endswith(".urdf") or Path(str(name)).is_file():
         model, visual, collision, q_ref = _from_urdf(name, with_geometry, package_dirs)
         source = str(Path(name).resolve())  # now: the working directory may change later
+        if armature is None and Path(source) == PUMA_URDF.resolve():
+            warnings.warn("the PUMA's URDF cannot carry its motor armature: loaded by path it "
+                          "has none (M off by up to 2.78 kg m^2); robots.load('puma') or "
+                          "load_puma() adds it", stacklevel=2)
     else:
         model, visual, collision, q_ref = _from_example_robot_data(name, with_geometry)
         source = name

@@ -4,6 +4,7 @@ pendulum. Real Pinocchio and example-robot-data models, no mocks."""
 
 import inspect
 import re
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -275,8 +276,12 @@ def test_armature_and_urdf_path():
         robots.load("ur5-3dof", armature=[0.1, 0.2])
     from puma_ftc.robot import PUMA_URDF
 
-    from_path = robots.load(str(PUMA_URDF), tool_frame="tool")
+    with pytest.warns(UserWarning, match="cannot carry its motor armature"):
+        from_path = robots.load(str(PUMA_URDF), tool_frame="tool")
     assert from_path.nq == 3 and np.all(from_path.model.armature == 0)  # URDF carries none
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", category=UserWarning)  # given an armature: nothing to warn about
+        robots.load(str(PUMA_URDF), tool_frame="tool", armature=0.5)
 
 
 # --- generic scenarios ---------------------------------------------------------------

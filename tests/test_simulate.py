@@ -1,6 +1,7 @@
 """The closed loop: accuracy, determinism, files, backends, and errors."""
 
 import json
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -571,7 +572,8 @@ def test_play_rebuilds_a_reduced_robot_loaded_from_a_urdf_path(tmp_path, monkeyp
     from puma_ftc.robot import URDF_DIR
 
     monkeypatch.chdir(URDF_DIR.parent)
-    arm = robots.load("urdf/puma560_3dof.urdf", joints=["joint2", "joint3"], locked={"joint1": 0.4})
+    with pytest.warns(UserWarning, match="armature"):  # the PUMA's URDF by path has none
+        arm = robots.load("urdf/puma560_3dof.urdf", joints=["joint2", "joint3"], locked={"joint1": 0.4})
     monkeypatch.chdir(tmp_path)  # the path was relative to where it was loaded, not to here
     tr = simulate(arm, robots.make_controller("pid", arm),
                   generic_scenarios.scenario_for(arm, fault=False, payload=False, duration=0.05))
@@ -579,7 +581,9 @@ def test_play_rebuilds_a_reduced_robot_loaded_from_a_urdf_path(tmp_path, monkeyp
                                      "joints": ["joint2", "joint3"], "locked": {"joint1": 0.4},
                                      "tool_frame": "tool"}
     tr.save(tmp_path / "run" / "trace")
-    assert cli.main(["play", "run", "--html", "two.html"]) == 0
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", category=UserWarning)  # playback needs no armature: no warning about it
+        assert cli.main(["play", "run", "--html", "two.html"]) == 0
     assert (tmp_path / "two.html").stat().st_size > 100_000
     tr.meta["robot_load"] = {**tr.meta["robot_load"], "name": str(tmp_path / "gone.urdf")}
     tr.save(tmp_path / "gone" / "trace")
