@@ -7,7 +7,7 @@ Run: python examples/compare_controllers.py [--scenario test2] [--out runs/compa
 import argparse
 
 from puma_ftc.compare import compare, markdown, table, write_report
-from puma_ftc.simulate import SimOptions
+from puma_ftc.scenarios import get_scenario
 
 
 def main(argv=None):
@@ -18,7 +18,9 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     args = ap.parse_args(argv)
     names = args.controllers.split(",") if args.controllers else None
-    traces, failures = compare(args.scenario, names, SimOptions(duration=args.duration))
+    # the scenario sized to the run (its payload ramp spans it), as `puma-ftc compare` does
+    scenario = get_scenario(args.scenario, **({"duration": args.duration} if args.duration else {}))
+    traces, failures = compare(scenario, names)
     print(markdown(table(traces), failures))
     for path in write_report(args.out, args.scenario, traces, failures):
         print("wrote", path)

@@ -8,9 +8,9 @@ import argparse
 
 import numpy as np
 
-import puma_ftc
 from puma_ftc.compare import compare, table, write_report
 from puma_ftc.controllers import Controller
+from puma_ftc.scenarios import get_scenario
 
 
 class PDPlusAdaptiveBias(Controller):
@@ -41,9 +41,10 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
-    options = puma_ftc.SimOptions(duration=args.duration)
+    # the scenario sized to the run (its payload ramp spans it), as `puma-ftc compare` does
+    scenario = get_scenario(args.scenario, **({"duration": args.duration} if args.duration else {}))
     # an instance runs beside registered controllers named as strings
-    traces, failures = compare(args.scenario, [PDPlusAdaptiveBias(), "aft2bc"], options)
+    traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"])
     results = table(traces)
     for name, m in results.items():
         print(f"{name:>8}: IAE per joint {np.round(m['IAE'], 4)}  max|u| {np.round(m['max_abs_u'], 0)}")

@@ -345,8 +345,9 @@ def _add_run(sub) -> None:
     run.add_argument("--substeps", type=_positive_int, default=1, help="RK4 steps per sample (default 1)")
     run.add_argument("--duration", type=float, default=None,
                      help="seconds (default: the scenario's; the payload ramp spans the run; "
-                          "fault onsets must lie inside it, so for short trials use a "
-                          "-nofault scenario)")
+                          "on the PUMA fault onsets must lie inside it, so for short trials "
+                          "use a -nofault scenario; another robot's scenario is rescaled to "
+                          "the run: its motion, move time and fault onsets scale with it)")
     _noise_args(run)
     _model_error_args(run, other_robots=True)
     run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation |u| <= this, N m (default: none)")

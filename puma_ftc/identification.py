@@ -51,7 +51,7 @@ class Choices:
     but the m' l2², m' d2² terms that link 2 and the armature then absorb.
     ``m1``: link 1 mass (never enters the dynamics: link 1 only spins about its axis).
     ``sigma_x2``: link 2's central spread along the link (m); a uniform rod of length l2
-    has l2/√12. ``sigma_y``: every link's central spread along its joint axis (m).
+    has l2/√12 (the default uses the paper's l2: give your own with other ``params``). ``sigma_y``: every link's central spread along its joint axis (m).
     ``Izz1``: link 1's central inertia about its axis, kg·m² (Table 4's I_yy1).
     """
 
@@ -186,7 +186,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     text = urdf_text(identify())
     if args.write:
-        args.write.write_text(text)
+        try:
+            args.write.write_text(text)
+        except OSError as exc:
+            ap.error(f"--write {args.write}: {exc.strerror or exc}")
     else:
         print(text, end="")
     return 0

@@ -51,9 +51,11 @@ def test_compare_takes_controller_instances_beside_names():
 
 
 def test_compare_example_writes_the_report(tmp_path):
-    _load("compare_controllers.py")["main"](
-        ["--scenario", "test2", "--controllers", "pid,aft2bc", "--out", str(tmp_path)])
+    traces = _load("compare_controllers.py")["main"](
+        ["--scenario", "test2", "--controllers", "pid,aft2bc", "--duration", "4", "--out", str(tmp_path)])
     assert (tmp_path / "table.md").is_file() and (tmp_path / "fig08_tracking.png").is_file()
+    pay = traces["pid"].payload  # the ramp spans the shorter run, as with `puma-ftc compare`
+    assert traces["pid"].t[-1] == 4.0 and pay[0] == 10.0 and pay[-1] == 2.0
 
 
 def test_examples_have_docstrings_and_main():
