@@ -484,3 +484,12 @@ def test_the_identification_module_runs_as_a_script_without_warnings():
     out = subprocess.run([sys.executable, "-W", "error", "-m", "puma_ftc.identification"],
                          capture_output=True, text=True, check=True)
     assert out.stdout == PUMA_URDF.read_text() and out.stderr == ""
+
+
+def test_the_identification_script_names_an_unwritable_path(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        identification.main(["--write", str(tmp_path / "missing" / "x.urdf")])
+    assert exit_.value.code == 2
+    assert "--write" in capsys.readouterr().err
+    identification.main(["--write", str(tmp_path / "x.urdf")])
+    assert (tmp_path / "x.urdf").read_text() == PUMA_URDF.read_text()
