@@ -106,6 +106,18 @@ def evaluate_by_sampling(ref, t) -> Sample:
                  for i in range(3))
 
 
+def _vectorised_holds(ref, base) -> bool:
+    """Whether ``base.evaluate``'s own formula still gives ``ref``'s numbers: no class
+    between ``type(ref)`` and ``base`` overrides ``sample`` without also overriding
+    ``evaluate`` (one that overrides both accounts for its change in its ``evaluate``)."""
+    for cls in type(ref).__mro__:
+        if cls is base:
+            return True
+        if "sample" in vars(cls) and "evaluate" not in vars(cls):
+            return False
+    return True
+
+
 def _times(t) -> np.ndarray:
     """``t`` as a finite 1-D float array."""
     arr = np.asarray(t, dtype=float)
@@ -167,8 +179,8 @@ class Sinusoid:
 
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
-        :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Sinusoid.sample and type(self).evaluate is Sinusoid.evaluate:
+        :meth:`sample` in a subclass with a ``sample`` its ``evaluate`` does not cover)."""
+        if not _vectorised_holds(self, Sinusoid):
             return evaluate_by_sampling(self, t)
         arg = np.outer(_times(t), self.omega) + self.phase
         s, c = np.sin(arg), np.cos(arg)
@@ -255,8 +267,8 @@ class Cycloid:
 
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
-        :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Cycloid.sample and type(self).evaluate is Cycloid.evaluate:
+        :meth:`sample` in a subclass with a ``sample`` its ``evaluate`` does not cover)."""
+        if not _vectorised_holds(self, Cycloid):
             return evaluate_by_sampling(self, t)
         t = _times(t)
         inside = ((t > 0.0) & (t < self.tf))[:, None]
@@ -296,8 +308,8 @@ class Constant:
 
     def evaluate(self, t: np.ndarray) -> Sample:
         """(q_d, dq_d, ddq_d) at the times ``t`` (N,), each of shape (N, n) (by looping
-        :meth:`sample` in a subclass that has its own ``sample`` only)."""
-        if type(self).sample is not Constant.sample and type(self).evaluate is Constant.evaluate:
+        :meth:`sample` in a subclass with a ``sample`` its ``evaluate`` does not cover)."""
+        if not _vectorised_holds(self, Constant):
             return evaluate_by_sampling(self, t)
         shape = (_times(t).size, self.n)
         return np.broadcast_to(self.q, shape).copy(), np.zeros(shape), np.zeros(shape)

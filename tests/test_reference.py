@@ -161,6 +161,13 @@ def test_a_subclass_with_its_own_sample_is_evaluated_by_it(base):
     both = Both(**{f: getattr(base, f) for f in base.__dataclass_fields__ if not f.startswith("_")})
     np.testing.assert_array_equal(both.evaluate(t)[0], [both.sample(float(ti))[0] for ti in t])
 
+    class Passing(Shifted):  # an evaluate of its own that changes nothing: Shifted's sample holds
+        def evaluate(self, t):
+            return super().evaluate(t)
+
+    passing = Passing(**{f: getattr(base, f) for f in base.__dataclass_fields__ if not f.startswith("_")})
+    np.testing.assert_array_equal(passing.evaluate(t)[0], [passing.sample(float(ti))[0] for ti in t])
+
 
 def test_constant_is_a_set_point():
     c = ref.Constant(0.7, n=3)
