@@ -149,16 +149,20 @@ def load(name: str = "puma", joints=None, locked=None, tool_frame: str | None = 
     ----------
     name : str -- ``"puma"`` (default), a key of :data:`PRESETS`, a name of
         ``example_robot_data.robots_loader.ROBOTS``, or the path of a ``.urdf`` file.
-    joints : sequence of str, optional -- joints to keep; all others are locked.
+    joints : sequence of str, optional -- joints to keep, each once and in the model's
+        order (the reduced model keeps it); all others are locked.
     locked : dict {joint name: value} or array (nq of the full model), optional -- where
-        locked joints are held [rad or m]. With ``joints=None``, a dict's keys are the
-        joints to lock. Default: the reference posture (SRDF) or ``pinocchio.neutral``.
+        locked joints are held [rad or m]; a dict's values are finite, inside the joint's
+        limits, and (cos θ, sin θ) for a continuous joint. With ``joints=None``, a dict's
+        keys are the joints to lock. On a preset these add to (or change) the preset's own
+        locks. Default: the reference posture (SRDF) or ``pinocchio.neutral``, taken as
+        the model gives it.
     tool_frame : str, optional -- payload and task frame; default: the preset's, the
         known one for the robot, else the last body frame of the (reduced) model.
     armature : float or array (nv,), optional -- motor inertia [kg m^2] on the kept
         joints; default: the model's own (zero in example-robot-data's arms).
-    home : array (nv,), optional -- home configuration [rad]; default: the preset's, else
-        the kept joints' values in the reference posture.
+    home : array (nv,), optional -- home configuration [rad]; default: the preset's (for
+        the joints a preset keeps), else the kept joints' values in the reference posture.
     with_geometry : bool -- also load (and reduce) the visual and collision models.
     package_dirs : list of str, optional -- mesh search paths, for a URDF path only.
     """
@@ -199,8 +203,11 @@ def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_
         if preset.joints is not None:
             joints = [j for j in preset_kept if j not in locked]
         locked = {**preset.locked, **locked}
-    elif locked is None:  # the preset's locked values still hold for joints locked here
-        locked = {k: v for k, v in preset.locked.items() if k not in set(joints)}
+    elif joints is None:  # a full configuration vector: the preset's joints are kept
+        joints = preset.joints
+    elif locked is None or isinstance(locked, dict):  # the preset's locks still hold
+        locked = {**{k: v for k, v in preset.locked.items() if k not in set(joints)},
+                  **(locked or {})}
     kept = _kept_names(model, joints, locked)
     if home is None and kept == preset_kept:
         home = preset.home
@@ -252,7 +259,6 @@ def _assemble(model, visual, collision, q_ref, joints, locked, tool_frame, armat
     names = list(model.names)[1:]
     q_ref = _reference_configuration(model, q_ref, locked)
     lock = _joints_to_lock(model, joints, locked)
-    _check_locked_values(model, q_ref, lock)
     locked_values = {model.names[j]: _q_of(model, q_ref, j) for j in lock}
     kept_q = np.concatenate([_q_of(model, q_ref, j) for j in range(1, model.njoints)
                              if j not in lock] or [[]])
@@ -277,7 +283,9 @@ def _q_of(model, q, j) -> np.ndarray:
 
 
 def _reference_configuration(model, q_ref, locked) -> np.ndarray:
-    """The configuration locked joints are held at: ``q_ref`` with ``locked`` applied."""
+    """The configuration locked joints are held at: ``q_ref`` with ``locked`` applied.
+    The values given are checked (:func:`_check_locked_value`); the model's own reference
+    posture is taken as it is (some models ship one outside their own limits)."""
     if locked is None:
         return np.array(q_ref, dtype=float)
     if not isinstance(locked, dict):
@@ -285,33 +293,40 @@ def _reference_configuration(model, q_ref, locked) -> np.ndarray:
         if q.shape != (model.nq,):
             raise ValueError(f"locked configuration must have nq = {model.nq} entries, "
                              f"got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"locked configuration must be finite, got {q.tolist()}")
         return q
     q = np.array(q_ref, dtype=float)
     for joint_name, value in locked.items():
         j = _joint_id(model, joint_name)
-        if model.joints[j].nq != 1:
-            raise ValueError(f"joint {joint_name!r} has nq = {model.joints[j].nq}; give "
-                             "`locked` as a full configuration vector to lock it")
-        q[model.joints[j].idx_q] = float(value)
+        i, nq = model.joints[j].idx_q, model.joints[j].nq
+        q[i:i + nq] = _check_locked_value(model, j, value)
     return q
 
 
-def _check_locked_values(model, q, lock) -> None:
-    """ValueError unless every locked joint's value in ``q`` is finite and within the
-    model's position limits where it has any (finite, lower < upper: a URDF without limits
-    gives 0 and 0)."""
-    for j in lock:
-        i, nq = model.joints[j].idx_q, model.joints[j].nq
-        value = q[i:i + nq]
-        lo, hi = model.lowerPositionLimit[i:i + nq], model.upperPositionLimit[i:i + nq]
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"joint {model.names[j]!r} is locked at {value.tolist()}: must be "
-                             "finite")
-        limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
-        outside = limited & ((value < lo) | (value > hi))
-        if outside.any():
-            raise ValueError(f"joint {model.names[j]!r} is locked at {value.tolist()}, outside "
-                             f"its limits [{lo.tolist()}, {hi.tolist()}]")
+def _check_locked_value(model, j, value) -> np.ndarray:
+    """``value`` for locking joint ``j``: nq numbers (one for a revolute or prismatic
+    joint; (cos, sin) for a continuous one, as ``load_args`` records it), finite, and
+    inside the joint's limits where the model has any (finite, lower < upper: a URDF
+    without limits gives 0 and 0), to 1e-9 of them."""
+    name, i, nq = model.names[j], model.joints[j].idx_q, model.joints[j].nq
+    try:
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        v = None
+    if v is None or v.shape != (nq,):
+        raise ValueError(f"joint {name!r} is locked at {value!r}: give {nq} number(s) "
+                         f"(its nq = {nq}" + ("; a continuous joint takes (cos θ, sin θ))"
+                                              if nq == 2 else ")"))
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"joint {name!r} is locked at {v.tolist()}: must be finite")
+    lo, hi = model.lowerPositionLimit[i:i + nq], model.upperPositionLimit[i:i + nq]
+    limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+    tol = 1e-9 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    if np.any(limited & ((v < lo - tol) | (v > hi + tol))):
+        raise ValueError(f"joint {name!r} is locked at {v.tolist()}, outside its limits "
+                         f"[{lo.tolist()}, {hi.tolist()}]")
+    return v
 
 
 def _kept_names(model, joints, locked) -> list[str]:

@@ -244,6 +244,32 @@ def test_locked_values_and_joint_order_are_checked():
     with pytest.raises(ValueError, match="listed once each"):
         robots.load("ur5", joints=["elbow_joint", "elbow_joint"])
     assert robots.load("double_pendulum", locked={"joint1": 3.0}).nv == 1  # no limits: any
+    lo = robots.load("ur5").model.lowerPositionLimit[3]
+    assert robots.load("ur5", locked={"wrist_1_joint": lo - 1e-12}).nv == 5  # at the limit
+    # the model's own reference posture is not checked: panda_collision's SRDF puts
+    # panda_joint4 at 0, outside its [-3.07, -0.07]
+    assert robots.load("panda_collision", joints=["panda_joint1", "panda_joint2"]).nv == 2
+    with pytest.raises(ValueError, match="locked configuration must be finite"):
+        robots.load("ur5", joints=["elbow_joint"], locked=[0.0, 0.0, 0.0, np.nan, 0.0, 0.0])
+
+
+def test_a_preset_keeps_its_locks_whatever_else_is_given():
+    ur5 = robots.load("ur5-3dof", joints=["shoulder_pan_joint", "elbow_joint"],
+                      locked={"shoulder_lift_joint": -1.0})
+    assert ur5.locked["wrist_1_joint"] == -np.pi / 2 and ur5.locked["shoulder_lift_joint"] == -1.0
+    vector = robots.load("ur5-3dof", locked=[0.0, -1.0, 1.0, -1.5, -1.5, 0.0])
+    assert vector.joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
+    assert vector.locked["wrist_1_joint"] == -1.5
+
+
+def test_a_locked_continuous_joint_round_trips():
+    # kinova's continuous joints (nq = 2) are recorded locked as (cos, sin) by load_args
+    k = robots.load("kinova", joints=["j2s6s200_joint_2", "j2s6s200_joint_3"])
+    assert len(k.locked["j2s6s200_joint_1"]) == 2
+    again = robots.load(**k.load_args())  # what play does with a trace's meta
+    assert again.joint_names == k.joint_names and again.locked == k.locked
+    with pytest.raises(ValueError, match=r"give 2 number\(s\) .*\(cos θ, sin θ\)"):
+        robots.load("kinova", joints=["j2s6s200_joint_2"], locked={"j2s6s200_joint_1": 0.3})
 
 
 def test_ambiguous_tool_frame_and_a_locked_array_of_the_wrong_length_are_refused(tmp_path):
