@@ -109,6 +109,8 @@ def load_gains(path, robot=None) -> dict:
         try:
             controller_gains(name, table)  # unknown controllers and gains, bad values
             if robot is not None:  # what every run does first: lengths, sets, ...
+                if not hasattr(robot, "nv"):
+                    raise TypeError(f"robot must be a puma_ftc Robot, got {robot!r}")
                 make_controller(name, robot, table).reset(robot.nv, 1e-3)
         except ValueError as exc:
             raise ValueError(f"{path}: [{name}]: {exc}") from None

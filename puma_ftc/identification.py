@@ -96,14 +96,14 @@ def identify(params: PumaParams = PAPER, choices: Choices = Choices()) -> Chain:
     """The valid chain matching the corrected Appendix A for ``params`` (default the
     paper's) with the free quantities set by ``choices`` (see module docstring).
 
-    Raises ValueError if a parameter or choice is not a finite number, a mass not
-    positive, or the choices leave a link's central second moments or an armature
-    non-positive."""
+    Raises ValueError if a parameter or choice is not a finite number, ``m2`` or
+    ``m3_body`` is not positive, link 2 is left without a first moment, or the choices
+    leave a link's central second moments or an armature non-positive."""
     for obj in (params, choices):
         for f in fields(obj):
             value = getattr(obj, f.name)
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)) \
-                    or not np.isfinite(value):
+            if isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0 \
+                    or np.asarray(value).dtype.kind not in "iuf" or not np.isfinite(value):
                 raise ValueError(f"{type(obj).__name__}.{f.name} must be a finite number, got "
                                  f"{value!r}")
     for name, mass in (("PumaParams.m2", params.m2), ("Choices.m3_body", choices.m3_body)):
@@ -123,8 +123,8 @@ def identify(params: PumaParams = PAPER, choices: Choices = Choices()) -> Chain:
     # Link 2: first moment from G with the tool mass; y offset of its centre from I6.
     h2 = (0.5 * p.m2 + p.m3 + mt) * l2 - mb * l2
     if h2 == 0.0:  # link 2's centre would sit on the shoulder axis: y2 below has no value
-        raise ValueError(f"Choices.m3_body = {mb!r} leaves link 2 no first moment; choose "
-                         "another")
+        raise ValueError(f"link 2 has no first moment: h2 = (m2/2 + m3 + mt - m3_body) l2 = 0 "
+                         f"with m3_body = {mb!r}, l2 = {l2!r}")
     x2 = h2 / p.m2
     y2 = (k.I6 - d2 * (0.5 * p.m2 + p.m3 + mt) * l2) / h2
     Sxx2 = float(p.m2 * choices.sigma_x2**2)

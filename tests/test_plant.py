@@ -279,8 +279,13 @@ def test_identify_refuses_what_is_not_a_number_or_not_a_mass():
             identification.identify(params, choices)
     # the one mass that leaves link 2 without a first moment (x2 = y2 = 0/0)
     k = 0.5 * PAPER.m2 + PAPER.m3 + PAPER.mt
-    with pytest.raises(ValueError, match="leaves link 2 no first moment"):
+    with pytest.raises(ValueError, match="link 2 has no first moment"):
         identification.identify(choices=C(m3_body=k))
+    with pytest.raises(ValueError, match="link 2 has no first moment"):
+        identification.identify(replace(PAPER, l2=0.0))
+    plain = identification.identify()  # numpy numbers, 0-d arrays and ints are numbers
+    same = identification.identify(choices=C(m3_body=np.array(12.0), m1=10, sigma_y=np.float32(0.04)))
+    np.testing.assert_allclose(same.armature, plain.armature, rtol=1e-6)
 
 
 def test_with_link3_axes_swapped_the_tables_masses_make_a_valid_chain():
