@@ -9,8 +9,8 @@ protocol:
   only the arithmetic it needs;
 * ``evaluate(t) -> (q_d, dq_d, ddq_d)`` -- a 1-D array of times, three arrays of
   shape ``(len(t), n)``; the same numbers as looping :meth:`sample`, for plots,
-  metrics and the batched simulation (a subclass of a built-in reference that overrides
-  ``sample`` alone is evaluated by looping its ``sample``).
+  metrics and the batched simulation (a subclass of a built-in reference in which some
+  class overrides ``sample`` and not ``evaluate`` is evaluated by looping its ``sample``).
 
 Time is in seconds, angles in radians. The derivatives are written out by hand
 (no numerical differentiation); ``tests/test_reference.py`` checks them against
@@ -98,8 +98,8 @@ def evaluate_by_sampling(ref, t) -> Sample:
     """(q_d, dq_d, ddq_d) of ``ref`` at the times ``t`` (N,), each of shape (N, n), by
     calling ``ref.sample`` at each time (as a Python float): the ``evaluate`` of a
     reference that has only ``sample`` (the batched simulation uses it for one), and
-    what a built-in reference's vectorised ``evaluate`` gives way to in a subclass that
-    has its own ``sample`` and not its own ``evaluate``, so that the two still agree."""
+    what a built-in reference's vectorised ``evaluate`` gives way to in a subclass whose
+    ``sample`` it would not follow (:func:`_vectorised_holds`), so that the two agree."""
     t = _times(t)
     rows = [ref.sample(float(tk)) for tk in t]
     return tuple(np.array([np.asarray(r[i], dtype=float) for r in rows]).reshape(t.size, ref.n)
