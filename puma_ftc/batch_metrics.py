@@ -27,12 +27,18 @@ class StreamingIndices:
 
     ``onsets`` (B, n): per-run, per-joint fault onset [s] (np.inf: healthy joint);
     ``faulty`` (B,) bool: whether the run reports the fault indices (``of_trace`` does
-    when its fault has any finite onset).
+    when its fault has any finite onset). ValueError for an onset outside the record
+    [0, t_last) other than np.inf, as :func:`metrics.indices` refuses it.
     """
 
     def __init__(self, rate: float, rows: int, onsets: np.ndarray, faulty: np.ndarray):
         self.rate, self.rows = rate, rows
         self.onsets = np.asarray(onsets, float)
+        end = sample_times(rows - 1, rate)
+        bad = ~((self.onsets == np.inf) | ((self.onsets >= 0.0) & (self.onsets < end)))
+        if bad.any():
+            raise ValueError(f"fault onsets {self.onsets[bad]} must lie in the record "
+                             f"[0, {end}) s (np.inf for a joint without fault)")
         self.faulty = np.asarray(faulty, bool)
         shape = self.onsets.shape
         self._sums = {k: np.zeros(shape) for k in INTEGRALS}

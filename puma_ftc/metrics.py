@@ -87,8 +87,9 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
 
     Resolved to the samples: it is t_k - onset for the earliest sample t_k >= onset
     from which on every sample lies in the band; 0 if |e| never leaves the band
-    after the onset, np.inf if the last sample is still outside. "For good" can
-    only mean "until the end of the record".
+    after the onset, np.inf if the last sample is still outside, NaN if no sample lies
+    at or after the onset (no fault acted in the record). "For good" can only mean
+    "until the end of the record".
 
     Parameters
     ----------
@@ -102,6 +103,8 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
         Half-width of the band [rad].
     """
     after = t >= onset
+    if not after.any():
+        return np.nan
     outside = np.flatnonzero(after & (abs_e > band))
     if outside.size == 0:
         return 0.0
@@ -115,16 +118,17 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
     n = abs_e.shape[1]
     onset = _per_joint("fault_onset", fault_onset, n)
     finite = np.isfinite(onset)
-    if np.any(np.isnan(onset)) or np.any(finite & ((onset < t[0]) | (onset >= t[-1]))):
+    if np.any(np.isnan(onset) | (onset == -np.inf)) or \
+            np.any(finite & ((onset < t[0]) | (onset >= t[-1]))):
         raise ValueError(f"fault_onset {onset} must lie in the record [{t[0]}, {t[-1]}) s "
                          "(np.inf for a joint without fault)")
     if band is None:
         bands = np.array([default_band(t, abs_e[:, j], onset[j]) if finite[j] else np.nan
                           for j in range(n)])
-    else:
+    else:  # checked where it is used: a joint without fault has none (NaN, as returned)
         bands = _per_joint("band", band, n)
-        if not np.all(np.isfinite(bands) & (bands > 0.0)):
-            raise ValueError(f"band must be finite and > 0 rad, got {bands}")
+        if not np.all(np.isfinite(bands[finite]) & (bands[finite] > 0.0)):
+            raise ValueError(f"band must be finite and > 0 rad on the faulty joints, got {bands}")
     peak = np.full(n, np.nan)
     recovery = np.full(n, np.nan)
     iae_after = np.full(n, np.nan)

@@ -102,6 +102,25 @@ def test_never_recovered_and_never_left():
     assert np.isnan(m["recovery_time"][2]) and np.isnan(m["post_fault_peak"][2])
 
 
+def test_a_band_returned_for_a_healthy_joint_can_be_given_back():
+    t = np.linspace(0.0, 3.0, 301)
+    e = np.column_stack([np.where(t >= 1.0, 0.01, 0.0), np.zeros_like(t)])
+    m = metrics.indices(t, e, np.zeros_like(e), fault_onset=[1.0, np.inf])
+    assert np.isnan(m["band"][1])
+    again = metrics.indices(t, e, np.zeros_like(e), fault_onset=[1.0, np.inf], band=m["band"])
+    np.testing.assert_array_equal(again["recovery_time"], m["recovery_time"])
+    assert np.isnan(metrics.recovery_time(t, e[:, 0], 5.0, 1e-3))  # no sample after it
+    assert np.isnan(metrics.recovery_time(t, e[:, 0], np.inf, 1e-3))
+
+
+def test_streaming_indices_refuse_onsets_outside_the_record():
+    from puma_ftc.batch_metrics import StreamingIndices
+    for bad in (3.0, 5.0, -0.1, -np.inf, np.nan):
+        with pytest.raises(ValueError, match="must lie in the record"):
+            StreamingIndices(100.0, 301, np.array([[bad, np.inf]]), np.array([True]))
+    StreamingIndices(100.0, 301, np.array([[0.0, np.inf]]), np.array([True]))
+
+
 def test_recovery_time_ignores_a_late_glitch_only_if_it_ends():
     t, e = synthetic_fault_response()
     e[(t >= 8.0) & (t < 8.5)] = 0.5
@@ -118,6 +137,7 @@ def test_recovery_time_ignores_a_late_glitch_only_if_it_ends():
     (([0.0, 1.0, 2.0], np.zeros((3, 2)), np.zeros((3, 3))), {}, "same shape"),
     (([0.0, 1.0, 2.0], [0.0, np.nan, 0.0], np.zeros(3)), {}, "finite"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 5.0}, "fault_onset"),
+    (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": -np.inf}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 1.0, "band": -1.0}, "band"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"band": 0.1}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros((3, 2)), np.zeros((3, 2))), {"fault_onset": [1.0] * 3}, "n = 2"),
