@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .metrics import UNITS  # noqa: E402
+
 
 ZOOM_FROM = 0.5
 """The right-hand panels of :func:`errors` and :func:`torques` start here [s]: after the
@@ -57,6 +59,14 @@ def _zoom(ax, t, ys, t0, limit=None):
         ax.set_ylim(lo - pad, hi + pad)
     elif limit > 0:
         ax.set_ylim(-limit, limit)
+
+
+def _zoom_title(t, what=""):
+    """The right-hand panels' title: from :data:`ZOOM_FROM` on, or, for a run that ends
+    before then, that they repeat the left ones."""
+    if t[-1] > ZOOM_FROM:
+        return f"from t = {ZOOM_FROM:g} s{what}"
+    return f"the whole run (it ends before t = {ZOOM_FROM:g} s: no zoom)"
 
 
 def _order(traces):
@@ -114,10 +124,10 @@ def errors(traces: dict, title="Joint angle tracking errors"):
             _mark_faults(a, first, j)
             a.grid(alpha=0.3)
         ax.set_ylabel(f"q_d{j + 1} − q{j + 1} [deg]")
-        if after.any():
+        if first.t[-1] > ZOOM_FROM:
             _zoom(zx, first.t, [], ZOOM_FROM,
                   limit=3.0 * np.degrees(np.abs(first.error[after, j]).max()))
-    zooms[0].set_title(f"from t = {ZOOM_FROM:g} s, zoom on {next(iter(traces))}", fontsize=8)
+    zooms[0].set_title(_zoom_title(first.t, f", zoom on {next(iter(traces))}"), fontsize=8)
     _legend_below(fig, axes[0])
     return fig
 
@@ -134,9 +144,9 @@ def torques(trace, title="Control input"):
             _mark_faults(a, trace, j)
             a.grid(alpha=0.3)
         ax.set_ylabel(f"u{j + 1} [N m]")
-        if (trace.t >= ZOOM_FROM).any():
+        if trace.t[-1] > ZOOM_FROM:
             _zoom(zx, trace.t, [trace.u_cmd[:, j], trace.u_applied[:, j]], ZOOM_FROM)
-    zooms[0].set_title(f"from t = {ZOOM_FROM:g} s", fontsize=8)
+    zooms[0].set_title(_zoom_title(trace.t), fontsize=8)
     _legend_below(fig, axes[0], ncol=3)
     return fig
 
@@ -176,12 +186,16 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
     the values span more than 20 times (else linear from 0, so bar heights compare);
     ``title``: the figure title.
     """
+    indices = tuple(indices)
+    if not 1 <= len(indices) <= 4:
+        raise ValueError(f"index_histogram draws one to four indices, got {list(indices)}")
     names = list(table)
     n = len(np.atleast_1d(table[names[0]][indices[0]]))
     fig, axes = plt.subplots(2, 2, figsize=(10.0, 6.5))
     fig.suptitle(title)
     width = 0.8 / len(names)
-    units = {"IAE": "rad s", "ISE": "rad² s", "IATE": "rad s²", "ISV": "N² m² s"}
+    for ax in axes.ravel()[len(indices):]:  # fewer than four: no empty panels
+        ax.set_visible(False)
     for ax, key in zip(axes.ravel(), indices):
         values = np.array([np.atleast_1d(table[name][key]) for name in names], dtype=float)
         for i, name in enumerate(names):
@@ -192,7 +206,7 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
             ax.set_yscale("log")
         else:
             ax.set_ylim(bottom=0)
-        ax.set_title(f"{key} [{units.get(key, '')}]")
+        ax.set_title(f"{key} [{UNITS[key]}]" if key in UNITS else key)
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     _legend_below(fig, axes[0, 0], ncol=min(len(names), 8))

@@ -70,7 +70,24 @@ def test_index_histogram_is_linear_from_zero_unless_the_values_span_decades():
     iae, isv = fig.axes[:2]
     assert iae.get_yscale() == "log"  # 0.01 ... 4
     assert isv.get_yscale() == "linear" and isv.get_ylim()[0] == 0.0
+    assert iae.get_title() == "IAE [rad·s]" and isv.get_title() == "ISV [N²·m²·s]"  # metrics.UNITS
+    assert [ax.get_visible() for ax in fig.axes[:4]] == [True, True, False, False]
     _close(fig)
+    table["a"]["IAE_after_fault"] = table["b"]["IAE_after_fault"] = np.ones(3)
+    fig = plots.index_histogram(table, indices=("IAE_after_fault",))
+    assert fig.axes[0].get_title() == "IAE_after_fault [rad·s]"
+    _close(fig)
+    with pytest.raises(ValueError, match="one to four indices"):
+        plots.index_histogram(table, indices=("IAE", "ISV", "IAE", "ISV", "IAE"))
+
+
+def test_a_run_shorter_than_the_zoom_says_it_has_no_zoom():
+    tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"),
+                  SimOptions(duration=0.3))
+    for fig in (plots.errors({"pid": tr}), plots.torques(tr)):
+        right = fig.axes[1]
+        assert "no zoom" in right.get_title()
+        _close(fig)
 
 
 def test_adaptive_states_mark_the_fault(traces):
