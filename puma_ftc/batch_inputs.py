@@ -29,6 +29,7 @@ import dataclasses
 import numpy as np
 
 from . import faults as F
+from .payloads import evaluate_by_calling
 from .reference import evaluate_by_sampling
 from .simulate import sample_times
 
@@ -131,7 +132,7 @@ class BatchInputs:
         """m0 [kg] at the sample times ``t`` [s] (C,), shape (C, B)."""
         m = np.empty((t.size, self.B))
         for pay, idx in self._payloads:
-            values = pay.evaluate(t) if hasattr(pay, "evaluate") else [pay(float(x)) for x in t]
+            values = pay.evaluate(t) if hasattr(pay, "evaluate") else evaluate_by_calling(pay, t)
             m[:, idx] = np.asarray(values, dtype=float)[:, None]
         return m
 

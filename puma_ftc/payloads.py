@@ -22,12 +22,20 @@ def _mass(name: str, value) -> float:
     return m
 
 
+def evaluate_by_calling(payload, t: np.ndarray) -> np.ndarray:
+    """m0 [kg] of ``payload`` at each time of the 1-D array ``t`` [s], by calling it at each
+    time (as a Python float): the ``evaluate`` of a payload that has only ``__call__`` (the
+    batched simulation uses it for one), and of a schedule whose ``__call__`` a subclass
+    has replaced."""
+    return np.array([payload(float(ti)) for ti in np.asarray(t, dtype=float).ravel()])
+
+
 class _Payload:
     """``evaluate`` and ``validate`` shared by the payload schedules."""
 
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """m0 [kg] at each time of the 1-D array ``t`` [s]."""
-        return np.array([self(float(ti)) for ti in np.asarray(t, dtype=float).ravel()])
+        return evaluate_by_calling(self, t)
 
     def _own_call(self, cls) -> bool:
         """Whether m0(t) is still ``cls``'s own, so that ``cls``'s vectorised evaluate
