@@ -167,7 +167,6 @@ def _play(args) -> int:
 
 def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, notes_text, table, write_report
-    from .robot import load_puma
     from .simulate import SimOptions
 
     check_writable(args.out, "--out", directory=True)
@@ -180,7 +179,8 @@ def _compare(args) -> int:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
-    gains, skipped = load_gains(args.gains, load_puma()) if args.gains else None, []
+    nominal = _nominal(args)  # the model-based controllers' robot, also the gains' check's
+    gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     if gains and controllers is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(controllers))
         gains = {k: v for k, v in gains.items() if k in controllers}
@@ -190,7 +190,7 @@ def _compare(args) -> int:
                      "(not in --controllers).")
     t0 = time.perf_counter()
     traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
-                               gains=gains, nominal=_nominal(args))
+                               gains=gains, nominal=nominal)
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
