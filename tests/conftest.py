@@ -3,8 +3,11 @@
 Every registered controller with its default gains on Test 1 and Test 2 is what
 ``puma-ftc compare`` runs, and what ``test_compare``, ``test_aft2bc``, ``test_rivals`` and
 ``test_ranking_sensitivity`` check: the command runs once per session (about 30 s of the
-suite) and its saved traces serve the others. The price: running one of those modules
-alone pays for the whole comparison (16 runs and the figures) first.
+suite on a calm machine) and its saved traces serve the others. The price: running one of
+those modules alone pays for the whole comparison (16 runs and the figures) first.
+
+The suite runs on two pytest-xdist workers (``pyproject.toml``); ``-n 0`` runs it in one
+process.
 """
 
 import pytest
@@ -33,3 +36,14 @@ def default_runs(compare_report):
     Test 2, as ``compare`` saved them."""
     return {(c, test): Trace.load(d / "traces" / f"{c}.npz")
             for test, d in compare_report.items() for c in CONTROLLERS}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``-n 2 --dist loadgroup``, as ``pyproject.toml`` sets it) every test
+    that reads :func:`compare_report` runs on one worker, so that the comparison is made
+    once, and the other tests of a module run together on one worker, so that its
+    module-scoped runs are made once. The comparison's group is the first to start
+    (``test_aft2bc`` comes first) and the longest."""
+    for item in items:
+        group = "compare" if "compare_report" in item.fixturenames else item.module.__name__
+        item.add_marker(pytest.mark.xdist_group(group))
