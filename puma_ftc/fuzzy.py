@@ -63,6 +63,30 @@ def _finite_float(value, name):
     return value
 
 
+def whole_number(value, name, least):
+    """``value`` as int if it is a whole number >= ``least`` (not a bool), else a ValueError
+    naming it ``name``."""
+    try:
+        ok = not isinstance(value, (bool, np.bool_)) and int(value) == value and value >= least
+    except (TypeError, ValueError, OverflowError):  # None, "5", nan, inf
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
+def _sigma_pair(sigma):
+    """(sigma_lower, sigma_upper) from one float (a type-1 partition) or a pair."""
+    try:
+        s = np.asarray(sigma, dtype=float)
+    except (TypeError, ValueError):
+        s = None
+    if s is None or s.shape not in ((), (2,)):
+        raise ValueError(f"sigma must be one float or a (sigma_lower, sigma_upper) pair, "
+                         f"got {sigma!r}")
+    return tuple(float(v) for v in np.broadcast_to(s, (2,)))
+
+
 def _finite_array(x, name):
     x = np.asarray(x, dtype=float)
     if not np.isfinite(x).all():
@@ -197,8 +221,7 @@ class IT2Partition:
         spread : float
             Half-width of the uncertain mean: set i has means [c_i - spread, c_i + spread].
         """
-        if int(k) != k or k < 2:
-            raise ValueError(f"k must be an integer >= 2, got {k}")
+        k = whole_number(k, "k", 2)
         lo, hi = _finite_float(lo, "lo"), _finite_float(hi, "hi")
         if not lo < hi:
             raise ValueError(f"need lo < hi, got lo={lo}, hi={hi}")
@@ -207,8 +230,8 @@ class IT2Partition:
         if sigma is None:
             sigma_upper = UPPER_SIGMA_PER_SPACING * (hi - lo) / (k - 1)
             sigma = (LOWER_TO_UPPER_SIGMA * sigma_upper, sigma_upper)
-        sigma_lower, sigma_upper = np.broadcast_to(np.asarray(sigma, dtype=float), (2,))
-        centres = np.linspace(lo, hi, int(k))
+        sigma_lower, sigma_upper = _sigma_pair(sigma)
+        centres = np.linspace(lo, hi, k)
         return cls(tuple(
             IT2Gaussian(c - spread, c + spread, sigma_lower, sigma_upper) for c in centres
         ))
@@ -250,9 +273,8 @@ class RuleGrid:
         """One :meth:`IT2Partition.uniform` partition, built from `partition_options`
         (k, lo, hi, sigma, spread), on each of `n_inputs` inputs (the paper: 2, e1 and
         its time derivative)."""
-        if int(n_inputs) != n_inputs or n_inputs < 1:
-            raise ValueError(f"n_inputs must be an integer >= 1, got {n_inputs}")
-        return cls((IT2Partition.uniform(**partition_options),) * int(n_inputs))
+        n_inputs = whole_number(n_inputs, "n_inputs", 1)
+        return cls((IT2Partition.uniform(**partition_options),) * n_inputs)
 
     @property
     def n_inputs(self):

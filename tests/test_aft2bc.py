@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from puma_ftc import metrics
+from puma_ftc.controllers import PID
 from puma_ftc.controllers.aft2bc import AFT2BC, AFT2BCGains, type1_twin
 from puma_ftc.robot import load_puma
 from puma_ftc.scenarios import get_scenario
@@ -77,10 +78,37 @@ def test_type1_twin_uses_type1_sets():
 @pytest.mark.parametrize("bad", [dict(c1=-1.0), dict(c2=0.0), dict(gamma=np.nan), dict(chi=0.0),
                                  dict(sigma2=-0.1), dict(e1_scale=0.0), dict(eta=[1.0, -1.0, 1.0]),
                                  dict(n_sets=1), dict(c2=True), dict(gamma="8e4"),
-                                 dict(chi=[0.1, False, 0.1])])
+                                 dict(chi=[0.1, False, 0.1]), dict(n_sets=None),
+                                 dict(n_sets=5.5), dict(sigma=(0.1, 0.2, 0.3)),
+                                 dict(sigma="wide"), dict(sigma=(0.3, 0.2)), dict(sigma=-0.1)])
 def test_bad_gains_rejected(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         AFT2BCGains(**bad)
+
+
+def test_good_sigma_and_n_sets_are_taken():
+    assert AFT2BC(AFT2BCGains(sigma=[0.2, 0.3], n_sets=3.0)).basis.n_rules == 9
+    assert type1_twin(AFT2BCGains(sigma=0.3)).basis.n_rules == 25
+
+
+@pytest.mark.parametrize("make", [AFT2BC, PID])
+def test_step_refuses_inputs_of_another_shape_than_reset_set(make):
+    c, z3 = make(), np.zeros(3)
+    with pytest.raises(ValueError, match="before reset"):
+        c.step(0.0, z3, z3, z3, z3, z3)
+    c.reset(3, 1e-3, batch=4)  # one unbatched state would be broadcast over the 4 runs
+    with pytest.raises(ValueError, match=r"shape \(4, 3\) \(as reset\(n, dt, batch\)"):
+        c.step(0.0, z3, z3, z3, z3, z3)
+    z4 = np.zeros((4, 3))
+    assert c.step(0.0, z4, z4, z4, z4, z4).shape == (4, 3)
+    c.reset(3, 1e-3)
+    with pytest.raises(ValueError, match=r"got qd - q of shape \(2,\)"):
+        c.step(0.0, *(np.zeros(2),) * 5)
+    with pytest.raises(ValueError, match=r"dqd - dq of shape \(4, 3\)"):
+        c.step(0.0, z3, z4, z3, z3, z3)
+    for bad in (2.5, "4", True, 0, -1):
+        with pytest.raises(ValueError, match="batch must be a positive integer"):
+            c.reset(3, 1e-3, batch=bad)
 
 
 def test_per_joint_gain_of_wrong_length_rejected():

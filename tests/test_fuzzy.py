@@ -457,6 +457,11 @@ GOOD = dict(f_lower=[0.1, 0.2], f_upper=[0.3, 0.4], c_left=[0.0, 1.0], c_right=[
         (lambda: IT2System(RuleGrid.uniform(), np.zeros(24)), r"shape \(25,\), one per rule"),
         (lambda: IT2System(RuleGrid.uniform(), np.ones(25), np.zeros(25)), "c_left must be <="),
         (lambda: IT2System(RuleGrid.uniform(), np.zeros(25)).output([0.0]), r"shape \(2,\)"),
+        (lambda: IT2Partition.uniform(sigma=(0.1, 0.2, 0.3)), "one float or a .sigma_lower"),
+        (lambda: IT2Partition.uniform(sigma="wide"), "one float or a .sigma_lower"),
+        (lambda: IT2Partition.uniform(k="5"), "k must be an integer >= 2, got '5'"),
+        (lambda: IT2Partition.uniform(k=None), "k must be an integer >= 2, got None"),
+        (lambda: RuleGrid.uniform(n_inputs=True), "n_inputs must be an integer >= 1"),
     ],
 )
 def test_bad_input_is_rejected_with_a_clear_message(make, message):

@@ -30,8 +30,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..fuzzy import Basis, RuleGrid
-from .base import Controller, gain
+from ..fuzzy import Basis, IT2Partition, RuleGrid, whole_number
+from .base import Controller, batch_shape, gain, step_shape_error
 
 
 def _vecdot_numpy1(a, b):
@@ -80,8 +80,12 @@ class AFT2BCGains:
             if f.name in ("n_sets", "sigma"):
                 continue
             gain(getattr(self, f.name), f.name)
-        if int(self.n_sets) != self.n_sets or self.n_sets < 2:
-            raise ValueError(f"n_sets must be an integer >= 2, got {self.n_sets!r}")
+        whole_number(self.n_sets, "n_sets", 2)
+        if self.sigma is not None:  # here, not first when the controller is built
+            try:
+                IT2Partition.uniform(k=self.n_sets, sigma=self.sigma)
+            except ValueError as exc:
+                raise ValueError(f"gain sigma: {exc}") from None
 
 
 class AFT2BC(Controller):
@@ -92,6 +96,7 @@ class AFT2BC(Controller):
     """
 
     name = "aft2bc"
+    _shape = None  # what step() takes, set by reset()
 
     def __init__(self, gains: AFT2BCGains = AFT2BCGains(), name: str | None = None):
         self.gains = gains
@@ -110,7 +115,8 @@ class AFT2BC(Controller):
         self.inv_e1 = 1.0 / gain(g.e1_scale, "e1_scale", n)
         self.inv_de1 = 1.0 / gain(g.de1_scale, "de1_scale", n)
         # Euler step of Eqs. (26), (28), rearranged: θ ← (1 − dt σ1) θ + dt γ e2 W.
-        lead = () if batch is None else (int(batch),)
+        self._shape = batch_shape(n, batch)
+        lead = self._shape[:-1]
         self._theta_decay = np.broadcast_to((1.0 - dt * self.sigma1)[:, None],
                                             lead + (n, self.basis.n_rules)).copy()
         self._dt_gamma = dt * self.gamma
@@ -126,6 +132,8 @@ class AFT2BC(Controller):
         # as much as the arithmetic in it): same-shape operations, in place where possible.
         e1 = qd - q
         de1 = dqd - dq
+        if e1.shape != self._shape or de1.shape != self._shape:  # else broadcast silently
+            raise step_shape_error(self, self._shape, e1.shape, de1.shape)
         e2 = self.c1 * e1
         e2 += de1
         x = self._x
@@ -165,7 +173,6 @@ def type1_twin(gains: AFT2BCGains = AFT1BC_GAINS) -> AFT2BC:
     default with its own tuned gains; pass ``AFT2BCGains()`` for AFT2BC's."""
     sigma = gains.sigma
     if sigma is None:
-        from ..fuzzy import IT2Partition
         sigma = float(IT2Partition.uniform(k=gains.n_sets).params[3, 0])
     elif np.ndim(sigma):
         sigma = float(np.asarray(sigma)[-1])

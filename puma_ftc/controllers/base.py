@@ -87,6 +87,23 @@ def check_positive_int(x, name: str) -> int:
     return int(x)
 
 
+def batch_shape(n: int, batch) -> tuple:
+    """The shape step() takes after ``reset(n, dt, batch=batch)``: (n,) for ``batch`` None,
+    else (B, n); ValueError unless B is a positive integer."""
+    return (n,) if batch is None else (check_positive_int(batch, "batch"), n)
+
+
+def step_shape_error(controller, shape, e, de) -> ValueError:
+    """The error of a step() whose inputs do not have the ``shape`` its reset() set (None:
+    reset() was never called); ``e``, ``de``: the shapes of q_d − q and q̇_d − q̇."""
+    name = type(controller).__name__
+    if shape is None:
+        return ValueError(f"{name}.step() before reset(n, dt): call reset first")
+    return ValueError(f"{name}.step() takes q, dq, qd, dqd of shape {shape} (as reset(n, dt"
+                      f"{'' if len(shape) == 1 else ', batch'}) set), got qd - q of shape "
+                      f"{e} and dqd - dq of shape {de}")
+
+
 def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np.ndarray:
     """The gain ``value`` (scalar or per joint) as a float array, checked finite and positive
     (or non-negative with ``allow_zero``); broadcast to shape (``n``,) when ``n`` is given

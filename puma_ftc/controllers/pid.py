@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Controller, gain
+from .base import Controller, batch_shape, gain, step_shape_error
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class PID(Controller):
     """PID on every joint (see module docstring) with ``gains`` (a :class:`PIDGains`)."""
 
     name = "pid"
+    _shape = None  # what step() takes, set by reset()
 
     def __init__(self, gains: PIDGains = PIDGains()):
         self.gains = gains
@@ -44,11 +45,15 @@ class PID(Controller):
         self.kp = gain(self.gains.kp, "kp", n)
         self.ki = gain(self.gains.ki, "ki", n, allow_zero=True)
         self.kd = gain(self.gains.kd, "kd", n, allow_zero=True)
-        self.integral = np.zeros((n,) if batch is None else (int(batch), n))
+        self._shape = batch_shape(n, batch)
+        self.integral = np.zeros(self._shape)
 
     def step(self, t, q, dq, qd, dqd, ddqd):
         e = qd - q
-        u = self.kp * e + self.ki * self.integral + self.kd * (dqd - dq)
+        de = dqd - dq
+        if e.shape != self._shape or de.shape != self._shape:  # else broadcast silently
+            raise step_shape_error(self, self._shape, e.shape, de.shape)
+        u = self.kp * e + self.ki * self.integral + self.kd * de
         self.integral += e * self.dt
         return u
 
