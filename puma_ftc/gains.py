@@ -77,8 +77,9 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
 
     * ``"aft2bc"``/``"aft1bc"``: c2_j = ρ m_j / dt, so the proportional path of Eq. (29)
       has the same sampled-loop margin on every joint (a zero-order hold on M q̈ = −c2 q̇
-      is stable for c2 dt / m < 2). γ and η, torques per unit error like c2, keep the
-      PUMA defaults' ratios γ/c2 and η/c2. With τ_j = ``torque_scale`` (default
+      is stable for c2 dt / m < 2). Each starts from its own PUMA defaults (``"aft1bc"``:
+      the type-1 twin's, ``AFT1BC_GAINS``). γ and η, torques per unit error like c2, keep
+      those defaults' ratios γ/c2 and η/c2. With τ_j = ``torque_scale`` (default
       :func:`gravity_scale` over ``q``) and r_j = τ_j / c2_j [rad/s], the velocity error
       at which u_p alone gives τ_j: χ_j = max(0.05, r_j), so the slope ε̂/χ of the robust
       term (Eq. (27)) adds at most another ρ once ε̂ has grown to τ_j; and the fuzzy
@@ -99,7 +100,8 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     Raises ValueError for an unknown ``controller``, a ``rate`` that is not finite and
     positive, or a non-positive ``rho``.
     """
-    from .controllers import AFT2BCGains, BacksteppingGains, ComputedTorqueGains, PIDGains
+    from .controllers import (AFT1BC_GAINS, AFT2BCGains, BacksteppingGains, ComputedTorqueGains,
+                              PIDGains)
 
     if not (float(rate) > 0 and math.isfinite(rate)) or not rho > 0:
         raise ValueError(f"rate and rho must be positive, got {rate!r}, {rho!r}")
@@ -111,7 +113,7 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     m = inertia_scale(robot, q)
     kd = rho * m / dt
     if controller in ("aft2bc", "aft1bc"):
-        ref = AFT2BCGains()
+        ref = AFT1BC_GAINS if controller == "aft1bc" else AFT2BCGains()  # each its own tuning
         tau = gravity_scale(robot, q) if torque_scale is None else \
             np.broadcast_to(np.asarray(torque_scale, dtype=float), m.shape)
         r = tau / kd

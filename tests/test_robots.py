@@ -11,7 +11,8 @@ import pinocchio as pin
 import pytest
 
 from puma_ftc import faults, generic_scenarios, robots
-from puma_ftc.controllers import AFT2BC, CONTROLLERS, ComputedTorqueGains, PIDGains
+from puma_ftc.controllers import (AFT1BC_GAINS, AFT2BC, CONTROLLERS, AFT2BCGains,
+                                  ComputedTorqueGains, PIDGains)
 from puma_ftc.gains import RULED
 from puma_ftc.robot import load_puma
 from puma_ftc.simulate import SimulationDiverged, simulate
@@ -419,7 +420,11 @@ def test_gain_rules_for_other_controllers():
     ref_ctc = ComputedTorqueGains()
     assert ctc.kp == pytest.approx(25.0)  # ω_n = √kp capped at rate / 50 = 5 rad/s
     assert ctc.kd == pytest.approx(ref_ctc.kd * 5.0 / np.sqrt(ref_ctc.kp))  # ζ kept
-    assert robots.make_controller("aft1bc", r).name == "aft1bc"
+    twin = robots.make_controller("aft1bc", r)
+    assert twin.name == "aft1bc"  # from the twin's own tuning, not AFT2BC's
+    assert twin.gains.e1_scale == AFT1BC_GAINS.e1_scale != AFT2BCGains().e1_scale
+    assert np.allclose(np.array(twin.gains.gamma) / twin.gains.c2,
+                       AFT1BC_GAINS.gamma / AFT1BC_GAINS.c2)
     with pytest.raises(ValueError, match="no gain rule for controller 'lqr'"):
         robots.suggested_gains(r, "lqr")
     for name in CONTROLLERS:  # the rule covers exactly what `run --help` says it covers
