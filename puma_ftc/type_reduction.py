@@ -88,26 +88,34 @@ def _switch_index(c, y):
     return min(max(int(np.searchsorted(c, y, side="right")), 1), len(c))
 
 
-def _upper_count(c_diff, w):
+def _upper_count(c, w):
     """As :func:`_switch_index` for y = sum w c / sum w, decided without rounding y.
 
-    sign(y - c_j) = sign(sum_n w_n (c_n - c_j)), with c_diff[j, n] = c_n - c_j. Rule j's
-    own weight drops out exactly, so the test stays right when one rule carries nearly
-    all the weight: y then rounds onto that rule's c although the exact y lies below it,
-    and comparing with the rounded y can stop KM far from the minimum (firing strengths
-    that span many decades, as far outside a partition, do this).
+    sign(y - c_j) = sign(s_j), s_j = sum_n w_n (c_n - c_j). Rule j's own weight drops out
+    exactly, so the test stays right when one rule carries nearly all the weight: y then
+    rounds onto that rule's c although the exact y lies below it, and comparing with the
+    rounded y can stop KM far from the minimum (firing strengths that span many decades,
+    as far outside a partition, do this). s_j does not increase with j (c ascending), so
+    bisection finds the count in O(N log N) time and O(N) memory.
     """
-    return min(max(int(np.count_nonzero(c_diff @ w > 0)), 1), len(w))
+    lo, hi = 0, len(c)  # s_j > 0 for j < lo; s_j <= 0 for j >= hi
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if w @ (c - c[mid]) > 0:
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(max(lo, 1), len(w))
 
 
-def _km_from(c, c_diff, f_lower, f_upper, k):
+def _km_from(c, f_lower, f_upper, k):
     """KM steps from switch point k until it stops moving; y there.
 
     At most N steps in exact arithmetic (Karnik & Mendel 2001); N+1 guards against a
     two-cycle between switch points whose y differ by rounding only.
     """
     for _ in range(len(c) + 1):
-        k_new = _upper_count(c_diff, _switch_weights(f_lower, f_upper, k))
+        k_new = _upper_count(c, _switch_weights(f_lower, f_upper, k))
         if k_new == k:
             break
         k = k_new
@@ -115,21 +123,21 @@ def _km_from(c, c_diff, f_lower, f_upper, k):
     return float(w @ c / w.sum())
 
 
-def _km_min(c, c_diff, f_lower, f_upper):
+def _km_min(c, f_lower, f_upper):
     """Karnik-Mendel for min sum f c / sum f, c ascending: start from the switch point
     of f = (f_lower + f_upper)/2, then alternate y(k) and k(y) until k is fixed."""
-    k = _upper_count(c_diff, 0.5 * (f_lower + f_upper))
-    return _km_from(c, c_diff, f_lower, f_upper, k)
+    k = _upper_count(c, 0.5 * (f_lower + f_upper))
+    return _km_from(c, f_lower, f_upper, k)
 
 
-def _ekm_min(c, c_diff, f_lower, f_upper, k):
+def _ekm_min(c, f_lower, f_upper, k):
     """Enhanced KM (Wu & Mendel 2009) for min sum f c / sum f; c ascending.
 
     Starts at switch point k (their k = round(N/2.4) for y_l) and updates numerator a and
     denominator b incrementally over the rules that change side. Those updates cancel
     badly when firing strengths span many decades, so b is re-summed if it stops being
     positive, and the final switch point is certified (and if need be moved) by the
-    rounding-proof KM step of :func:`_km_from`, usually in one O(N^2) product.
+    rounding-proof KM step of :func:`_km_from`, usually in one O(N log N) bisection.
     """
     n = len(c)
     k = min(max(k, 1), n)
@@ -148,7 +156,7 @@ def _ekm_min(c, c_diff, f_lower, f_upper, k):
         if not b > 0:
             w = _switch_weights(f_lower, f_upper, k)
             a, b = w @ c, w.sum()
-    return _km_from(c, c_diff, f_lower, f_upper, k)
+    return _km_from(c, f_lower, f_upper, k)
 
 
 def _bruteforce_min(c, f_lower, f_upper):
@@ -168,10 +176,9 @@ def _min_endpoint(c, f_lower, f_upper, method, ekm_start):
         return float(c[0])
     if method == "bruteforce":
         return _bruteforce_min(c, f_lower, f_upper)
-    c_diff = c[None, :] - c[:, None]
     if method == "km":
-        return _km_min(c, c_diff, f_lower, f_upper)
-    return _ekm_min(c, c_diff, f_lower, f_upper, ekm_start)
+        return _km_min(c, f_lower, f_upper)
+    return _ekm_min(c, f_lower, f_upper, ekm_start)
 
 
 def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
@@ -186,7 +193,8 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
         consequents (c_right = c_left), as in the centroid of an IT2 set.
     method : {"km", "ekm", "bruteforce"}
         Karnik-Mendel, Enhanced KM (Wu & Mendel 2009) or the try-every-switch-point
-        reference. All three return the same interval up to rounding.
+        reference. All three return the same interval up to rounding. KM and EKM need
+        O(N) memory; the reference builds an (N+1, N) array (for checks on small N).
 
     Returns
     -------

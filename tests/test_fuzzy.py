@@ -416,6 +416,17 @@ def test_set_centroid_is_symmetric_for_a_symmetric_set():
     assert c_l == pytest.approx(0.4, abs=1e-9) and c_r == pytest.approx(c_l, abs=1e-12)
 
 
+def test_km_and_ekm_take_a_finely_sampled_set_in_linear_memory():
+    """1e5 sample points: an N x N work array would need 75 GiB (it did, once)."""
+    mf = IT2Gaussian.uncertain_sigma(0.5, 0.2, 0.4)
+    coarse = set_centroid(mf, np.linspace(-2, 3, 4001))
+    fine = {m: set_centroid(mf, np.linspace(-2, 3, 100001), m) for m in ("km", "ekm")}
+    assert fine["km"] == pytest.approx(fine["ekm"], abs=1e-12)
+    c_l, c_r = fine["km"]
+    assert c_l + c_r == pytest.approx(1.0, abs=1e-9)  # symmetric about the mean 0.5
+    assert (c_l, c_r) == pytest.approx(coarse, abs=1e-6)
+
+
 # ---------------------------------------------------------------- bad input
 
 
