@@ -300,27 +300,42 @@ class RuleGrid:
             Inputs.
         scaled : bool
             If True, multiply f_lower and f_upper by one common positive factor so that
-            the largest f_upper is 1. Type reduction does not change, and the firing
-            stays non-zero for inputs far outside the partitions.
+            the largest f_upper is 1. Type reduction does not change, and the largest
+            upper firing stays 1 for inputs far outside the partitions, but others can
+            still underflow to 0 beside it: :meth:`log_firing` keeps them.
         """
-        x = _finite_array(x, "x")
-        if x.ndim == 0 or x.shape[-1] != self.n_inputs:
-            raise ValueError(f"x must have shape (..., {self.n_inputs}), got {x.shape}")
         lower, upper = [], []
-        for i, partition in enumerate(self.partitions):
-            e_lower, e_upper = partition.exponents(x[..., i])
+        for e_lower, e_upper in self._exponents(x):
             if scaled:
                 shift = e_upper.min(axis=-1, keepdims=True)
                 e_lower, e_upper = e_lower - shift, e_upper - shift
             lower.append(np.exp(-e_lower))
             upper.append(np.exp(-e_upper))
-        return _grid_product(lower), _grid_product(upper)
+        return _grid(np.multiply, lower), _grid(np.multiply, upper)
+
+    def log_firing(self, x):
+        """Natural logarithms (ln f_lower, ln f_upper) of :meth:`firing`, each of shape
+        (..., R), for inputs ``x`` of shape (..., d): finite where the firing itself
+        underflows to 0, far outside the partitions (:class:`IT2System` type-reduces from
+        them)."""
+        lower, upper = [], []
+        for e_lower, e_upper in self._exponents(x):
+            lower.append(-e_lower)
+            upper.append(-e_upper)
+        return _grid(np.add, lower), _grid(np.add, upper)
+
+    def _exponents(self, x):
+        x = _finite_array(x, "x")
+        if x.ndim == 0 or x.shape[-1] != self.n_inputs:
+            raise ValueError(f"x must have shape (..., {self.n_inputs}), got {x.shape}")
+        return [p.exponents(x[..., i]) for i, p in enumerate(self.partitions)]
 
 
-def _grid_product(memberships):
-    """Product over inputs of per-input memberships [(..., K1), (..., K2), ...]."""
+def _grid(combine, memberships):
+    """Every combination of per-input values [(..., K1), (..., K2), ...] by ``combine``
+    (np.multiply for memberships, np.add for their logarithms): (..., K1 K2 ...)."""
     f = memberships[0]
     for mu in memberships[1:]:
-        f = f[..., :, None] * mu[..., None, :]
+        f = combine(f[..., :, None], mu[..., None, :])
         f = f.reshape(f.shape[:-2] + (-1,))
     return f

@@ -20,6 +20,11 @@ at least one rule must have f_upper > 0. Type reduction is invariant to scaling 
 strengths by one positive factor, and every function here first divides them by the
 largest f_upper (so that their sums cannot overflow).
 
+Far outside a partition the firing strengths' ratios underflow: a lower firing can be
+1e-1000 of a neighbour's upper one and still decide the interval. :func:`centroid` then
+takes their logarithms (``log=True``, as :class:`IT2System` does from
+``RuleGrid.log_firing``) and scales each switch point's weights on their own.
+
 Numerics: the textbook KM test "c_j < y" is fooled when one rule carries nearly all the
 weight (firing strengths spanning hundreds of decades, as far outside a partition): y
 rounds onto that rule's c and KM stops at a switch point far from the minimum. Here the
@@ -46,37 +51,48 @@ CENTROID_METHODS = ("km", "ekm", "bruteforce")
 """Methods of :func:`centroid`; :func:`defuzzify` also accepts ``"nt"`` (Nie-Tan)."""
 
 
-def _as_rules(f_lower, f_upper, c_left, c_right):
-    """Validate the rule arrays; return them as 1-D float arrays of one length."""
+def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
+    """Validate the rule arrays; return them as 1-D float arrays of one length, the firing
+    scaled so that the largest f_upper is 1 (with ``log``: they are logarithms, -inf for
+    a rule that does not fire, and shifted so that the largest is 0)."""
     c_right = c_left if c_right is None else c_right
     names = ("f_lower", "f_upper", "c_left", "c_right")
     arrays = [np.asarray(a, dtype=float) for a in (f_lower, f_upper, c_left, c_right)]
-    for name, a in zip(names, arrays):
+    for i, (name, a) in enumerate(zip(names, arrays)):
         if a.ndim != 1 or a.size == 0:
             raise ValueError(f"{name} must be a non-empty 1-D array, got shape {a.shape}")
-        if not np.isfinite(a).all():
+        if log and i < 2:
+            if np.isnan(a).any() or (a == np.inf).any():
+                raise ValueError(f"{name} must be logarithms of firing strengths: no NaN or "
+                                 "+inf (-inf for a rule that does not fire)")
+        elif not np.isfinite(a).all():
             raise ValueError(f"{name} must be finite (no NaN or inf)")
     if len({a.shape for a in arrays}) != 1:
         shapes = ", ".join(f"{n}{a.shape}" for n, a in zip(names, arrays))
         raise ValueError(f"shape mismatch: {shapes}; need one entry per rule in each")
     fl, fu, cl, cr = arrays
-    if (fl < 0).any():
+    if not log and (fl < 0).any():
         raise ValueError("f_lower must be >= 0 (firing strengths are memberships)")
     if (fl > fu).any():
         raise ValueError("f_lower must be <= f_upper for every rule")
     scale = fu.max()
-    if not scale > 0:
+    if not scale > (-np.inf if log else 0):
         raise ValueError("at least one rule must fire: all f_upper are 0")
     if (cl > cr).any():
         raise ValueError("c_left must be <= c_right for every rule")
     # The result is invariant to one common factor: divide by the largest f_upper so that
     # sums cannot overflow (f near 1e308); a largest f_upper of 1 leaves every bit as is.
+    if log:
+        return fl - scale, fu - scale, cl, cr
     return fl / scale, fu / scale, cl, cr
 
 
-def _switch_weights(f_lower, f_upper, k):
-    """Weights at switch point k of the minimum: f_upper on rules [0, k), f_lower after."""
-    return np.concatenate((f_upper[:k], f_lower[k:]))
+def _switch_weights(f_lower, f_upper, k, log=False):
+    """Weights at switch point k of the minimum: f_upper on rules [0, k), f_lower after;
+    with ``log``, from logarithms, scaled so that the largest weight is 1 (k >= 1 keeps
+    one finite: rule 0's f_upper)."""
+    w = np.concatenate((f_upper[:k], f_lower[k:]))
+    return np.exp(w - w.max()) if log else w
 
 
 def _switch_index(c, y):
@@ -108,29 +124,29 @@ def _upper_count(c, w):
     return min(max(lo, 1), len(w))
 
 
-def _km_from(c, f_lower, f_upper, k):
+def _km_from(c, f_lower, f_upper, k, log=False):
     """KM steps from switch point k until it stops moving; y there.
 
     At most N steps in exact arithmetic (Karnik & Mendel 2001); N+1 guards against a
     two-cycle between switch points whose y differ by rounding only.
     """
     for _ in range(len(c) + 1):
-        k_new = _upper_count(c, _switch_weights(f_lower, f_upper, k))
+        k_new = _upper_count(c, _switch_weights(f_lower, f_upper, k, log))
         if k_new == k:
             break
         k = k_new
-    w = _switch_weights(f_lower, f_upper, k)
+    w = _switch_weights(f_lower, f_upper, k, log)
     return float(w @ c / w.sum())
 
 
-def _km_min(c, f_lower, f_upper):
+def _km_min(c, f_lower, f_upper, log=False):
     """Karnik-Mendel for min sum f c / sum f, c ascending: start from the switch point
     of f = (f_lower + f_upper)/2, then alternate y(k) and k(y) until k is fixed."""
-    k = _upper_count(c, 0.5 * (f_lower + f_upper))
-    return _km_from(c, f_lower, f_upper, k)
+    mid = np.exp(np.logaddexp(f_lower, f_upper)) if log else 0.5 * (f_lower + f_upper)
+    return _km_from(c, f_lower, f_upper, _upper_count(c, mid), log)
 
 
-def _ekm_min(c, f_lower, f_upper, k):
+def _ekm_min(c, f_lower, f_upper, k, log=False):
     """Enhanced KM (Wu & Mendel 2009) for min sum f c / sum f; c ascending.
 
     Starts at switch point k (their k = round(N/2.4) for y_l) and updates numerator a and
@@ -138,13 +154,20 @@ def _ekm_min(c, f_lower, f_upper, k):
     badly when firing strengths span many decades, so b is re-summed if it stops being
     positive, and the final switch point is certified (and if need be moved) by the
     rounding-proof KM step of :func:`_km_from`, usually in one O(N log N) bisection.
+    From logarithms (``log``) the updates run on the firing itself (largest f_upper 1),
+    and the certification on the logarithms.
     """
     n = len(c)
+    log_lower, log_upper = f_lower, f_upper
+    if log:
+        f_lower, f_upper = np.exp(f_lower), np.exp(f_upper)
     k = min(max(k, 1), n)
     w = _switch_weights(f_lower, f_upper, k)
     a, b = w @ c, w.sum()
     delta = f_upper - f_lower
     for _ in range(n + 1):
+        if not b > 0:  # from logarithms, every weight may underflow: KM decides
+            break
         k_new = _switch_index(c, a / b)
         if k_new == k:
             break
@@ -156,32 +179,35 @@ def _ekm_min(c, f_lower, f_upper, k):
         if not b > 0:
             w = _switch_weights(f_lower, f_upper, k)
             a, b = w @ c, w.sum()
-    return _km_from(c, f_lower, f_upper, k)
+    return _km_from(c, log_lower, log_upper, k, log)
 
 
-def _bruteforce_min(c, f_lower, f_upper):
+def _bruteforce_min(c, f_lower, f_upper, log=False):
     """Try every switch point k = 0..N; c ascending. Reference for KM and EKM."""
     n = len(c)
     takes_upper = np.tri(n + 1, n, -1, dtype=bool)  # row k: True on columns < k
     weights = np.where(takes_upper, f_upper, f_lower)
+    if log:  # each switch point scaled on its own: its largest weight 1
+        top = weights.max(axis=1, keepdims=True)
+        weights = np.exp(weights - np.where(np.isfinite(top), top, 0.0))
     sums = weights.sum(axis=1)
     fires = sums > 0
     return float(np.min((weights @ c)[fires] / sums[fires]))
 
 
-def _min_endpoint(c, f_lower, f_upper, method, ekm_start):
+def _min_endpoint(c, f_lower, f_upper, method, ekm_start, log):
     order = np.argsort(c, kind="stable")
     c, f_lower, f_upper = c[order], f_lower[order], f_upper[order]
     if len(c) == 1:
         return float(c[0])
     if method == "bruteforce":
-        return _bruteforce_min(c, f_lower, f_upper)
+        return _bruteforce_min(c, f_lower, f_upper, log)
     if method == "km":
-        return _km_min(c, f_lower, f_upper)
-    return _ekm_min(c, f_lower, f_upper, ekm_start)
+        return _km_min(c, f_lower, f_upper, log)
+    return _ekm_min(c, f_lower, f_upper, ekm_start, log)
 
 
-def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
+def centroid(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
     """Type-reduced interval [y_l, y_r] of an IT2 system (centroid type reduction).
 
     Parameters
@@ -195,6 +221,11 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
         Karnik-Mendel, Enhanced KM (Wu & Mendel 2009) or the try-every-switch-point
         reference. All three return the same interval up to rounding. KM and EKM need
         O(N) memory; the reference builds an (N+1, N) array (for checks on small N).
+    log : bool
+        f_lower and f_upper are natural logarithms of the firing strengths (-inf for a
+        rule that does not fire), as from :meth:`puma_ftc.fuzzy.RuleGrid.log_firing`:
+        the interval is then exact also where the strengths' ratios underflow (far
+        outside a partition, where a lower firing can be 1e-1000 of an upper one).
 
     Returns
     -------
@@ -204,13 +235,13 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km"):
     """
     if method not in CENTROID_METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {CENTROID_METHODS}")
-    fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right)
-    fires = fu > 0
+    fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right, log)
+    fires = fu > (-np.inf if log else 0)
     fl, fu, cl, cr = fl[fires], fu[fires], cl[fires], cr[fires]
     n = len(fl)
     # EKM starting points of Wu & Mendel (2009); for y_r mirrored onto the negated problem.
-    y_l = _min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5))
-    y_r = -_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5))
+    y_l = _min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5), log)
+    y_r = -_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5), log)
     if y_l > y_r:  # only by rounding, when the interval is a point (lower = upper, crisp c)
         y_l = y_r = 0.5 * (y_l + y_r)
     return y_l, y_r
@@ -249,7 +280,7 @@ def centroid_bruteforce(f_lower, f_upper, c_left, c_right=None):
     return centroid(f_lower, f_upper, c_left, c_right, method="bruteforce")
 
 
-def nie_tan(f_lower, f_upper, c_left, c_right=None):
+def nie_tan(f_lower, f_upper, c_left, c_right=None, log=False):
     """Closed-form Nie-Tan output (Nie & Tan 2008), no iteration::
 
         y = sum_n (f_lower_n + f_upper_n) c_n / sum_n (f_lower_n + f_upper_n),
@@ -261,13 +292,15 @@ def nie_tan(f_lower, f_upper, c_left, c_right=None):
     ----------
     f_lower, f_upper, c_left, c_right : array_like, shape (N,)
         See :func:`centroid`.
+    log : bool
+        The firing strengths are logarithms, as in :func:`centroid`.
     """
-    fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right)
-    f = fl + fu
+    fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right, log)
+    f = np.exp(np.logaddexp(fl, fu)) if log else fl + fu
     return float(f @ (0.5 * (cl + cr)) / f.sum())
 
 
-def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km"):
+def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
     """Crisp output: (y_l + y_r)/2 of :func:`centroid`, or the Nie-Tan closed form.
 
     Parameters
@@ -276,13 +309,15 @@ def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km"):
         See :func:`centroid`.
     method : {"km", "ekm", "bruteforce", "nt"}
         Centroid method, or ``"nt"`` for :func:`nie_tan`.
+    log : bool
+        The firing strengths are logarithms, as in :func:`centroid`.
     """
     methods = CENTROID_METHODS + ("nt",)
     if method not in methods:
         raise ValueError(f"unknown method {method!r}; choose one of {methods}")
     if method == "nt":
-        return nie_tan(f_lower, f_upper, c_left, c_right)
-    y_l, y_r = centroid(f_lower, f_upper, c_left, c_right, method=method)
+        return nie_tan(f_lower, f_upper, c_left, c_right, log)
+    y_l, y_r = centroid(f_lower, f_upper, c_left, c_right, method=method, log=log)
     return 0.5 * (y_l + y_r)
 
 
@@ -296,7 +331,7 @@ class IT2System:
     Parameters
     ----------
     grid : puma_ftc.fuzzy.RuleGrid
-        Antecedents (anything with ``n_inputs``, ``n_rules`` and ``firing(x, scaled)``).
+        Antecedents (anything with ``n_inputs``, ``n_rules`` and ``log_firing(x)``).
     c_left, c_right : array_like, shape (R,)
         Consequent interval [c_left_r, c_right_r] of each rule; c_right=None gives crisp
         consequents.
@@ -327,7 +362,7 @@ class IT2System:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.grid.n_inputs,):
             raise ValueError(f"x must have shape ({self.grid.n_inputs},), got {x.shape}")
-        return self.grid.firing(x, scaled=True)
+        return self.grid.log_firing(x)  # exact also far outside the partitions
 
     def interval(self, x, method="km"):
         """Type-reduced interval (y_l, y_r) at one input.
@@ -340,7 +375,7 @@ class IT2System:
             Centroid algorithm.
         """
         f_lower, f_upper = self._firing(x)
-        return centroid(f_lower, f_upper, self.c_left, self.c_right, method)
+        return centroid(f_lower, f_upper, self.c_left, self.c_right, method, log=True)
 
     def output(self, x, method="km"):
         """Crisp output: (y_l + y_r)/2, or the Nie-Tan closed form for method="nt".
@@ -353,7 +388,7 @@ class IT2System:
             Type-reduction method.
         """
         f_lower, f_upper = self._firing(x)
-        return defuzzify(f_lower, f_upper, self.c_left, self.c_right, method)
+        return defuzzify(f_lower, f_upper, self.c_left, self.c_right, method, log=True)
 
 
 def set_centroid(mf, x, method="km"):

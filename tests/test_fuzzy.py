@@ -408,6 +408,59 @@ def test_it2_system_with_one_consequent_everywhere_outputs_it():
             assert system.output(x, method) == pytest.approx(2.5, rel=1e-14)
 
 
+def log_vertex_extremes(log_lower, log_upper, c):
+    """As :func:`vertex_extremes`, from logarithms: each vertex's weights scaled on their
+    own, so ratios beyond 1e-308 count."""
+    y_l, y_r = np.inf, -np.inf
+    for pick in itertools.product((0, 1), repeat=len(c)):
+        w = np.where(pick, log_upper, log_lower)
+        w = np.exp(w - w.max())
+        y_l, y_r = min(y_l, w @ c / w.sum()), max(y_r, w @ c / w.sum())
+    return y_l, y_r
+
+
+@pytest.mark.parametrize("grid", [RuleGrid((IT2Partition.uniform(),)),
+                                  RuleGrid((IT2Partition.uniform(k=3, sigma=(0.48, 0.6)),)),
+                                  RuleGrid.uniform(k=3, spread=0.1)])
+def test_it2_system_is_exact_far_outside_its_partitions(grid):
+    """Far out, a lower firing 1e-1000 of a neighbour's upper one still decides y_l and
+    y_r: the linear firing underflowed there and gave [0, 1] at x = 50 (5 sets) and
+    (1, 1) from x = 1000 (3 sets), where the exact interval is [-1, 1]."""
+    rng = np.random.default_rng(8)
+    c = np.linspace(-1.0, 1.0, grid.n_rules)
+    system = IT2System(grid, c)
+    far = [3.0, 10.0, 50.0, 200.0, 1e3, 1e5, 1e300]
+    points = [np.full(grid.n_inputs, s * x) for x in far for s in (1, -1)]
+    points += list(rng.uniform(-300, 300, (20, grid.n_inputs)))
+    for x in points:
+        reference = log_vertex_extremes(*grid.log_firing(x), c)
+        for method in tr.CENTROID_METHODS:
+            np.testing.assert_allclose(system.interval(x, method), reference, rtol=0,
+                                       atol=TOL, err_msg=f"{method} at x = {x}")
+        assert reference[0] - TOL <= system.output(x, "nt") <= reference[1] + TOL
+    assert system.interval(np.full(grid.n_inputs, 50.0)) == pytest.approx((-1.0, 1.0))
+
+
+def test_log_firing_is_the_log_of_the_firing_and_centroid_takes_it():
+    rng = np.random.default_rng(9)
+    grid = RuleGrid.uniform(spread=0.05)
+    x = random_inputs(rng, (40, 2))
+    log_lower, log_upper = grid.log_firing(x)
+    f_lower, f_upper = grid.firing(x)
+    np.testing.assert_allclose(np.exp(log_lower), f_lower, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(np.exp(log_upper), f_upper, rtol=1e-12, atol=0)
+    for trial in range(99):
+        kind = ("plain", "ties", "wide")[trial % 3]
+        fl, fu, cl, cr = random_rules(rng, int(rng.integers(1, 30)), kind)
+        with np.errstate(divide="ignore"):  # a rule that never fires: log 0 = -inf
+            logs = np.log(fl), np.log(fu)
+        for method in tr.CENTROID_METHODS:
+            np.testing.assert_allclose(tr.centroid(*logs, cl, cr, method, log=True),
+                                       tr.centroid(fl, fu, cl, cr, method), rtol=0, atol=TOL)
+        assert tr.nie_tan(*logs, cl, cr, log=True) == pytest.approx(tr.nie_tan(fl, fu, cl, cr),
+                                                                    abs=TOL)
+
+
 def test_set_centroid_is_symmetric_for_a_symmetric_set():
     x = np.linspace(-3, 3, 601)
     c_l, c_r = set_centroid(IT2Gaussian.uncertain_sigma(0.0, 0.3, 0.6), x)
@@ -463,6 +516,10 @@ GOOD = dict(f_lower=[0.1, 0.2], f_upper=[0.3, 0.4], c_left=[0.0, 1.0], c_right=[
         (lambda: tr.centroid(**{**GOOD, "c_right": [-1, 2]}), "c_left must be <= c_right"),
         (lambda: tr.centroid(**{**GOOD, "c_left": [np.nan, 1]}), "c_left must be finite"),
         (lambda: tr.centroid([], [], []), "non-empty 1-D"),
+        (lambda: tr.centroid([0.0, np.nan], [0.0, 0.0], [0, 1], log=True), "logarithms"),
+        (lambda: tr.centroid([0.0, 0.0], [0.0, np.inf], [0, 1], log=True), "no NaN or .inf"),
+        (lambda: tr.centroid([-np.inf] * 2, [-np.inf] * 2, [0, 1], log=True), "must fire"),
+        (lambda: tr.centroid([0.0, -1.0], [-1.0, 0.0], [0, 1], log=True), "f_lower must be <="),
         (lambda: tr.centroid(**GOOD, method="kmm"), "unknown method 'kmm'"),
         (lambda: tr.defuzzify(**GOOD, method="cos"), "unknown method 'cos'"),
         (lambda: IT2System(RuleGrid.uniform(), np.zeros(24)), r"shape \(25,\), one per rule"),
