@@ -155,9 +155,10 @@ class IT2Gaussian:
     def bounds(self, x):
         """(lower(x), upper(x)) at finite inputs `x` (array_like), each of x's shape."""
         x = _finite_array(x, "x")
-        e_lower, e_upper = _gaussian_exponents(
-            x, self.m1, self.m2, self.sigma_lower, self.sigma_upper
-        )
+        with np.errstate(over="ignore"):  # (x - m)² overflows far out: membership 0, right
+            e_lower, e_upper = _gaussian_exponents(
+                x, self.m1, self.m2, self.sigma_lower, self.sigma_upper
+            )
         return np.exp(-e_lower), np.exp(-e_upper)
 
     def lower(self, x):
@@ -186,7 +187,10 @@ class IT2Partition:
     """(lo, hi): inputs are clipped to this interval first (see :data:`FAR`)."""
 
     def __post_init__(self):
-        sets = tuple(self.sets)
+        try:
+            sets = () if isinstance(self.sets, IT2Gaussian) else tuple(self.sets)
+        except TypeError:  # not a sequence at all
+            sets = ()
         if not sets or not all(isinstance(s, IT2Gaussian) for s in sets):
             raise ValueError("sets must be a non-empty sequence of IT2Gaussian")
         params = np.array([[s.m1, s.m2, s.sigma_lower, s.sigma_upper] for s in sets]).T

@@ -9,7 +9,6 @@ with them. ``docs/robots.md`` has the rules and a worked example.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -97,15 +96,19 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     Returns the gains dataclass of the controller: the rescaled fields above as per-joint
     tuples, the others as in the PUMA defaults; for ``"ctc"`` one float kp and kd
     (``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
-    Raises ValueError for an unknown ``controller``, a ``rate`` that is not finite and
-    positive, or a non-positive ``rho``.
+    Raises ValueError for an unknown ``controller``, a ``rate`` or ``rho`` that is not a
+    finite positive number, or a ``torque_scale`` that is not positive or has a length
+    other than the robot's joints.
     """
     from .controllers import (AFT1BC_GAINS, AFT2BCGains, BacksteppingGains, ComputedTorqueGains,
                               PIDGains)
+    from .controllers.base import check_positive, gain
 
-    if not (float(rate) > 0 and math.isfinite(rate)) or not rho > 0:
-        raise ValueError(f"rate and rho must be positive, got {rate!r}, {rho!r}")
-    dt = 1.0 / float(rate)
+    try:
+        rate, rho = check_positive(rate, "rate"), check_positive(rho, "rho")
+    except ValueError:
+        raise ValueError(f"rate and rho must be positive, got {rate!r}, {rho!r}") from None
+    dt = 1.0 / rate
     if controller == "ctc":
         ref = ComputedTorqueGains()
         scale = min(1.0, (rate / 50.0) / np.sqrt(np.max(ref.kp)))
@@ -115,7 +118,7 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     if controller in ("aft2bc", "aft1bc"):
         ref = AFT1BC_GAINS if controller == "aft1bc" else AFT2BCGains()  # each its own tuning
         tau = gravity_scale(robot, q) if torque_scale is None else \
-            np.broadcast_to(np.asarray(torque_scale, dtype=float), m.shape)
+            gain(torque_scale, "torque_scale", len(m))  # positive, one or one per joint
         r = tau / kd
         return replace(ref, c2=_tuple(kd), gamma=_tuple(kd * ref.gamma / ref.c2),
                        eta=_tuple(kd * ref.eta / ref.c2), chi=_tuple(np.maximum(ref.chi, r)),

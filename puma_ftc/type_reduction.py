@@ -404,5 +404,10 @@ def set_centroid(mf, x, method="km"):
         Centroid algorithm.
     """
     x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"x must be a non-empty 1-D array of sample points, got shape {x.shape}")
     lower, upper = mf.bounds(x)
+    if not upper.max() > 0:
+        raise ValueError("the set's upper membership is 0 at every sample point: sample "
+                         "where the set lies")
     return centroid(lower, upper, x, None, method)

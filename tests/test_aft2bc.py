@@ -111,6 +111,13 @@ def test_step_refuses_inputs_of_another_shape_than_reset_set(make):
             c.reset(3, 1e-3, batch=bad)
 
 
+def test_reset_refuses_a_sample_time_at_which_the_leakage_step_flips_sign():
+    c = AFT2BC(AFT2BCGains(sigma2=[1.0, 1.0, 2.0]))
+    c.reset(3, 0.49)  # 1 − dt σ = 0.02 on the wrist: slow, but the right sign
+    with pytest.raises(ValueError, match=r"dt·sigma1 < 1 and dt·sigma2 < 1 \(at dt = 0.5 s"):
+        c.reset(3, 0.5)
+
+
 def test_per_joint_gain_of_wrong_length_rejected():
     c = AFT2BC(AFT2BCGains(c1=[1.0, 2.0]))
     with pytest.raises(ValueError, match="c1 has 2 entries for 3 joints"):

@@ -173,6 +173,9 @@ def test_uncertain_sigma_matches_the_two_gaussians_and_peaks_at_the_centre():
     np.testing.assert_allclose(mf.lower(x), np.exp(-(x - 0.3) ** 2 / (2 * 0.2**2)), rtol=1e-15)
     np.testing.assert_allclose(mf.upper(x), np.exp(-(x - 0.3) ** 2 / (2 * 0.5**2)), rtol=1e-15)
     assert mf.upper(0.3) == 1.0 and mf.lower(0.3) == 1.0
+    with np.errstate(all="raise"):  # far out: membership 0, without an overflow warning
+        lower, upper = mf.bounds(np.array([1e200, -1e300]))
+    assert not lower.any() and not upper.any()
 
 
 def test_uncertain_mean_has_a_flat_top_and_lower_is_the_smaller_gaussian():
@@ -484,6 +487,7 @@ def test_km_and_ekm_take_a_finely_sampled_set_in_linear_memory():
 
 
 GOOD = dict(f_lower=[0.1, 0.2], f_upper=[0.3, 0.4], c_left=[0.0, 1.0], c_right=[0.5, 1.5])
+T1 = IT2Gaussian.type1(0.0, 0.1)  # covers [-0.5, 0.5], nothing near 50
 
 
 @pytest.mark.parametrize(
@@ -527,6 +531,11 @@ GOOD = dict(f_lower=[0.1, 0.2], f_upper=[0.3, 0.4], c_left=[0.0, 1.0], c_right=[
         (lambda: IT2System(RuleGrid.uniform(), np.zeros(25)).output([0.0]), r"shape \(2,\)"),
         (lambda: IT2Partition.uniform(sigma=(0.1, 0.2, 0.3)), "one float or a .sigma_lower"),
         (lambda: IT2Partition.uniform(sigma="wide"), "one float or a .sigma_lower"),
+        (lambda: IT2Partition(IT2Gaussian.type1(0.0, 1.0)), "non-empty sequence of IT2Gaussian"),
+        (lambda: IT2Partition(5), "non-empty sequence of IT2Gaussian"),
+        (lambda: set_centroid(T1, []), "non-empty 1-D array of sample"),
+        (lambda: set_centroid(T1, np.zeros((2, 3))), "1-D array of sample"),
+        (lambda: set_centroid(T1, [50.0, 60.0]), "0 at every sample point"),
         (lambda: IT2Partition.uniform(k="5"), "k must be an integer >= 2, got '5'"),
         (lambda: IT2Partition.uniform(k=None), "k must be an integer >= 2, got None"),
         (lambda: RuleGrid.uniform(n_inputs=True), "n_inputs must be an integer >= 1"),

@@ -433,9 +433,13 @@ def test_gain_rules_for_other_controllers():
         else:
             with pytest.raises(ValueError, match="tuned on the PUMA alone"):
                 robots.suggested_gains(r, name)
-    for rate in (0.0, -1.0, float("nan"), float("inf")):
+    for rate in (0.0, -1.0, float("nan"), float("inf"), "1000", None):
         with pytest.raises(ValueError, match="rate and rho must be positive"):
             robots.suggested_gains(r, "pid", rate=rate)
+    for scale, why in ((-5.0, "must be positive"), ([1.0, 2.0], "has 2 entries for 3 joints")):
+        with pytest.raises(ValueError, match=f"torque_scale {why}"):
+            robots.suggested_gains(r, "aft2bc", torque_scale=scale)
+    assert robots.suggested_gains(r, "aft2bc", torque_scale=[10.0, 20.0, 5.0]).chi[2] >= 0.05
 
 
 # --- closed loop: AFT2BC and computed torque with a payload ramp and an additive fault --

@@ -112,6 +112,10 @@ class AFT2BC(Controller):
         g = self.gains
         for name in ("c1", "c2", "gamma", "sigma1", "eta", "sigma2", "chi"):
             setattr(self, name, gain(getattr(g, name), name, n))
+        if np.any(dt * self.sigma1 >= 1.0) or np.any(dt * self.sigma2 >= 1.0):
+            raise ValueError(f"need dt·sigma1 < 1 and dt·sigma2 < 1 (at dt = {dt:g} s the "
+                             "Euler step of the leakage in Eqs. (26), (28) flips the sign of "
+                             "θ and ε̂): sample faster or lower sigma1, sigma2")
         self.inv_e1 = 1.0 / gain(g.e1_scale, "e1_scale", n)
         self.inv_de1 = 1.0 / gain(g.de1_scale, "de1_scale", n)
         # Euler step of Eqs. (26), (28), rearranged: θ ← (1 − dt σ1) θ + dt γ e2 W.
