@@ -250,7 +250,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run_args(args) -> int:
     """``puma-ftc campaign`` with parsed ``args``."""
-
+    if args.executor == "local" and args.scheduler is not None:
+        raise ValueError("--scheduler is for --executor dask (a local campaign has none)")
+    if args.executor == "dask" and args.workers is not None:
+        raise ValueError("--workers is for --executor local (a Dask campaign uses every "
+                         "worker of the cluster)")
     spec = load_spec(args.spec)
     runs = spec.runs()
     check_writable(args.out, "--out", directory=True)

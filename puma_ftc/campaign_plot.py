@@ -43,10 +43,19 @@ def _axes(grid: dict, cfg: dict):
 
 
 def _levels(rows, name):
+    """The values of ``name`` over ``rows``: numbers ascending, then the others in order of
+    appearance, then "" (rows that do not set it: another controller than a gain's)."""
     values = list(dict.fromkeys(r.get(name) for r in rows))
-    if all(isinstance(v, float) for v in values):
-        values.sort()
-    return values
+    unset = [v for v in values if v in ("", None)]
+    numbers = sorted(v for v in values if isinstance(v, float))
+    return numbers + [v for v in values if not isinstance(v, float) and v not in unset] + unset
+
+
+def _label(value):
+    """A tick label of a level of :func:`_levels`."""
+    if isinstance(value, float):
+        return f"{value:g}"
+    return "unset" if value in ("", None) else str(value)
 
 
 def _total(row, metric):
@@ -114,9 +123,9 @@ def _heatmaps(rows, controllers, x, y, metric, name="campaign"):
                 ax.text(j, i, text, ha="center", va="center", fontsize=7,
                         color="k" if light else "w")
         ax.set_title(controllers[c], fontsize=9)
-        ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else v for v in xs])
+        ax.set_xticks(range(len(xs)), [_label(v) for v in xs])
         ax.set_xlabel(_unit_of(x))
-        ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v or "")
+        ax.set_yticks(range(len(ys)), ["" if v is None and y is None else _label(v)
                                        for v in ys])
     if y:
         axes[0][0].set_ylabel(_unit_of(y))

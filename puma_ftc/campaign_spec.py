@@ -151,14 +151,20 @@ METRICS = (*INTEGRALS, "max_abs_u", "chattering", *FAULT_KEYS)  # metrics.indice
 def _check_plot(spec: Spec) -> None:
     if spec.plot.get("metric", "IAE") not in METRICS:
         raise SpecError(f"plot.metric = {spec.plot['metric']!r}: must be one of {', '.join(METRICS)}")
+    list_gains = {k for axes in spec.gains.values() for k, values in axes.items()
+                  if any(isinstance(v, list) for v in values)}
+    scalars = [k for k in spec.params() if k not in list_gains and k not in spec.random
+               and (k not in PARAMS or PARAMS[k].kind != "vector")]
     for axis in ("x", "y"):
         name = spec.plot.get(axis)
         if name is None:
             continue
-        scalars = [k for k in spec.params() if k not in PARAMS or PARAMS[k].kind != "vector"]
         if name not in scalars:
             raise SpecError(f"plot.{axis} = {name!r}: must be a scalar parameter the runs set "
-                            f"({', '.join(scalars)})")
+                            f"in [fixed], [grid] or [gains] ({', '.join(scalars)}; a "
+                            "[random] one takes a new value in every draw)")
+    if "y" in spec.plot and spec.plot.get("x") in (None, spec.plot["y"]):
+        raise SpecError(f"plot.y = {spec.plot['y']!r} needs a plot.x other than it")
 
 
 def _typed(table, types, where):
@@ -238,12 +244,26 @@ def _gains(table, dt=1e-3):
                     _reset(ctrl, name, v, dt)  # per-joint lengths, sets, ... (reset checks)
                 except (ValueError, TypeError) as exc:
                     raise SpecError(f"[gains.{ctrl}] {name} = {v!r}: {exc}") from None
+            values = [_canonical_gain(v, getattr(DEFAULT_GAINS[ctrl], name)) for v in values]
             repeated = [v for i, v in enumerate(values) if v in values[:i]]
             if repeated:
                 raise SpecError(f"[gains.{ctrl}] {name} lists {repeated[0]!r} twice (a per-joint "
                                 f"gain is a nested list: {name} = [[10.0, 10.0, 12.0]])")
             out[ctrl][f"gains.{ctrl}.{name}"] = values
     return out
+
+
+def _canonical_gain(value, default):
+    """A checked gain as a row holds it, so that one gain has one key however it is
+    spelled (400 and 400.0): bools as they are, numbers as floats (ints where the field
+    is one, e.g. ``n_sets``), lists (per joint, a sigma pair) element by element."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, list):
+        return [_canonical_gain(v, None) for v in value]
+    if isinstance(default, int) and not isinstance(default, bool):
+        return int(value)
+    return float(value)
 
 
 def _expand(spec: Spec) -> list[Run]:

@@ -42,7 +42,8 @@ def columns(spec: Spec) -> list[str]:
 class ResultsFile:
     """``results.csv`` at ``path`` with columns ``cols``: header written atomically (if the
     file is new); rows appended and fsynced in blocks; on open, a torn last line (a kill
-    mid-write) is cut off and the header is checked (SpecError unless it equals ``cols``).
+    mid-write) is cut off and the header is checked (SpecError unless it holds the columns
+    ``cols``, in any order: ``self.cols`` is then the file's order, which new rows follow).
     ``rows``: the complete rows, as dicts of strings."""
 
     def __init__(self, path: Path, cols: list[str]):
@@ -53,10 +54,11 @@ class ResultsFile:
         with open(path, newline="") as f:
             reader = csv.reader(f)
             header = next(reader, None)
-            if header != cols:
+            if header is None or sorted(header) != sorted(cols):
                 raise SpecError(f"{path} has other columns than this spec (its parameters "
                                 "changed?); use another --out")
-            self.rows = [dict(zip(cols, r)) for r in reader if len(r) == len(cols)]
+            self.cols = header  # the same columns in another order (axes reordered): the file's
+            self.rows = [dict(zip(header, r)) for r in reader if len(r) == len(header)]
 
     def _repair(self):
         data = self.path.read_bytes()
@@ -121,7 +123,8 @@ def _table_row(run, result) -> dict:
 
 
 def read_results(out, spec: Spec | None = None) -> list[dict]:
-    """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times);
+    """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times) and
+    True/False as bools (gains such as the backstepping's ``cross_term``);
     with ``spec``, only its runs, in spec order, ``run`` their index in it (the file keeps
     the index in the spec that wrote each row)."""
     text_cols = {"key", "plant", "status", "message", "worker", "scenario", "controller",
@@ -137,6 +140,8 @@ def read_results(out, spec: Spec | None = None) -> list[dict]:
                 row[k] = v
             elif v.startswith("["):
                 row[k] = json.loads(v)
+            elif v in ("True", "False"):
+                row[k] = v == "True"
             else:
                 row[k] = float(v)
         typed.append(row)

@@ -15,6 +15,14 @@ import numpy as np
 from .campaign_build import PARAMS, n_joints
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "integers", "choice")
+MAX_AXIS = 100_000
+"""Most values a range or linspace axis may expand to (a typo such as a step of 1e-9 would
+otherwise fill the memory before anything runs)."""
+
+
+def _is_number(x) -> bool:
+    """A finite int or float, not a bool (TOML's true is not 1 here)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 class SpecError(ValueError):
@@ -77,13 +85,12 @@ def canonical(name, value, where, param=None):
     if p.kind == "joints":
         joints = [value] if isinstance(value, int) else value
         if (not isinstance(joints, list) or not joints or
-                not all(isinstance(j, int) and 1 <= j <= n_joints() for j in joints)):
+                not all(isinstance(j, int) and not isinstance(j, bool) and 1 <= j <= n_joints()
+                        for j in joints)):
             raise SpecError(f"{bad}: must be a joint number or a list of them, 1 ... {n_joints()}")
         return ",".join(str(j) for j in sorted(set(joints)))
     vec = [value] * n_joints() if isinstance(value, (int, float)) else value
-    if (not isinstance(vec, list) or len(vec) != n_joints() or
-            not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                    for x in vec)):
+    if not isinstance(vec, list) or len(vec) != n_joints() or not all(map(_is_number, vec)):
         raise SpecError(f"{bad}: must be a finite number or a list of {n_joints()} of them")
     return [float(x) for x in vec]
 
@@ -97,16 +104,27 @@ def axis_values(name, value, where):
         (kind, args), = value.items() if len(value) == 1 else [(None, None)]
         if kind not in ("range", "linspace") or not isinstance(args, list) or len(args) != 3:
             raise SpecError(f"[{where}] {name} = {value!r}: use a list, {{range = [start, stop, "
-                            "step]}} or {{linspace = [first, last, num]}}")
+                            f"step]}} or {{linspace = [first, last, num]}}")
         if kind == "range":
+            if not all(map(_is_number, args)):
+                raise SpecError(f"[{where}] {name}: range needs [start, stop, step] finite "
+                                f"numbers, got {args!r}")
             start, stop, step = args
             if step == 0:
                 raise SpecError(f"[{where}] {name}: range step must not be 0")
-            values = list(np.arange(start, stop, step).tolist())
+            count = math.ceil((stop - start) / step)
         else:
-            if not isinstance(args[2], int):
+            if not (_is_number(args[0]) and _is_number(args[1])):
+                raise SpecError(f"[{where}] {name}: linspace needs finite first and last "
+                                f"numbers, got {args!r}")
+            if not isinstance(args[2], int) or isinstance(args[2], bool):
                 raise SpecError(f"[{where}] {name}: linspace num must be an integer")
-            values = np.linspace(args[0], args[1], max(args[2], 0)).tolist()
+            count = args[2]
+        if count > MAX_AXIS:
+            raise SpecError(f"[{where}] {name}: {kind} {args} gives {count} values, more than "
+                            f"{MAX_AXIS}")
+        values = (np.arange(*args) if kind == "range" else
+                  np.linspace(args[0], args[1], max(count, 0))).tolist()
     elif isinstance(value, list):
         values = value
     else:
@@ -160,13 +178,15 @@ def distribution(name, value):
         raise SpecError(f"{where}: give exactly one of {', '.join(DISTRIBUTIONS)}")
     kind, args = kinds[0], value[kinds[0]]
     per_joint = value.get("per_joint", False)
+    if not isinstance(per_joint, bool):
+        raise SpecError(f"{where}: per_joint must be true or false, got {per_joint!r}")
     if per_joint and p.kind != "vector":
         raise SpecError(f"{where}: per_joint only applies to q0_offset_deg and dq0")
     if not isinstance(args, list) or not args:
         raise SpecError(f"{where}: {kind} needs a non-empty list")
     if kind != "choice":
-        if len(args) != 2 or not all(isinstance(a, (int, float)) for a in args):
-            raise SpecError(f"{where}: {kind} needs [low, high] numbers")
+        if len(args) != 2 or not all(map(_is_number, args)):
+            raise SpecError(f"{where}: {kind} needs [low, high] finite numbers")
         if kind == "integers" and not all(not isinstance(a, bool) and float(a).is_integer()
                                           and -2**63 <= a < 2**63 for a in args):
             raise SpecError(f"{where}: integers needs [low, high] whole numbers within "

@@ -150,6 +150,12 @@ class DaskExecutor:
         self._own = not isinstance(scheduler, Client)
         self.client = Client(scheduler, timeout=30) if self._own else scheduler
 
+    @property
+    def workers(self) -> int:
+        """The cluster's worker threads now (at least 1): what a campaign plans its tasks
+        for."""
+        return max(1, sum(self.client.nthreads().values()))
+
     def run(self, fn, tasks):
         """Submit ``fn(task)`` for each of ``tasks`` to the cluster; yield (task, result,
         None), or (task, None, exception) if it raised, as they finish. Closing the generator

@@ -300,7 +300,29 @@ BAD = [
     ({"grid": {"controller": ["pid"]}, "gains": {"pid": {"kp": [True]}}},
      "[gains.pid] kp = True: gain kp must be a number"),
     # values the gains class takes but the controller refuses when a run resets it
-    ({"gains": {"aft2bc": {"sigma": [[1.0, -1.0]]}}}, "[gains.aft2bc] sigma = [1.0, -1.0]: sigmas"),
+    ({"gains": {"aft2bc": {"sigma": [[1.0, -1.0]]}}},
+     "[gains.aft2bc] sigma = [1.0, -1.0]: gain sigma: sigmas must be > 0"),
+    # one gain spelled two ways is one value: 400 and 400.0 would be two rows, two keys
+    ({"gains": {"aft2bc": {"c2": [400, 400.0]}}}, "c2 lists 400.0 twice"),
+    ({"grid": {"fault.scale": {"range": ["a", 2, 1]}}}, "range needs [start, stop, step] finite"),
+    ({"grid": {"fault.scale": {"linspace": [0, "2", 3]}}}, "linspace needs finite first and last"),
+    ({"grid": {"fault.scale": {"linspace": [0, 2, True]}}}, "linspace num must be an integer"),
+    ({"grid": {"fault.scale": {"range": [0, 1e12, 1]}}}, "gives 1000000000000 values, more than"),
+    ({"grid": {"fault.scale": {"range": [0, 1]}}}, "use a list, {range = [start, stop, step]} "
+                                                   "or {linspace"),
+    ({"fixed": {"fault.joints": True}}, "fault.joints = True: must be a joint number"),
+    ({"campaign": {"draws": 2}, "random": {"q0_offset_deg": {"uniform": [0, 1],
+                                                             "per_joint": "yes"}}},
+     "per_joint must be true or false"),
+    ({"campaign": {"draws": 2}, "random": {"fault.scale": {"uniform": [False, True]}}},
+     "uniform needs [low, high] finite numbers"),
+    # plot axes: a per-joint gain, a random draw, x = y
+    ({"gains": {"aft2bc": {"c1": [[10.0, 10.0, 12.0], [8.0, 8.0, 8.0]], "c2": [400.0, 500.0]}},
+      "plot": {"x": "gains.aft2bc.c1"}}, "plot.x = 'gains.aft2bc.c1': must be a scalar"),
+    ({"campaign": {"draws": 3}, "random": {"fault.scale": {"uniform": [0.5, 1.5]}},
+      "plot": {"x": "fault.scale"}}, "a [random] one takes a new value in every draw"),
+    ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"y": "fault.scale"}},
+     "plot.y = 'fault.scale' needs a plot.x other than it"),
     ({"gains": {"aft2bc": {"c1": [[10.0, 10.0]]}}}, "c1 has 2 entries for 3 joints"),
     ({"gains": {"aft2bc": {"c1": [10.0, 10.0, 12.0]}}}, "c1 lists 10.0 twice (a per-joint gain"),
     ({"options": {"duration": 0.0004}, "fixed": {"fault.kind": "none"}},
@@ -556,4 +578,79 @@ def test_heat_map_cells_count_runs_that_never_recover():
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert texts == ["never\n2 never", "never\n1 never", "0.3"]
     assert "slowest joint" in fig.axes[-1].get_ylabel()
+    matplotlib.pyplot.close(fig)
+
+
+def test_gains_are_canonical_so_one_gain_has_one_key_and_bools_read_back(tmp_path):
+    """400 and 400.0 are one run (as 1 and 1.0 of a parameter are); a bool gain's table
+    reads back (it was the string "True", which float() refused after every run)."""
+    def keys(value):
+        return [r.key for r in parse_spec({"gains": {"aft2bc": {"c2": value}}}).runs()]
+    assert keys([400]) == keys([400.0]) and keys([400, 500]) == keys([400.0, 500.0])
+    spec = parse_spec({"gains": {"aft2bc": {"n_sets": [5.0], "c1": [[10, 10, 12]]}}})
+    params = spec.runs()[0].params
+    assert params["gains.aft2bc.n_sets"] == 5 and type(params["gains.aft2bc.n_sets"]) is int
+    assert params["gains.aft2bc.c1"] == [10.0, 10.0, 12.0]
+    spec = parse_spec(tomllib.loads(
+        '[options]\nduration = 0.2\n[fixed]\ncontroller = "backstepping"\n'
+        '"fault.onset" = 0.1\n[gains.backstepping]\ncross_term = [true, false]\n'))
+    out = tmp_path / "out"
+    res = run_campaign(spec, out, LocalExecutor(1), progress=False)
+    assert not res.errors and len(res.rows) == 2
+    assert [r["gains.backstepping.cross_term"] for r in read_results(out, spec)] == [True, False]
+
+
+def test_axes_in_another_order_resume_the_same_table(tmp_path):
+    """The same parameters in another order: the file's columns are kept, nothing reruns."""
+    text = ('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\n[grid]\n'
+            'controller = ["pid", "aft2bc"]\n"fault.scale" = [0.5, 1.0]\n'
+            '"fault.onset" = [0.1]\n')
+    out = tmp_path / "out"
+    first = run_campaign(parse_spec(tomllib.loads(text)), out, LocalExecutor(1), progress=False,
+                         plot=False)
+    header = (out / RESULTS).read_text().splitlines()[0]
+    lines = text.splitlines()
+    reordered = "\n".join(lines[:5] + [lines[7], lines[6], lines[5]]) + "\n"
+    spec = parse_spec(tomllib.loads(reordered))
+    assert spec.params() != parse_spec(tomllib.loads(text)).params()
+    again = run_campaign(spec, out, LocalExecutor(1), progress=False, plot=False)
+    assert (again.ran, again.skipped) == (0, 4)
+    assert (out / RESULTS).read_text().splitlines()[0] == header
+    assert {r["key"] for r in again.rows} == {r["key"] for r in first.rows}
+
+
+def test_a_dask_executor_plans_for_the_cluster_s_threads():
+    """It planned for 2 workers whatever the cluster (it had no ``workers``)."""
+    try:
+        import distributed
+    except ImportError as exc:
+        pytest.fail(f"{exc}: pip install -e '.[dev]' (dask[distributed])")
+    from puma_ftc.executors import DaskExecutor
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=2, processes=False,
+                                  host="127.0.0.1", protocol="tcp://",
+                                  dashboard_address="127.0.0.1:0",
+                                  worker_dashboard_address="127.0.0.1:0") as cluster, \
+            distributed.Client(cluster) as client:
+        assert DaskExecutor(client).workers == 4
+
+
+def test_cli_refuses_an_option_of_the_other_executor(tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SMALL)
+    for flags, why in ((["--scheduler", "tcp://127.0.0.1:1"], "--scheduler is for --executor dask"),
+                       (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:1", "--workers",
+                         "3"], "--workers is for --executor local")):
+        assert main([str(spec), "--out", str(tmp_path / "o"), *flags]) == 2
+        assert why in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_heat_map_over_a_gain_sorts_its_values_and_labels_other_controllers_unset():
+    import matplotlib
+    from puma_ftc.campaign_plot import _heatmaps
+    rows = [{"controller": c, "gains.aft2bc.c2": g, "status": "ok", "IAE_1": 1.0, "IAE_2": 1.0,
+             "IAE_3": 1.0} for c, g in (("pid", ""), ("aft2bc", 500.0), ("aft2bc", 400.0),
+                                         ("aft2bc", 450.0))]
+    fig = _heatmaps(rows, ["pid", "aft2bc"], "gains.aft2bc.c2", None, "IAE")
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["400", "450", "500", "unset"]
     matplotlib.pyplot.close(fig)
