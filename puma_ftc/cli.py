@@ -30,10 +30,9 @@ def _check_dynamics(args) -> int:
 
 
 def _run(args) -> int:
-    from . import generic_scenarios, metrics
+    from . import generic_scenarios
     from .controllers import make_controller
     from .plant import make_plant
-    from .compare import notes_text
     from .robot import load_puma
     from .scenarios import SCENARIOS
     from .simulate import SimOptions, simulate
@@ -42,7 +41,7 @@ def _run(args) -> int:
         if getattr(args, flag) and not args.out:
             raise ValueError(f"--{flag} writes {what} into --out: give --out DIR")
     check_writable(args.out, "--out", directory=True)
-    check_writable(args.html, "--html", directory=False)
+    _check_playback(args, live=args.meshcat)
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
                          seed=args.seed, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
@@ -65,7 +64,24 @@ def _run(args) -> int:
         controller = make_controller(args.controller, nominal=_nominal(args))
         notes = _conditions(args, [args.controller])
     plant = make_plant(args.plant, robot)
-    trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
+    server = _serve(args.port) if args.meshcat else None  # a taken port before the run
+    try:
+        trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
+        _report(args, trace, scenario, controller, plant, notes)
+    except BaseException:
+        if server is not None:
+            server.close()
+        raise
+    if server is not None:
+        return _watch(trace, server, args.speed, args.open)
+    return 0
+
+
+def _report(args, trace, scenario, controller, plant, notes) -> None:
+    """``run``'s output after the simulation: the metrics, --out and --html."""
+    from . import metrics
+    from .compare import notes_text
+
     m = metrics.of_trace(trace)
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
@@ -79,10 +95,7 @@ def _run(args) -> int:
     if args.out:
         _write_run(Path(args.out), trace, m, notes, args.csv, args.figures)
     if args.html:
-        _export_html(trace, args.html)
-    if args.meshcat:
-        return _watch(trace, args.port, args.speed, args.open)
-    return 0
+        _export_html(trace, args.html, args.speed)
 
 
 def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
@@ -105,9 +118,28 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def _playback_args(p):
     p.add_argument("--port", type=_port, default=None,
                    help="Meshcat web port on 127.0.0.1 (default 7000; 0: any free)")
-    p.add_argument("--speed", type=_positive_float, default=1.0,
-                   help="playback speed, trace s per wall s (default 1)")
+    p.add_argument("--speed", type=_positive_float, default=None,
+                   help="playback speed, trace s per wall s, of the live viewer or the "
+                        "--html page (default 1)")
     p.add_argument("--open", action="store_true", help="open the viewer in the default browser")
+
+
+def _check_playback(args, live: bool) -> None:
+    """Before anything runs: --html names a writable .html file (not the run's own files),
+    --port and --open only with a ``live`` viewer, --speed only with some playback."""
+    if args.html is not None:
+        check_writable(args.html, "--html", directory=False)
+        if Path(args.html).suffix.lower() not in (".html", ".htm"):  # not trace.npz, ...
+            raise ValueError(f"--html {args.html}: name an .html file (it is written whole, "
+                             "over what is there)")
+    if not live:
+        given = [f for f, v in (("--port", args.port is not None), ("--open", args.open)) if v]
+        if given:
+            raise ValueError(f"{' and '.join(given)} serve(s) a live viewer, which this "
+                             "command does not start (run --meshcat; play without --html)")
+        if args.speed is not None and args.html is None:
+            raise ValueError("--speed sets the playback of --meshcat or --html: give one")
+    args.speed = 1.0 if args.speed is None else args.speed
 
 
 def _robot_of(trace):
@@ -132,12 +164,20 @@ def _robot_of(trace):
     return robot
 
 
-def _watch(trace, port, speed, open_browser) -> int:
-    """Serve on 127.0.0.1, play once a browser connects, keep serving until Ctrl-C."""
-    from .playback import MeshcatServer, play
+def _serve(port):
+    """A Meshcat server on 127.0.0.1 at ``port`` (None: 7000; 0: any free)."""
+    from .playback import MeshcatServer
+
+    return MeshcatServer(port)
+
+
+def _watch(trace, server, speed, open_browser) -> int:
+    """On ``server`` (a running MeshcatServer, closed here): play once a browser connects,
+    keep serving until Ctrl-C."""
+    from .playback import play
 
     try:
-        with MeshcatServer(port) as server:
+        with server:
             print(f"Meshcat viewer: {server.url} (Ctrl-C to quit)", flush=True)
             play(trace, _robot_of(trace), speed=speed, server=server, open_browser=open_browser,
                  wait=math.inf)
@@ -148,21 +188,21 @@ def _watch(trace, port, speed, open_browser) -> int:
         return 0
 
 
-def _export_html(trace, path) -> None:
+def _export_html(trace, path, speed) -> None:
     from .playback import export_html
 
-    print(f"wrote {export_html(trace, path, _robot_of(trace))}")
+    print(f"wrote {export_html(trace, path, _robot_of(trace), speed=speed)}")
 
 
 def _play(args) -> int:
     from .trace import Trace
 
-    check_writable(args.html, "--html", directory=False)
+    _check_playback(args, live=args.html is None)
     trace = Trace.load(args.run_dir)
     if args.html:
-        _export_html(trace, args.html)
+        _export_html(trace, args.html, args.speed)
         return 0
-    return _watch(trace, args.port, args.speed, args.open)
+    return _watch(trace, _serve(args.port), args.speed, args.open)
 
 
 def _compare(args) -> int:

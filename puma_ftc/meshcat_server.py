@@ -17,6 +17,7 @@ import threading
 import time
 
 import meshcat
+import numpy as np
 import zmq
 from meshcat.servers.tree import SceneTree, walk
 from meshcat.servers.zmqserver import (VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache,
@@ -100,13 +101,24 @@ class _LoopbackBridge(ZMQWebSocketBridge):
             (r"/", _QuietWebSocket, {"bridge": self})], log_function=lambda handler: None)
 
 
+def _checked_port(port, name: str) -> int:
+    """``port`` if it is an int (not a bool) in 0 ... 65535 (0: any free one)."""
+    if isinstance(port, (bool, np.bool_)) or not isinstance(port, (int, np.integer)) \
+            or not 0 <= port <= 65535:
+        raise ValueError(f"{name} must be an integer in 0 ... 65535 (0: any free one), "
+                         f"got {port!r}")
+    return int(port)
+
+
 class MeshcatServer(contextlib.AbstractContextManager):
     """A Meshcat server on 127.0.0.1 only, in a thread; ``url`` is its page. ``port``: web port
     (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one). A taken
-    port raises :class:`PortInUseError`. Stop it with :meth:`close` or a ``with`` block."""
+    port raises :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a
+    ValueError. Stop it with :meth:`close` or a ``with`` block."""
 
     def __init__(self, port: int | None = None, zmq_port: int | None = None):
-        port = DEFAULT_PORT if port is None else int(port)
+        port = DEFAULT_PORT if port is None else _checked_port(port, "port")
+        zmq_port = None if zmq_port is None else _checked_port(zmq_port, "zmq_port")
         try:
             sockets = netutil.bind_sockets(port, address=LOOPBACK)
         except OSError as exc:
@@ -114,7 +126,7 @@ class MeshcatServer(contextlib.AbstractContextManager):
         self._context = zmq.Context()  # our own: term() in close() waits for libzmq's closing
         self._zmq = self._context.socket(zmq.REP)
         try:
-            self._zmq.bind(f"tcp://{LOOPBACK}:{'*' if zmq_port is None else int(zmq_port)}")
+            self._zmq.bind(f"tcp://{LOOPBACK}:{'*' if zmq_port is None else zmq_port}")
         except zmq.ZMQError as exc:
             self._zmq.close(linger=0)
             self._context.term()
@@ -129,6 +141,9 @@ class MeshcatServer(contextlib.AbstractContextManager):
                                         name=f"meshcat-server-{self.port}")
         self._thread.start()
         if not self._ready.wait(timeout=10):
+            self._zmq.close(linger=0)
+            for sock in sockets:
+                sock.close()
             raise RuntimeError(f"the Meshcat server thread for {self.url} did not start")
 
     def _serve(self, web_sockets) -> None:
@@ -149,18 +164,26 @@ class MeshcatServer(contextlib.AbstractContextManager):
         self._loop.stop()
 
     def visualizer(self) -> meshcat.Visualizer:
-        """A ``meshcat.Visualizer`` talking to this server (closed with the server)."""
+        """A ``meshcat.Visualizer`` talking to this server (closed with the server);
+        RuntimeError once the server is closed (its requests would wait forever)."""
+        self._check_open()
         with contextlib.redirect_stdout(io.StringIO()):  # ViewerWindow prints the URL
             vis = meshcat.Visualizer(zmq_url=self.zmq_url)
         self._clients.append(vis)
         return vis
 
     def wait_for_browser(self, timeout: float) -> bool:
-        """Wait up to ``timeout`` s for a browser page; True if one is connected."""
+        """Wait up to ``timeout`` s for a browser page; True if one is connected.
+        RuntimeError once the server is closed."""
+        self._check_open()
         end = time.monotonic() + timeout
         while not self.bridge.websocket_pool and time.monotonic() < end:
             time.sleep(0.05)
         return bool(self.bridge.websocket_pool)
+
+    def _check_open(self) -> None:
+        if self._thread is None:
+            raise RuntimeError(f"the Meshcat server of {self.url} is closed")
 
     def close(self) -> None:
         """Stop serving: clients, browser connections, sockets and thread (idempotent)."""

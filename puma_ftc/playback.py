@@ -21,6 +21,8 @@ reorders the page's commands (:func:`_animation_last`).
 from __future__ import annotations
 
 import base64
+import os
+import tempfile
 import re
 import uuid
 import webbrowser
@@ -74,7 +76,8 @@ def _checked(trace, robot) -> _Samples:
         raise ValueError("trace.t must increase strictly and trace.payload be non-negative")
     title = " | ".join(str(meta[k]) for k in ("scenario", "controller") if k in meta)
     duration = t[-1] - t[0]  # time labels every 0.5 s, coarser if that makes more than 100
-    label = next(s for s in (0.5, 1, 2, 5, 10, 30, 60, np.inf) if duration / s <= 100)
+    label = next((s for s in (0.5, 1, 2, 5, 10, 30, 60, 120, 300, 600, 1800, 3600)
+                  if duration / s <= 100), 3600 * np.ceil(duration / 360000))  # whole hours
     return _Samples(t - t[0], q, q_ref, m0, np.asarray(trace.fault_active, bool), title, label)
 
 
@@ -160,6 +163,7 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
     and (visual, moving): the robot's geometry as drawn, and its moving part (the base never
     faults nor needs a ghost)."""
     vis, visual, moving = server.visualizer(), _viewable(robot.visual_model), pin.GeometryModel()
+    vis.delete()  # a server played on before keeps that scene: another robot's links stayed
     for obj in (o for o in visual.geometryObjects if o.parentJoint > 0):
         moving.addGeometryObject(obj)
     for root, geom, rgba in (("robot", visual, None), ("ghost", moving, GHOST_RGBA),
@@ -325,24 +329,33 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     return server
 
 
-def export_html(trace, path, robot=None, fps: float = 30.0) -> Path:
+def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) -> Path:
     """Write the run as ONE self-contained HTML file (no server, no network); return its path.
 
-    ``trace``: the run. ``path``: the file to write. ``robot``: as in :func:`play`.
-    ``fps``: animation frames per second of trace time (at most :data:`MAX_FRAMES` in all).
-    The page plays once on opening.
+    ``trace``: the run. ``path``: the file to write (atomically: a failure leaves any old
+    file intact). ``robot``: as in :func:`play`. ``fps``: animation frames per second of
+    the page's clock (at most :data:`MAX_FRAMES` in all). ``speed``: trace seconds per
+    second of the page's clock, as in :func:`play`. The page plays once on opening.
     RuntimeError if the page would refer to an external resource (:func:`external_urls`).
     """
-    robot, samples, fps, _ = _prepare(trace, robot, fps)
+    robot, samples, fps, speed = _prepare(trace, robot, fps, speed)
     with MeshcatServer(port=0) as server:
         vis, geoms = _build_scene(server, robot, samples)
-        _load_clip(vis, robot, geoms, samples, fps, play=True)
+        _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
         html = _animation_last(vis.static_html())
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(html, encoding="utf-8")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(html)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return path
 
 

@@ -75,12 +75,17 @@ class Trace:
         :meth:`load` reads them. ``meta`` goes through JSON: tuples come back as lists, numpy
         numbers and arrays as Python numbers and lists, and dict keys as strings (TypeError,
         nothing written, for what JSON cannot hold). A ``.csv`` name is refused
-        (:meth:`to_csv` writes those)."""
-        if Path(path).suffix == ".csv":
+        (:meth:`to_csv` writes those), and so, with nothing written, is an array of Python
+        objects (ragged diagnostics), which :meth:`load` could not read back."""
+        if Path(path).suffix.lower() == ".csv":
             raise ValueError(f"{path}: Trace.save writes .npz; a CSV export is Trace.to_csv")
         path = _npz_path(path)
         arrays = {k: getattr(self, k) for k in ARRAYS}
         arrays.update({f"diag/{k}": v for k, v in self.diagnostics.items()})
+        objects = [k for k, v in arrays.items() if np.asarray(v).dtype.kind == "O"]
+        if objects:
+            raise ValueError(f"trace array(s) {objects} hold Python objects (ragged or mixed "
+                             "values?), which a .npz trace cannot hold readably: nothing written")
         arrays["meta"] = np.array(json.dumps(self.meta, default=_json_value))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz.tmp")
@@ -103,7 +108,7 @@ class Trace:
         such file, ValueError if it is not a readable trace (damaged, another kind of file,
         a CSV export, an array or its metadata missing or malformed)."""
         path = Path(path)
-        if path.suffix == ".csv":
+        if path.suffix.lower() == ".csv":
             raise ValueError(f"{path} is a CSV export (Trace.to_csv), which cannot be read "
                              "back; load the .npz trace")
         given, path = path, _npz_path(path)
@@ -111,6 +116,8 @@ class Trace:
             if given.is_file():  # README.md, metrics.json: not a trace, nor beside one
                 raise FileNotFoundError(f"{given} is neither a run directory nor a .npz trace")
             raise FileNotFoundError(f"no trace file at {path}")
+        if not zipfile.is_zipfile(path):  # numpy would take it for a pickle and say so
+            raise ValueError(f"{path} is not a readable puma-ftc trace: not a .npz (zip) file")
         try:
             with np.load(path, allow_pickle=False) as z:
                 missing = [k for k in ARRAYS if k not in z.files]
@@ -161,4 +168,4 @@ def _npz_path(path) -> Path:
     path = Path(path)
     if path.is_dir():
         return path / "trace.npz"
-    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+    return path if path.suffix.lower() == ".npz" else path.with_name(path.name + ".npz")

@@ -12,9 +12,11 @@ import io
 import os
 import re
 import socket
+import threading
 import urllib.request
 from pathlib import Path
 
+import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -114,6 +116,59 @@ def test_a_taken_port_is_a_clear_error_not_a_shift(blocked_on):
         with pytest.raises(PortInUseError, match=f"zmq port {port} on 127.0.0.1"):
             MeshcatServer(port=0, zmq_port=port)
         assert _listening() == before  # nothing half-open, nothing moved to another port
+
+
+@pytest.mark.parametrize("ports", [(70000, None), (1.5, None), (True, None), (-1, None),
+                                   ("7000", None), (0, 70000), (0, False)])
+def test_a_port_that_is_not_one_is_refused_not_moved(ports):
+    """70000 served on 4464 (70000 mod 65536), 1.5 and True on port 1."""
+    before = _listening()
+    with pytest.raises(ValueError, match=r"must be an integer in 0 \.\.\. 65535"):
+        MeshcatServer(*ports)
+    assert _listening() == before
+
+
+def test_run_meshcat_on_a_taken_port_fails_before_it_simulates(capsys):
+    """The whole run was simulated (and lost, without --out) before the port was tried."""
+    from puma_ftc import cli
+
+    with socket.socket() as blocker:
+        blocker.bind(("127.0.0.1", 0))
+        blocker.listen()
+        port = blocker.getsockname()[1]
+        assert cli.main(["run", "test1", "--meshcat", "--port", str(port)]) == 2
+    captured = capsys.readouterr()
+    assert f"web port {port} on 127.0.0.1 is already in use" in captured.err
+    assert captured.out == ""
+
+
+def test_a_closed_server_is_an_error_not_a_hang(trace, robot):
+    server = MeshcatServer(port=0)
+    server.close()
+    outcome = []
+
+    def use_it():
+        try:
+            play(trace, robot, server=server)
+        except RuntimeError as exc:
+            outcome.append(str(exc))
+
+    worker = threading.Thread(target=use_it, daemon=True)
+    worker.start()
+    worker.join(timeout=20)  # it waited forever for an answer of the closed server
+    assert not worker.is_alive() and outcome and "is closed" in outcome[0]
+    with pytest.raises(RuntimeError, match="is closed"):
+        server.wait_for_browser(0.1)
+
+
+def test_a_server_played_on_before_shows_this_run_only(trace, robot):
+    """Another robot's links, played there before, stayed drawn (frozen) beside this one."""
+    with MeshcatServer(port=0) as server:
+        server.visualizer()["earlier_robot"].set_object(mg.Box([0.1, 0.1, 0.1]))
+        assert "earlier_robot" in list(server.bridge.tree["meshcat"])
+        play(trace, robot, server=server)
+        assert sorted(server.bridge.tree["meshcat"]) == sorted(
+            ["robot", "ghost", "fault", "paths", "payload", "labels"])
 
 
 def test_the_meshcat_0_3_2_traps_we_work_around_are_still_there(robot):
@@ -417,6 +472,19 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
             assert p.evaluate("() => viewer.animator.time") <= trace.t[-1] / 0.5 + 1e-6
         page.close()
         late.close()
+
+
+def test_exported_html_plays_at_the_speed_asked(browser, tmp_path):
+    """--speed was ignored with --html: the page always played at trace speed."""
+    from puma_ftc import cli
+
+    assert cli.main(["run", "test2-nominal", "--controller", "pid", "--duration", "1",
+                     "--html", str(tmp_path / "fast.html"), "--speed", "2"]) == 0
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto((tmp_path / "fast.html").as_uri())
+    page.wait_for_function(READY, timeout=30_000)
+    assert page.evaluate("() => viewer.animator.duration") == pytest.approx(0.5, abs=1e-6)
+    page.close()
 
 
 def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):

@@ -141,7 +141,7 @@ def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
     good = tr.save(tmp_path / "good.npz").read_bytes()
     bad = tmp_path / "bad.npz"
     for content, why in [(good[:len(good) // 2], "not a readable puma-ftc trace"),
-                         (b"hello, not a zip", "not a readable puma-ftc trace")]:
+                         (b"hello, not a zip", "not a .npz .zip. file")]:
         bad.write_bytes(content)
         with pytest.raises(ValueError, match=why):
             Trace.load(bad)
@@ -155,6 +155,23 @@ def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
         Trace.load(bad)
     with pytest.raises(FileNotFoundError):
         Trace.load(tmp_path / "nothing")
+
+
+def test_a_trace_load_could_not_read_is_not_written(tmp_path):
+    tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"),
+                  SimOptions(duration=0.01))
+    tr.diagnostics["ragged"] = np.array([np.zeros(2), np.zeros(3)], dtype=object)
+    with pytest.raises(ValueError, match=r"\['diag/ragged'\] hold Python objects"):
+        tr.save(tmp_path / "a")
+    assert not list(tmp_path.iterdir())  # nothing written
+    del tr.diagnostics["ragged"]
+    assert tr.save(tmp_path / "X.NPZ").name == "X.NPZ"  # suffixes in any case
+    assert Trace.load(tmp_path / "X.NPZ") == tr
+    with pytest.raises(ValueError, match="Trace.save writes .npz"):
+        tr.save(tmp_path / "X.CSV")
+    (tmp_path / "X.CSV").write_text("t\n0\n")
+    with pytest.raises(ValueError, match="is a CSV export"):
+        Trace.load(tmp_path / "X.CSV")
 
 
 def test_save_is_atomic(tmp_path, monkeypatch):
@@ -618,11 +635,23 @@ def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
             (["compare", "test1", "--out", str(a_file / "x")], f"{a_file} is not a directory"),
             (["run", "test1", "--html", str(tmp_path)], "exists and is a directory"),
             (["run", "test1", "--html", str(a_file / "p.html")], "is not a directory"),
-            (["campaign", str(spec), "--out", str(a_file)], "exists and is not a directory")):
+            (["campaign", str(spec), "--out", str(a_file)], "exists and is not a directory"),
+            # --html over the run's own files: the trace or metrics just saved were lost
+            (["run", "test1", "--out", str(tmp_path / "r"), "--html", str(tmp_path / "r" /
+                                                                          "trace.npz")],
+             "name an .html file"),
+            (["run", "test1", "--out", str(tmp_path / "r"), "--html", str(tmp_path / "r")],
+             "name an .html file"),
+            (["play", str(a_file), "--html", str(a_file)], "name an .html file"),
+            # flags that would be ignored
+            (["run", "test1", "--port", "0"], "--port serve(s) a live viewer"),
+            (["run", "test1", "--speed", "2"], "--speed sets the playback of --meshcat or --html"),
+            (["play", str(a_file), "--html", str(tmp_path / "p.html"), "--open"],
+             "--open serve(s) a live viewer")):
         assert cli.main(argv) == 2, argv
         captured = capsys.readouterr()
         assert message in captured.err and captured.out == "", argv  # nothing simulated
-    assert a_file.read_text() == "x"
+    assert a_file.read_text() == "x" and not (tmp_path / "r").exists()
 
 
 def test_cli_errors_say_what_to_do(tmp_path, capsys):
