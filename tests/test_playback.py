@@ -171,6 +171,15 @@ def test_a_server_played_on_before_shows_this_run_only(trace, robot):
             ["robot", "ghost", "fault", "paths", "payload", "labels"])
 
 
+@pytest.mark.parametrize("duration, step", [(3.5, 0.5), (7000.0, 120.0), (1e6, 10800.0)])
+def test_time_labels_stay_few_and_finite_on_long_runs(trace, robot, duration, step):
+    """Past 6000 s the step was inf, and its one label "t = nan s"."""
+    long = copy.copy(trace)
+    long.t = trace.t * (duration / trace.t[-1])
+    s = playback._checked(long, robot)
+    assert s.label == step and s.t[-1] / s.label <= 100
+
+
 def test_the_meshcat_0_3_2_traps_we_work_around_are_still_there(robot):
     # If one of these stops raising, meshcat was fixed and the workaround can go.
     with MeshcatServer(port=0) as server:
