@@ -94,8 +94,9 @@ def batch_shape(n: int, batch) -> tuple:
 
 
 def step_shape_error(controller, shape, e, de) -> ValueError:
-    """The error of a step() whose inputs do not have the ``shape`` its reset() set (None:
-    reset() was never called); ``e``, ``de``: the shapes of q_d − q and q̇_d − q̇."""
+    """The error of a step() of ``controller`` whose inputs do not have the ``shape`` its
+    reset() set (None: reset() was never called); ``e``, ``de``: the shapes of q_d − q and
+    q̇_d − q̇."""
     name = type(controller).__name__
     if shape is None:
         return ValueError(f"{name}.step() before reset(n, dt): call reset first")
