@@ -150,9 +150,9 @@ def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
     """``OUT/conditions.json`` and the conditions ``spec`` runs under; SpecError if the
     file records others: rows run under other [options] or another campaign.plant would sit
     beside this spec's with the same parameter columns, two experiments in one table. (A
-    table from before the file existed adopts the spec's.)"""
+    table from before the file existed adopts the spec's; without a table, nothing mixes.)"""
     path, now = out / CONDITIONS, {"options": spec.options, "plant": spec.plant}
-    if not path.exists():
+    if not path.exists() or not (out / RESULTS).exists():
         return path, now
     before = json.loads(path.read_text())
     if before != now:

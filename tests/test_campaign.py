@@ -3,6 +3,7 @@ campaign resumes without recomputing or losing rows; Dask gives the local table;
 fail before anything runs, naming the key."""
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -540,6 +541,11 @@ def test_a_rerun_under_other_options_or_plant_is_refused_naming_them(tmp_path):
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     res = run_campaign(parse_spec(tomllib.loads(SMALL)), out, LocalExecutor(1), progress=False)
     assert (res.ran, res.skipped) == (0, 2)  # the same conditions resume
+    (out / RESULTS).unlink()  # no rows left to mix with: other conditions may start afresh
+    res = run_campaign(parse_spec(tomllib.loads(SMALL.replace("0.2", "0.3"))), out,
+                       LocalExecutor(1), progress=False, plot=False)
+    assert (res.ran, res.skipped) == (2, 0)
+    assert json.loads((out / "conditions.json").read_text())["options"] == {"duration": 0.3}
 
 
 def test_rows_carry_their_index_in_the_current_spec(tmp_path):
