@@ -128,6 +128,7 @@ class Trace:
                 meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
             if not isinstance(meta, dict):
                 raise ValueError(f"its metadata is a {type(meta).__name__}, not a JSON object")
+            _check_shapes(kw)
         except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             if isinstance(exc, FileNotFoundError):
                 raise
@@ -153,6 +154,19 @@ class Trace:
         np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="",
                    fmt="%.10g")
         return path
+
+
+def _check_shapes(arrays: dict) -> None:
+    """ValueError unless ``arrays`` (by name, :data:`ARRAYS`) have one row per sample of t,
+    the joint arrays one column per joint and payload none."""
+    rows = np.shape(arrays["t"])
+    joints = {np.shape(arrays[k])[1:] for k in ARRAYS if k not in ("t", "payload")}
+    if len(rows) != 1 or np.shape(arrays["payload"]) != rows or len(joints) != 1 or \
+            len(next(iter(joints))) != 1 or \
+            any(np.shape(arrays[k])[:1] != rows for k in ARRAYS):
+        shapes = ", ".join(f"{k} {np.shape(arrays[k])}" for k in ARRAYS)
+        raise ValueError(f"its arrays do not fit together (one row per sample of t, one "
+                         f"column per joint): {shapes}")
 
 
 def _json_value(x):

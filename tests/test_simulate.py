@@ -153,6 +153,11 @@ def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
     np.savez(bad, t=arrays["t"])
     with pytest.raises(ValueError, match="missing"):
         Trace.load(bad)
+    for key, value in (("t", arrays["t"][:5]), ("q", arrays["q"][:, :2]),
+                       ("payload", arrays["payload"][:, None])):
+        np.savez(bad, **{**arrays, key: value})
+        with pytest.raises(ValueError, match="do not fit together"):
+            Trace.load(bad)
     with pytest.raises(FileNotFoundError):
         Trace.load(tmp_path / "nothing")
 
