@@ -7,6 +7,8 @@ and how far the printed appendix is from the corrected one.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -39,15 +41,17 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
 
     Keys ``pin_vs_corrected:*`` compare with the corrected appendix; ``printed_vs_corrected:*``
     measure the typos of M11, M12 and G, each erratum flag switched off alone;
-    ``printed:M - M^T (asymmetry)`` is how far the printed M is from symmetric.
+    ``printed:M - M^T (asymmetry)`` is how far the printed M is from symmetric. A
+    difference that is NaN (a broken model: non-finite dynamics) is reported as inf.
     """
     cf = ClosedForm(errata=CORRECTED)
     q, dq, ddq = random_states(robot, n, seed)
     model, data, fid = robot.model, robot.data, robot.tool_frame_id
     worst: dict[str, float] = {}
 
-    def record(key, value):
-        worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(value))))
+    def record(key, value):  # NaN (a broken model) counts as inf: max() would drop it
+        v = float(np.max(np.abs(value)))
+        worst[key] = max(worst.get(key, 0.0), v if v == v else math.inf)
 
     payload_before = robot.payload  # restored on the way out
     try:

@@ -21,7 +21,7 @@ def _check_dynamics(args) -> int:
     robot = load_puma(args.urdf)
     worst = compare(robot, n=args.n, seed=args.seed)
     print(format_report(worst, args.n, args.seed))
-    bad = {k: v for k, v in worst.items() if k.startswith("pin_vs") and v > args.tol}
+    bad = {k: v for k, v in worst.items() if k.startswith("pin_vs") and not v <= args.tol}
     if bad:
         print(f"\nFAIL: {len(bad)} quantities differ by more than {args.tol:g}", file=sys.stderr)
         return 1

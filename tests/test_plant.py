@@ -1,6 +1,8 @@
 """The PUMA plant: Pinocchio (URDF + armature) against Appendix A, and plant identities."""
 
 import dataclasses
+import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -327,6 +329,23 @@ def test_armature_and_urdf_are_the_identified_chain(robot):
     assert PUMA_URDF.read_text() == identification.urdf_text(chain)
 
 
+def test_parameters_are_tables_2_to_4_as_printed():
+    """Typed from the paper (Tables 2-4; d2 "149.0 9 mm" and l2 "431. 8 mm" read as 149.09
+    and 431.8 mm, erratum A5), not from params.py: a misread value changes the URDF and the
+    closed form together, which every cross-check between them would pass."""
+    printed = dict(m2=17.40, m3=5.04, m4=0.82, m5=0.35, m6=0.09, d2=0.14909, l2=0.4318,
+                   l3=0.43307, e=0.001, Iyy1=0.350, Ixx2=0.130, Iyy2=0.524, Izz2=0.539,
+                   Ixx3=0.192, Iyy3=0.0154, Izz3=0.212, Ixxt=1.64e-3, Iyyt=2.25e-3,
+                   Izzt=2.35e-3, IM1=1.14, IM2=4.71, IM3=0.83, g=9.81)
+    assert {k: getattr(PAPER, k) for k in printed} == pytest.approx(printed, rel=1e-12)
+    assert PAPER.mt == pytest.approx(1.26, rel=1e-12)
+    # I1...I9 by Appendix A's list under M(q) from the values above (the elision of I1 as
+    # nothing), worked out apart from InertiaConstants.from_params, to 6 decimals:
+    expected = [2.343034, 0.060323, 1.568643, 1.413717, 0.244061, 0.888297, 6.874305,
+                0.450663, 1.280663]
+    np.testing.assert_allclose(PAPER.constants().as_array(), expected, rtol=0, atol=6e-7)
+
+
 def test_kinematics_from_urdf(robot):
     p = PAPER
     assert np.allclose(robot.tool_position(np.zeros(3)), [p.l2 + p.l3, p.d2, 0.0], atol=1e-15)
@@ -353,6 +372,15 @@ def test_check_dynamics_command_passes_and_catches_a_wrong_urdf(tmp_path, capsys
     assert all(v > 0.5 for k, v in worst.items() if k.startswith("printed")), worst
     assert cli.main(["check-dynamics", "-n", "50", "--urdf", str(wrong)]) == 1
     assert "FAIL: 8 quantities differ" in capsys.readouterr().err
+    # a model whose dynamics are NaN: it printed 0 and "OK" (max(0.0, nan) is 0.0)
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(text.replace('<mass value="12.0"/>', '<mass value="1e308"/>'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the overflow is the point
+        worst = compare(load_puma(broken), n=20, seed=0)
+        assert worst["pin_vs_corrected:M (crba)"] == math.inf
+        assert cli.main(["check-dynamics", "-n", "20", "--urdf", str(broken)]) == 1
+    assert "FAIL" in capsys.readouterr().err
 
 
 def test_bad_input_errors(robot, tmp_path):
