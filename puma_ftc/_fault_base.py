@@ -98,7 +98,10 @@ class _Fault(_Timed):
         if np.any(self.onset == -np.inf):
             raise ValueError(f"onset must be a time in s or np.inf (never), got {self.onset}")
         if self.joints is not None:
-            joints = tuple(int(j) for j in np.atleast_1d(self.joints))
+            given = np.atleast_1d(self.joints)
+            if given.size and given.dtype.kind not in "iu":  # 1.5, True: not a joint number
+                raise ValueError(f"joints must be joint numbers (ints, from 0), got {self.joints!r}")
+            joints = tuple(int(j) for j in given)
             if any(not 0 <= j < n for j in joints):
                 raise ValueError(f"joints {joints} out of range for n = {n} (numbered from 0: "
                                  f"0 ... {n - 1})")

@@ -194,7 +194,8 @@ def eq50(omega: float = OMEGA_EQ50) -> Sinusoid:
         q2d = cos(w t + pi/2)
         q3d = sin(w t + pi/2) - 1      (= cos(w t) - 1, so q3d equals q1d)
 
-    The printed frequency "8/5 pi" is ambiguous. The default reads it as
+    Our copy of the paper typesets the frequency as the fraction 8 over 5 pi; inline, as
+    "8/5 pi", it is ambiguous. The default reads it as typeset,
     w = 8/(5 pi) ~= 0.509 rad/s (:data:`OMEGA_EQ50`): a gentle motion whose peak
     joint speed is 0.5 rad/s. The other reading, w = 8 pi/5 ~= 5.03 rad/s
     (:data:`OMEGA_EQ50_ALT`), would ask about 5 rad/s and 25 rad/s^2 of the PUMA's
@@ -326,6 +327,9 @@ def check(reference, duration: float, points: int = 101, h: float = 1e-5,
     (or to 1 if that is smaller); ValueError naming the time and the quantity if it
     exceeds ``tol`` or anything else is wrong. The simulator does not call this: a
     reference with deliberate steps is yours to run."""
+    if not duration > 2 * h:
+        raise ValueError(f"duration must be longer than 2 h = {2 * h:g} s (the times checked "
+                         f"lie in [h, duration - h]), got {duration!r}")
     n = int(reference.n)
     times = np.linspace(h, duration - h, points)
     samples = [reference.sample(t) for t in times]

@@ -40,8 +40,7 @@ class Scenario:
         dq0 = np.zeros_like(q0) if self.dq0 is None else np.asarray(self.dq0, dtype=float)
         if dq0.shape != q0.shape or not np.all(np.isfinite(dq0)):
             raise ValueError(f"dq0 must be finite with the shape of q0 {q0.shape}, got {self.dq0!r}")
-        if not (np.isfinite(self.duration) and self.duration > 0):
-            raise ValueError(f"duration must be a positive number of seconds, got {self.duration!r}")
+        _check_duration(self.duration)
         for part, needs, where in (
                 ("reference", ("n", "sample"), "puma_ftc.reference"),
                 ("payload", ("__call__", "validate"), "puma_ftc.payloads, e.g. CallablePayload"),
@@ -129,7 +128,7 @@ test2.__test__ = False
 
 
 def _check_duration(duration) -> None:
-    if not (np.isfinite(duration) and duration > 0):
+    if isinstance(duration, (bool, np.bool_)) or not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
 
 
@@ -157,4 +156,8 @@ def get_scenario(name: str, **kwargs) -> Scenario:
         factory, fault, payload = SCENARIOS[name]
     except KeyError:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+    fixed = sorted({"fault", "payload"} & set(kwargs))
+    if fixed:
+        raise ValueError(f"{name!r} sets {' and '.join(fixed)} by its name: choose the scenario "
+                         f"(e.g. {name.split('-')[0]}-nofault, -nopayload, -nominal) instead")
     return factory(fault=fault, payload=payload, **kwargs)

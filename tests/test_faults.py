@@ -178,6 +178,9 @@ def test_apply_checks_torque_shape():
     (lambda: faults.Intermittent(U0=1.0, onset=0.0, period=0.0, duty=0.5, n=2), "period"),
     (lambda: faults.Intermittent(U0=1.0, onset=0.0, period=1.0, duty=1.5, n=2), "duty"),
     (lambda: faults.Compose(), "at least one"),
+    # not joint numbers: 1.5 and True were truncated to joint 1 silently
+    (lambda: faults.Additive(U0=1.0, onset=0.0, n=3, joints=(1.5,)), "must be joint numbers"),
+    (lambda: faults.Additive(U0=1.0, onset=0.0, n=3, joints=(True,)), "must be joint numbers"),
 ])
 def test_bad_fault_parameters_are_rejected(make, message):
     with pytest.raises(ValueError, match=message):

@@ -341,6 +341,10 @@ def test_options_keep_whole_numbers_as_ints_and_refuse_bad_ones_up_front(robot, 
 def test_bad_input_errors(robot):
     with pytest.raises(ValueError, match="unknown scenario 'test3'.*test1"):
         get_scenario("test3")
+    with pytest.raises(ValueError, match="'test1' sets fault by its name: choose the scenario"):
+        get_scenario("test1", fault=False)  # a raw TypeError ("multiple values") before
+    with pytest.raises(ValueError, match="duration must be a positive number of seconds"):
+        get_scenario("test2", duration=True)
     with pytest.raises(ValueError, match="unknown controller 'lqr'.*pid"):
         make_controller("lqr")
     with pytest.raises(ValueError, match="unknown plant"):
