@@ -10,8 +10,8 @@ appendix **as printed** and **corrected**; each correction is one named flag of
     Row 1 must read M12 = I5·s23 + I6·**s2**, as row 2 does; the print has I6·s23 in
     row 1, so the printed M is not symmetric.
 ``gravity_with_tool``
-    The printed G(q) omits the tool mass m_t that M(q) contains (I2…I8 carry m_t at the
-    wrist point). With it, G_tool = G_printed + m_t Jᵀ(q) g (the m_t g l3 c23 part is
+    The printed G(q) omits the tool mass m_t that M(q) contains (I1-I5, I7 and I8 carry
+    m_t at the wrist point; I6 does not, erratum A8). With it, G_tool = G_printed + m_t Jᵀ(q) g (the m_t g l3 c23 part is
     forced by M; the m_t g l2 c2 part on joint 2 is a reading, erratum A3).
 ``payload_jdot``
     Eqs. (3), (4), (6) print m0·Jᵀ·q̇ where Eq. (2) gives m0·Jᵀ·J̇·q̇.

@@ -80,8 +80,9 @@ class ConstantPayload(_Payload):
 class RampPayload(_Payload):
     """Linear from m_start at t_start to m_end at t_end [kg, s], held outside.
 
-    The defaults, 10 kg -> 2 kg over 0 ... 25 s, are our reading of Figs. 3 and 7
-    ("varied from 10 kg to 2 kg in the period of 25 sec").
+    The defaults, 10 kg -> 2 kg over 0 ... 25 s, are our reading of Fig. 3 ("varied from
+    10 kg to 2 kg in the period of 25 sec"); Test 2 ramps over its own 10 s
+    (:func:`puma_ftc.scenarios.test2`).
     """
 
     m_start: float = 10.0
