@@ -23,7 +23,8 @@ largest f_upper (so that their sums cannot overflow).
 Far outside a partition the firing strengths' ratios underflow: a lower firing can be
 1e-1000 of a neighbour's upper one and still decide the interval. :func:`centroid` then
 takes their logarithms (``log=True``, as :class:`IT2System` does from
-``RuleGrid.log_firing``) and scales each switch point's weights on their own.
+``RuleGrid.log_firing``): KM decides its switch points from sums of logarithms, and each
+switch point's weights are scaled on their own.
 
 Numerics: the textbook KM test "c_j < y" is fooled when one rule carries nearly all the
 weight (firing strengths spanning hundreds of decades, as far outside a partition): y
@@ -87,12 +88,18 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
     return fl / scale, fu / scale, cl, cr
 
 
-def _switch_weights(f_lower, f_upper, k, log=False):
-    """Weights at switch point k of the minimum: f_upper on rules [0, k), f_lower after;
-    with ``log``, from logarithms, scaled so that the largest weight is 1 (k >= 1 keeps
-    one finite: rule 0's f_upper)."""
-    w = np.concatenate((f_upper[:k], f_lower[k:]))
-    return np.exp(w - w.max()) if log else w
+def _switch_weights(f_lower, f_upper, k):
+    """Weights at switch point k of the minimum: f_upper on rules [0, k), f_lower after
+    (their logarithms, from logarithms)."""
+    return np.concatenate((f_upper[:k], f_lower[k:]))
+
+
+def _mean(c, w, log=False):
+    """sum w c / sum w; from logarithms (``log``) the weights scaled so that the largest
+    is 1 (a switch point k >= 1 keeps one finite: rule 0's f_upper)."""
+    if log:
+        w = np.exp(w - w.max())
+    return float(w @ c / w.sum())
 
 
 def _switch_index(c, y):
@@ -104,20 +111,29 @@ def _switch_index(c, y):
     return min(max(int(np.searchsorted(c, y, side="right")), 1), len(c))
 
 
-def _upper_count(c, w):
+def _upper_count(c, w, log=False):
     """As :func:`_switch_index` for y = sum w c / sum w, decided without rounding y.
 
     sign(y - c_j) = sign(s_j), s_j = sum_n w_n (c_n - c_j). Rule j's own weight drops out
     exactly, so the test stays right when one rule carries nearly all the weight: y then
     rounds onto that rule's c although the exact y lies below it, and comparing with the
     rounded y can stop KM far from the minimum (firing strengths that span many decades,
-    as far outside a partition, do this). s_j does not increase with j (c ascending), so
-    bisection finds the count in O(N log N) time and O(N) memory.
+    as far outside a partition, do this). From logarithms (``log``) the rules above c_j
+    and those below are summed as logarithms and compared, so that weights too small
+    beside the largest to be represented still decide. s_j does not increase with j (c
+    ascending), so bisection finds the count in O(N log N) time and O(N) memory.
     """
     lo, hi = 0, len(c)  # s_j > 0 for j < lo; s_j <= 0 for j >= hi
     while lo < hi:
         mid = (lo + hi) // 2
-        if w @ (c - c[mid]) > 0:
+        d = c - c[mid]
+        if log:
+            above, below = d > 0, d < 0
+            positive = (np.logaddexp.reduce(w[above] + np.log(d[above]), initial=-np.inf)
+                        > np.logaddexp.reduce(w[below] + np.log(-d[below]), initial=-np.inf))
+        else:
+            positive = w @ d > 0
+        if positive:
             lo = mid + 1
         else:
             hi = mid
@@ -131,19 +147,18 @@ def _km_from(c, f_lower, f_upper, k, log=False):
     two-cycle between switch points whose y differ by rounding only.
     """
     for _ in range(len(c) + 1):
-        k_new = _upper_count(c, _switch_weights(f_lower, f_upper, k, log))
+        k_new = _upper_count(c, _switch_weights(f_lower, f_upper, k), log)
         if k_new == k:
             break
         k = k_new
-    w = _switch_weights(f_lower, f_upper, k, log)
-    return float(w @ c / w.sum())
+    return _mean(c, _switch_weights(f_lower, f_upper, k), log)
 
 
 def _km_min(c, f_lower, f_upper, log=False):
     """Karnik-Mendel for min sum f c / sum f, c ascending: start from the switch point
     of f = (f_lower + f_upper)/2, then alternate y(k) and k(y) until k is fixed."""
-    mid = np.exp(np.logaddexp(f_lower, f_upper)) if log else 0.5 * (f_lower + f_upper)
-    return _km_from(c, f_lower, f_upper, _upper_count(c, mid), log)
+    mid = np.logaddexp(f_lower, f_upper) if log else 0.5 * (f_lower + f_upper)
+    return _km_from(c, f_lower, f_upper, _upper_count(c, mid, log), log)
 
 
 def _ekm_min(c, f_lower, f_upper, k, log=False):

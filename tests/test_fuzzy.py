@@ -414,11 +414,13 @@ def test_it2_system_with_one_consequent_everywhere_outputs_it():
 def log_vertex_extremes(log_lower, log_upper, c):
     """As :func:`vertex_extremes`, from logarithms: each vertex's weights scaled on their
     own, so ratios beyond 1e-308 count."""
+    c_left, c_right = (c, c) if np.ndim(c) == 1 else c
     y_l, y_r = np.inf, -np.inf
-    for pick in itertools.product((0, 1), repeat=len(c)):
+    for pick in itertools.product((0, 1), repeat=len(c_left)):
         w = np.where(pick, log_upper, log_lower)
-        w = np.exp(w - w.max())
-        y_l, y_r = min(y_l, w @ c / w.sum()), max(y_r, w @ c / w.sum())
+        if np.isfinite(w.max()):
+            w = np.exp(w - w.max())
+            y_l, y_r = min(y_l, w @ c_left / w.sum()), max(y_r, w @ c_right / w.sum())
     return y_l, y_r
 
 
@@ -442,6 +444,30 @@ def test_it2_system_is_exact_far_outside_its_partitions(grid):
                                        atol=TOL, err_msg=f"{method} at x = {x}")
         assert reference[0] - TOL <= system.output(x, "nt") <= reference[1] + TOL
     assert system.interval(np.full(grid.n_inputs, 50.0)) == pytest.approx((-1.0, 1.0))
+
+
+def test_log_firing_centroid_equals_the_vertex_enumeration_with_any_consequents():
+    """Consequents in any order of the rules: each switch point's weights underflowed
+    beside its largest, the sign test came out 0, KM cycled and stopped anywhere (0.7 for
+    -0.3 below), EKM too."""
+    grid = RuleGrid.uniform(n_inputs=2, k=2, sigma=(0.08, 0.1), spread=0.2)
+    system = IT2System(grid, [-0.3, 0.7, -0.6, -0.2])
+    for method in tr.CENTROID_METHODS:
+        assert system.interval([-7.0, 7.0], method) == pytest.approx((-0.3, 0.7), abs=TOL)
+    rng = np.random.default_rng(11)
+    for _ in range(400):
+        n = int(rng.integers(1, 9))
+        span = 10 ** rng.uniform(0, 4)  # log firing spread over up to 1e4 (e^-10000)
+        log_upper = -rng.uniform(0, span, n)
+        log_lower = log_upper - rng.uniform(0, span, n)
+        log_lower[rng.random(n) < 0.1] = -np.inf
+        c_left = rng.uniform(-1, 1, n)
+        c_right = c_left + rng.uniform(0, 0.5, n)
+        reference = log_vertex_extremes(log_lower, log_upper, (c_left, c_right))
+        for method in tr.CENTROID_METHODS:
+            np.testing.assert_allclose(tr.centroid(log_lower, log_upper, c_left, c_right,
+                                                   method, log=True),
+                                       reference, rtol=0, atol=TOL, err_msg=method)
 
 
 def test_log_firing_is_the_log_of_the_firing_and_centroid_takes_it():
