@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .campaign_spec import PARAMS  # noqa: E402
+from .campaign_spec import PARAMS, plot_axes  # noqa: E402
 from .metrics import UNITS  # noqa: E402
 
 
@@ -32,14 +32,6 @@ def _unit_of(param):
     if "[" in doc and doc.rstrip().endswith("]"):
         return f"{param} {doc[doc.rindex('['):]}"
     return f"{param} [×]" if param.endswith("scale") else param
-
-
-def _axes(grid: dict, cfg: dict):
-    swept = [k for k, v in grid.items() if len(v) > 1 and k != "controller"
-             and (k not in PARAMS or PARAMS[k].kind != "vector")]
-    x = cfg.get("x", swept[0] if swept else None)
-    y = cfg.get("y", next((k for k in swept if k != x), None))
-    return x, y
 
 
 def _levels(rows, name):
@@ -75,7 +67,7 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     name, which starts the titles."""
     out = Path(out)
     metric = cfg.get("metric", "IAE")
-    x, y = _axes(grid, cfg)
+    x, y = plot_axes(grid, cfg)
     written = []
     controllers = _levels(rows, "controller")
     if x is not None:

@@ -163,8 +163,21 @@ def _check_plot(spec: Spec) -> None:
             raise SpecError(f"plot.{axis} = {name!r}: must be a scalar parameter the runs set "
                             f"in [fixed], [grid] or [gains] ({', '.join(scalars)}; a "
                             "[random] one takes a new value in every draw)")
-    if "y" in spec.plot and spec.plot.get("x") in (None, spec.plot["y"]):
-        raise SpecError(f"plot.y = {spec.plot['y']!r} needs a plot.x other than it")
+    x, y = plot_axes(spec.grid, spec.plot)
+    if y is not None and y == x:
+        raise SpecError(f"plot.y = {y!r} is also plot.x" + ("" if "x" in spec.plot else
+                        " (by default the first swept grid axis)") + ": set another plot.x")
+
+
+def plot_axes(grid: dict, plot: dict):
+    """(x, y) of the heat maps: ``plot``'s (the spec's [plot]) ``x`` and ``y``, by default
+    the first two swept scalar axes of ``grid`` (the spec's [grid]) other than
+    ``controller``; None where there is none."""
+    swept = [k for k, v in grid.items() if len(v) > 1 and k != "controller"
+             and (k not in PARAMS or PARAMS[k].kind != "vector")]
+    x = plot.get("x", swept[0] if swept else None)
+    y = plot.get("y", next((k for k in swept if k != x), None))
+    return x, y
 
 
 def _typed(table, types, where):

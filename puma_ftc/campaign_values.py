@@ -112,7 +112,10 @@ def axis_values(name, value, where):
             start, stop, step = args
             if step == 0:
                 raise SpecError(f"[{where}] {name}: range step must not be 0")
-            count = math.ceil((stop - start) / step)
+            count = (stop - start) / step
+            if not math.isfinite(count):  # a step of 1e-320 over 5 s
+                raise SpecError(f"[{where}] {name}: range {args} has too many values")
+            count = math.ceil(count)
         else:
             if not (_is_number(args[0]) and _is_number(args[1])):
                 raise SpecError(f"[{where}] {name}: linspace needs finite first and last "

@@ -323,7 +323,11 @@ BAD = [
     ({"campaign": {"draws": 3}, "random": {"fault.scale": {"uniform": [0.5, 1.5]}},
       "plot": {"x": "fault.scale"}}, "a [random] one takes a new value in every draw"),
     ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"y": "fault.scale"}},
-     "plot.y = 'fault.scale' needs a plot.x other than it"),
+     "plot.y = 'fault.scale' is also plot.x (by default the first swept grid axis)"),
+    ({"grid": {"fault.scale": [1.0, 2.0]}, "plot": {"x": "fault.scale", "y": "fault.scale"}},
+     "plot.y = 'fault.scale' is also plot.x: set another"),
+    ({"grid": {"fault.onset": {"range": [5.0, 10.0, 1e-320]}}}, "has too many values"),
+    ({"grid": {"fault.onset": {"range": [-1e308, 1e308, 1.0]}}}, "has too many values"),
     ({"gains": {"aft2bc": {"c1": [[10.0, 10.0]]}}}, "c1 has 2 entries for 3 joints"),
     ({"gains": {"aft2bc": {"c1": [10.0, 10.0, 12.0]}}}, "c1 lists 10.0 twice (a per-joint gain"),
     ({"options": {"duration": 0.0004}, "fixed": {"fault.kind": "none"}},
@@ -585,6 +589,13 @@ def test_heat_map_cells_count_runs_that_never_recover():
     assert texts == ["never\n2 never", "never\n1 never", "0.3"]
     assert "slowest joint" in fig.axes[-1].get_ylabel()
     matplotlib.pyplot.close(fig)
+
+
+def test_plot_y_alone_takes_the_first_swept_axis_as_x():
+    spec = parse_spec({"grid": {"fault.scale": [1.0, 2.0], "fault.onset": [5.0, 6.0]},
+                       "plot": {"y": "fault.onset"}})
+    from puma_ftc.campaign_spec import plot_axes
+    assert plot_axes(spec.grid, spec.plot) == ("fault.scale", "fault.onset")
 
 
 def test_gains_are_canonical_so_one_gain_has_one_key_and_bools_read_back(tmp_path):
