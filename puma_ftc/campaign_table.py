@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 from .campaign_spec import METRICS, PARAMS, Spec, SpecError
+from .trace import file_mode
 
 METRIC_KEYS = METRICS
 RESULTS = "results.csv"
@@ -101,7 +102,7 @@ def _atomic_write(path: Path, text: str) -> None:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

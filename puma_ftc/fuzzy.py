@@ -76,15 +76,16 @@ def whole_number(value, name, least):
 
 
 def _sigma_pair(sigma):
-    """(sigma_lower, sigma_upper) from one float (a type-1 partition) or a pair."""
+    """(sigma_lower, sigma_upper) from one float (a type-1 partition, also as a list of
+    one) or a pair."""
     try:
         s = np.asarray(sigma, dtype=float)
     except (TypeError, ValueError):
         s = None
-    if s is None or s.shape not in ((), (2,)):
+    if s is None or s.shape not in ((), (1,), (2,)):
         raise ValueError(f"sigma must be one float or a (sigma_lower, sigma_upper) pair, "
                          f"got {sigma!r}")
-    return tuple(float(v) for v in np.broadcast_to(s, (2,)))
+    return tuple(float(v) for v in np.broadcast_to(s.ravel() if s.ndim else s, (2,)))
 
 
 def _finite_array(x, name):

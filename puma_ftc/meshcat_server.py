@@ -142,6 +142,7 @@ class MeshcatServer(contextlib.AbstractContextManager):
         self._thread.start()
         if not self._ready.wait(timeout=10):
             self._zmq.close(linger=0)
+            self._context.term()
             for sock in sockets:
                 sock.close()
             raise RuntimeError(f"the Meshcat server thread for {self.url} did not start")

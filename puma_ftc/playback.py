@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import base64
 import os
-import tempfile
 import re
+import tempfile
 import uuid
 import webbrowser
 from collections import namedtuple
@@ -38,6 +38,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .robot import load_puma
+from .trace import file_mode
 
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
@@ -351,7 +352,7 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(html)
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

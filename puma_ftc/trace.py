@@ -15,10 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-def _umask() -> int:
+def file_mode() -> int:
+    """The mode a new file gets under this process's umask (0o666 & ~umask): for files
+    written to a temporary name first, whose mode would be 0o600."""
     mask = os.umask(0)
     os.umask(mask)
-    return mask
+    return 0o666 & ~mask
 
 
 ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd", "u_applied", "payload",
@@ -94,7 +96,7 @@ class Trace:
                 np.savez(f, **arrays)
                 f.flush()
                 os.fsync(f.fileno())
-            os.chmod(tmp, 0o666 & ~_umask())
+            os.chmod(tmp, file_mode())
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

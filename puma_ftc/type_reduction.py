@@ -346,7 +346,8 @@ class IT2System:
     Parameters
     ----------
     grid : puma_ftc.fuzzy.RuleGrid
-        Antecedents (anything with ``n_inputs``, ``n_rules`` and ``log_firing(x)``).
+        Antecedents (anything with ``n_inputs``, ``n_rules`` and ``log_firing(x)``, or
+        ``firing(x, scaled)``, which underflows far out).
     c_left, c_right : array_like, shape (R,)
         Consequent interval [c_left_r, c_right_r] of each rule; c_right=None gives crisp
         consequents.
@@ -377,7 +378,10 @@ class IT2System:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.grid.n_inputs,):
             raise ValueError(f"x must have shape ({self.grid.n_inputs},), got {x.shape}")
-        return self.grid.log_firing(x)  # exact also far outside the partitions
+        if hasattr(self.grid, "log_firing"):  # exact also far outside the partitions
+            return self.grid.log_firing(x)
+        with np.errstate(divide="ignore"):  # a grid of one's own with firing only: log 0
+            return tuple(np.log(f) for f in self.grid.firing(x, scaled=True))
 
     def interval(self, x, method="km"):
         """Type-reduced interval (y_l, y_r) at one input.

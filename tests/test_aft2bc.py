@@ -113,9 +113,14 @@ def test_step_refuses_inputs_of_another_shape_than_reset_set(make):
 
 def test_reset_refuses_a_sample_time_at_which_the_leakage_step_flips_sign():
     c = AFT2BC(AFT2BCGains(sigma2=[1.0, 1.0, 2.0]))
-    c.reset(3, 0.49)  # 1 − dt σ = 0.02 on the wrist: slow, but the right sign
-    with pytest.raises(ValueError, match=r"dt·sigma1 < 1 and dt·sigma2 < 1 \(at dt = 0.5 s"):
-        c.reset(3, 0.5)
+    c.reset(3, 0.5)  # 1 − dt σ = 0 on the wrist: ε̂ forgets at once, but keeps its sign
+    theta, dt = c.theta, c.dt
+    with pytest.raises(ValueError, match=r"dt·sigma1 <= 1 and dt·sigma2 <= 1 \(at dt = 0.51 s"):
+        c.reset(3, 0.51)
+    assert c.theta is theta and c.dt == dt  # a refused reset leaves it as it was
+    with pytest.raises(ValueError, match="batch must be a positive integer"):
+        c.reset(3, 0.1, batch=0)
+    assert c.theta is theta and c.dt == dt
 
 
 def test_per_joint_gain_of_wrong_length_rejected():

@@ -470,6 +470,23 @@ def test_log_firing_centroid_equals_the_vertex_enumeration_with_any_consequents(
                                        reference, rtol=0, atol=TOL, err_msg=method)
 
 
+def test_an_it2_system_takes_a_grid_of_ones_own_with_firing_only():
+    grid = RuleGrid.uniform(spread=0.05)
+
+    class OwnGrid:  # the protocol before log_firing
+        n_inputs, n_rules, firing = grid.n_inputs, grid.n_rules, grid.firing
+
+    c = np.linspace(-1.0, 1.0, grid.n_rules)
+    for x in ([0.1, -0.3], [0.9, 0.2]):
+        np.testing.assert_allclose(IT2System(OwnGrid(), c).interval(x),
+                                   IT2System(grid, c).interval(x), rtol=0, atol=TOL)
+
+
+def test_a_sigma_of_one_item_is_a_type1_partition_as_one_float_is():
+    lo, up = IT2Partition.uniform(sigma=[0.3]).params[2:]
+    assert np.array_equal(lo, up) and np.all(up == 0.3)
+
+
 def test_log_firing_is_the_log_of_the_firing_and_centroid_takes_it():
     rng = np.random.default_rng(9)
     grid = RuleGrid.uniform(spread=0.05)

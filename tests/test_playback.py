@@ -329,6 +329,16 @@ def exported(trace, robot, tmp_path_factory):
     return export_html(trace, tmp_path_factory.mktemp("html") / "test2.html", robot)
 
 
+def test_exported_html_takes_the_umask_as_any_new_file(trace, robot, tmp_path):
+    """Written to a temporary name first (atomic), it still gets the umask's mode."""
+    old = os.umask(0o077)
+    try:
+        path = export_html(trace, tmp_path / "private.html", robot)
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o600 and not list(tmp_path.glob(".*.tmp"))
+
+
 def test_exported_html_is_one_file_that_needs_no_network(exported):
     html = exported.read_text(encoding="utf-8")
     # Independent of playback.external_urls: the only http(s) URL in the file is the XHTML

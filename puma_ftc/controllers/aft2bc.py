@@ -31,7 +31,8 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..fuzzy import Basis, IT2Partition, RuleGrid, whole_number
-from .base import Controller, batch_shape, gain, step_shape_error
+from .base import (Controller, batch_shape, check_positive, check_positive_int, gain,
+                   step_shape_error)
 
 
 def _vecdot_numpy1(a, b):
@@ -107,20 +108,24 @@ class AFT2BC(Controller):
 
     def reset(self, n: int, dt: float, batch: int | None = None) -> None:
         """Prepare a run of ``n`` joints at sample time ``dt``; with ``batch`` = B, step()
-        takes arrays of shape (B, n) (B independent runs advanced together, same gains)."""
-        super().reset(n, dt)
-        g = self.gains
-        for name in ("c1", "c2", "gamma", "sigma1", "eta", "sigma2", "chi"):
-            setattr(self, name, gain(getattr(g, name), name, n))
-        if np.any(dt * self.sigma1 >= 1.0) or np.any(dt * self.sigma2 >= 1.0):
-            raise ValueError(f"need dt·sigma1 < 1 and dt·sigma2 < 1 (at dt = {dt:g} s the "
+        takes arrays of shape (B, n) (B independent runs advanced together, same gains).
+        Everything is checked first: a ValueError leaves the controller as it was."""
+        n, dt, g = check_positive_int(n, "n"), check_positive(dt, "dt"), self.gains
+        values = {name: gain(getattr(g, name), name, n)
+                  for name in ("c1", "c2", "gamma", "sigma1", "eta", "sigma2", "chi")}
+        scales = gain(g.e1_scale, "e1_scale", n), gain(g.de1_scale, "de1_scale", n)
+        shape = batch_shape(n, batch)
+        if np.any(dt * values["sigma1"] > 1.0) or np.any(dt * values["sigma2"] > 1.0):
+            raise ValueError(f"need dt·sigma1 <= 1 and dt·sigma2 <= 1 (at dt = {dt:g} s the "
                              "Euler step of the leakage in Eqs. (26), (28) flips the sign of "
                              "θ and ε̂): sample faster or lower sigma1, sigma2")
-        self.inv_e1 = 1.0 / gain(g.e1_scale, "e1_scale", n)
-        self.inv_de1 = 1.0 / gain(g.de1_scale, "de1_scale", n)
+        super().reset(n, dt)
+        for name, value in values.items():
+            setattr(self, name, value)
+        self.inv_e1, self.inv_de1 = 1.0 / scales[0], 1.0 / scales[1]
         # Euler step of Eqs. (26), (28), rearranged: θ ← (1 − dt σ1) θ + dt γ e2 W.
-        self._shape = batch_shape(n, batch)
-        lead = self._shape[:-1]
+        self._shape = shape
+        lead = shape[:-1]
         self._theta_decay = np.broadcast_to((1.0 - dt * self.sigma1)[:, None],
                                             lead + (n, self.basis.n_rules)).copy()
         self._dt_gamma = dt * self.gamma
