@@ -123,14 +123,19 @@ def _upper_count(c, w, log=False):
     beside the largest to be represented still decide. s_j does not increase with j (c
     ascending), so bisection finds the count in O(N log N) time and O(N) memory.
     """
+    if log:
+        fires = w[w > -np.inf]
+        if fires.min() - fires.max() > -690.0:  # every weight a normal float beside the
+            w, log = np.exp(w - fires.max()), False  # largest (e^-690 ~ 1e-300): linear
     lo, hi = 0, len(c)  # s_j > 0 for j < lo; s_j <= 0 for j >= hi
     while lo < hi:
         mid = (lo + hi) // 2
         d = c - c[mid]
-        if log:
-            above, below = d > 0, d < 0
-            positive = (np.logaddexp.reduce(w[above] + np.log(d[above]), initial=-np.inf)
-                        > np.logaddexp.reduce(w[below] + np.log(-d[below]), initial=-np.inf))
+        if log:  # each term w_n |d_n| as a logarithm, scaled by the largest: none underflows
+            keep = d != 0  # that decides (rule j's own, d = 0, would often be the largest)
+            terms = w[keep] + np.log(np.abs(d[keep]))
+            top = terms.max(initial=-np.inf)
+            positive = top > -np.inf and np.sign(d[keep]) @ np.exp(terms - top) > 0
         else:
             positive = w @ d > 0
         if positive:
@@ -375,13 +380,14 @@ class IT2System:
         object.__setattr__(self, "c_right", c_right)
 
     def _firing(self, x):
+        """(f_lower, f_upper, log): the firing at ``x``, as logarithms (log True) from a
+        grid with ``log_firing``, else as it is."""
         x = np.asarray(x, dtype=float)
         if x.shape != (self.grid.n_inputs,):
             raise ValueError(f"x must have shape ({self.grid.n_inputs},), got {x.shape}")
         if hasattr(self.grid, "log_firing"):  # exact also far outside the partitions
-            return self.grid.log_firing(x)
-        with np.errstate(divide="ignore"):  # a grid of one's own with firing only: log 0
-            return tuple(np.log(f) for f in self.grid.firing(x, scaled=True))
+            return (*self.grid.log_firing(x), True)
+        return (*self.grid.firing(x, scaled=True), False)  # a grid of one's own
 
     def interval(self, x, method="km"):
         """Type-reduced interval (y_l, y_r) at one input.
@@ -393,8 +399,8 @@ class IT2System:
         method : {"km", "ekm", "bruteforce"}
             Centroid algorithm.
         """
-        f_lower, f_upper = self._firing(x)
-        return centroid(f_lower, f_upper, self.c_left, self.c_right, method, log=True)
+        f_lower, f_upper, log = self._firing(x)
+        return centroid(f_lower, f_upper, self.c_left, self.c_right, method, log=log)
 
     def output(self, x, method="km"):
         """Crisp output: (y_l + y_r)/2, or the Nie-Tan closed form for method="nt".
@@ -406,8 +412,8 @@ class IT2System:
         method : {"km", "ekm", "bruteforce", "nt"}
             Type-reduction method.
         """
-        f_lower, f_upper = self._firing(x)
-        return defuzzify(f_lower, f_upper, self.c_left, self.c_right, method, log=True)
+        f_lower, f_upper, log = self._firing(x)
+        return defuzzify(f_lower, f_upper, self.c_left, self.c_right, method, log=log)
 
 
 def set_centroid(mf, x, method="km"):
