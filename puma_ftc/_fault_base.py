@@ -98,10 +98,11 @@ class _Fault(_Timed):
         if np.any(self.onset == -np.inf):
             raise ValueError(f"onset must be a time in s or np.inf (never), got {self.onset}")
         if self.joints is not None:
-            given = np.atleast_1d(self.joints)
-            if given.size and given.dtype.kind not in "iu":  # 1.5, True: not a joint number
+            items = np.atleast_1d(np.asarray(self.joints, dtype=object)).ravel().tolist()
+            if any(isinstance(j, (bool, np.bool_)) or not isinstance(j, (int, np.integer))
+                   for j in items):  # 1.5, True: not a joint number
                 raise ValueError(f"joints must be joint numbers (ints, from 0), got {self.joints!r}")
-            joints = tuple(int(j) for j in given)
+            joints = tuple(int(j) for j in items)
             if any(not 0 <= j < n for j in joints):
                 raise ValueError(f"joints {joints} out of range for n = {n} (numbered from 0: "
                                  f"0 ... {n - 1})")

@@ -146,13 +146,24 @@ def _lock(out: Path):
         yield
 
 
+def _has_rows(path: Path) -> bool:
+    """Whether the table ``path`` holds a complete row (a first run interrupted, or whose
+    every task failed, leaves the header alone)."""
+    try:
+        with open(path, newline="") as f:
+            f.readline()
+            return f.readline().endswith("\n")
+    except FileNotFoundError:
+        return False
+
+
 def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
     """``OUT/conditions.json`` and the conditions ``spec`` runs under; SpecError if the
     file records others: rows run under other [options] or another campaign.plant would sit
     beside this spec's with the same parameter columns, two experiments in one table. (A
     table from before the file existed adopts the spec's; without a table, nothing mixes.)"""
     path, now = out / CONDITIONS, {"options": spec.options, "plant": spec.plant}
-    if not path.exists() or not (out / RESULTS).exists():
+    if not path.exists() or not _has_rows(out / RESULTS):
         return path, now
     before = json.loads(path.read_text())
     if before != now:

@@ -164,6 +164,8 @@ def _check_plot(spec: Spec) -> None:
                             f"in [fixed], [grid] or [gains] ({', '.join(scalars)}; a "
                             "[random] one takes a new value in every draw)")
     x, y = plot_axes(spec.grid, spec.plot)
+    if y is not None and x is None:
+        raise SpecError(f"plot.y = {y!r} needs a plot.x (no swept grid axis to default it to)")
     if y is not None and y == x:
         raise SpecError(f"plot.y = {y!r} is also plot.x" + ("" if "x" in spec.plot else
                         " (by default the first swept grid axis)") + ": set another plot.x")

@@ -124,8 +124,8 @@ def axis_values(name, value, where):
                 raise SpecError(f"[{where}] {name}: linspace num must be an integer")
             count = args[2]
         if count > MAX_AXIS:
-            raise SpecError(f"[{where}] {name}: {kind} {args} gives {count} values, more than "
-                            f"{MAX_AXIS}")
+            raise SpecError(f"[{where}] {name}: {kind} {args} gives {count:.3g} values, more "
+                            f"than {MAX_AXIS}")
         values = (np.arange(*args) if kind == "range" else
                   np.linspace(args[0], args[1], max(count, 0))).tolist()
     elif isinstance(value, list):

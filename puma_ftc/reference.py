@@ -327,7 +327,7 @@ def check(reference, duration: float, points: int = 101, h: float = 1e-5,
     (or to 1 if that is smaller); ValueError naming the time and the quantity if it
     exceeds ``tol`` or anything else is wrong. The simulator does not call this: a
     reference with deliberate steps is yours to run."""
-    if not duration > 2 * h:
+    if isinstance(duration, (bool, np.bool_)) or not (np.isfinite(duration) and duration > 2 * h):
         raise ValueError(f"duration must be longer than 2 h = {2 * h:g} s (the times checked "
                          f"lie in [h, duration - h]), got {duration!r}")
     n = int(reference.n)

@@ -17,9 +17,15 @@ import numpy as np
 
 def file_mode() -> int:
     """The mode a new file gets under this process's umask (0o666 & ~umask): for files
-    written to a temporary name first, whose mode would be 0o600."""
-    mask = os.umask(0)
-    os.umask(mask)
+    written to a temporary name first, whose mode would be 0o600. Read from /proc where
+    Linux has it (setting the umask to read it would, for that moment, unmask the files
+    other threads create)."""
+    try:
+        with open("/proc/self/status") as f:
+            mask = next(int(line.split()[1], 8) for line in f if line.startswith("Umask:"))
+    except (OSError, StopIteration, ValueError, IndexError):
+        mask = os.umask(0)
+        os.umask(mask)
     return 0o666 & ~mask
 
 

@@ -308,7 +308,7 @@ BAD = [
     ({"grid": {"fault.scale": {"range": ["a", 2, 1]}}}, "range needs [start, stop, step] finite"),
     ({"grid": {"fault.scale": {"linspace": [0, "2", 3]}}}, "linspace needs finite first and last"),
     ({"grid": {"fault.scale": {"linspace": [0, 2, True]}}}, "linspace num must be an integer"),
-    ({"grid": {"fault.scale": {"range": [0, 1e12, 1]}}}, "gives 1000000000000 values, more than"),
+    ({"grid": {"fault.scale": {"range": [0, 1e12, 1]}}}, "gives 1e+12 values, more than"),
     ({"grid": {"fault.scale": {"range": [0, 1]}}}, "use a list, {range = [start, stop, step]} "
                                                    "or {linspace"),
     ({"fixed": {"fault.joints": True}}, "fault.joints = True: must be a joint number"),
@@ -328,6 +328,8 @@ BAD = [
      "plot.y = 'fault.scale' is also plot.x: set another"),
     ({"grid": {"fault.onset": {"range": [5.0, 10.0, 1e-320]}}}, "has too many values"),
     ({"grid": {"fault.onset": {"range": [-1e308, 1e308, 1.0]}}}, "has too many values"),
+    ({"fixed": {"fault.scale": 1.0}, "plot": {"y": "fault.scale"}},
+     "plot.y = 'fault.scale' needs a plot.x (no swept grid axis to default it to)"),
     ({"gains": {"aft2bc": {"c1": [[10.0, 10.0]]}}}, "c1 has 2 entries for 3 joints"),
     ({"gains": {"aft2bc": {"c1": [10.0, 10.0, 12.0]}}}, "c1 lists 10.0 twice (a per-joint gain"),
     ({"options": {"duration": 0.0004}, "fixed": {"fault.kind": "none"}},
@@ -545,11 +547,18 @@ def test_a_rerun_under_other_options_or_plant_is_refused_naming_them(tmp_path):
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     res = run_campaign(parse_spec(tomllib.loads(SMALL)), out, LocalExecutor(1), progress=False)
     assert (res.ran, res.skipped) == (0, 2)  # the same conditions resume
-    (out / RESULTS).unlink()  # no rows left to mix with: other conditions may start afresh
-    res = run_campaign(parse_spec(tomllib.loads(SMALL.replace("0.2", "0.3"))), out,
-                       LocalExecutor(1), progress=False, plot=False)
-    assert (res.ran, res.skipped) == (2, 0)
-    assert json.loads((out / "conditions.json").read_text())["options"] == {"duration": 0.3}
+    for rows_left in ("the header alone", "no file"):  # nothing to mix with: start afresh
+        if rows_left == "no file":
+            (out / RESULTS).unlink()
+        else:
+            header = (out / RESULTS).read_text().splitlines()[0]
+            (out / RESULTS).write_text(header + "\n")
+        duration = 0.3 if rows_left == "no file" else 0.25
+        res = run_campaign(parse_spec(tomllib.loads(SMALL.replace("0.2", str(duration)))),
+                           out, LocalExecutor(1), progress=False, plot=False)
+        assert (res.ran, res.skipped) == (2, 0), rows_left
+        assert json.loads((out / "conditions.json").read_text())["options"] == \
+            {"duration": duration}
 
 
 def test_rows_carry_their_index_in_the_current_spec(tmp_path):

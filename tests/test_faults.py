@@ -181,6 +181,7 @@ def test_apply_checks_torque_shape():
     # not joint numbers: 1.5 and True were truncated to joint 1 silently
     (lambda: faults.Additive(U0=1.0, onset=0.0, n=3, joints=(1.5,)), "must be joint numbers"),
     (lambda: faults.Additive(U0=1.0, onset=0.0, n=3, joints=(True,)), "must be joint numbers"),
+    (lambda: faults.Additive(U0=1.0, onset=0.0, n=3, joints=(0, True)), "must be joint numbers"),
 ])
 def test_bad_fault_parameters_are_rejected(make, message):
     with pytest.raises(ValueError, match=message):

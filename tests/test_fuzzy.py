@@ -482,6 +482,14 @@ def test_an_it2_system_takes_a_grid_of_ones_own_with_firing_only():
                                    IT2System(grid, c).interval(x), rtol=0, atol=TOL)
 
 
+    class Broken(OwnGrid):
+        def firing(self, x, scaled=False):
+            return -np.ones(25), np.ones(25)
+
+    with pytest.raises(ValueError, match="f_lower must be >= 0"):  # checked as it is given
+        IT2System(Broken(), c).interval([0.0, 0.0])
+
+
 def test_a_sigma_of_one_item_is_a_type1_partition_as_one_float_is():
     lo, up = IT2Partition.uniform(sigma=[0.3]).params[2:]
     assert np.array_equal(lo, up) and np.all(up == 0.3)

@@ -237,7 +237,7 @@ class _Broken:
 
 def test_check_catches_a_reference_of_ones_own_that_is_wrong():
     assert ref.check(_Broken(), 5.0) < 1e-6
-    for duration in (0.0, -1.0):  # it sampled outside [0, duration] and passed
+    for duration in (0.0, -1.0, np.inf, True):  # it sampled outside [0, duration], passed
         with pytest.raises(ValueError, match="duration must be longer than 2 h"):
             ref.check(_Broken(), duration)
     assert ref.check(ref.Cycloid(q0=[0.0, 0.0], qf=[1.0, -1.0], tf=3.0), 5.0) < 1e-4  # the kink at 3 s
