@@ -23,8 +23,8 @@ largest f_upper (so that their sums cannot overflow).
 Far outside a partition the firing strengths' ratios underflow: a lower firing can be
 1e-1000 of a neighbour's upper one and still decide the interval. :func:`centroid` then
 takes their logarithms (``log=True``, as :class:`IT2System` does from
-``RuleGrid.log_firing``): KM decides its switch points from sums of logarithms, and each
-switch point's weights are scaled on their own.
+``RuleGrid.log_firing``): KM's sign test forms its terms as logarithms, scaled by their
+largest, and each switch point's weights are scaled on their own.
 
 Numerics: the textbook KM test "c_j < y" is fooled when one rule carries nearly all the
 weight (firing strengths spanning hundreds of decades, as far outside a partition): y
@@ -118,10 +118,12 @@ def _upper_count(c, w, log=False):
     exactly, so the test stays right when one rule carries nearly all the weight: y then
     rounds onto that rule's c although the exact y lies below it, and comparing with the
     rounded y can stop KM far from the minimum (firing strengths that span many decades,
-    as far outside a partition, do this). From logarithms (``log``) the rules above c_j
-    and those below are summed as logarithms and compared, so that weights too small
-    beside the largest to be represented still decide. s_j does not increase with j (c
-    ascending), so bisection finds the count in O(N log N) time and O(N) memory.
+    as far outside a partition, do this). From logarithms (``log``), where some weight is
+    below e^-690 of the largest, each term w_n |c_n - c_j| is formed as a logarithm and
+    scaled by the largest term, so that weights too small beside the largest weight to
+    be represented still decide; else the weights are exponentiated and the test is the
+    linear one. s_j does not increase with j (c ascending), so bisection finds the count
+    in O(N log N) time and O(N) memory.
     """
     if log:
         fires = w[w > -np.inf]

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Controller, batch_shape, gain, step_shape_error
+from .base import Controller, batch_shape, check_positive_int, gain, step_shape_error
 
 
 @dataclass(frozen=True)
@@ -41,11 +41,12 @@ class PID(Controller):
     def reset(self, n: int, dt: float, batch: int | None = None) -> None:
         """As :meth:`Controller.reset` (``n`` joints, sample time ``dt`` [s]; the integral
         restarts at 0); with ``batch`` = B, step() takes (B, n) arrays."""
+        shape = batch_shape(check_positive_int(n, "n"), batch)  # checked before any change
         super().reset(n, dt)
         self.kp = gain(self.gains.kp, "kp", n)
         self.ki = gain(self.gains.ki, "ki", n, allow_zero=True)
         self.kd = gain(self.gains.kd, "kd", n, allow_zero=True)
-        self._shape = batch_shape(n, batch)
+        self._shape = shape
         self.integral = np.zeros(self._shape)
 
     def step(self, t, q, dq, qd, dqd, ddqd):
