@@ -25,10 +25,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._files import write_text_atomically
 from .campaign_build import BATCHED, run_duration
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
-    METRIC_KEYS, RESULTS, TAIL, ResultsFile, _atomic_write, _table_row, columns, param_columns,
+    METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
     read_results, _write_parquet)
 from .cli_util import _positive_int, check_writable
 from .executors import DaskExecutor, LocalExecutor, Task, run_task
@@ -181,8 +182,8 @@ def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
 def _run(spec, out, executor, progress, plot, batch, stream, t0):
     conditions, now = _conditions_of(spec, out)  # refuses other options or plant,
     results = ResultsFile(out / RESULTS, columns(spec))  # then other columns, first
-    _atomic_write(conditions, json.dumps(now, sort_keys=True) + "\n")
-    _atomic_write(out / "spec.toml", spec.source)
+    write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
+    write_text_atomically(out / "spec.toml", spec.source)
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]

@@ -11,11 +11,10 @@ import io
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
+from ._files import write_text_atomically
 from .campaign_spec import METRICS, PARAMS, Spec, SpecError
-from .trace import file_mode
 
 METRIC_KEYS = METRICS
 RESULTS = "results.csv"
@@ -50,7 +49,7 @@ class ResultsFile:
     def __init__(self, path: Path, cols: list[str]):
         self.path, self.cols = path, cols
         if not path.exists():
-            _atomic_write(path, _csv_line(cols))
+            write_text_atomically(path, _csv_line(cols))
         self._repair()
         with open(path, newline="") as f:
             reader = csv.reader(f)
@@ -92,21 +91,6 @@ def _cell(x) -> str:
     if isinstance(x, list):
         return json.dumps(x)
     return "" if x is None else str(x).replace("\n", " ")  # one line per row, always
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _table_row(run, result) -> dict:

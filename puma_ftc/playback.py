@@ -21,9 +21,7 @@ reorders the page's commands (:func:`_animation_last`).
 from __future__ import annotations
 
 import base64
-import os
 import re
-import tempfile
 import uuid
 import webbrowser
 from collections import namedtuple
@@ -36,9 +34,9 @@ import pinocchio as pin
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
 from pinocchio.visualize import MeshcatVisualizer
 
+from ._files import write_text_atomically
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .robot import load_puma
-from .trace import file_mode
 
 GHOST_RGBA, FAULT_RGBA = [0.25, 0.8, 0.35, 0.3], [0.9, 0.08, 0.08, 1.0]
 PAYLOAD_COLOR, DESIRED_COLOR, ACTUAL_COLOR = 0x9B30D0, 0x1A9A2A, 0x102A80
@@ -346,18 +344,7 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
         html = _animation_last(vis.static_html())
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(html)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomically(path, html)
 
 
 _VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'

@@ -7,27 +7,13 @@ All arrays share the first axis: one row per controller sample t_k = k/rate, k =
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-def file_mode() -> int:
-    """The mode a new file gets under this process's umask (0o666 & ~umask): for files
-    written to a temporary name first, whose mode would be 0o600. Read from /proc where
-    Linux has it (setting the umask to read it would, for that moment, unmask the files
-    other threads create)."""
-    try:
-        with open("/proc/self/status") as f:
-            mask = next(int(line.split()[1], 8) for line in f if line.startswith("Umask:"))
-    except (OSError, StopIteration, ValueError, IndexError):
-        mask = os.umask(0)
-        os.umask(mask)
-    return 0o666 & ~mask
-
+from ._files import write_atomically
 
 ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd", "u_applied", "payload",
           "fault_active")
@@ -95,19 +81,7 @@ class Trace:
             raise ValueError(f"trace array(s) {objects} hold Python objects (ragged or mixed "
                              "values?), which a .npz trace cannot hold readably: nothing written")
         arrays["meta"] = np.array(json.dumps(self.meta, default=_json_value))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz.tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(tmp, file_mode())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_atomically(path, lambda f: np.savez(f, **arrays), binary=True)
 
     @classmethod
     def load(cls, path: str | Path) -> "Trace":
