@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+from ._files import write_text_atomically
+
 
 def check_writable(path, flag: str, directory: bool) -> None:
     """Refuse, before anything runs, a ``flag`` path that cannot be written: a directory
@@ -35,10 +37,8 @@ def check_writable(path, flag: str, directory: bool) -> None:
 
 
 def _write_json(path: Path, obj) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n")
-    tmp.replace(path)
+    write_text_atomically(path, json.dumps(obj, indent=2, allow_nan=False,
+                                           default=_json_default) + "\n")
 
 
 def _json_default(x):
