@@ -12,7 +12,6 @@ counted apart). Titles start with the campaign's name; axes and colour bars carr
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ._files import write_atomically  # noqa: E402
 from .campaign_spec import PARAMS, plot_axes  # noqa: E402
 from .metrics import UNITS  # noqa: E402
 
@@ -156,8 +156,8 @@ def _recovery(rows, controllers, name="campaign"):
 
 
 def _save(fig, path: Path) -> Path:
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    try:
+        return write_atomically(path, lambda f: fig.savefig(f, format="png", dpi=110,
+                                                            bbox_inches="tight"), binary=True)
+    finally:
+        plt.close(fig)
