@@ -43,8 +43,10 @@ class BatchClosedForm:
 
     ``fast=True`` (default) evaluates the trigonometric terms once per call and the terms of
     Appendix A by :class:`ClosedForm`'s own (private) methods, then solves the B 3×3 systems
-    by cofactors; ``fast=False`` calls ``ClosedForm.forward_dynamics`` (LAPACK solves).
-    Both honour the model's :class:`closed_form.Errata`; they agree to rounding.
+    by cofactors; ``fast=False`` solves them as ``ClosedForm.forward_dynamics`` does (LAPACK).
+    Both honour the model's :class:`closed_form.Errata`; they agree to rounding. Neither
+    checks its inputs (``forward_dynamics`` refuses a non-finite state): a run whose state
+    turns non-finite is marked diverged by the loop, and the others go on.
     """
 
     name = "closed-form"
@@ -57,10 +59,10 @@ class BatchClosedForm:
     def acceleration(self, q, dq, u, m0):
         """q̈ [rad/s²], (B, 3), at joint angles ``q`` [rad] and speeds ``dq`` [rad/s] under
         the applied torques ``u`` [N·m], each (B, 3), with payload masses ``m0`` [kg], (B,)."""
-        cf = self.cf
+        cf, m0 = self.cf, np.asarray(m0, dtype=float)
         if not self.fast:
-            return cf.forward_dynamics(q, dq, u, m0)
-        return solve3(*cf._forward_terms(_trig(q), dq, u, np.asarray(m0, dtype=float)))
+            return cf._forward(_trig(q), dq, u, m0)
+        return solve3(*cf._forward_terms(_trig(q), dq, u, m0))
 
 
 def solve3(a: np.ndarray, r: np.ndarray) -> np.ndarray:

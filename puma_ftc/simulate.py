@@ -182,7 +182,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
     ref_rows, payload_rows = rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
-    speed2 = options.max_speed**2
+    speed2 = options.max_speed * options.max_speed  # inf, not OverflowError, from 1.4e154
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
     try:

@@ -178,6 +178,21 @@ def test_divergence_marks_the_run_and_the_others_go_on():
     assert _close(batch.metrics[0]["IAE"], ok["IAE"])
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the overflow, on purpose
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_state_that_turns_non_finite_marks_its_run_on_either_solver(fast):
+    # fast=False called ClosedForm.forward_dynamics, which refuses a non-finite state: the
+    # ValueError of run 0 lost the whole batch
+    s = test1(fault=False, duration=0.2)
+    huge = s.replace(fault=F.Additive(1e300, onset=0.1, joints=(0,), n=3))
+    opts = SimOptions(duration=0.2, max_speed=1e200)
+    res = simulate_batch([huge, s], PID(), opts, plant=BatchClosedForm(fast=fast))
+    assert res.status == ["diverged", "ok"] and "non-finite state" in res.messages[0]
+    with pytest.raises(RuntimeError) as single:
+        simulate(ClosedFormPlant(), PID(), huge, opts)
+    assert res.messages[0] == str(single.value)
+
+
 @pytest.mark.parametrize("errata", [None, PRINTED])
 def test_batched_dynamics_equal_closed_form(errata):
     cf = ClosedForm() if errata is None else ClosedForm(errata=errata)
