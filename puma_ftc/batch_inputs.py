@@ -75,7 +75,8 @@ def _payload_key(payload):
 
 class _Noise:
     """One scenario's measurement noise, drawn chunk by chunk from the streams of
-    ``simulate``: one generator seeded with ``seed`` draws all of q's noise, then q̇'s."""
+    ``simulate`` (:func:`puma_ftc.simulate.measurement_noise`): one generator seeded with
+    ``seed`` draws all of q's noise (whatever its σ), then q̇'s."""
 
     def __init__(self, seed, std_q, std_dq, n, rows):
         self.std_q = np.broadcast_to(np.asarray(std_q, float), (n,))
@@ -85,8 +86,7 @@ class _Noise:
         self.rng_dq = None
         if np.any(self.std_dq > 0):
             self.rng_dq = np.random.default_rng(seed)
-            if self.rng_q is not None:  # skip past q's draws
-                self.rng_dq.standard_normal((rows, n))
+            self.rng_dq.standard_normal((rows, n))  # skip past q's draws
 
     def draw(self, which, rows):
         rng, std = (self.rng_q, self.std_q) if which == "q" else (self.rng_dq, self.std_dq)

@@ -91,7 +91,10 @@ class SimOptions:
     ``rate``: controller sample rate, Hz. ``substeps``: RK4 steps per sample.
     ``torque_limit``: actuator saturation |u| ≤ limit, N·m (scalar or per joint; None: off).
     ``noise_q``, ``noise_dq``: standard deviation of Gaussian measurement noise on q [rad]
-    and q̇ [rad/s] (scalar or per joint). ``seed``: seed of that noise.
+    and q̇ [rad/s] (scalar or per joint). ``seed``: seed of that noise: one generator,
+    ``np.random.default_rng(seed)``, draws q's noise for every sample of the run, then q̇'s
+    (q's draws are made even when ``noise_q`` is 0, so for one seed q̇'s noise does not
+    depend on ``noise_q``; both depend on the run's number of samples).
     ``max_speed``: |q̇| bound beyond which the run counts as diverged, rad/s.
     ``duration``: overrides the scenario's duration, s.
     ``rate``, ``max_speed`` and ``duration`` are stored as Python floats, ``substeps`` and
@@ -171,9 +174,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     scenario.validate(duration)
     dt = 1.0 / options.rate
     steps = sample_count(duration, options.rate)
-    rng = np.random.default_rng(options.seed)
-    noise_q = _noise(rng, options.noise_q, steps + 1, n)
-    noise_dq = _noise(rng, options.noise_dq, steps + 1, n)
+    noise_q, noise_dq = measurement_noise(options, steps + 1, n)
     limit = None if options.torque_limit is None else np.broadcast_to(
         np.asarray(options.torque_limit, float), (n,))
 
@@ -315,11 +316,19 @@ def _rk4(f, q, v, tau, dt, substeps):
     return q, v
 
 
-def _noise(rng, std, rows, n):
-    std = np.broadcast_to(np.asarray(std, float), (n,))
-    if not np.any(std > 0):
-        return None
-    return rng.standard_normal((rows, n)) * std
+def measurement_noise(options: SimOptions, rows: int, n: int):
+    """(q's noise, q̇'s noise), each (rows, n) or None where its σ is 0, as
+    :class:`SimOptions` states: one generator seeded with ``options.seed`` draws q's
+    rows × n standard normals (whatever ``noise_q``), then q̇'s."""
+    std_q, std_dq = (np.broadcast_to(np.asarray(s, float), (n,))
+                     for s in (options.noise_q, options.noise_dq))
+    if not (np.any(std_q > 0) or np.any(std_dq > 0)):
+        return None, None
+    rng = np.random.default_rng(options.seed)
+    z = rng.standard_normal((rows, n))
+    noise_q = z * std_q if np.any(std_q > 0) else None
+    noise_dq = rng.standard_normal((rows, n)) * std_dq if np.any(std_dq > 0) else None
+    return noise_q, noise_dq
 
 
 def _check_torque(u, n, controller, t, q, v, ref):

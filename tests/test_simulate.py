@@ -93,6 +93,41 @@ def test_same_seed_same_trace_and_noise_matters(nominal):
     assert not np.array_equal(a.u_cmd, c.u_cmd)
 
 
+class _Seen(PID):
+    """PID that keeps the measured q and q̇ it was given."""
+
+    def reset(self, n, dt, batch=None):
+        super().reset(n, dt, batch)
+        self.seen = []
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        self.seen.append((q.copy(), dq.copy()))
+        return super().step(t, q, dq, qd, dqd, ddqd)
+
+
+def _measured(noise_q, noise_dq, duration=0.1, seed=5):
+    c, sc = _Seen(), test1(fault=False, duration=duration)
+    tr = simulate(ClosedFormPlant(), c, sc, SimOptions(duration=duration, noise_q=noise_q,
+                                                       noise_dq=noise_dq, seed=seed))
+    q, dq = (np.array(x) for x in zip(*c.seen))
+    return q - tr.q, dq - tr.dq
+
+
+def test_the_speed_noise_of_a_seed_does_not_depend_on_noise_q():
+    # q's draws are made whatever noise_q: a sweep of noise_q pairs the q̇ noise (it did not
+    # when noise_q was 0, which skipped them)
+    q_none, dq_alone = _measured(0.0, 1e-3)
+    q_both, dq_both = _measured(1e-4, 1e-3)
+    assert np.array_equal(dq_alone, dq_both) and np.abs(dq_both).max() > 1e-4
+    q_alone, dq_none = _measured(1e-4, 0.0)
+    assert np.array_equal(q_alone, q_both) and np.abs(q_both).max() > 1e-5
+    assert not q_none.any() and not dq_none.any()
+    # the stream layout SimOptions states: q's rows × n normals, then q̇'s
+    z = np.random.default_rng(5).standard_normal((2, 101, 3))
+    assert np.allclose(q_alone, 1e-4 * z[0], atol=1e-15)
+    assert np.allclose(dq_both, 1e-3 * z[1], atol=1e-15)
+
+
 def test_trace_save_load_roundtrip_and_csv(tmp_path):
     tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"), SimOptions(duration=0.5))
     path = tr.save(tmp_path / "run" / "trace.npz")
