@@ -98,8 +98,10 @@ class SimOptions:
     ``max_speed``: |q̇| bound beyond which the run counts as diverged, rad/s.
     ``duration``: overrides the scenario's duration, s.
     ``rate``, ``max_speed`` and ``duration`` are stored as Python floats, ``substeps`` and
-    ``seed`` (a non-negative integer) as Python ints. ValueError, naming the field, for a
-    value out of range; a run also refuses a per-joint value whose length is not its
+    ``seed`` (a non-negative integer) as Python ints, ``torque_limit``, ``noise_q`` and
+    ``noise_dq`` as a float or a tuple of floats (so options compare and hash as values).
+    ValueError, naming the field, for a value that is not a number (a string, a bool, None)
+    or is out of range; a run also refuses a per-joint value whose length is not its
     number of joints (:meth:`check_joints`).
     """
 
@@ -122,10 +124,12 @@ class SimOptions:
             v = _per_joint_array(getattr(self, name), name)
             if not np.all(np.isfinite(v)) or np.any(v < 0):
                 raise ValueError(f"{name} must be non-negative, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, _as_value(v))
         if self.torque_limit is not None:
             v = _per_joint_array(self.torque_limit, "torque_limit")
             if not np.all(np.isfinite(v)) or np.any(v <= 0):
                 raise ValueError(f"torque_limit must be positive, got {self.torque_limit!r}")
+            object.__setattr__(self, "torque_limit", _as_value(v))
 
     def check_joints(self, n: int) -> None:
         """ValueError, naming the field, if ``noise_q``, ``noise_dq`` or ``torque_limit``
@@ -138,14 +142,20 @@ class SimOptions:
 
 
 def _per_joint_array(value, name: str) -> np.ndarray:
-    """``value`` (a number, or one per joint) as a float array; ValueError naming ``name``."""
+    """``value`` (a number, or one per joint) as a float array; ValueError naming ``name``
+    for anything else (numpy would read "150" as 150 and True as 1)."""
     try:
-        v = np.asarray(value, float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or one number per joint, got {value!r}") from None
-    if v.ndim > 1 or v.size == 0:
+        v = np.asarray(value)
+    except ValueError:  # ragged
+        v = None
+    if v is None or v.dtype.kind not in "iuf" or v.ndim > 1 or v.size == 0:
         raise ValueError(f"{name} must be a number or one number per joint, got {value!r}")
-    return v
+    return v.astype(float)
+
+
+def _as_value(v: np.ndarray):
+    """A checked per-joint array as SimOptions stores it: a float, or a tuple of floats."""
+    return float(v) if v.ndim == 0 else tuple(float(x) for x in v)
 
 
 def _check_seed(seed) -> int:

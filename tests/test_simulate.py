@@ -360,9 +360,15 @@ def test_options_keep_whole_numbers_as_ints_and_refuse_bad_ones_up_front(robot, 
     for bad in (0, 1.5, True, -2):
         with pytest.raises(ValueError, match="substeps must be a positive integer"):
             SimOptions(substeps=bad)
-    for name, bad in (("noise_q", [[1e-4]]), ("noise_dq", "a"), ("torque_limit", [])):
+    for name, bad in (("noise_q", [[1e-4]]), ("noise_dq", "a"), ("torque_limit", []),
+                      ("torque_limit", "150"), ("noise_q", True), ("noise_q", None),
+                      ("noise_dq", [1e-3, "0", 0.0]), ("torque_limit", [[1.0], [2.0, 3.0]])):
         with pytest.raises(ValueError, match=f"{name} must be a number or one number per joint"):
-            SimOptions(**{name: bad})
+            SimOptions(**{name: bad})  # "150" and True were read as numbers, None as NaN
+    per_joint = SimOptions(noise_q=np.array([1e-4, 0, 0]), torque_limit=[100, 200.0, 300])
+    assert per_joint.noise_q == (1e-4, 0.0, 0.0) and per_joint.torque_limit == (100.0, 200.0, 300.0)
+    assert len({per_joint, SimOptions(noise_q=(1e-4, 0.0, 0.0), torque_limit=(100, 200, 300))}) == 1
+    assert type(SimOptions(noise_dq=np.float32(0.5)).noise_dq) is float
     from puma_ftc.batch import simulate_batch
     for name, value in (("noise_q", [1e-4, 0.0]), ("noise_dq", [1e-3] * 4),
                         ("torque_limit", [100.0, 200.0])):
