@@ -411,8 +411,10 @@ def _add_compare(sub) -> None:
     cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and Figures 3-11")
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
     cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
-                                                   "missing (default: none, only the table is "
-                                                   "printed)")
+                                                   "missing; an earlier report's files there "
+                                                   "that this one does not write are removed, "
+                                                   "others kept (default: none, only the table "
+                                                   "is printed)")
     cmp_.add_argument("--traces", action="store_true",
                       help="also save every run as OUT/traces/<controller>.npz, for "
                            "`puma-ftc play` (5-8 MB each on Test 1)")

@@ -11,11 +11,13 @@ from __future__ import annotations
 import csv
 import re
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics, plots
+from ._files import write_atomically, write_text_atomically
 from .metrics import UNITS  # noqa: F401  (re-exported: compare.UNITS was its first home)
 from ._toml import tomllib
 from .controllers import (CONTROLLERS, Controller, NominalModelController, controller_gains,
@@ -28,6 +30,7 @@ TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak",
               "max_abs_u", "chattering")
 # Figure numbers of the paper for each test: payload, tracking, errors, torques.
 FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
+_FIGURE_KINDS = ("payload", "tracking", "errors", "torques")
 # A controller's name as the file name of its trace (write_report(save_traces=True)).
 _FILE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9_.+-]*")
 
@@ -157,18 +160,41 @@ def _fmt(x) -> str:
     return "inf" if np.isinf(x) else ("-" if np.isnan(x) else f"{x:.4g}")
 
 
-def write_csv(path: Path, tab: dict) -> Path:
+def write_csv(path: Path, tab: dict, failures: dict | None = None) -> Path:
     """Write ``tab`` (``{controller: metrics}``) to ``path`` as tidy CSV (controller,
-    index, unit, joint, value; the indices of ``TABLE_ROWS``); returns ``path``."""
-    with open(path, "w", newline="") as f:
+    index, unit, joint, value, status; the indices of ``TABLE_ROWS``), atomically; returns
+    ``path``. Each controller of ``failures`` (``{controller: message}``) has the same rows
+    with the value nan and the status ``diverged`` (the message is in ``table.md``), the
+    others the status ``ok``: a run that diverged is not dropped from the file."""
+    first = next(iter(tab.values()), {})
+    keys = [k for k in TABLE_ROWS if k in first]
+    n = len(first.get("IAE", ()))
+
+    def write(f):
         w = csv.writer(f)
-        w.writerow(["controller", "index", "unit", "joint", "value"])
+        w.writerow(["controller", "index", "unit", "joint", "value", "status"])
         for name, m in tab.items():
             for key in TABLE_ROWS:
                 if key in m:
                     for j, v in enumerate(m[key]):
-                        w.writerow([name, key, UNITS[key], j + 1, repr(float(v))])
-    return path
+                        w.writerow([name, key, UNITS[key], j + 1, repr(float(v)), "ok"])
+        for name in failures or {}:
+            for key in keys:
+                for j in range(n):
+                    w.writerow([name, key, UNITS[key], j + 1, "nan", "diverged"])
+
+    return write_atomically(path, write)
+
+
+def report_files(out: str | Path) -> list[Path]:
+    """The files of a :func:`write_report` in ``out`` as they are now: its table, any
+    figure of any test, and ``traces/*.npz`` (what a new report there replaces)."""
+    out = Path(out)
+    names = {"table.md", "table.csv", "fig11_indices.png", "adaptive_states.png"}
+    for numbers in (*FIGURES.values(), ("payload", "tracking", "errors", "torques")):
+        names.update(_name(k, what) for k, what in zip(numbers, _FIGURE_KINDS))
+    found = [out / name for name in sorted(names) if (out / name).is_file()]
+    return found + sorted(p for p in (out / "traces").glob("*.npz") if p.is_file())
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
@@ -180,8 +206,12 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     :func:`compare`; the single-run figures (payload, torques, adaptive states) show
     ``proposed``, or the first trace if it is missing; ``notes``: lines written under the
     title of ``table.md`` (the conditions of the comparison). ``save_traces``: also each
-    trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`; ``puma-ftc play`` replays
-    one; 5-8 MB each for Test 1). Returns the paths written; ValueError, before
+    trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`, with ``notes`` as
+    ``meta["conditions"]``; ``puma-ftc play`` replays one; 5-8 MB each for Test 1). The files
+    of an earlier report in ``out`` (:func:`report_files`) that this one does not write
+    (another test's figures, a trace of a run that now diverged or was not asked for) are
+    removed once the report is written, so that ``out`` holds one report; other files
+    are left alone. Returns the paths written; ValueError, before
     anything is written, if ``traces`` is empty (every controller diverged) or, with
     ``save_traces``, a name is not a plain file name or differs from another only in case.
     """
@@ -198,26 +228,31 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
             raise ValueError(f"controller names {folded} differ only in case: their trace "
                              "files would overwrite each other")
     out.mkdir(parents=True, exist_ok=True)
+    stale = report_files(out)
     tab = table(traces)
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
-    (out / "table.md").write_text(header + markdown(tab, failures))
-    written = [out / "table.md", write_csv(out / "table.csv", tab)]
+    written = [write_text_atomically(out / "table.md", header + markdown(tab, failures)),
+               write_csv(out / "table.csv", tab, failures)]
     base = scenario_name.split("-")[0]
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
     main = traces.get(proposed, next(iter(traces.values())))
     figs = {
-        f"fig{f_pay:02d}_payload.png" if isinstance(f_pay, int) else "payload.png":
-            plots.payload(main, f"Payload variation ({scenario_name})"),
+        _name(f_pay, "payload"): plots.payload(main, f"Payload variation ({scenario_name})"),
         _name(f_track, "tracking"): plots.tracking(traces, f"Joint angle tracking ({scenario_name})"),
         _name(f_err, "errors"): plots.errors(traces, f"Tracking errors ({scenario_name})"),
         _name(f_u, "torques"): plots.torques(main, f"Control input of {main.meta['controller']} ({scenario_name})"),
         "fig11_indices.png": plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
     }
     if "eps_hat" in main.diagnostics:
-        figs["adaptive_states.png"] = plots.adaptive_states(main, f"AFT2BC adaptive states ({scenario_name})")
+        figs["adaptive_states.png"] = plots.adaptive_states(
+            main, f"{main.meta['controller']} adaptive states ({scenario_name})")
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
     if save_traces:
-        written += [tr.save(out / "traces" / f"{name}.npz") for name, tr in traces.items()]
+        conditions = {"conditions": list(notes)}
+        written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
+                    for name, tr in traces.items()]
+    for old in set(stale) - set(written):  # an earlier report's, not this one's
+        old.unlink(missing_ok=True)
     return written
 
 

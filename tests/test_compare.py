@@ -39,6 +39,7 @@ def test_compare_writes_table_and_all_figures(report, name, figures):
     with open(d / "table.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(CONTROLLERS) * len(TABLE_ROWS) * 3
+    assert {r["status"] for r in rows} == {"ok"}
     assert {r["unit"] for r in rows if r["index"] == "IAE"} == {"rad·s"}
     assert sorted(p.name for p in (d / "traces").iterdir()) == sorted(f"{c}.npz" for c in CONTROLLERS)
 
@@ -48,7 +49,8 @@ def test_saved_traces_are_the_runs(default_runs, name):
     """What --traces saved is the run itself (the other test modules check these files):
     a fresh run of a model-free and a model-based controller on Test 2, to the bit."""
     fresh = simulate(load_puma(), make_controller(name, load_puma()), get_scenario("test2"))
-    fresh.meta = json.loads(json.dumps(fresh.meta))  # as Trace.save stores it
+    # as Trace.save stores it, with the conditions compare adds (none here)
+    fresh.meta = json.loads(json.dumps({**fresh.meta, "conditions": []}))
     assert default_runs[name, "test2"] == fresh
 
 
@@ -259,6 +261,43 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["compare", "test1-nofault", "--seed", "-1"])
     assert "must be a non-negative integer" in capsys.readouterr().err
+
+
+def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
+    """table.csv lists a controller that diverged (it was dropped: only table.md said so),
+    and a report written into the --out of an earlier one removes that one's files it does
+    not rewrite (a trace of a run that now diverged, another test's figures), so the
+    directory never mixes two reports; other files stay."""
+    from puma_ftc.trace import Trace
+    out, unstable = tmp_path / "out", tmp_path / "unstable.toml"
+    unstable.write_text("[aft2bc]\nc2 = 5000.0\n")  # diverges at the 1 kHz hold (docs)
+    args = ["compare", "test1-nofault", "--controllers", "aft2bc,pid", "--duration", "0.1",
+            "--out", str(out)]
+    assert cli.main(args + ["--traces"]) == 0
+    (out / "mine.txt").write_text("kept")
+    assert (out / "traces" / "aft2bc.npz").is_file() and (out / "adaptive_states.png").is_file()
+    assert cli.main(args + ["--traces", "--gains", str(unstable)]) == 0
+    with open(out / "table.csv") as f:
+        rows = list(csv.DictReader(f))
+    by = {c: [r for r in rows if r["controller"] == c] for c in ("aft2bc", "pid")}
+    assert len(by["aft2bc"]) == len(by["pid"]) >= 4 * 3  # the indices of a run without a fault
+    assert {(r["value"], r["status"]) for r in by["aft2bc"]} == {("nan", "diverged")}
+    assert {r["status"] for r in by["pid"]} == {"ok"}
+    assert "aft2bc: simulation diverged" in (out / "table.md").read_text()
+    assert not (out / "traces" / "aft2bc.npz").exists()  # the old, stable run's trace
+    assert not (out / "adaptive_states.png").exists()  # it was aft2bc's; PID has no ε̂
+    pid = Trace.load(out / "traces" / "pid.npz")
+    assert pid.meta["conditions"] == [f"Gains replaced from `{unstable}`."]
+    assert sorted(p.name for p in out.glob("fig*.png")) == [
+        "fig03_payload.png", "fig04_tracking.png", "fig05_errors.png", "fig06_torques.png",
+        "fig11_indices.png"]
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.glob("fig*.png")) == [
+        "fig07_payload.png", "fig08_tracking.png", "fig09_errors.png", "fig10_torques.png",
+        "fig11_indices.png"]
+    assert not list((out / "traces").glob("*.npz"))  # not asked for this time
+    assert (out / "mine.txt").read_text() == "kept"
 
 
 def test_compare_when_every_controller_diverges_or_none_is_named(tmp_path, capsys):
