@@ -20,9 +20,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ._files import write_atomically  # noqa: E402
 from .campaign_spec import PARAMS, plot_axes  # noqa: E402
 from .metrics import UNITS  # noqa: E402
+from .plots import save as _save  # noqa: E402  (whole or not at all)
 
 
 def _unit_of(param):
@@ -153,11 +153,3 @@ def _recovery(rows, controllers, name="campaign"):
            title=f"{name}: recovery after the fault onset")
     ax.grid(alpha=0.3, axis="y")
     return fig
-
-
-def _save(fig, path: Path) -> Path:
-    try:
-        return write_atomically(path, lambda f: fig.savefig(f, format="png", dpi=110,
-                                                            bbox_inches="tight"), binary=True)
-    finally:
-        plt.close(fig)

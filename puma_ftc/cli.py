@@ -40,10 +40,11 @@ def _run(args) -> int:
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
         if getattr(args, flag) and not args.out:
             raise ValueError(f"--{flag} writes {what} into --out: give --out DIR")
-    check_writable(args.out, "--out", directory=True)
+    _check_out(args.out, RUN_FILES, other=("table.md", "compare"))
+    _check_seed(args)
     _check_playback(args, live=args.meshcat)
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
-                         seed=args.seed, noise_q=args.noise_q, noise_dq=args.noise_dq,
+                         seed=args.seed or 0, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
     if args.scenario not in generic_scenarios.REGISTRY and args.scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {args.scenario!r}; known: the PUMA's "
@@ -98,19 +99,29 @@ def _report(args, trace, scenario, controller, plant, notes) -> None:
         _export_html(trace, args.html, args.speed)
 
 
+RUN_FILES = ("trace.npz", "metrics.json", "trace.csv", "payload.png", "tracking.png",
+             "errors.png", "torques.png", "adaptive_states.png")
+"""The files ``run --out`` may write; a run removes those of an earlier one it does not
+rewrite (a trace.csv or figures of another controller)."""
+
+
 def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     """``run --out``: the trace, metrics.json (meta, conditions, metrics), and optionally
-    trace.csv and the figures."""
+    trace.csv and the figures; then the earlier run's files of :data:`RUN_FILES` that
+    were not rewritten are removed."""
     from . import metrics
 
-    trace.save(out / "trace.npz")
+    stale = {out / name for name in RUN_FILES if (out / name).is_file()}
+    written = [trace.save(out / "trace.npz"), out / "metrics.json"]
     _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
                                        "metrics": metrics.to_jsonable(m)})
     if csv:
-        trace.to_csv(out / "trace.csv")
+        written.append(trace.to_csv(out / "trace.csv"))
     if figures:
         from .plots import run_figures
-        run_figures(trace, out)
+        written += run_figures(trace, out)
+    for old in stale - set(written):
+        old.unlink(missing_ok=True)
     print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (", trace.csv" if csv else "")
           + (", the figures" if figures else ""))
 
@@ -209,15 +220,22 @@ def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, notes_text, table, write_report
     from .simulate import SimOptions
 
-    check_writable(args.out, "--out", directory=True)
+    from .compare import report_names
+
+    _check_out(args.out, report_names(), other=("metrics.json", "run"))
+    _check_seed(args)
     if args.traces and not args.out:
         raise ValueError("--traces writes into the --out directory: give --out DIR")
+    if args.traces and (Path(args.out) / "traces").exists() \
+            and not (Path(args.out) / "traces").is_dir():
+        raise ValueError(f"--out {args.out}: traces is a file, where --traces writes a "
+                         "directory")
     controllers = None
     if args.controllers is not None:
         controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
         if not controllers:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
-    options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed,
+    options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed or 0,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
     nominal = _nominal(args)  # the model-based controllers' robot, also the gains' check's
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
@@ -248,6 +266,30 @@ def _campaign(args) -> int:
     from .campaign import run_args
 
     return run_args(args)
+
+
+def _check_out(out, names, other) -> None:
+    """Before anything runs: ``--out`` can be written, none of the command's file ``names``
+    there is a directory, and it does not hold the output of the ``other`` command
+    (``(its file, its name)``), whose files would mix with this one's."""
+    check_writable(out, "--out", directory=True)
+    if out is None:
+        return
+    for name in names:
+        path = Path(out) / name
+        if path.is_dir():
+            raise ValueError(f"--out {out}: {path} is a directory, where this command "
+                             "writes a file")
+    if (Path(out) / other[0]).is_file():
+        raise ValueError(f"--out {out} holds the output of `puma-ftc {other[1]}` "
+                         f"({other[0]}): choose another directory")
+
+
+def _check_seed(args) -> None:
+    """``--seed`` seeds the measurement noise: refused without it (it would change nothing)."""
+    if args.seed is not None and not (args.noise_q or args.noise_dq):
+        raise ValueError("--seed seeds the measurement noise: give --noise-q or --noise-dq "
+                         "too (without noise it changes nothing)")
 
 
 def _model_error(args) -> bool:
@@ -286,9 +328,14 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
             used = any(REGISTRY[c][2] for c in controllers or CONTROLLERS if c in REGISTRY)
             lines.append(f"Nominal model of the model-based controllers: {error}"
                          + ("." if used else " (no model-based controller ran)."))
+    if args.rate != 1000.0 or getattr(args, "substeps", 1) != 1:
+        lines.append(f"Controller rate {args.rate:g} Hz, {getattr(args, 'substeps', 1)} RK4 "
+                     "step(s) per sample (default 1000 Hz, 1).")
+    if args.duration is not None:
+        lines.append(f"Duration {args.duration:g} s (set by --duration).")
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
-                     f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed}.")
+                     f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed or 0}.")
     if getattr(args, "torque_limit", None) is not None:
         lines.append(f"Actuator saturation: |u| ≤ {args.torque_limit:g} N·m.")
     return lines
@@ -305,8 +352,8 @@ def _model_error_args(p, other_robots: bool = False):
 
 
 def _noise_args(p):
-    p.add_argument("--seed", type=_nonnegative_int, default=0,
-                   help="measurement-noise seed (default 0)")
+    p.add_argument("--seed", type=_nonnegative_int, default=None,
+                   help="measurement-noise seed, with --noise-q or --noise-dq (default 0)")
     p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad (default 0: none)")
     p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s (default 0: none)")
 

@@ -186,14 +186,20 @@ def write_csv(path: Path, tab: dict, failures: dict | None = None) -> Path:
     return write_atomically(path, write)
 
 
-def report_files(out: str | Path) -> list[Path]:
-    """The files of a :func:`write_report` in ``out`` as they are now: its table, any
-    figure of any test, and ``traces/*.npz`` (what a new report there replaces)."""
-    out = Path(out)
+def report_names() -> list[str]:
+    """The names of the files :func:`write_report` may write in its ``out`` (besides
+    ``traces/*.npz``): the tables and every test's figures."""
     names = {"table.md", "table.csv", "fig11_indices.png", "adaptive_states.png"}
-    for numbers in (*FIGURES.values(), ("payload", "tracking", "errors", "torques")):
+    for numbers in (*FIGURES.values(), _FIGURE_KINDS):
         names.update(_name(k, what) for k, what in zip(numbers, _FIGURE_KINDS))
-    found = [out / name for name in sorted(names) if (out / name).is_file()]
+    return sorted(names)
+
+
+def report_files(out: str | Path) -> list[Path]:
+    """The files of a :func:`write_report` in ``out`` as they are now (those of
+    :func:`report_names`, and ``traces/*.npz``): what a new report there replaces."""
+    out = Path(out)
+    found = [out / name for name in report_names() if (out / name).is_file()]
     return found + sorted(p for p in (out / "traces").glob("*.npz") if p.is_file())
 
 

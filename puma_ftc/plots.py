@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ._files import write_atomically  # noqa: E402
 from .metrics import UNITS  # noqa: E402
 
 
@@ -214,13 +215,16 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
 
 
 def save(fig, path: str | Path, dpi: int = 110) -> Path:
-    """Write ``fig`` to ``path`` (the format from its suffix: .png, .pdf, .svg, ...) at
-    ``dpi`` dots per inch (creating its folder), close it, and return ``path`` as a
-    :class:`~pathlib.Path`."""
+    """Write ``fig`` to ``path`` (the format from its suffix: .png, .pdf, .svg, ...; none:
+    png) at ``dpi`` dots per inch, whole or not at all (creating its folder), close it, and
+    return ``path`` as a :class:`~pathlib.Path`."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    fmt = path.suffix[1:].lower() or "png"
+    try:
+        write_atomically(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi,
+                                                     bbox_inches="tight"), binary=True)
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -132,10 +132,9 @@ class Trace:
         names.append("payload")
         cols.append(self.fault_active.astype(float))
         names += [f"fault{i + 1}" for i in range(self.n)]
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="",
-                   fmt="%.10g")
-        return path
+        table = np.hstack(cols)
+        return write_atomically(path, lambda f: np.savetxt(
+            f, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"))
 
 
 def _check_shapes(arrays: dict) -> None:

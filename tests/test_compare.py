@@ -287,7 +287,8 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
     assert not (out / "traces" / "aft2bc.npz").exists()  # the old, stable run's trace
     assert not (out / "adaptive_states.png").exists()  # it was aft2bc's; PID has no ε̂
     pid = Trace.load(out / "traces" / "pid.npz")
-    assert pid.meta["conditions"] == [f"Gains replaced from `{unstable}`."]
+    assert pid.meta["conditions"] == [f"Gains replaced from `{unstable}`.",
+                                      "Duration 0.1 s (set by --duration)."]
     assert sorted(p.name for p in out.glob("fig*.png")) == [
         "fig03_payload.png", "fig04_tracking.png", "fig05_errors.png", "fig06_torques.png",
         "fig11_indices.png"]

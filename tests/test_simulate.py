@@ -442,7 +442,7 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
                                    np.atleast_1d(value), rtol=1e-12, err_msg=key)
     assert np.isinf(m["recovery_time"]).any() and "inf" in saved["metrics"]["recovery_time"]
     assert (out / "trace.csv").is_file()
-    assert saved["conditions"] == []
+    assert saved["conditions"] == ["Duration 4 s (set by --duration)."]
     assert cli.main(["run", "nope"]) == 2
     assert "unknown scenario" in capsys.readouterr().err
 
@@ -464,7 +464,8 @@ def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
     assert "link inertial parameters ×1.2, joint armature ×0.5" in capsys.readouterr().out
     saved = json.loads((out / "metrics.json").read_text())
     assert saved["conditions"] == ["Nominal model of the model-based controllers: link inertial "
-                                   "parameters ×1.2, joint armature ×0.5."]
+                                   "parameters ×1.2, joint armature ×0.5.",
+                                   "Duration 4 s (set by --duration)."]
     c = make_controller("ctc", with_model_error(load_puma(), 1.2, 0.5))
     expected = simulate(load_puma(), c, get_scenario("test2", duration=4.0))
     assert np.array_equal(Trace.load(out / "trace.npz").u_cmd, expected.u_cmd)
@@ -630,6 +631,43 @@ def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(t
         with pytest.raises(SystemExit):  # argparse: before anything runs or serves
             cli.main(["run", "test2-nofault", "--duration", "0.2", "--meshcat", *flags])
         assert why in capsys.readouterr().err
+
+
+def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
+    """A run into the --out of an earlier one removes that one's trace.csv and figures it
+    does not rewrite (trace.csv was AFT2BC's beside a metrics.json of PID); run and compare
+    refuse each other's directories; --seed without noise is refused (it changed nothing);
+    the conditions name a rate, substeps and duration that are not the defaults."""
+    out = tmp_path / "r"
+    base = ["run", "test2-nofault", "--duration", "0.2", "--out", str(out)]
+    assert cli.main(base + ["--controller", "aft2bc", "--csv", "--figures"]) == 0
+    (out / "mine.txt").write_text("kept")
+    assert cli.main(base + ["--controller", "pid", "--rate", "500", "--substeps", "2"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "mine.txt", "trace.npz"]
+    conditions = json.loads((out / "metrics.json").read_text())["conditions"]
+    assert conditions == ["Controller rate 500 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).",
+                          "Duration 0.2 s (set by --duration)."]
+    capsys.readouterr()
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
+                     "--out", str(out)]) == 2
+    assert "holds the output of `puma-ftc run` (metrics.json)" in capsys.readouterr().err
+    report = tmp_path / "c"
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
+                     "--out", str(report)]) == 0
+    assert cli.main(base[:-1] + [str(report)]) == 2
+    assert "holds the output of `puma-ftc compare` (table.md)" in capsys.readouterr().err
+    (report / "table.csv").unlink()
+    (report / "table.csv").mkdir()  # found before the runs, not after them
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid,aft2bc", "--duration",
+                     "0.2", "--out", str(report)]) == 2
+    err = capsys.readouterr()
+    assert "table.csv is a directory, where this command writes a file" in err.err
+    assert "controllers in" not in err.out
+    for command in (base[:-2], ["compare", "test2-nofault", "--duration", "0.2"]):
+        assert cli.main(command + ["--seed", "3"]) == 2
+        assert "--seed seeds the measurement noise" in capsys.readouterr().err
+    assert cli.main(base[:-2] + ["--seed", "3", "--noise-dq", "1e-3"]) == 0
+    assert "seed 3." in capsys.readouterr().out
 
 
 def test_play_rebuilds_a_reduced_robot_loaded_from_a_urdf_path(tmp_path, monkeypatch):
