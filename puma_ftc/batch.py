@@ -30,7 +30,7 @@ from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
 from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
-                       measurement_meta, nonfinite_torque_reason, sample_count, sample_times)
+                       nonfinite_torque_reason, run_meta, sample_count, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -50,11 +50,16 @@ class BatchClosedForm:
     """
 
     name = "closed-form"
+    robot_name = "puma560_3dof"
     nv = 3
 
     def __init__(self, closed_form: ClosedForm | None = None, fast: bool = True):
         self.cf = closed_form or ClosedForm()
         self.fast = fast
+
+    def meta(self) -> dict:
+        """The closed form's errata and parameters, for the traces (``ClosedForm.meta``)."""
+        return self.cf.meta()
 
     def acceleration(self, q, dq, u, m0):
         """q̈ [rad/s²], (B, 3), at joint angles ``q`` [rad] and speeds ``dq`` [rad/s] under
@@ -299,7 +304,7 @@ class _Loop:
         status = ["ok" if a else "diverged" for a in self.alive]
         traces = None
         if self.record is not None:
-            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant.name)
+            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant)
                       if self.alive[b] else None
                       for b, (s, o) in enumerate(zip(self.scenarios, self.opts))]
         return BatchResult(metrics, status, self.messages, traces, wall, self.steps)
@@ -328,15 +333,12 @@ class _History:
             for key, x in diag.items():
                 self.diag[key][k] = x
 
-    def trace(self, b, scenario, options, rate, controller_name, plant_name) -> Trace:
+    def trace(self, b, scenario, options, rate, controller_name, plant) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
         active = fault_active_rows(scenario.fault, t, n)
-        meta = {"scenario": scenario.name, "controller": controller_name, "plant": plant_name,
-                "robot": "puma560_3dof", "rate": options.rate, "substeps": options.substeps,
-                "duration": options.duration or scenario.duration, "seed": options.seed,
-                "fault_onsets": [float(x) for x in scenario.fault.onsets],
-                **measurement_meta(options, n)}
+        meta = run_meta(plant, controller_name, scenario, options,
+                        options.duration or scenario.duration, scenario.fault.onsets)
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
         diag = {key: x[:, b].copy() for key, x in (self.diag or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,

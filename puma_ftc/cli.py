@@ -160,6 +160,9 @@ def _robot_of(trace):
     name, args = trace.meta.get("robot", "puma560_3dof"), trace.meta.get("robot_load")
     hint = ("for this one call puma_ftc.playback.play(trace, robot) or "
             "export_html(trace, path, robot) with the robot it was simulated on")
+    if name is None and args is None:  # simulated on a plant of one's own, without a robot
+        raise ValueError(f"this trace does not name the robot it ran on (its plant "
+                         f"{trace.meta.get('plant')!r} has none); {hint}")
     try:
         if isinstance(args, dict):  # recorded by simulate for a robots.load robot
             with warnings.catch_warnings():  # playback draws kinematics: no armature needed

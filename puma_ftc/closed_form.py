@@ -30,7 +30,7 @@ Units: rad, rad/s, rad/s², N·m, m, kg.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -109,6 +109,12 @@ class ClosedForm:
         self.errata = errata
         self.k: InertiaConstants = params.constants()
         self._g_vec = np.array([0.0, 0.0, params.g])
+
+    def meta(self) -> dict:
+        """What a trace records of this model: its errata flags, and its parameters
+        (``"paper"`` for Tables 2-4, else every field of :class:`PumaParams`)."""
+        return {"errata": asdict(self.errata),
+                "params": "paper" if self.params == PAPER else asdict(self.params)}
 
     # Public API: validate, then evaluate.
 

@@ -49,6 +49,7 @@ class ClosedFormPlant:
     """
 
     name = "closed-form"
+    robot_name = "puma560_3dof"  # what a trace records as its robot
     nv = 3
 
     def __init__(self, errata: Errata | None = None, closed_form: ClosedForm | None = None):
@@ -56,6 +57,10 @@ class ClosedFormPlant:
             raise ValueError("give errata or closed_form, not both: closed_form has its errata")
         self.cf = closed_form or ClosedForm(errata=CORRECTED if errata is None else errata)
         self.payload = 0.0
+
+    def meta(self) -> dict:
+        """The closed form's errata and parameters, for the trace (``ClosedForm.meta``)."""
+        return self.cf.meta()
 
     def set_payload(self, m0: float) -> None:
         """Use payload mass ``m0`` [kg] from now on; ValueError if it is negative, NaN or

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -237,8 +238,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             progress(steps + 1, steps + 1)
     finally:
         plant.set_payload(payload_before)
-    return rec.trace(options.rate, scenario, _run_meta(plant, controller, scenario, options,
-                                                       duration, onsets))
+    return rec.trace(options.rate, scenario, run_meta(plant, controller.name, scenario, options,
+                                                      duration, onsets))
 
 
 def sample_count(duration: float, rate: float) -> int:
@@ -287,15 +288,49 @@ def _diverged(t, t1, q, v, q1, v1, u_f, fault, max_speed):
     raise SimulationDiverged(t1, q1, v1, reason)
 
 
-def _run_meta(plant, controller, scenario, options, duration, onsets) -> dict:
-    """The trace metadata of one :func:`simulate` run."""
+def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -> dict:
+    """The trace metadata of one run (:func:`simulate`, and each of a batch) of the
+    controller named ``controller_name`` on ``plant`` through ``scenario`` under
+    ``options`` for ``duration`` s, its fault's per-joint ``onsets`` [s]: the names of the
+    scenario, controller, plant and robot (the plant's ``robot``, or its ``robot_name``;
+    None if it has neither), what the plant's ``meta()`` adds (the closed form's errata and
+    parameters), the scenario's reference, payload and fault by :func:`describe` (a
+    scenario changed by ``replace`` keeps its name), the run's settings and measurement."""
     robot = getattr(plant, "robot", None)
-    return {"scenario": scenario.name, "controller": controller.name, "plant": plant.name,
-            "robot": robot.name if robot is not None else "puma560_3dof",
+    name = robot.name if robot is not None else getattr(plant, "robot_name", None)
+    return {"scenario": scenario.name, "controller": controller_name, "plant": plant.name,
+            "robot": name,
             **({"robot_load": robot.load_args()} if hasattr(robot, "load_args") else {}),
+            **(plant.meta() if callable(getattr(plant, "meta", None)) else {}),
+            **{part: describe(getattr(scenario, part)) for part in ("reference", "payload", "fault")},
             "rate": options.rate, "substeps": options.substeps, "duration": duration,
-            "seed": options.seed, "fault_onsets": onsets.tolist(),
+            "seed": options.seed, "fault_onsets": [float(x) for x in onsets],
             **measurement_meta(options, plant.nv)}
+
+
+def describe(part) -> str:
+    """A scenario part as a trace records it: a dataclass (the built-in references,
+    payloads and faults) as ``Name(field=value, ...)`` with every parameter in full (arrays
+    as lists, floats as repr gives them), else its class name (a repr of another object may
+    hold its address, which would make two equal runs differ)."""
+    if not dataclasses.is_dataclass(part) or isinstance(part, type):
+        return type(part).__qualname__
+    fields = ", ".join(f"{f.name}={_value_text(getattr(part, f.name))}"
+                       for f in dataclasses.fields(part) if f.repr)
+    return f"{type(part).__qualname__}({fields})"
+
+
+def _value_text(v) -> str:
+    if isinstance(v, np.ndarray):
+        return repr(v.tolist())
+    if isinstance(v, (tuple, list)):
+        inner = ", ".join(_value_text(x) for x in v)
+        return f"({inner}{',' if len(v) == 1 else ''})" if isinstance(v, tuple) else f"[{inner}]"
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return describe(v)
+    if isinstance(v, (bool, int, float, str, type(None), np.number)):
+        return repr(v.item() if isinstance(v, np.number) else v)
+    return type(v).__qualname__  # a callable, say: no address
 
 
 def measurement_meta(options: SimOptions, n: int) -> dict:

@@ -633,6 +633,52 @@ def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(t
         assert why in capsys.readouterr().err
 
 
+class _DoubleIntegrator:
+    """A plant of one's own: two unit masses, no robot."""
+
+    name, nv, payload = "double-integrator", 2, 0.0
+
+    def set_payload(self, m0):
+        self.payload = m0
+
+    def acceleration(self, q, v, tau):
+        return np.asarray(tau, float)
+
+
+def test_the_trace_says_what_ran_the_errata_the_scenario_parts_and_no_robot_it_did_not_have(
+        tmp_path, capsys):
+    """The closed form's errata and parameters, and the reference, payload and fault in full,
+    are in the meta (a printed and a corrected plant gave equal metas; a scenario changed by
+    replace read as the original); a plant without a robot records none (it was recorded
+    as the PUMA), and play says so."""
+    from puma_ftc.closed_form import PRINTED, ClosedForm
+    from puma_ftc.faults import Stuck
+    from puma_ftc.params import PAPER
+    sc = test1(fault=False, duration=0.05)
+    runs = [simulate(ClosedFormPlant(errata=e), PID(), sc) for e in (PRINTED, None)]
+    printed, corrected = (tr.meta for tr in runs)
+    assert printed["errata"] == dict.fromkeys(printed["errata"], False) and len(printed["errata"]) == 5
+    assert corrected["errata"] == dict.fromkeys(printed["errata"], True)
+    assert corrected["params"] == "paper" and corrected["robot"] == "puma560_3dof"
+    heavy = ClosedFormPlant(closed_form=ClosedForm(params=replace(PAPER, m3=5.0)))
+    assert simulate(heavy, PID(), sc).meta["params"]["m3"] == 5.0
+    stuck = sc.replace(fault=Stuck(0.02, joints=(1,), n=3))
+    meta = simulate(load_puma(), PID(), stuck).meta
+    assert meta["scenario"] == "test1-nofault" and meta["fault"] == (
+        "Stuck(joints=(1,), n=3, onset=[inf, 0.02, inf])")
+    assert meta["reference"].startswith("Sinusoid(offset=[-1.0, 0.0, -1.0], amplitude=[1.0, 1.0, 1.0], "
+                                        "omega=[0.5092958178940651,")
+    assert meta["payload"] == "RampPayload(m_start=10.0, m_end=2.0, t_start=0.0, t_end=0.05)"
+    two = Scenario(name="slide", reference=Constant(np.zeros(2)), payload=ConstantPayload(0.0),
+                   fault=NoFault(), q0=np.full(2, 0.1), duration=0.05)
+    tr = simulate(_DoubleIntegrator(), PID(), two)
+    assert tr.meta["robot"] is None and tr.meta["plant"] == "double-integrator"
+    path = tr.save(tmp_path / "di")
+    assert cli.main(["play", str(path), "--html", str(tmp_path / "di.html")]) == 2
+    assert ("this trace does not name the robot it ran on (its plant 'double-integrator' has "
+            "none)") in capsys.readouterr().err and not (tmp_path / "di.html").exists()
+
+
 def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
     """A run into the --out of an earlier one removes that one's trace.csv and figures it
     does not rewrite (trace.csv was AFT2BC's beside a metrics.json of PID); run and compare
@@ -903,6 +949,8 @@ def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(ro
     single = simulate(robot, make_controller("aft2bc"),
                       sc.replace(reference=_SampledOnly(sc.reference),
                                  payload=_SampledOnly(sc.payload)), opts)
+    assert single.meta["reference"] == single.meta["payload"] == "_SampledOnly"  # not a dataclass
+    single.meta.update({k: blocks.meta[k] for k in ("reference", "payload")})
     assert blocks == single
     assert blocks.t.size > 4096  # more than one block
 
