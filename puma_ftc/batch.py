@@ -29,8 +29,12 @@ import numpy as np
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
-from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
-                       nonfinite_torque_reason, run_meta, sample_count, sample_times)
+from .plant import ClosedFormPlant, PinocchioPlant
+from .robot import Robot
+from .scenarios import Scenario
+from .simulate import (DiagnosticsRecord, SimOptions, SimulationDiverged, _rk4,
+                       fault_active_rows, nonfinite_torque_reason, run_meta, sample_count,
+                       sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -127,11 +131,21 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     ``progress(k, total)`` is called once per chunk of samples.
     """
     t_start = time.perf_counter()
+    if isinstance(scenarios, Scenario):
+        raise ValueError("simulate_batch takes a list of scenarios; for one run, [scenario] "
+                         "(or puma_ftc.simulate.simulate)")
     scenarios = list(scenarios)
     B = len(scenarios)
     if B == 0:
         raise ValueError("simulate_batch needs at least one scenario")
+    if not all(isinstance(s, Scenario) for s in scenarios):
+        raise ValueError("simulate_batch takes Scenario objects, got "
+                         f"{sorted({type(s).__name__ for s in scenarios})}")
     plant = plant or BatchClosedForm()
+    if isinstance(plant, (Robot, PinocchioPlant, ClosedFormPlant)):
+        raise ValueError(f"simulate_batch steps B runs of the closed form at once: give a "
+                         f"BatchClosedForm, not a {type(plant).__name__} (one run at a time: "
+                         "puma_ftc.simulate.simulate)")
     n = plant.nv
     opts = _options(options, B)
     o0 = opts[0]
@@ -320,18 +334,13 @@ class _History:
         for name in self.FIELDS:
             setattr(self, name, np.empty((rows, B, n)))
         self.payload = np.empty((rows, B))
-        self.diag = None
+        self.diag = DiagnosticsRecord(rows)  # checked as simulate's, each (B, ...)
 
     def record(self, k, q, v, qd, dqd, ddqd, u, u_f, m0, diag):
         for name, x in zip(self.FIELDS, (q, v, qd, dqd, ddqd, u, u_f)):
             getattr(self, name)[k] = x
         self.payload[k] = m0
-        if diag:
-            if self.diag is None:
-                self.diag = {key: np.full((self.rows,) + np.shape(x), np.nan)
-                             for key, x in diag.items()}  # as simulate's: NaN until first set
-            for key, x in diag.items():
-                self.diag[key][k] = x
+        self.diag.record(k, diag)
 
     def trace(self, b, scenario, options, rate, controller_name, plant) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
@@ -340,6 +349,6 @@ class _History:
         meta = run_meta(plant, controller_name, scenario, options,
                         options.duration or scenario.duration, scenario.fault.onsets)
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
-        diag = {key: x[:, b].copy() for key, x in (self.diag or {}).items()}
+        diag = {key: x[:, b].copy() for key, x in (self.diag.arrays or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,
                      diagnostics=diag, meta=meta, **arrays)

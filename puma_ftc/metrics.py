@@ -85,11 +85,12 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
 def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -> float:
     """Time [s] from ``onset`` until |e| enters the band |e| <= ``band`` for good.
 
-    Resolved to the samples: it is t_k - onset for the earliest sample t_k >= onset
-    from which on every sample lies in the band; 0 if |e| never leaves the band
-    after the onset, np.inf if the last sample is still outside, NaN if no sample lies
-    at or after the onset (no fault acted in the record). "For good" can only mean
-    "until the end of the record".
+    Resolved to the samples: if some sample t_k >= onset lies outside the band, it is
+    t_j - onset for the sample t_j after the last such one (np.inf if that is the last
+    sample of the record); 0 if |e| never leaves the band at or after the onset (even for
+    an onset between two samples); NaN if no sample lies at or after the onset (no fault
+    acted in the record). "For good" can only mean "until the end of the record".
+    ValueError for a ``band`` that is NaN or negative (where a sample follows the onset).
 
     Parameters
     ----------
@@ -105,6 +106,8 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
     after = t >= onset
     if not after.any():
         return np.nan
+    if not band >= 0:  # NaN compared False everywhere: always "in the band"
+        raise ValueError(f"band must be a non-negative number of radians, got {band!r}")
     outside = np.flatnonzero(after & (abs_e > band))
     if outside.size == 0:
         return 0.0

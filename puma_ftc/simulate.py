@@ -175,6 +175,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     from :mod:`puma_ftc.plant`. ``options``: a :class:`SimOptions`. ``progress``, if
     given, is called as ``progress(k, n_samples)`` every 500 samples and at the end.
     """
+    if not isinstance(options, SimOptions):  # a dict had no attribute 'duration'
+        raise ValueError(f"options must be a SimOptions, got {type(options).__name__}: "
+                         "SimOptions(**those) makes one")
     if isinstance(plant, Robot):
         plant = PinocchioPlant(plant)
     n = plant.nv
@@ -430,7 +433,7 @@ class _Recorder:
         self.q, self.dq, self.q_ref, self.dq_ref, self.ddq_ref, self.u_cmd, self.u_applied = (
             np.empty(shape) for _ in range(7))
         self.payload = np.empty(rows)
-        self.diag = None
+        self.diag = DiagnosticsRecord(rows)
 
     def fill_inputs(self, reference, payload, rate) -> tuple[bool, bool]:
         """Write the reference (q_d, q̇_d, q̈_d) and the payload m0 of every sample into
@@ -459,35 +462,51 @@ class _Recorder:
         self.u_cmd[k], self.u_applied[k] = u, u_f
         if m0 is not None:
             self.payload[k] = m0
-        if diag or self.diag is not None:
-            if not isinstance(diag, dict):
-                raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
-                                f"{type(diag).__name__} at sample {k}")
-            if self.diag is None:  # rows before the first diagnostics stay NaN
-                self.diag = {key: np.full((self.rows,) + np.shape(val), np.nan)
-                             for key, val in diag.items()}
-                self._rows = {key: (row, row.shape[1:]) for key, row in self.diag.items()}
-            if diag.keys() != self.diag.keys():
-                raise ValueError(f"controller diagnostics changed keys at sample {k}: "
-                                 f"{sorted(diag)}, first {sorted(self.diag)}")
-            for key, val in diag.items():
-                row, shape = self._rows[key]
-                a = val if type(val) is np.ndarray else np.asarray(val)
-                if a.shape != shape:
-                    raise ValueError(f"controller diagnostic {key!r} changed shape at sample "
-                                     f"{k}: {a.shape}, first {shape}")
-                if a.dtype.kind not in "biuf":  # None would be stored as NaN
-                    raise ValueError(f"controller diagnostic {key!r} must be real numbers, got "
-                                     f"{val!r} at sample {k}")
-                row[k] = a
+        self.diag.record(k, diag)
 
     def trace(self, rate, scenario, meta) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         active = fault_active_rows(scenario.fault, t, self.n)
         return Trace(t=t, q=self.q, dq=self.dq, q_ref=self.q_ref, dq_ref=self.dq_ref,
                      ddq_ref=self.ddq_ref, u_cmd=self.u_cmd, u_applied=self.u_applied,
-                     payload=self.payload, fault_active=active, diagnostics=self.diag or {},
-                     meta=meta)
+                     payload=self.payload, fault_active=active,
+                     diagnostics=self.diag.arrays or {}, meta=meta)
+
+
+class DiagnosticsRecord:
+    """The controller's ``diagnostics()`` of every sample of a run (or of a batch, whose
+    diagnostics have a leading axis of runs): ``arrays[key]`` of shape (rows,) + the
+    shape of the first sample's, NaN in the rows before the first sample that had any;
+    None until then. :meth:`record` refuses, naming the sample, a non-dict, changed keys or
+    shapes, and values that are not real numbers."""
+
+    def __init__(self, rows: int):
+        self.rows, self.arrays = rows, None
+
+    def record(self, k: int, diag) -> None:
+        """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""
+        if not diag and self.arrays is None:
+            return
+        if not isinstance(diag, dict):
+            raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
+                            f"{type(diag).__name__} at sample {k}")
+        if self.arrays is None:  # rows before the first diagnostics stay NaN
+            self.arrays = {key: np.full((self.rows,) + np.shape(val), np.nan)
+                           for key, val in diag.items()}
+            self._rows = {key: (row, row.shape[1:]) for key, row in self.arrays.items()}
+        if diag.keys() != self.arrays.keys():
+            raise ValueError(f"controller diagnostics changed keys at sample {k}: "
+                             f"{sorted(diag)}, first {sorted(self.arrays)}")
+        for key, val in diag.items():
+            row, shape = self._rows[key]
+            a = val if type(val) is np.ndarray else np.asarray(val)
+            if a.shape != shape:
+                raise ValueError(f"controller diagnostic {key!r} changed shape at sample "
+                                 f"{k}: {a.shape}, first {shape}")
+            if a.dtype.kind not in "biuf":  # None would be stored as NaN
+                raise ValueError(f"controller diagnostic {key!r} must be real numbers, got "
+                                 f"{val!r} at sample {k}")
+            row[k] = a
 
 
 def run(scenario="test1", controller="pid", plant: str = "pinocchio",

@@ -70,7 +70,8 @@ class Trace:
         numbers and arrays as Python numbers and lists, and dict keys as strings (TypeError,
         nothing written, for what JSON cannot hold). A ``.csv`` name is refused
         (:meth:`to_csv` writes those), and so, with nothing written, is an array of Python
-        objects (ragged diagnostics), which :meth:`load` could not read back."""
+        objects (ragged diagnostics) or arrays that do not fit together (a diagnostic
+        without one row per sample), which :meth:`load` could not read back."""
         if Path(path).suffix.lower() == ".csv":
             raise ValueError(f"{path}: Trace.save writes .npz; a CSV export is Trace.to_csv")
         path = _npz_path(path)
@@ -80,6 +81,7 @@ class Trace:
         if objects:
             raise ValueError(f"trace array(s) {objects} hold Python objects (ragged or mixed "
                              "values?), which a .npz trace cannot hold readably: nothing written")
+        _check_shapes(arrays, self.diagnostics)  # what load would refuse: nothing written
         arrays["meta"] = np.array(json.dumps(self.meta, default=_json_value))
         return write_atomically(path, lambda f: np.savez(f, **arrays), binary=True)
 
@@ -110,7 +112,7 @@ class Trace:
                 meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
             if not isinstance(meta, dict):
                 raise ValueError(f"its metadata is a {type(meta).__name__}, not a JSON object")
-            _check_shapes(kw)
+            _check_shapes(kw, diag)
         except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             if isinstance(exc, FileNotFoundError):
                 raise
@@ -137,9 +139,10 @@ class Trace:
             f, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"))
 
 
-def _check_shapes(arrays: dict) -> None:
+def _check_shapes(arrays: dict, diagnostics: dict) -> None:
     """ValueError unless ``arrays`` (by name, :data:`ARRAYS`) have one row per sample of t,
-    the joint arrays one column per joint and payload none."""
+    the joint arrays one column per joint and payload none, and each of ``diagnostics``
+    one row per sample too."""
     rows = np.shape(arrays["t"])
     joints = {np.shape(arrays[k])[1:] for k in ARRAYS if k not in ("t", "payload")}
     if len(rows) != 1 or np.shape(arrays["payload"]) != rows or len(joints) != 1 or \
@@ -148,6 +151,9 @@ def _check_shapes(arrays: dict) -> None:
         shapes = ", ".join(f"{k} {np.shape(arrays[k])}" for k in ARRAYS)
         raise ValueError(f"its arrays do not fit together (one row per sample of t, one "
                          f"column per joint): {shapes}")
+    short = {k: np.shape(v) for k, v in diagnostics.items() if np.shape(v)[:1] != rows}
+    if short:
+        raise ValueError(f"its diagnostics need one row per sample of t {rows}: {short}")
 
 
 def _json_value(x):

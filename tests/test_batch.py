@@ -178,6 +178,37 @@ def test_divergence_marks_the_run_and_the_others_go_on():
     assert _close(batch.metrics[0]["IAE"], ok["IAE"])
 
 
+class _Keys(PID):
+    """PID whose diagnostics change keys at sample 3."""
+
+    def reset(self, n, dt, batch=None):
+        super().reset(n, dt, batch)
+        self.k = 0
+
+    def diagnostics(self):
+        self.k += 1
+        return {"a" if self.k < 3 else "b": np.zeros(self._shape)}
+
+
+def test_bad_calls_are_clear_errors_before_the_loop_or_as_simulate_gives_them():
+    s = test1(fault=False, duration=0.1)
+    for plant, what in ((load_puma(), "Robot"), (ClosedFormPlant(), "ClosedFormPlant")):
+        with pytest.raises(ValueError, match=f"give a BatchClosedForm, not a {what}"):
+            simulate_batch([s], PID(), plant=plant)  # failed inside the loop, or with
+            # 'Robot' object has no attribute 'acceleration'
+    with pytest.raises(ValueError, match=r"takes a list of scenarios; for one run, \[scenario\]"):
+        simulate_batch(s, PID())  # 'Scenario' object is not iterable
+    with pytest.raises(ValueError, match=r"takes Scenario objects, got \['str'\]"):
+        simulate_batch(["test1"], PID())
+    with pytest.raises(ValueError, match="options must be a SimOptions, got dict"):
+        simulate(ClosedFormPlant(), PID(), s, {"rate": 500})
+    for run in (lambda: simulate(ClosedFormPlant(), _Keys(), s),
+                lambda: simulate_batch([s, s], _Keys(), traces=True)):
+        with pytest.raises(ValueError, match=r"diagnostics changed keys at sample 2: \['b'\], "
+                                             r"first \['a'\]"):
+            run()
+
+
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the overflow, on purpose
 @pytest.mark.parametrize("fast", [True, False])
 def test_a_state_that_turns_non_finite_marks_its_run_on_either_solver(fast):

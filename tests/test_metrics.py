@@ -111,6 +111,11 @@ def test_a_band_returned_for_a_healthy_joint_can_be_given_back():
     np.testing.assert_array_equal(again["recovery_time"], m["recovery_time"])
     assert np.isnan(metrics.recovery_time(t, e[:, 0], 5.0, 1e-3))  # no sample after it
     assert np.isnan(metrics.recovery_time(t, e[:, 0], np.inf, 1e-3))
+    for band in (np.nan, -1e-3):  # NaN was "always in the band": 0 s
+        with pytest.raises(ValueError, match="band must be a non-negative number"):
+            metrics.recovery_time(t, e[:, 0], 1.0, band)
+    # an onset between samples, in the band throughout: 0, as the docstring now says
+    assert metrics.recovery_time(t, np.full_like(t, 1e-5), 1.005, 1e-3) == 0.0
 
 
 def test_streaming_indices_refuse_onsets_outside_the_record():

@@ -169,6 +169,17 @@ def test_numpy_values_in_meta_are_saved_as_numbers(tmp_path):
     with pytest.raises(TypeError, match="trace meta holds a object"):
         tr.save(tmp_path / "b")
     assert not list(tmp_path.glob("*b*"))  # nothing written
+    del tr.meta["robot_obj"]
+    tr.diagnostics["short"] = np.zeros(3)  # saved, then loaded back as shape (3,)
+    with pytest.raises(ValueError, match=r"diagnostics need one row per sample of t \(11,\): "
+                                         r"\{'short': \(3,\)\}"):
+        tr.save(tmp_path / "c")
+    assert not list(tmp_path.glob("*c*"))
+    del tr.diagnostics["short"]
+    arrays = {k: v for k, v in np.load(tr.save(tmp_path / "d.npz")).items()}
+    np.savez(tmp_path / "e.npz", **arrays, **{"diag/short": np.zeros(3)})
+    with pytest.raises(ValueError, match="not a readable puma-ftc trace: its diagnostics need"):
+        Trace.load(tmp_path / "e.npz")
 
 
 def test_damaged_trace_files_are_a_clear_value_error(tmp_path):
