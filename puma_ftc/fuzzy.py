@@ -79,12 +79,13 @@ def _sigma_pair(sigma):
     """(sigma_lower, sigma_upper) from one float (a type-1 partition, also as a list of
     one) or a pair."""
     try:
-        s = np.asarray(sigma, dtype=float)
-    except (TypeError, ValueError):
+        s = np.asarray(sigma)
+    except ValueError:  # ragged
         s = None
-    if s is None or s.shape not in ((), (1,), (2,)):
+    if s is None or s.dtype.kind not in "iuf" or s.shape not in ((), (1,), (2,)):
         raise ValueError(f"sigma must be one float or a (sigma_lower, sigma_upper) pair, "
-                         f"got {sigma!r}")
+                         f"got {sigma!r}")  # not True (1.0) nor "5" (5.0)
+    s = s.astype(float)
     return tuple(float(v) for v in np.broadcast_to(s.ravel() if s.ndim else s, (2,)))
 
 

@@ -248,6 +248,46 @@ def test_bad_gains_are_rejected(cls, kwargs):
         cls(**kwargs)
 
 
+def test_gains_that_read_as_something_else_are_refused_by_name():
+    """A string exponent ("3" ran as 3.0), a string or number as cross_term ("false" turned
+    the cross term on), a bool or string sigma (True ran as σ = 1) and bounds of two
+    lengths (numpy's broadcast error) are refused, naming what is wrong."""
+    from puma_ftc.controllers.aft2bc import AFT2BCGains
+    from puma_ftc.controllers.backstepping import BacksteppingGains
+    for kwargs, message in [
+            ({"a": "3"}, "exponents a, b must be numbers"),
+            ({"k0": [100.0, 200.0], "k_max": [1000.0, 2000.0, 3000.0]},
+             "k0 has 2 entries and k_max 3"),
+            ({"k1": [[1.0], [2.0, 3.0]]}, "gain k1 must be a number or a per-joint list")]:
+        with pytest.raises(ValueError, match=message):
+            FastTerminalSMCGains(**kwargs)
+    with pytest.raises(ValueError, match="alpha0 has 2 entries and alpha_max 3"):
+        AdaptiveSecondOrderFNTSMGains(alpha0=[100.0, 200.0], alpha_max=[1e4, 2e4, 3e4])
+    for bad in ("false", 1, None, float("nan")):
+        with pytest.raises(ValueError, match="gain cross_term must be true or false"):
+            BacksteppingGains(cross_term=bad)
+    assert BacksteppingGains(cross_term=np.bool_(False)).cross_term == np.False_
+    for bad in (True, "5", ["0.1", "0.2"]):
+        with pytest.raises(ValueError, match="gain sigma: sigma must be one float or a"):
+            AFT2BCGains(sigma=bad)
+
+
+@pytest.mark.parametrize("name", ["ctc", "backstepping", "smc", "rfntsm", "asofntsm"])
+def test_model_based_steps_check_their_inputs_and_a_refused_reset_changes_nothing(nominal, name):
+    from puma_ftc.controllers import make_controller
+    c = make_controller(name, nominal)
+    z3, z2 = np.zeros(3), np.zeros(2)
+    with pytest.raises(ValueError, match=r"\.step\(\) before reset\(n, dt\): call reset first"):
+        c.step(0.0, z3, z3, z3, z3, z3)  # an AttributeError of a gain
+    c.reset(3, 1e-3)
+    with pytest.raises(ValueError, match=r"takes q, dq, qd, dqd of shape \(3,\)"):
+        c.step(0.0, z2, z2, z2, z2, z2)
+    with pytest.raises(ValueError, match="nominal model has 3 joints, the run has 2"):
+        c.reset(2, 5e-3)
+    assert (c.n, c.dt) == (3, 1e-3)  # it had become 2, 0.005
+    assert c.step(0.0, z3, z3, z3, z3, z3).shape == (3,)
+
+
 def test_gains_accept_zero_where_zero_means_off():
     FastTerminalSMCGains(k0=0.0, sigma=0.0)
     AdaptiveSecondOrderFNTSMGains(mu=0.0)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import pinocchio as pin
 
 from .base import NominalModelController, gain
@@ -33,6 +34,8 @@ class BacksteppingGains:
     def __post_init__(self):
         gain(self.c1, "c1")
         gain(self.c2, "c2")
+        if not isinstance(self.cross_term, (bool, np.bool_)):  # "false" was truthy: on
+            raise ValueError(f"gain cross_term must be true or false, got {self.cross_term!r}")
 
 
 class Backstepping(NominalModelController):
@@ -51,8 +54,7 @@ class Backstepping(NominalModelController):
         self.c2 = gain(self.gains.c2, "c2", n)
 
     def step(self, t, q, dq, qd, dqd, ddqd):
-        e1 = qd - q
-        de1 = dqd - dq
+        e1, de1 = self._errors(q, dq, qd, dqd)
         e2 = dqd + self.c1 * e1 - dq
         u = self.inverse_dynamics(q, dq, ddqd + self.c1 * de1)
         C = pin.computeCoriolisMatrix(self.model, self.data, q, dq)

@@ -110,8 +110,11 @@ def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np
     (or non-negative with ``allow_zero``); broadcast to shape (``n``,) when ``n`` is given
     (None: left as given). A ValueError names the gain ``name``."""
     items = value if isinstance(value, (list, tuple)) else [value]
-    if any(isinstance(v, (bool, np.bool_, str)) for v in items) or \
-            np.asarray(value).dtype.kind not in "iuf":
+    try:
+        kind = np.asarray(value).dtype.kind
+    except ValueError:  # ragged, [[1.0], [2.0, 3.0]]
+        kind = None
+    if any(isinstance(v, (bool, np.bool_, str)) for v in items) or kind not in tuple("iuf"):
         raise ValueError(f"gain {name} must be a number or a per-joint list of numbers, "
                          f"got {value!r}")
     a = np.asarray(value, dtype=float)
@@ -141,10 +144,24 @@ class NominalModelController(Controller):
         self.model = nominal.model.copy()
         self.data = self.model.createData()
 
+    _shape = None  # what step() takes, set by reset()
+
     def reset(self, n: int, dt: float) -> None:
-        super().reset(n, dt)
+        """As :meth:`Controller.reset`; ValueError, the controller left as it was, unless
+        ``n`` is the nominal model's number of joints."""
+        n, dt = check_positive_int(n, "n"), check_positive(dt, "dt")
         if n != self.model.nv:
             raise ValueError(f"nominal model has {self.model.nv} joints, the run has {n}")
+        super().reset(n, dt)
+        self._shape = (n,)
+
+    def _errors(self, q, dq, qd, dqd) -> tuple[np.ndarray, np.ndarray]:
+        """(q_d − q, q̇_d − q̇) for step(); ValueError unless they have the shape reset()
+        set (before reset(): say so, not an AttributeError of a missing gain)."""
+        e, de = qd - q, dqd - dq
+        if e.shape != self._shape or de.shape != self._shape:
+            raise step_shape_error(self, self._shape, e.shape, de.shape)
+        return e, de
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """M̂(q) q̈ + Ĉ(q, q̇) q̇ + Ĝ(q) of the nominal model [N·m], shape (n,), at joint

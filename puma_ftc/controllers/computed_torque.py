@@ -42,5 +42,6 @@ class ComputedTorque(NominalModelController):
         self.kd = gain(self.gains.kd, "kd", n)
 
     def step(self, t, q, dq, qd, dqd, ddqd):
-        a = ddqd + self.kd * (dqd - dq) + self.kp * (qd - q)
+        e, de = self._errors(q, dq, qd, dqd)
+        a = ddqd + self.kd * de + self.kp * e
         return self.inverse_dynamics(q, dq, a)

@@ -89,8 +89,7 @@ class BoundaryLayerSMC(NominalModelController):
         self.s = np.zeros(n)
 
     def step(self, t, q, dq, qd, dqd, ddqd):
-        e = qd - q
-        de = dqd - dq
+        e, de = self._errors(q, dq, qd, dqd)
         self.s = de + self.lam * e
         u = self.inverse_dynamics(q, dq, ddqd + self.lam * de)
         return u + self.k * sat(self.s / self.phi)

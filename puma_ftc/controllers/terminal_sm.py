@@ -59,6 +59,7 @@ the sample is computed (like the PID's integral).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,11 +74,12 @@ def sig(x: np.ndarray, p: float) -> np.ndarray:
 
 
 def check_exponents(a, b) -> tuple[float, float]:
-    """The surface exponents as floats, checked 1 < b < 2 and a > b (ValueError otherwise)."""
-    try:
-        a, b = float(a), float(b)
-    except (TypeError, ValueError):
-        raise ValueError(f"exponents a, b must be numbers, got {a!r}, {b!r}") from None
+    """The surface exponents as floats, checked 1 < b < 2 and a > b (ValueError otherwise,
+    also for a string or a bool, which float() would read)."""
+    if not all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+               for x in (a, b)):
+        raise ValueError(f"exponents a, b must be numbers, got {a!r}, {b!r}")
+    a, b = float(a), float(b)
     if not (math.isfinite(a) and math.isfinite(b)):
         raise ValueError(f"exponents a, b must be finite, got {a!r}, {b!r}")
     if not 1.0 < b < 2.0:
@@ -88,8 +90,12 @@ def check_exponents(a, b) -> tuple[float, float]:
 
 
 def _check_bounds(low, high, low_name, high_name) -> None:
-    if np.any(np.asarray(high, float) < np.asarray(low, float)):
-        raise ValueError(f"{high_name} {high!r} must be >= {low_name} {low!r}")
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    if low.ndim and high.ndim and low.size != high.size:  # numpy: "could not be broadcast"
+        raise ValueError(f"{low_name} has {low.size} entries and {high_name} {high.size}: "
+                         "give one value, or one per joint, of each")
+    if np.any(high < low):
+        raise ValueError(f"{high_name} {high.tolist()!r} must be >= {low_name} {low.tolist()!r}")
 
 
 class _TerminalSurface(NominalModelController):
@@ -104,8 +110,7 @@ class _TerminalSurface(NominalModelController):
 
     def _surface(self, q, dq, qd, dqd, ddqd) -> tuple[np.ndarray, np.ndarray]:
         """(s, u_eq) at this sample (module docstring)."""
-        e = qd - q
-        de = dqd - dq
+        e, de = self._errors(q, dq, qd, dqd)
         a, b = self.a, self.b
         s = e + self.k1 * sig(e, a) + self.k2 * sig(de, b)
         ddq = ddqd + sig(de, 2.0 - b) * (1.0 + self.k1 * a * np.abs(e) ** (a - 1.0)) / (self.k2 * b)
