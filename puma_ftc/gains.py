@@ -97,8 +97,10 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
     tuples, the others as in the PUMA defaults; for ``"ctc"`` one float kp and kd
     (``robot``, ``q``, ``rho`` and ``torque_scale`` do not affect them).
     Raises ValueError for an unknown ``controller``, a ``rate`` or ``rho`` that is not a
-    finite positive number, or a ``torque_scale`` that is not positive or has a length
-    other than the robot's joints.
+    finite positive number, a ``rho`` of 2 or more (the proportional path's hold is then
+    unstable), a ``q`` that is not the robot's configurations (checked for ``"ctc"`` too),
+    or a ``torque_scale`` that is not positive, has a length other than the robot's joints
+    or is given for a controller that has no use for it (all but ``"aft2bc"``/``"aft1bc"``).
     """
     from .controllers import (AFT1BC_GAINS, AFT2BCGains, BacksteppingGains, ComputedTorqueGains,
                               PIDGains)
@@ -108,12 +110,18 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
         rate, rho = check_positive(rate, "rate"), check_positive(rho, "rho")
     except ValueError:
         raise ValueError(f"rate and rho must be positive, got {rate!r}, {rho!r}") from None
+    if rho >= 2.0:
+        raise ValueError(f"rho must be below 2, got {rho!r}: a zero-order hold on "
+                         "M q̈ = −c2 q̇ is unstable from c2 dt / m = 2")
+    if torque_scale is not None and controller in RULED and controller not in ("aft2bc", "aft1bc"):
+        raise ValueError(f"torque_scale sizes the robust term of aft2bc and aft1bc; "
+                         f"{controller!r} has no use for it")
     dt = 1.0 / rate
+    m = inertia_scale(robot, q)  # also checks q
     if controller == "ctc":
         ref = ComputedTorqueGains()
         scale = min(1.0, (rate / 50.0) / np.sqrt(np.max(ref.kp)))
         return ComputedTorqueGains(kp=float(np.max(ref.kp)) * scale**2, kd=float(np.max(ref.kd)) * scale)
-    m = inertia_scale(robot, q)
     kd = rho * m / dt
     if controller in ("aft2bc", "aft1bc"):
         ref = AFT1BC_GAINS if controller == "aft1bc" else AFT2BCGains()  # each its own tuning

@@ -440,6 +440,13 @@ def test_gain_rules_for_other_controllers():
         with pytest.raises(ValueError, match=f"torque_scale {why}"):
             robots.suggested_gains(r, "aft2bc", torque_scale=scale)
     assert robots.suggested_gains(r, "aft2bc", torque_scale=[10.0, 20.0, 5.0]).chi[2] >= 0.05
+    for name in ("pid", "backstepping", "ctc"):  # ignored silently, though the docs said checked
+        with pytest.raises(ValueError, match=f"torque_scale sizes the robust term.*'{name}' has no use"):
+            robots.suggested_gains(r, name, torque_scale=-1.0)
+    with pytest.raises(ValueError, match=r"q must have shape \(3,\)"):
+        robots.suggested_gains(r, "ctc", q=[1.0, 2.0])  # ctc took it unchecked
+    with pytest.raises(ValueError, match="rho must be below 2"):
+        robots.suggested_gains(r, "pid", rho=3.0)
 
 
 # --- closed loop: AFT2BC and computed torque with a payload ramp and an additive fault --
