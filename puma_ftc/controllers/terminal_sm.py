@@ -154,8 +154,9 @@ class FastTerminalSMCGains:
     payload-free arm (total variation 4.7·10⁴ N·m), and the Test-1-only protocol optimum
     (k2 = 0.0078, φ = 3 mrad) chatters there at ~10⁷–10⁸ N·m. k0 = 300 N·m covers the
     payload's gravity. γ = 4·10⁶ raises K̂ from ~400 to k_max within 0.5 s of the Test 1
-    fault (γ = 10⁶ loses 4 %, 1.6·10⁷ gains 1 %); σ = 1 1/s lets K̂ relax to 300–1000 N·m
-    during fault-free tracking (σ = 0.3 or 3 change Test 1 by < 2 %).
+    fault (γ = 10⁶ loses 4 %, 1.6·10⁷ gains 1 %); σ = 1 1/s lets K̂ relax during fault-free
+    tracking (Test 1, 1-12 s: mean 380, 990, 890 N·m per joint, peaks 920, 1540, 1280;
+    σ = 0.3 or 3 change Test 1 by < 2 %).
     """
 
     k1: float | tuple = _K1
