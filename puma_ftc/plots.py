@@ -231,12 +231,15 @@ def save(fig, path: str | Path, dpi: int = 110) -> Path:
 def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
     """The figures of one run ``trace`` saved as ``out_dir/{prefix}{figure}.png`` with
     figure = payload, tracking, errors, torques and, for a trace with ε̂ (AFT2BC),
-    adaptive_states (the names :func:`puma_ftc.compare.write_report` uses); returns the
-    paths written."""
+    adaptive_states (the names :func:`puma_ftc.compare.write_report` uses), each titled
+    with the trace's scenario and controller; returns the paths written."""
     out = Path(out_dir)
     label = trace.meta.get("controller", "run")
-    figs = {"payload": payload(trace), "tracking": tracking({label: trace}),
-            "errors": errors({label: trace}), "torques": torques(trace)}
+    run = f" ({trace.meta['scenario']}, {label})" if "scenario" in trace.meta else f" ({label})"
+    figs = {"payload": payload(trace, "Payload variation" + run),
+            "tracking": tracking({label: trace}, "Joint angle tracking" + run),
+            "errors": errors({label: trace}, "Joint angle tracking errors" + run),
+            "torques": torques(trace, "Control input" + run)}
     if "eps_hat" in trace.diagnostics:
-        figs["adaptive_states"] = adaptive_states(trace)
+        figs["adaptive_states"] = adaptive_states(trace, "Adaptive states" + run)
     return [save(fig, out / f"{prefix}{name}.png") for name, fig in figs.items()]

@@ -116,3 +116,18 @@ def test_campaign_figures_carry_the_name_units_and_how_many_runs_recovered():
     assert note == "1/3 recover\n1 never\n1 div.\n1 no fault"
     assert fig.axes[0].get_title() == "sweep-1: recovery after the fault onset"
     _close(fig)
+
+
+def test_run_figures_name_the_scenario_and_controller(traces, tmp_path, monkeypatch):
+    """`run --figures` titled its figures "Control input" and so on, whatever had run."""
+    titles, save = [], plots.save
+    def title(fig):  # the figure's title, or (one panel) its axes' title
+        return fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
+
+    monkeypatch.setattr(plots, "save", lambda fig, path: titles.append(
+        (path.name, title(fig))) or save(fig, path))
+    tr = traces["aft2bc"]
+    plots.run_figures(tr, tmp_path)
+    assert len(titles) == 5 and all(t.endswith(f"({tr.meta['scenario']}, aft2bc)")
+                                    for _, t in titles), titles
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(name for name, _ in titles)
