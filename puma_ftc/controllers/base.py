@@ -147,8 +147,9 @@ class NominalModelController(Controller):
     _shape = None  # what step() takes, set by reset()
 
     def reset(self, n: int, dt: float) -> None:
-        """As :meth:`Controller.reset`; ValueError, the controller left as it was, unless
-        ``n`` is the nominal model's number of joints."""
+        """Prepare a run of ``n`` joints sampled every ``dt`` seconds, as
+        :meth:`Controller.reset`; ValueError, the controller left as it was, unless ``n`` is
+        the nominal model's number of joints."""
         n, dt = check_positive_int(n, "n"), check_positive(dt, "dt")
         if n != self.model.nv:
             raise ValueError(f"nominal model has {self.model.nv} joints, the run has {n}")
