@@ -43,6 +43,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     # the scenario sized to the run (its payload ramp spans it), as `puma-ftc compare` does
     scenario = get_scenario(args.scenario, **({"duration": args.duration} if args.duration else {}))
+    try:
+        scenario.validate()  # a fault after the end of a short run, before anything runs
+    except ValueError as exc:
+        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)")
     # an instance runs beside registered controllers named as strings
     traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"])
     results = table(traces)

@@ -21,7 +21,8 @@ from puma_ftc.scenarios import Scenario
 @dataclass(frozen=True)
 class MinimumJerk:
     """q_d(t) = q0 + (qf − q0) s(τ), s = 10τ³ − 15τ⁴ + 6τ⁵, τ = t / T (held after T): the
-    reference protocol is ``n`` and ``sample(t)`` (and ``evaluate`` for batched runs)."""
+    reference protocol is ``n`` and ``sample(t)``, which the loops call at each sample
+    (``evaluate``, many times at once, is optional: ``reference.check`` compares the two)."""
 
     q0: np.ndarray
     qf: np.ndarray

@@ -40,6 +40,25 @@ def _joint_count(n, params: dict) -> int:
     return int(n)
 
 
+def checked_onsets(fault, n: int) -> np.ndarray:
+    """``fault.onsets`` as a float array of shape (n,) (or (0,): a NoFault without n);
+    ValueError naming the fault's class for anything else (a method instead of a
+    property, non-numbers, another length)."""
+    name = type(fault).__name__
+    onsets = fault.onsets
+    if callable(onsets):
+        raise ValueError(f"fault {name}.onsets must be per-joint onset times [s] (make it a "
+                         "property or an attribute), got a method")
+    try:
+        onsets = np.asarray(onsets, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"fault {name}.onsets must be per-joint onset times [s], got "
+                         f"{onsets!r}") from None
+    if onsets.shape not in ((0,), (n,)):
+        raise ValueError(f"fault {name} has onsets of shape {onsets.shape}, expected ({n},)")
+    return onsets
+
+
 def _validate_fit(own_n, onsets: np.ndarray, n: int, duration: float) -> None:
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be finite and > 0 s, got {duration}")

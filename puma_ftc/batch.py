@@ -177,7 +177,7 @@ def _validate(scenarios, n, duration):
             raise ValueError(f"scenario {s.name!r} has {s.n} joints, the plant has {n}")
         key = _payload_key(s.payload)
         if key in checked:
-            s.fault.validate(s.n, duration)
+            s.validate_fault(duration)
         else:
             s.validate(duration)
             checked.add(key)
@@ -233,6 +233,11 @@ class _Loop:
         t_chunk = inp.times(k0, k1)
         qd_c, dqd_c, ddqd_c = inp.reference(t_chunk)
         m0_c = inp.payload(t_chunk)
+        if not np.all((m0_c >= 0) & (m0_c < np.inf)):  # as simulate's set_payload refuses
+            i, b = np.argwhere(~((m0_c >= 0) & (m0_c < np.inf)))[0]
+            raise ValueError(f"payload {type(self.scenarios[b].payload).__name__} of run {b} "
+                             f"at t = {t_chunk[i]:.4f} s: payload mass must be non-negative "
+                             f"and finite, got {float(m0_c[i, b])!r} kg")
         stages = inp.fault(t_chunk)
         nq_c, ndq_c = inp.noise(k0, k1)
         e_c = np.empty((k1 - k0, self.B, self.n))
@@ -334,7 +339,7 @@ class _History:
         for name in self.FIELDS:
             setattr(self, name, np.empty((rows, B, n)))
         self.payload = np.empty((rows, B))
-        self.diag = DiagnosticsRecord(rows)  # checked as simulate's, each (B, ...)
+        self.diag = DiagnosticsRecord(rows, batch=B)  # checked as simulate's, each (B, ...)
 
     def record(self, k, q, v, qd, dqd, ddqd, u, u_f, m0, diag):
         for name, x in zip(self.FIELDS, (q, v, qd, dqd, ddqd, u, u_f)):

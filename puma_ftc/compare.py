@@ -52,10 +52,17 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     warned about: build it from the same robot).
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
-    diverged. ValueError for an unknown or empty list of controllers, or a repeated name.
+    diverged. ValueError for an unknown or empty list of controllers, a repeated name, or
+    a scenario made for another robot (its ``meta["robot"]``, as
+    :mod:`puma_ftc.generic_scenarios` sets it).
     """
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
+    robot = scenario.meta.get("robot", "puma560_3dof")
+    if robot not in ("puma560_3dof", "puma"):  # it would run on the PUMA all the same
+        raise ValueError(f"compare runs every controller on the PUMA; scenario "
+                         f"{scenario.name!r} is for robot {robot!r}: run it with "
+                         "puma_ftc.simulate.simulate on that robot (puma_ftc.generic_scenarios)")
     given = list(CONTROLLERS if controllers is None else controllers)
     if not given:
         raise ValueError("no controller to compare (controllers is empty)")
@@ -239,6 +246,10 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
     written = [write_text_atomically(out / "table.md", header + markdown(tab, failures)),
                write_csv(out / "table.csv", tab, failures)]
+    if save_traces:  # before the figures: a figure that fails loses no run
+        conditions = {"conditions": list(notes)}
+        written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
+                    for name, tr in traces.items()]
     base = scenario_name.split("-")[0]
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
     main = traces.get(proposed, next(iter(traces.values())))
@@ -249,14 +260,10 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         _name(f_u, "torques"): plots.torques(main, f"Control input of {main.meta['controller']} ({scenario_name})"),
         "fig11_indices.png": plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
     }
-    if "eps_hat" in main.diagnostics:
+    if plots.has_adaptive_states(main):
         figs["adaptive_states.png"] = plots.adaptive_states(
             main, f"{main.meta['controller']} adaptive states ({scenario_name})")
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
-    if save_traces:
-        conditions = {"conditions": list(notes)}
-        written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
-                    for name, tr in traces.items()]
     for old in set(stale) - set(written):  # an earlier report's, not this one's
         old.unlink(missing_ok=True)
     return written

@@ -270,6 +270,10 @@ class Compose(_Timed):
     def __init__(self, *faults) -> None:
         if not faults:
             raise ValueError("Compose needs at least one fault")
+        unsized = [type(f).__name__ for f in faults if not hasattr(f, "n")]
+        if unsized:  # an AttributeError of the first one otherwise
+            raise ValueError(f"Compose needs each fault's number of joints n (None: fits any "
+                             f"robot); {', '.join(unsized)} has none")
         sizes = {f.n for f in faults if f.n is not None}
         if len(sizes) > 1:
             raise ValueError(f"composed faults disagree on the number of joints: {sorted(sizes)}")

@@ -152,13 +152,22 @@ def torques(trace, title="Control input"):
     return fig
 
 
+def has_adaptive_states(trace) -> bool:
+    """Whether ``trace`` has AFT2BC's adaptive states for :func:`adaptive_states`: the
+    diagnostics ``eps_hat`` and ``theta_norm``, each one column per joint (a controller of
+    one's own may name a diagnostic ``eps_hat`` too)."""
+    d, shape = trace.diagnostics, np.shape(trace.q)
+    return all(key in d and np.shape(d[key]) == shape for key in ("eps_hat", "theta_norm"))
+
+
 def adaptive_states(trace, title="Adaptive states"):
     """ε̂(t) (Eq. 28) and ‖θ‖ per joint (Eq. 26) of the AFT2BC-like run ``trace``, with its
-    fault onsets, under ``title``; ValueError if its diagnostics have no ``eps_hat``."""
+    fault onsets, under ``title``; ValueError unless :func:`has_adaptive_states`."""
     d = trace.diagnostics
-    if "eps_hat" not in d:
+    if not has_adaptive_states(trace):
         raise ValueError(f"trace of {trace.meta.get('controller')!r} has no adaptive states "
-                         f"(diagnostics: {sorted(d)})")
+                         f"(eps_hat and theta_norm per joint; diagnostics: "
+                         f"{ {k: np.shape(v) for k, v in d.items()} })")
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8.0, 4.6))
     fig.suptitle(title)
     for j in range(trace.n):
@@ -240,6 +249,6 @@ def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
             "tracking": tracking({label: trace}, "Joint angle tracking" + run),
             "errors": errors({label: trace}, "Joint angle tracking errors" + run),
             "torques": torques(trace, "Control input" + run)}
-    if "eps_hat" in trace.diagnostics:
+    if has_adaptive_states(trace):
         figs["adaptive_states"] = adaptive_states(trace, "Adaptive states" + run)
     return [save(fig, out / f"{prefix}{name}.png") for name, fig in figs.items()]

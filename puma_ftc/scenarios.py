@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import faults
+from ._fault_base import _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
 
@@ -60,10 +61,18 @@ class Scenario:
         return self.q0.size
 
     def validate(self, duration: float | None = None) -> None:
-        """Check the fault and payload against this scenario (or a given duration)."""
+        """Check the fault and payload against this scenario (or a given duration):
+        :meth:`validate_fault`, then the payload's own ``validate``."""
         d = self.duration if duration is None else duration
-        self.fault.validate(self.n, d)
+        self.validate_fault(d)
         self.payload.validate(d)
+
+    def validate_fault(self, duration: float) -> None:
+        """The fault's own ``validate(n, duration)``, then the rule every fault keeps
+        whatever its own check does: ``onsets`` of shape (n,) (or none), each finite one
+        inside the run [0, duration) (the metrics would refuse it after the run)."""
+        self.fault.validate(self.n, duration)
+        _validate_fit(None, checked_onsets(self.fault, self.n), self.n, duration)
 
     def replace(self, **changes) -> "Scenario":
         """A copy with the fields named in ``changes`` set to the given values

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults
+from ._fault_base import checked_onsets
 from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
@@ -192,7 +193,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     limit = None if options.torque_limit is None else np.broadcast_to(
         np.asarray(options.torque_limit, float), (n,))
 
-    onsets = _checked_onsets(scenario.fault, n)
+    onsets = checked_onsets(scenario.fault, n)
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
@@ -204,7 +205,11 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         for k in range(steps + 1):
             t = sample_times(k, options.rate)
             m0 = float(rec.payload[k]) if payload_rows else scenario.payload(t)
-            plant.set_payload(m0)
+            try:
+                plant.set_payload(m0)
+            except ValueError as exc:  # a payload of one's own, past what its validate saw
+                raise ValueError(f"payload {type(scenario.payload).__name__} at t = {t:.4f} "
+                                 f"s: {exc}") from None
             if ref_rows:
                 ref = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
             else:
@@ -221,9 +226,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                               n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
-            if k == 0 and np.shape(u_f) != (n,):
-                raise ValueError(f"fault {type(scenario.fault).__name__}.apply returned shape "
-                                 f"{np.shape(u_f)}, expected ({n},)")
+            if type(u_f) is not np.ndarray or u_f.shape != (n,):  # every sample: most
+                u_f = _fault_torque(u_f, n, scenario.fault, t)  # faults start late
             rec.record(k, q, v, None if ref_rows else ref, u, u_f, None if payload_rows else m0,
                        controller.diagnostics())
             if k == steps:
@@ -269,15 +273,6 @@ def sample_times(k, rate: float):
     51·dt = 0.016999999999999998, so a fault starting at 0.017 s would start a sample late
     (at 1 kHz no onset on the millisecond grid is missed either way)."""
     return k / rate
-
-
-def _checked_onsets(fault, n: int) -> np.ndarray:
-    """The fault's per-joint onsets [s], shape (n,), or (0,) for a NoFault without n."""
-    onsets = np.asarray(fault.onsets, dtype=float)
-    if onsets.shape not in ((0,), (n,)):
-        raise ValueError(f"fault {type(fault).__name__} has onsets of shape "
-                         f"{onsets.shape}, expected ({n},)")
-    return onsets
 
 
 def _diverged(t, t1, q, v, q1, v1, u_f, fault, max_speed):
@@ -379,6 +374,19 @@ def measurement_noise(options: SimOptions, rows: int, n: int):
     return noise_q, noise_dq
 
 
+def _fault_torque(u_f, n, fault, t) -> np.ndarray:
+    """What ``fault.apply`` returned at ``t`` as a float array, or ValueError naming the
+    fault and the time unless it is (n,) numbers (None, say, from a missing return)."""
+    try:
+        a = np.asarray(u_f, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != (n,):
+        raise ValueError(f"fault {type(fault).__name__}.apply returned {type(u_f).__name__} "
+                         f"of shape {np.shape(u_f)} at t = {t:.4f} s, expected ({n},) numbers")
+    return a
+
+
 def _check_torque(u, n, controller, t, q, v, ref):
     """``u`` as a float array, checked every sample: ValueError naming the controller
     unless it has shape (n,); :class:`SimulationDiverged` saying the controller did it
@@ -478,10 +486,11 @@ class DiagnosticsRecord:
     diagnostics have a leading axis of runs): ``arrays[key]`` of shape (rows,) + the
     shape of the first sample's, NaN in the rows before the first sample that had any;
     None until then. :meth:`record` refuses, naming the sample, a non-dict, changed keys or
-    shapes, and values that are not real numbers."""
+    shapes, and values that are not real numbers; with ``batch`` = B, values without a
+    leading axis of B runs (a run's trace takes its row of that axis)."""
 
-    def __init__(self, rows: int):
-        self.rows, self.arrays = rows, None
+    def __init__(self, rows: int, batch: int | None = None):
+        self.rows, self.batch, self.arrays = rows, batch, None
 
     def record(self, k: int, diag) -> None:
         """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""
@@ -491,6 +500,12 @@ class DiagnosticsRecord:
             raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
                             f"{type(diag).__name__} at sample {k}")
         if self.arrays is None:  # rows before the first diagnostics stay NaN
+            flat = [key for key, val in diag.items() if self.batch is not None
+                    and np.shape(val)[:1] != (self.batch,)]
+            if flat:  # a trace would take the wrong numbers, or fail after the run
+                raise ValueError(f"controller diagnostic(s) {flat} in a batch of {self.batch} "
+                                 f"runs have shape {[np.shape(diag[key]) for key in flat]}: "
+                                 f"give each a leading axis of the {self.batch} runs")
             self.arrays = {key: np.full((self.rows,) + np.shape(val), np.nan)
                            for key, val in diag.items()}
             self._rows = {key: (row, row.shape[1:]) for key, row in self.arrays.items()}

@@ -20,6 +20,13 @@ def test_custom_controller_example_runs_against_aft2bc(tmp_path):
     assert "pd+bias" in (tmp_path / "table.md").read_text()
 
 
+def test_custom_controller_example_refuses_a_fault_outside_a_short_run(capsys):
+    import pytest
+    with pytest.raises(SystemExit):  # a raw traceback from inside compare before
+        _load("custom_controller.py")["main"](["--duration", "2"])
+    assert "lie outside the run [0, 2.0) s (for a short run take a -nofault" in capsys.readouterr().err
+
+
 def test_compare_takes_controller_instances_beside_names():
     import pytest
 

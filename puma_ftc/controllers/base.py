@@ -39,7 +39,9 @@ class Controller(ABC):
     diverged, :class:`~puma_ftc.simulate.SimulationDiverged` naming the controller); the
     diagnostics (a dict of real numbers or arrays) have their keys and shapes fixed by the
     first sample that returns any (earlier rows are NaN; later returning none, other keys,
-    another shape or non-numbers is a ValueError).
+    another shape or non-numbers is a ValueError). A controller with a batch mode
+    (``reset(n, dt, batch=B)``, for :func:`puma_ftc.batch.simulate_batch`) returns torques
+    of shape (B, n) and diagnostics with a leading axis of the B runs, (B, ...).
     """
 
     name: str = "controller"
@@ -99,7 +101,8 @@ def step_shape_error(controller, shape, e, de) -> ValueError:
     q̇_d − q̇."""
     name = type(controller).__name__
     if shape is None:
-        return ValueError(f"{name}.step() before reset(n, dt): call reset first")
+        return ValueError(f"{name}.step() before reset(n, dt): call reset first (a reset() "
+                          "of your own must call super().reset(n, dt))")
     return ValueError(f"{name}.step() takes q, dq, qd, dqd of shape {shape} (as reset(n, dt"
                       f"{'' if len(shape) == 1 else ', batch'}) set), got qd - q of shape "
                       f"{e} and dqd - dq of shape {de}")

@@ -1,0 +1,134 @@
+"""Parts a user writes (faults, payloads, controllers with a batch mode or diagnostics of
+their own): what the loops hold them to is checked where it goes wrong, with the part and
+the time named, before a long run rather than after it (review of the workflow)."""
+
+import numpy as np
+import pytest
+
+from puma_ftc import faults as F
+from puma_ftc import generic_scenarios
+from puma_ftc.batch import simulate_batch
+from puma_ftc.compare import compare, write_report
+from puma_ftc.controllers import PID, Controller
+from puma_ftc.plant import ClosedFormPlant
+from puma_ftc.scenarios import test1
+from puma_ftc.simulate import SimOptions, simulate
+from puma_ftc.trace import Trace
+
+
+class _Late:
+    """A fault of one's own whose validate checks only n: onset 6 s in a 4 s run."""
+
+    n, onsets = 3, np.full(3, 6.0)
+
+    def validate(self, n, duration):
+        assert n == self.n
+
+    def apply(self, t, u):
+        return u
+
+    def active(self, t):
+        return np.zeros(3, bool)
+
+    def reset(self):
+        pass
+
+
+class _Forgets(_Late):
+    """apply forgets its return once the fault is on (from 0.02 s)."""
+
+    onsets = np.full(3, 0.02)
+
+    def apply(self, t, u):
+        if t < 0.02:
+            return u
+
+
+class _OnsetsMethod(_Late):
+    def onsets(self):  # noqa: D102 (a method, where a property was meant)
+        return np.zeros(3)
+
+
+class _Negative:
+    """m0 = 10 − 40 t kg, whose validate checks nothing: negative from 0.25 s."""
+
+    def __call__(self, t):
+        return 10.0 - 40.0 * t
+
+    def validate(self, duration):
+        pass
+
+
+def test_a_fault_of_ones_own_is_checked_where_it_breaks_the_rule():
+    s = test1(fault=False, duration=4.0)
+    with pytest.raises(ValueError, match=r"fault onset\(s\) \[6. 6. 6.\] s .* lie outside the run"):
+        simulate(ClosedFormPlant(), PID(), s.replace(fault=_Late()))  # metrics refused it after
+    with pytest.raises(ValueError, match="lie outside the run"):
+        simulate_batch([s.replace(fault=_Late())], PID())
+    with pytest.raises(ValueError, match=r"_OnsetsMethod.onsets must be per-joint onset times "
+                                         r"\[s\] \(make it a property"):
+        simulate(ClosedFormPlant(), PID(), s.replace(fault=_OnsetsMethod()))
+    short = test1(fault=False, duration=0.05).replace(fault=_Forgets())
+    with pytest.raises(ValueError, match=r"fault _Forgets.apply returned NoneType of shape \(\) "
+                                         r"at t = 0.0200 s, expected \(3,\) numbers"):
+        simulate(ClosedFormPlant(), PID(), short)  # pinocchio's ArgumentError in aba before
+    with pytest.raises(ValueError, match="Compose needs each fault's number of joints n .*"
+                                         "_NoN has none"):
+        F.Compose(F.Additive(1.0, 0.1, n=3), type("_NoN", (), {})())
+
+
+def test_a_payload_of_ones_own_that_turns_negative_is_named_with_its_time():
+    s = test1(fault=False, duration=0.5).replace(payload=_Negative())
+    with pytest.raises(ValueError, match=r"payload _Negative at t = 0.2510 s: payload mass must "
+                                         r"be non-negative"):
+        simulate(ClosedFormPlant(), PID(), s)
+    with pytest.raises(ValueError, match=r"payload _Negative of run 1 at t = 0.2510 s: payload "
+                                         r"mass must be non-negative and finite, got -0.0399"):
+        simulate_batch([test1(fault=False, duration=0.5), s], PID())  # reported as divergence
+
+
+class _FlatDiagnostics(PID):
+    """A batch-mode PID whose diagnostic has no axis of runs."""
+
+    def diagnostics(self):
+        return {"gain_sum": np.array([1.0, 2.0, 3.0])}
+
+
+def test_batch_diagnostics_need_an_axis_of_runs():
+    s = test1(fault=False, duration=0.05)
+    with pytest.raises(ValueError, match=r"diagnostic\(s\) \['gain_sum'\] in a batch of 2 runs "
+                                         r"have shape \[\(3,\)\]: give each a leading axis"):
+        simulate_batch([s, s], _FlatDiagnostics(), traces=True)  # an IndexError after the run
+    # (with 3 runs, run b took gain_sum[b] silently: B = n cannot be told apart)
+    assert simulate(ClosedFormPlant(), _FlatDiagnostics(), s).diagnostics["gain_sum"].shape == (51, 3)
+
+
+class _PDWithEstimate(Controller):
+    """A PD whose own estimate is named eps_hat, a scalar."""
+
+    name = "pd-est"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return 2000.0 * (qd - q) + 200.0 * (dqd - dq)
+
+    def diagnostics(self):
+        return {"eps_hat": 1.0}
+
+
+def test_a_diagnostic_named_eps_hat_is_not_taken_for_aft2bc(tmp_path):
+    """write_report drew AFT2BC's adaptive states for any eps_hat, and failed after the
+    runs (IndexError), with no figure and no trace written."""
+    traces, failures = compare(test1(fault=False, duration=0.2), [_PDWithEstimate(), "pid"],
+                               proposed="pd-est")
+    assert not failures
+    written = write_report(tmp_path, "mine", traces, failures, proposed="pd-est", save_traces=True)
+    assert not (tmp_path / "adaptive_states.png").exists() and len(written) == 9
+    saved = Trace.load(tmp_path / "traces" / "pd-est.npz")
+    assert saved.meta.pop("conditions") == [] and saved == traces["pd-est"]
+
+
+def test_compare_refuses_another_robots_scenario():
+    _, sc = generic_scenarios.get("ur5-3dof")
+    with pytest.raises(ValueError, match="compare runs every controller on the PUMA; scenario "
+                                         "'ur5-3dof' is for robot 'ur5-3dof'"):
+        compare(sc, ["pid"], options=SimOptions(duration=0.1))
