@@ -102,8 +102,20 @@ def evaluate_by_sampling(ref, t) -> Sample:
     ``sample`` it would not follow (:func:`_vectorised_holds`), so that the two agree."""
     t = _times(t)
     rows = [ref.sample(float(tk)) for tk in t]
+    for tk, r in zip(t, rows):  # a reshape error of the whole block otherwise
+        if not (isinstance(r, (tuple, list)) and len(r) == 3
+                and all(np.shape(x) == (ref.n,) for x in r)):
+            raise sample_shape_error(ref, r, ref.n, tk)
     return tuple(np.array([np.asarray(r[i], dtype=float) for r in rows]).reshape(t.size, ref.n)
                  for i in range(3))
+
+
+def sample_shape_error(reference, got, n: int, t: float) -> ValueError:
+    """The error for a ``reference.sample(t)`` that returned ``got`` instead of (q_d, q̇_d,
+    q̈_d), three arrays of shape (n,)."""
+    shapes = [np.shape(x) for x in got] if isinstance(got, (tuple, list)) else type(got).__name__
+    return ValueError(f"reference {type(reference).__name__}.sample(t) must return (q_d, dq_d, "
+                      f"ddq_d), three arrays of shape ({n},); got {shapes} at t = {t:.4f} s")
 
 
 def _vectorised_holds(ref, base) -> bool:

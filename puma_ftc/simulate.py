@@ -32,7 +32,7 @@ from ._fault_base import checked_onsets
 from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
-from .reference import Constant, Cycloid, Sinusoid
+from .reference import Constant, Cycloid, Sinusoid, sample_shape_error
 from .robot import Robot
 from .scenarios import Scenario
 from .trace import Trace
@@ -213,9 +213,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             if ref_rows:
                 ref = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
             else:
-                ref = scenario.reference.sample(t)
-                if k == 0:
-                    ref = _check_reference(ref, n, scenario.reference)
+                ref = _check_reference(scenario.reference.sample(t), n, scenario.reference, t)
             # copies: a controller that writes into its inputs must not move the plant or
             # change the recorded reference
             qm = q.copy() if noise_q is None else q + noise_q[k]
@@ -417,18 +415,16 @@ def nonfinite_torque_reason(name: str, u, ref) -> str:
     return f"controller {name!r} returned a non-finite torque {u}"
 
 
-def _check_reference(ref, n, reference):
-    """The first ``reference.sample`` as three float arrays of shape (n,) (once per run: a
-    wrong shape or type otherwise surfaces deep inside a controller), else ValueError."""
-    name = type(reference).__name__
+def _check_reference(ref, n, reference, t):
+    """What ``reference.sample(t)`` returned, ``ref``, as three float arrays of shape (n,),
+    else ValueError naming the reference and ``t`` (every sample of a reference of one's
+    own: a wrong shape otherwise broadcasts silently, or surfaces deep in a controller)."""
     try:
         parts = tuple(np.asarray(x, dtype=float) for x in ref)
     except (TypeError, ValueError):
         parts = ()
     if len(parts) != 3 or any(x.shape != (n,) for x in parts):
-        got = [np.shape(x) for x in ref] if isinstance(ref, (tuple, list)) else type(ref).__name__
-        raise ValueError(f"reference {name}.sample(t) must return (q_d, dq_d, ddq_d), three "
-                         f"arrays of shape ({n},); got {got}")
+        raise sample_shape_error(reference, ref, n, t)
     return parts
 
 

@@ -132,3 +132,26 @@ def test_compare_refuses_another_robots_scenario():
     with pytest.raises(ValueError, match="compare runs every controller on the PUMA; scenario "
                                          "'ur5-3dof' is for robot 'ur5-3dof'"):
         compare(sc, ["pid"], options=SimOptions(duration=0.1))
+
+
+class _ScalarsAtRest:
+    """A reference whose sample returns scalars once it holds still (from 0.02 s)."""
+
+    n = 3
+
+    def sample(self, t):
+        if t < 0.02:
+            return np.full(3, t), np.ones(3), np.zeros(3)
+        return np.full(3, 0.02), 0.0, 0.0
+
+
+def test_a_reference_that_returns_another_shape_is_named_with_its_time():
+    """simulate checked only the first sample (then broadcast the scalars silently); the
+    batch failed with a reshape error of the whole block."""
+    s = test1(fault=False, duration=0.05).replace(reference=_ScalarsAtRest())
+    message = (r"reference _ScalarsAtRest.sample\(t\) must return \(q_d, dq_d, ddq_d\), three "
+               r"arrays of shape \(3,\); got \[\(3,\), \(\), \(\)\] at t = 0.0200 s")
+    with pytest.raises(ValueError, match=message):
+        simulate(ClosedFormPlant(), PID(), s)
+    with pytest.raises(ValueError, match=message):
+        simulate_batch([s], PID())
