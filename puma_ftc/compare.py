@@ -96,6 +96,11 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
             traces[name] = simulate(load_puma(), built[name], scenario, options)
         except SimulationDiverged as exc:
             failures[name] = str(exc)
+        except Exception as exc:  # a fault of the code: raised, saying whose run it was
+            if hasattr(exc, "add_note"):  # Python 3.11
+                exc.add_note(f"(compare: while running controller {name!r}; finished: "
+                             f"{', '.join(traces) or 'none'})")
+            raise
     return traces, failures
 
 

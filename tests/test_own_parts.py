@@ -155,3 +155,20 @@ def test_a_reference_that_returns_another_shape_is_named_with_its_time():
         simulate(ClosedFormPlant(), PID(), s)
     with pytest.raises(ValueError, match=message):
         simulate_batch([s], PID())
+
+
+class _Singular(PID):
+    name = "singular"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        if t >= 0.02:
+            np.linalg.inv(np.zeros((3, 3)))
+        return super().step(t, q, dq, qd, dqd, ddqd)
+
+
+@pytest.mark.skipif(not hasattr(Exception, "add_note"), reason="exception notes: Python 3.11")
+def test_a_controller_that_raises_in_compare_is_named():
+    with pytest.raises(np.linalg.LinAlgError) as info:
+        compare(test1(fault=False, duration=0.05), ["pid", _Singular()])
+    assert info.value.__notes__ == [
+        "(compare: while running controller 'singular'; finished: pid)"]
