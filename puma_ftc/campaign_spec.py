@@ -299,9 +299,14 @@ def _expand(spec: Spec) -> list[Run]:
 
 def run_key(params: dict, options: dict, plant: str) -> str:
     """Stable hash (16 hex digits of SHA-256) of a row: its parameters ``params``, the
-    spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`."""
-    blob = json.dumps({"v": SPEC_VERSION, "params": params, "options": options, "plant": plant},
-                      sort_keys=True, separators=(",", ":"))
+    spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`. A row
+    with q̇ noise and no q noise also hashes the noise stream it draws (since 2026-12-17 q's
+    draws are made whatever noise_q, which changed its q̇ noise): a table written before
+    runs it once more, not resumed with the old stream's numbers."""
+    row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
+    if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
+        row["noise_stream"] = 2
+    blob = json.dumps(row, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -387,6 +387,26 @@ def test_random_draws_are_seeded_and_keys_stable():
     assert len(draws) == 2
 
 
+def test_only_rows_whose_speed_noise_stream_changed_have_a_new_key():
+    """Rows with q̇ noise and no q noise drew another q̇ noise before 2026-12-17: they are
+    keyed anew (and rerun once); every other row keeps the key it had."""
+    import hashlib
+    import json
+
+    from puma_ftc.campaign_spec import SPEC_VERSION, run_key
+
+    def old_key(params):  # the key as written before the change
+        blob = json.dumps({"v": SPEC_VERSION, "params": params, "options": {}, "plant": "auto"},
+                          sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    for params in ({}, {"noise.q": 1e-4}, {"noise.q": 1e-4, "noise.dq": 1e-3},
+                   {"noise.q": 0.0, "noise.dq": 0.0}):
+        assert run_key(params, {}, "auto") == old_key(params), params
+    for params in ({"noise.dq": 1e-3}, {"noise.q": 0.0, "noise.dq": 1e-3}):
+        assert run_key(params, {}, "auto") != old_key(params), params
+
+
 def test_per_joint_choice_picks_a_number_for_each_joint():
     spec = {"campaign": {"draws": 6, "seed": 1},
             "random": {"q0_offset_deg": {"choice": [-1.0, 0.0, 2.0], "per_joint": True}}}
