@@ -32,9 +32,9 @@ from .closed_form import ClosedForm, _trig
 from .plant import ClosedFormPlant, PinocchioPlant
 from .robot import Robot
 from .scenarios import Scenario
-from .simulate import (DiagnosticsRecord, SimOptions, SimulationDiverged, _rk4,
-                       fault_active_rows, nonfinite_torque_reason, run_meta, sample_count,
-                       sample_times)
+from .run_record import DiagnosticsRecord, run_meta
+from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
+                       nonfinite_torque_reason, sample_count, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +32,7 @@ from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
 from .reference import Constant, Cycloid, Sinusoid, sample_shape_error
+from .run_record import DiagnosticsRecord, run_meta
 from .robot import Robot
 from .scenarios import Scenario
 from .trace import Trace
@@ -284,62 +284,6 @@ def _diverged(t, t1, q, v, q1, v1, u_f, fault, max_speed):
     raise SimulationDiverged(t1, q1, v1, reason)
 
 
-def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -> dict:
-    """The trace metadata of one run (:func:`simulate`, and each of a batch) of the
-    controller named ``controller_name`` on ``plant`` through ``scenario`` under
-    ``options`` for ``duration`` s, its fault's per-joint ``onsets`` [s]: the names of the
-    scenario, controller, plant and robot (the plant's ``robot``, or its ``robot_name``;
-    None if it has neither), what the plant's ``meta()`` adds (the closed form's errata and
-    parameters), the scenario's reference, payload and fault by :func:`describe` (a
-    scenario changed by ``replace`` keeps its name), the run's settings and measurement."""
-    robot = getattr(plant, "robot", None)
-    name = robot.name if robot is not None else getattr(plant, "robot_name", None)
-    return {"scenario": scenario.name, "controller": controller_name, "plant": plant.name,
-            "robot": name,
-            **({"robot_load": robot.load_args()} if hasattr(robot, "load_args") else {}),
-            **(plant.meta() if callable(getattr(plant, "meta", None)) else {}),
-            **{part: describe(getattr(scenario, part)) for part in ("reference", "payload", "fault")},
-            "rate": options.rate, "substeps": options.substeps, "duration": duration,
-            "seed": options.seed, "fault_onsets": [float(x) for x in onsets],
-            **measurement_meta(options, plant.nv)}
-
-
-def describe(part) -> str:
-    """A scenario part as a trace records it: a dataclass (the built-in references,
-    payloads and faults) as ``Name(field=value, ...)`` with every parameter in full (arrays
-    as lists, floats as repr gives them), else its class name (a repr of another object may
-    hold its address, which would make two equal runs differ)."""
-    if not dataclasses.is_dataclass(part) or isinstance(part, type):
-        return type(part).__qualname__
-    fields = ", ".join(f"{f.name}={_value_text(getattr(part, f.name))}"
-                       for f in dataclasses.fields(part) if f.repr)
-    return f"{type(part).__qualname__}({fields})"
-
-
-def _value_text(v) -> str:
-    if isinstance(v, np.ndarray):
-        return repr(v.tolist())
-    if isinstance(v, (tuple, list)):
-        inner = ", ".join(_value_text(x) for x in v)
-        return f"({inner}{',' if len(v) == 1 else ''})" if isinstance(v, tuple) else f"[{inner}]"
-    if dataclasses.is_dataclass(v) and not isinstance(v, type):
-        return describe(v)
-    if isinstance(v, (bool, int, float, str, type(None), np.number)):
-        return repr(v.item() if isinstance(v, np.number) else v)
-    return type(v).__qualname__  # a callable, say: no address
-
-
-def measurement_meta(options: SimOptions, n: int) -> dict:
-    """The trace metadata of ``options`` that change what the plant got or the controller
-    saw, for ``n`` joints: the noise σ's and the actuator saturation (per joint, N·m;
-    None: off)."""
-    limit = options.torque_limit
-    return {"noise_q": np.asarray(options.noise_q, float).tolist(),
-            "noise_dq": np.asarray(options.noise_dq, float).tolist(),
-            "torque_limit": None if limit is None else
-            np.broadcast_to(np.asarray(limit, float), (n,)).tolist()}
-
-
 def _rk4(f, q, v, tau, dt, substeps):
     """Classical RK4 on q̈ = f(q, q̇, τ) with τ held constant (zero-order hold)."""
     h = dt / substeps
@@ -475,49 +419,6 @@ class _Recorder:
                      ddq_ref=self.ddq_ref, u_cmd=self.u_cmd, u_applied=self.u_applied,
                      payload=self.payload, fault_active=active,
                      diagnostics=self.diag.arrays or {}, meta=meta)
-
-
-class DiagnosticsRecord:
-    """The controller's ``diagnostics()`` of every sample of a run (or of a batch, whose
-    diagnostics have a leading axis of runs): ``arrays[key]`` of shape (rows,) + the
-    shape of the first sample's, NaN in the rows before the first sample that had any;
-    None until then. :meth:`record` refuses, naming the sample, a non-dict, changed keys or
-    shapes, and values that are not real numbers; with ``batch`` = B, values without a
-    leading axis of B runs (a run's trace takes its row of that axis)."""
-
-    def __init__(self, rows: int, batch: int | None = None):
-        self.rows, self.batch, self.arrays = rows, batch, None
-
-    def record(self, k: int, diag) -> None:
-        """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""
-        if not diag and self.arrays is None:
-            return
-        if not isinstance(diag, dict):
-            raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
-                            f"{type(diag).__name__} at sample {k}")
-        if self.arrays is None:  # rows before the first diagnostics stay NaN
-            flat = [key for key, val in diag.items() if self.batch is not None
-                    and np.shape(val)[:1] != (self.batch,)]
-            if flat:  # a trace would take the wrong numbers, or fail after the run
-                raise ValueError(f"controller diagnostic(s) {flat} in a batch of {self.batch} "
-                                 f"runs have shape {[np.shape(diag[key]) for key in flat]}: "
-                                 f"give each a leading axis of the {self.batch} runs")
-            self.arrays = {key: np.full((self.rows,) + np.shape(val), np.nan)
-                           for key, val in diag.items()}
-            self._rows = {key: (row, row.shape[1:]) for key, row in self.arrays.items()}
-        if diag.keys() != self.arrays.keys():
-            raise ValueError(f"controller diagnostics changed keys at sample {k}: "
-                             f"{sorted(diag)}, first {sorted(self.arrays)}")
-        for key, val in diag.items():
-            row, shape = self._rows[key]
-            a = val if type(val) is np.ndarray else np.asarray(val)
-            if a.shape != shape:
-                raise ValueError(f"controller diagnostic {key!r} changed shape at sample "
-                                 f"{k}: {a.shape}, first {shape}")
-            if a.dtype.kind not in "biuf":  # None would be stored as NaN
-                raise ValueError(f"controller diagnostic {key!r} must be real numbers, got "
-                                 f"{val!r} at sample {k}")
-            row[k] = a
 
 
 def run(scenario="test1", controller="pid", plant: str = "pinocchio",

@@ -172,3 +172,30 @@ def test_a_controller_that_raises_in_compare_is_named():
         compare(test1(fault=False, duration=0.05), ["pid", _Singular()])
     assert info.value.__notes__ == [
         "(compare: while running controller 'singular'; finished: pid)"]
+
+
+from dataclasses import dataclass, field  # noqa: E402
+
+
+@dataclass(frozen=True, eq=False)
+class _Waypoints:
+    """A reference of one's own holding a waypoint table (20,001 × 3)."""
+
+    table: np.ndarray = field(default_factory=lambda: np.zeros((20001, 3)))
+    times: tuple = tuple(range(100))
+    n: int = 3
+
+    def sample(self, t):
+        return self.table[0], np.zeros(3), np.zeros(3)
+
+
+def test_a_large_part_is_described_by_digest_not_in_full(tmp_path):
+    """describe put the whole table in every trace's meta: 6 MB for 11 samples."""
+    s = test1(fault=False, duration=0.01)
+    a = simulate(ClosedFormPlant(), PID(), s.replace(reference=_Waypoints())).meta["reference"]
+    b = simulate(ClosedFormPlant(), PID(), s.replace(reference=_Waypoints())).meta["reference"]
+    other = _Waypoints(table=np.ones((20001, 3)))
+    c = simulate(ClosedFormPlant(), PID(), s.replace(reference=other)).meta["reference"]
+    assert a == b != c and len(a) < 200
+    assert a.startswith("_Waypoints(table=array(shape=(20001, 3), dtype=float64, sha256=")
+    assert "times=array(shape=(100,), dtype=float64, sha256=" in a and a.endswith(", n=3)")
