@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from puma_ftc._numbers import real_array
+
 # Re-exported so that the whole IT2 toolkit is reachable from this module.
 from puma_ftc.fuzzy_basis import Basis  # noqa: F401
 from puma_ftc.type_reduction import IT2System, set_centroid  # noqa: F401
@@ -78,14 +80,10 @@ def whole_number(value, name, least):
 def _sigma_pair(sigma):
     """(sigma_lower, sigma_upper) from one float (a type-1 partition, also as a list of
     one) or a pair."""
-    try:
-        s = np.asarray(sigma)
-    except ValueError:  # ragged
-        s = None
-    if s is None or s.dtype.kind not in "iuf" or s.shape not in ((), (1,), (2,)):
+    s = real_array(sigma)  # not True (1.0) nor "5" (5.0)
+    if s is None or s.shape not in ((), (1,), (2,)):
         raise ValueError(f"sigma must be one float or a (sigma_lower, sigma_upper) pair, "
-                         f"got {sigma!r}")  # not True (1.0) nor "5" (5.0)
-    s = s.astype(float)
+                         f"got {sigma!r}")
     return tuple(float(v) for v in np.broadcast_to(s.ravel() if s.ndim else s, (2,)))
 
 

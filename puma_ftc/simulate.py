@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults
+from ._numbers import real_array
 from ._fault_base import checked_onsets
 from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
@@ -146,13 +147,10 @@ class SimOptions:
 def _per_joint_array(value, name: str) -> np.ndarray:
     """``value`` (a number, or one per joint) as a float array; ValueError naming ``name``
     for anything else (numpy would read "150" as 150 and True as 1)."""
-    try:
-        v = np.asarray(value)
-    except ValueError:  # ragged
-        v = None
-    if v is None or v.dtype.kind not in "iuf" or v.ndim > 1 or v.size == 0:
+    v = real_array(value)
+    if v is None or v.ndim > 1 or v.size == 0:
         raise ValueError(f"{name} must be a number or one number per joint, got {value!r}")
-    return v.astype(float)
+    return v
 
 
 def _as_value(v: np.ndarray):

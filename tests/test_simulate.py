@@ -373,7 +373,8 @@ def test_options_keep_whole_numbers_as_ints_and_refuse_bad_ones_up_front(robot, 
             SimOptions(substeps=bad)
     for name, bad in (("noise_q", [[1e-4]]), ("noise_dq", "a"), ("torque_limit", []),
                       ("torque_limit", "150"), ("noise_q", True), ("noise_q", None),
-                      ("noise_dq", [1e-3, "0", 0.0]), ("torque_limit", [[1.0], [2.0, 3.0]])):
+                      ("noise_dq", [1e-3, "0", 0.0]), ("torque_limit", [[1.0], [2.0, 3.0]]),
+                      ("noise_q", [True, 0.0, 0.0]), ("torque_limit", 1 + 2j)):
         with pytest.raises(ValueError, match=f"{name} must be a number or one number per joint"):
             SimOptions(**{name: bad})  # "150" and True were read as numbers, None as NaN
     per_joint = SimOptions(noise_q=np.array([1e-4, 0, 0]), torque_limit=[100, 200.0, 300])

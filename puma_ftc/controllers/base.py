@@ -24,6 +24,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
+from .._numbers import real_array
+
 
 class Controller(ABC):
     """Base class of all controllers (the protocol).
@@ -112,15 +114,10 @@ def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np
     """The gain ``value`` (scalar or per joint) as a float array, checked finite and positive
     (or non-negative with ``allow_zero``); broadcast to shape (``n``,) when ``n`` is given
     (None: left as given). A ValueError names the gain ``name``."""
-    items = value if isinstance(value, (list, tuple)) else [value]
-    try:
-        kind = np.asarray(value).dtype.kind
-    except ValueError:  # ragged, [[1.0], [2.0, 3.0]]
-        kind = None
-    if any(isinstance(v, (bool, np.bool_, str)) for v in items) or kind not in tuple("iuf"):
+    a = real_array(value)
+    if a is None:  # not a bool, a string, None, a ragged list
         raise ValueError(f"gain {name} must be a number or a per-joint list of numbers, "
                          f"got {value!r}")
-    a = np.asarray(value, dtype=float)
     if a.ndim > 1:
         raise ValueError(f"gain {name} must be a scalar or a per-joint vector, got shape {a.shape}")
     if not np.all(np.isfinite(a)):

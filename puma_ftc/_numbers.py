@@ -1,0 +1,28 @@
+"""One rule for "a number, or numbers" wherever a value is given: gains, SimOptions'
+per-joint values, the fuzzy sets' widths."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+
+def real_array(value) -> np.ndarray | None:
+    """``value`` as a float array if it is a real number or a (nested, rectangular) sequence
+    of them, else None: bools (which numpy reads as 0 and 1, also beside numbers in a
+    list), strings (which it reads as the numbers they spell), None, complex numbers and
+    ragged sequences are not numbers here."""
+    if isinstance(value, np.ndarray):
+        return value.astype(float) if value.dtype.kind in "iuf" else None
+    try:
+        items = np.asarray(value, dtype=object)
+    except ValueError:
+        return None
+    if not all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+               for x in items.ravel()):
+        return None
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):  # a ragged sequence numpy kept as objects
+        return None
