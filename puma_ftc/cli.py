@@ -8,6 +8,7 @@ import sys
 import textwrap
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 from .cli_util import (ProgressBar, _nonnegative_float, _nonnegative_int, _port,
@@ -112,6 +113,7 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     from . import metrics
 
     stale = {out / name for name in RUN_FILES if (out / name).is_file()}
+    trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
     written = [trace.save(out / "trace.npz"), out / "metrics.json"]
     _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
                                        "metrics": metrics.to_jsonable(m)})
@@ -427,8 +429,11 @@ def _add_run(sub) -> None:
     run.add_argument("--controller", default="pid",
                      help=f"one of: {', '.join(CONTROLLERS)} (default pid); on robots other "
                      f"than the PUMA one of: {', '.join(RULED)}")
-    run.add_argument("--out", default=None, help="directory for trace.npz and metrics.json, made if missing "
-                                                  "(default: none, only the table is printed)")
+    run.add_argument("--out", default=None, help="directory for trace.npz and metrics.json, made if missing; "
+                                                  "an earlier run's files there that this one "
+                                                  "does not write (trace.csv, figures) are "
+                                                  "removed, others kept (default: none, only "
+                                                  "the table is printed)")
     run.add_argument("--plant", default="pinocchio", choices=["pinocchio", "closed-form"],
                      help="plant backend (default pinocchio)")
     run.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")

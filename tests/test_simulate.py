@@ -705,6 +705,7 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
     conditions = json.loads((out / "metrics.json").read_text())["conditions"]
     assert conditions == ["Controller rate 500 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).",
                           "Duration 0.2 s (set by --duration)."]
+    assert Trace.load(out).meta["conditions"] == conditions  # as compare's traces carry them
     capsys.readouterr()
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
                      "--out", str(out)]) == 2
