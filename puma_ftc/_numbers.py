@@ -8,6 +8,13 @@ import numbers
 import numpy as np
 
 
+def _is_real(x) -> bool:
+    """A real number, not a bool: also a 0-d numeric array (as numpy indexing gives)."""
+    if isinstance(x, np.ndarray):
+        return x.ndim == 0 and x.dtype.kind in "iuf"
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def real_array(value) -> np.ndarray | None:
     """``value`` as a float array if it is a real number or a (nested, rectangular) sequence
     of them, else None: bools (which numpy reads as 0 and 1, also beside numbers in a
@@ -19,8 +26,7 @@ def real_array(value) -> np.ndarray | None:
         items = np.asarray(value, dtype=object)
     except ValueError:
         return None
-    if not all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
-               for x in items.ravel()):
+    if not all(_is_real(x) for x in items.ravel()):
         return None
     try:
         return np.asarray(value, dtype=float)

@@ -98,8 +98,9 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
             failures[name] = str(exc)
         except Exception as exc:  # a fault of the code: raised, saying whose run it was
             if hasattr(exc, "add_note"):  # Python 3.11
-                exc.add_note(f"(compare: while running controller {name!r}; finished: "
-                             f"{', '.join(traces) or 'none'})")
+                exc.add_note(f"(compare: while running controller {name!r}; run to the end: "
+                             f"{', '.join(traces) or 'none'}; diverged: "
+                             f"{', '.join(failures) or 'none'})")
             raise
     return traces, failures
 

@@ -102,20 +102,25 @@ def evaluate_by_sampling(ref, t) -> Sample:
     ``sample`` it would not follow (:func:`_vectorised_holds`), so that the two agree."""
     t = _times(t)
     rows = [ref.sample(float(tk)) for tk in t]
-    for tk, r in zip(t, rows):  # a reshape error of the whole block otherwise
-        if not (isinstance(r, (tuple, list)) and len(r) == 3
-                and all(np.shape(x) == (ref.n,) for x in r)):
-            raise sample_shape_error(ref, r, ref.n, tk)
-    return tuple(np.array([np.asarray(r[i], dtype=float) for r in rows]).reshape(t.size, ref.n)
-                 for i in range(3))
+    parts = [checked_sample(ref, r, ref.n, tk) for tk, r in zip(t, rows)]
+    return tuple(np.array([p[i] for p in parts]).reshape(t.size, ref.n) for i in range(3))
 
 
-def sample_shape_error(reference, got, n: int, t: float) -> ValueError:
-    """The error for a ``reference.sample(t)`` that returned ``got`` instead of (q_d, q̇_d,
-    q̈_d), three arrays of shape (n,)."""
-    shapes = [np.shape(x) for x in got] if isinstance(got, (tuple, list)) else type(got).__name__
-    return ValueError(f"reference {type(reference).__name__}.sample(t) must return (q_d, dq_d, "
-                      f"ddq_d), three arrays of shape ({n},); got {shapes} at t = {t:.4f} s")
+def checked_sample(reference, got, n: int, t: float) -> tuple:
+    """What ``reference.sample(t)`` returned, ``got``, as (q_d, q̇_d, q̈_d): three float
+    arrays of shape (n,) (a (3, n) array is three rows), else ValueError naming the
+    reference and ``t``."""
+    try:
+        parts = tuple(np.asarray(x, dtype=float) for x in got)
+    except (TypeError, ValueError):
+        parts = ()
+    if len(parts) != 3 or any(x.shape != (n,) for x in parts):
+        shapes = ([np.shape(x) for x in got] if isinstance(got, (tuple, list, np.ndarray))
+                  else type(got).__name__)
+        raise ValueError(f"reference {type(reference).__name__}.sample(t) must return (q_d, "
+                         f"dq_d, ddq_d), three arrays of shape ({n},); got {shapes} at "
+                         f"t = {t:.4f} s")
+    return parts
 
 
 def _vectorised_holds(ref, base) -> bool:

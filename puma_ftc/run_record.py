@@ -12,12 +12,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._numbers import real_array
+
 if TYPE_CHECKING:
     from .simulate import SimOptions
 
 _IN_FULL = 64
 """Arrays of up to this many numbers are described in full; longer ones (a waypoint table
 of one's own) by shape and digest, so the meta of every trace stays small."""
+_TEXT_BUDGET = 2000  # characters of one part's description, beyond which it is digested
 
 
 def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -> dict:
@@ -42,11 +45,22 @@ def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -
 
 def describe(part) -> str:
     """A scenario part as a trace records it: a dataclass (the built-in references,
-    payloads and faults) as ``Name(field=value, ...)`` with every parameter (arrays of up to
-    64 numbers as lists, longer ones as ``array(shape=..., sha256=...)`` of their bytes,
-    floats as repr gives them), else its class name (a repr of another object may hold its
-    address, which would make two equal runs differ); fields of other types by their class
-    name."""
+    payloads and faults) as ``Name(field=value, ...)`` with every parameter (numeric arrays
+    and sequences of up to 64 numbers as lists, longer ones as
+    ``array(shape=..., sha256=...)`` of their values, floats as repr gives them, other
+    sequences and object arrays element by element), else its class name (a repr of another
+    object may hold its address, which would make two equal runs differ); fields of other
+    types by their class name. A description longer than 2000 characters is given as
+    ``Name(<N characters>, sha256=...)`` of it, so equal parts still read alike and
+    different ones differ."""
+    text = _part_text(part)
+    if len(text) <= _TEXT_BUDGET:
+        return text
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    return f"{type(part).__qualname__}(<{len(text)} characters>, sha256={digest})"
+
+
+def _part_text(part) -> str:
     if not dataclasses.is_dataclass(part) or isinstance(part, type):
         return type(part).__qualname__
     fields = ", ".join(f"{f.name}={_value_text(getattr(part, f.name))}"
@@ -55,21 +69,17 @@ def describe(part) -> str:
 
 
 def _value_text(v) -> str:
+    numeric = real_array(v) if isinstance(v, (np.ndarray, tuple, list)) else None
+    if numeric is not None and numeric.size > _IN_FULL:
+        digest = hashlib.sha256(np.ascontiguousarray(numeric).tobytes()).hexdigest()[:16]
+        return f"array(shape={numeric.shape}, sha256={digest})"
     if isinstance(v, np.ndarray):
-        if v.size <= _IN_FULL:
-            return repr(v.tolist())
-        digest = hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest()[:16]
-        return f"array(shape={v.shape}, dtype={v.dtype}, sha256={digest})"
-    if isinstance(v, (tuple, list)) and len(v) > _IN_FULL:
-        try:
-            return _value_text(np.asarray(v, dtype=float))
-        except (TypeError, ValueError):
-            return f"{type(v).__name__}(len={len(v)})"
+        return _value_text(v.tolist()) if numeric is None else repr(v.tolist())
     if isinstance(v, (tuple, list)):
         inner = ", ".join(_value_text(x) for x in v)
         return f"({inner}{',' if len(v) == 1 else ''})" if isinstance(v, tuple) else f"[{inner}]"
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
-        return describe(v)
+        return _part_text(v)
     if isinstance(v, (bool, int, float, str, type(None), np.number)):
         return repr(v.item() if isinstance(v, np.number) else v)
     return type(v).__qualname__  # a callable, say: no address

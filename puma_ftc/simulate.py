@@ -32,7 +32,7 @@ from ._fault_base import checked_onsets
 from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
-from .reference import Constant, Cycloid, Sinusoid, sample_shape_error
+from .reference import Constant, Cycloid, Sinusoid, checked_sample
 from .run_record import DiagnosticsRecord, run_meta
 from .robot import Robot
 from .scenarios import Scenario
@@ -211,7 +211,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             if ref_rows:
                 ref = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
             else:
-                ref = _check_reference(scenario.reference.sample(t), n, scenario.reference, t)
+                ref = checked_sample(scenario.reference, scenario.reference.sample(t), n, t)
             # copies: a controller that writes into its inputs must not move the plant or
             # change the recorded reference
             qm = q.copy() if noise_q is None else q + noise_q[k]
@@ -222,8 +222,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                               n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
-            if type(u_f) is not np.ndarray or u_f.shape != (n,):  # every sample: most
-                u_f = _fault_torque(u_f, n, scenario.fault, t)  # faults start late
+            if type(u_f) is not np.ndarray or u_f.shape != (n,) or u_f.dtype.kind != "f":
+                u_f = _fault_torque(u_f, n, scenario.fault, t)  # each sample: faults start late
             rec.record(k, q, v, None if ref_rows else ref, u, u_f, None if payload_rows else m0,
                        controller.diagnostics())
             if k == steps:
@@ -355,19 +355,6 @@ def nonfinite_torque_reason(name: str, u, ref) -> str:
         return (f"the reference returned a non-finite {', '.join(bad)}, and controller "
                 f"{name!r} a non-finite torque {u}")
     return f"controller {name!r} returned a non-finite torque {u}"
-
-
-def _check_reference(ref, n, reference, t):
-    """What ``reference.sample(t)`` returned, ``ref``, as three float arrays of shape (n,),
-    else ValueError naming the reference and ``t`` (every sample of a reference of one's
-    own: a wrong shape otherwise broadcasts silently, or surfaces deep in a controller)."""
-    try:
-        parts = tuple(np.asarray(x, dtype=float) for x in ref)
-    except (TypeError, ValueError):
-        parts = ()
-    if len(parts) != 3 or any(x.shape != (n,) for x in parts):
-        raise sample_shape_error(reference, ref, n, t)
-    return parts
 
 
 class _Recorder:

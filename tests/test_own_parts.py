@@ -171,7 +171,7 @@ def test_a_controller_that_raises_in_compare_is_named():
     with pytest.raises(np.linalg.LinAlgError) as info:
         compare(test1(fault=False, duration=0.05), ["pid", _Singular()])
     assert info.value.__notes__ == [
-        "(compare: while running controller 'singular'; finished: pid)"]
+        "(compare: while running controller 'singular'; run to the end: pid; diverged: none)"]
 
 
 from dataclasses import dataclass, field  # noqa: E402
@@ -197,5 +197,55 @@ def test_a_large_part_is_described_by_digest_not_in_full(tmp_path):
     other = _Waypoints(table=np.ones((20001, 3)))
     c = simulate(ClosedFormPlant(), PID(), s.replace(reference=other)).meta["reference"]
     assert a == b != c and len(a) < 200
-    assert a.startswith("_Waypoints(table=array(shape=(20001, 3), dtype=float64, sha256=")
-    assert "times=array(shape=(100,), dtype=float64, sha256=" in a and a.endswith(", n=3)")
+    assert a.startswith("_Waypoints(table=array(shape=(20001, 3), sha256=")
+    assert "times=array(shape=(100,), sha256=" in a and a.endswith(", n=3)")
+    # the digest is of the values: the same in another process, unlike an object array's
+    # bytes (its pointers); a description past 2000 characters is digested whole
+    from puma_ftc.run_record import describe
+    assert describe(_Waypoints()) == a
+    many = describe(F.Compose(*(F.Additive(float(k), 0.1, n=3) for k in range(70))))
+    assert many.startswith("Compose(<") and "characters>, sha256=" in many
+    assert many != describe(F.Compose(*(F.Additive(float(k), 0.2, n=3) for k in range(70))))
+    assert "object, object" in describe(_Waypoints(table=np.array([object()] * 70)))
+
+
+class _Stacked(_ScalarsAtRest):
+    """A reference whose sample returns one (3, n) array."""
+
+    def sample(self, t):
+        return np.stack([np.full(3, t), np.ones(3), np.zeros(3)])
+
+
+class _ObjectFault(_Forgets):
+    """apply returns an object array of the right shape once the fault is on."""
+
+    def apply(self, t, u):
+        return u if t < 0.02 else np.array([None] * 3)
+
+
+def test_samples_and_torques_of_ones_own_in_any_numeric_form_or_a_clear_error():
+    s = test1(fault=False, duration=0.05)
+    stacked = s.replace(reference=_Stacked())
+    single = simulate(ClosedFormPlant(), PID(), stacked)
+    batch = simulate_batch([stacked], PID(), traces=True).traces[0]  # refused it as 'ndarray'
+    assert np.array_equal(single.q_ref, batch.q_ref) and single.q_ref[-1, 0] == 0.05
+    from puma_ftc.simulate import SimulationDiverged
+    with pytest.raises(SimulationDiverged, match=r"at t = 0.0200 s \(fault _ObjectFault returned a "
+                                                 r"non-finite torque \[nan nan nan\]\)"):
+        simulate(ClosedFormPlant(), PID(), s.replace(fault=_ObjectFault()))  # isfinite's TypeError
+    from puma_ftc._numbers import real_array
+    assert real_array([np.array(1.0), 2, np.float32(3.0)]).tolist() == [1.0, 2.0, 3.0]
+    assert real_array(np.array([1.0, True], dtype=object)) is None
+
+
+def test_traces_are_saved_before_the_figures(tmp_path, monkeypatch):
+    from puma_ftc import plots
+    traces, failures = compare(test1(fault=False, duration=0.1), ["pid"])
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a figure failed")
+
+    monkeypatch.setattr(plots, "errors", broken)
+    with pytest.raises(RuntimeError, match="a figure failed"):
+        write_report(tmp_path, "mine", traces, failures, save_traces=True)
+    assert (tmp_path / "traces" / "pid.npz").is_file()  # the run is not lost

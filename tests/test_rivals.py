@@ -267,7 +267,7 @@ def test_gains_that_read_as_something_else_are_refused_by_name():
         with pytest.raises(ValueError, match="gain cross_term must be true or false"):
             BacksteppingGains(cross_term=bad)
     assert BacksteppingGains(cross_term=np.bool_(False)).cross_term == np.False_
-    for bad in (True, "5", ["0.1", "0.2"]):
+    for bad in (True, "5", ["0.1", "0.2"], [True, 0.5]):
         with pytest.raises(ValueError, match="gain sigma: sigma must be one float or a"):
             AFT2BCGains(sigma=bad)
 
