@@ -31,8 +31,8 @@ from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
 from .plant import ClosedFormPlant, PinocchioPlant
 from .robot import Robot
-from .scenarios import Scenario
 from .run_record import DiagnosticsRecord, run_meta
+from .scenarios import Scenario
 from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
                        nonfinite_torque_reason, sample_count, sample_times)
 from .trace import Trace

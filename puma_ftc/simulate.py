@@ -27,14 +27,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults
-from ._numbers import real_array
 from ._fault_base import checked_onsets
+from ._numbers import real_array
 from .controllers.base import Controller, check_positive, check_positive_int
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
 from .reference import Constant, Cycloid, Sinusoid, checked_sample
-from .run_record import DiagnosticsRecord, run_meta
 from .robot import Robot
+from .run_record import DiagnosticsRecord, run_meta
 from .scenarios import Scenario
 from .trace import Trace
 
