@@ -107,11 +107,15 @@ def _table_row(run, result) -> dict:
     return row
 
 
-def read_results(out, spec: Spec | None = None) -> list[dict]:
+def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict]:
     """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times) and
     True/False as bools (gains such as the backstepping's ``cross_term``);
-    with ``spec``, only its runs, in spec order, ``run`` their index in it (the file keeps
-    the index in the spec that wrote each row)."""
+    with ``spec`` (a :class:`Spec`, a path or a dict, as :func:`run_campaign` takes it),
+    only its runs, in spec order, ``run`` their index in it (the file keeps the index in the
+    spec that wrote each row)."""
+    if spec is not None and not isinstance(spec, Spec):  # 'str' object has no attribute 'runs'
+        from .campaign_spec import load_spec, parse_spec
+        spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
     text_cols = {"key", "plant", "status", "message", "worker", "scenario", "controller",
                  "fault.kind", "fault.joints", "payload.profile"}
     with open(Path(out) / RESULTS, newline="") as f:
@@ -143,9 +147,19 @@ def _write_parquet(out: Path, spec: Spec) -> None:
         import pyarrow.parquet as pq
     except ImportError:
         return
-    rows = read_results(out, spec)
-    cols = {c: [r.get(c) for r in rows] for c in (rows[0] if rows else {})}
+    cols = parquet_columns(read_results(out, spec))
     tmp = out / ".results.parquet.tmp"
-    cell = lambda v: json.dumps(v) if isinstance(v, list) else (None if v == "" else v)  # noqa: E731
-    pq.write_table(pa.table({c: [cell(v) for v in vals] for c, vals in cols.items()}), tmp)
+    pq.write_table(pa.table(cols), tmp)
     os.replace(tmp, out / "results.parquet")
+
+
+def parquet_columns(rows: list[dict]) -> dict:
+    """The columns of ``rows`` (as :func:`read_results` gives them) as parquet takes them:
+    one type per column, so a column holding a list anywhere (a per-joint gain beside a
+    plain one, ``kp = [8000.0, [8000.0, 8000.0, 9000.0]]``) has every cell as JSON text;
+    empty cells are None."""
+    cols = {c: [r.get(c) for r in rows] for c in (rows[0] if rows else {})}
+    for name, values in cols.items():
+        as_json = any(isinstance(v, list) for v in values)
+        cols[name] = [None if v == "" else json.dumps(v) if as_json else v for v in values]
+    return cols

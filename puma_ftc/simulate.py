@@ -102,7 +102,8 @@ class SimOptions:
     ``duration``: overrides the scenario's duration, s.
     ``rate``, ``max_speed`` and ``duration`` are stored as Python floats, ``substeps`` and
     ``seed`` (a non-negative integer) as Python ints, ``torque_limit``, ``noise_q`` and
-    ``noise_dq`` as a float or a tuple of floats (so options compare and hash as values).
+    ``noise_dq`` as a float or a tuple of floats (hashable, and equal when given alike:
+    ``0`` and ``[0, 0, 0]`` are not equal options, though they run the same).
     ValueError, naming the field, for a value that is not a number (a string, a bool, None)
     or is out of range; a run also refuses a per-joint value whose length is not its
     number of joints (:meth:`check_joints`).

@@ -59,6 +59,9 @@ def test_table_has_one_row_per_run_with_the_metrics_of_simulate(tmp_path, monkey
     assert len(runs) == 8 and res.ran == 8 and len(res.rows) == 8
     rows = read_results(tmp_path, spec)
     assert [r["key"] for r in rows] == [r.key for r in runs]
+    assert read_results(tmp_path, SPEC) == rows  # a dict (or a path) as run_campaign takes
+    (tmp_path / "spec_copy.toml").write_text((tmp_path / "spec.toml").read_text())
+    assert read_results(tmp_path, tmp_path / "spec_copy.toml") == rows
     assert {r["status"] for r in rows} == {"ok"}
     assert {r["plant"] for r in rows if r["controller"] == "aft2bc"} == {"closed-form"}
     assert (tmp_path / "sweep_IAE.png").stat().st_size > 0
@@ -373,6 +376,17 @@ def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
             main([str(ROOT / "examples" / "campaign.toml"), "--out", str(tmp_path), flag, "0",
                   "--dry-run"])
         assert f"argument {flag}: must be a positive integer, got 0" in capsys.readouterr().err
+
+
+def test_parquet_columns_have_one_type_each():
+    """A gain axis with a plain and a per-joint value (kp = [8000, [8000, 8000, 9000]]) made
+    pyarrow refuse the column after every run; such a column is JSON text throughout."""
+    from puma_ftc.campaign_table import parquet_columns
+    rows = [{"kp": 8000.0, "IAE_1": 0.1, "note": ""},
+            {"kp": [8000.0, 8000.0, 9000.0], "IAE_1": 0.2, "note": "x"}]
+    cols = parquet_columns(rows)
+    assert cols["kp"] == ["8000.0", "[8000.0, 8000.0, 9000.0]"]
+    assert cols["IAE_1"] == [0.1, 0.2] and cols["note"] == [None, "x"]
 
 
 def test_random_draws_are_seeded_and_keys_stable():
