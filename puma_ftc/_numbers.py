@@ -8,7 +8,7 @@ import numbers
 import numpy as np
 
 
-def _is_real(x) -> bool:
+def is_real(x) -> bool:
     """A real number, not a bool: also a 0-d numeric array (as numpy indexing gives)."""
     if isinstance(x, np.ndarray):
         return x.ndim == 0 and x.dtype.kind in "iuf"
@@ -26,7 +26,7 @@ def real_array(value) -> np.ndarray | None:
         items = np.asarray(value, dtype=object)
     except ValueError:
         return None
-    if not all(_is_real(x) for x in items.ravel()):
+    if not all(is_real(x) for x in items.ravel()):
         return None
     try:
         return np.asarray(value, dtype=float)

@@ -18,13 +18,12 @@ Writing a new controller is one small class::
 from __future__ import annotations
 
 import math
-import numbers
 from abc import ABC, abstractmethod
 
 import numpy as np
 import pinocchio as pin
 
-from .._numbers import real_array
+from .._numbers import is_real, real_array
 
 
 class Controller(ABC):
@@ -70,8 +69,7 @@ class Controller(ABC):
 
 def check_positive(x: float, name: str) -> float:
     """``x`` as float if finite and > 0, else a ValueError that names it as ``name``."""
-    if (isinstance(x, (bool, np.bool_)) or np.ndim(x) != 0
-            or not (isinstance(x, numbers.Real) or np.asarray(x).dtype.kind in "iuf")):
+    if not is_real(x):
         raise ValueError(f"{name} must be a positive number, got {x!r}")
     v = float(x)
     if not math.isfinite(v) or v <= 0:
