@@ -1,6 +1,7 @@
 """Writing a file whole or not at all: to a temporary name in its folder, fsynced, given
-the mode the umask gives a new file, then renamed over the old one. Traces, HTML pages and
-the campaign table's header and records use it."""
+the mode the umask gives a new file, then renamed over the old one. Traces and their CSV
+export, HTML pages, figures (plots.save), compare's tables, run's metrics.json and the
+campaign's header, conditions and spec copy use it."""
 
 from __future__ import annotations
 
