@@ -38,7 +38,7 @@ import numpy as np
 
 from . import faults, robots
 from .reference import Cycloid, Sinusoid
-from .scenarios import Scenario
+from .scenarios import Scenario, _check_duration
 
 KINDS = ("sinusoid", "cycloid")
 FAULT_KINDS = ("additive", "loe", "drift")
@@ -72,8 +72,7 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
     """
     if kind not in KINDS:
         raise ValueError(f"unknown kind {kind!r}; known: {', '.join(KINDS)}")
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    _check_duration(duration)
     n = robot.nv
     home = np.asarray(getattr(robot, "home", None) if home is None else home, dtype=float)
     if home.shape != (n,):

@@ -127,12 +127,14 @@ class SimOptions:
         for name in ("noise_q", "noise_dq"):
             v = _per_joint_array(getattr(self, name), name)
             if not np.all(np.isfinite(v)) or np.any(v < 0):
-                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)!r}")
+                raise ValueError(f"{name} must be non-negative and finite, got "
+                                 f"{getattr(self, name)!r}")
             object.__setattr__(self, name, _as_value(v))
         if self.torque_limit is not None:
             v = _per_joint_array(self.torque_limit, "torque_limit")
             if not np.all(np.isfinite(v)) or np.any(v <= 0):
-                raise ValueError(f"torque_limit must be positive, got {self.torque_limit!r}")
+                raise ValueError(f"torque_limit must be positive and finite (None: no limit), got "
+                                 f"{self.torque_limit!r}")
             object.__setattr__(self, "torque_limit", _as_value(v))
 
     def check_joints(self, n: int) -> None:
@@ -246,12 +248,20 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                                                       duration, onsets))
 
 
+MAX_SAMPLES = 2 ** 53  # sample indices k are exact as floats up to here
+
+
 def sample_count(duration: float, rate: float) -> int:
     """The number of control steps of a run of ``duration`` s at ``rate`` Hz (its samples
     are 0 … steps). ValueError unless that is a whole number (to 1e-6 samples) of at least
     one: the run would end before ``duration``, and a fault's onset could lie after its
-    last sample though inside the duration it was checked against."""
+    last sample though inside the duration it was checked against; ValueError too past
+    2**53 samples, where sample indices stop being exact as floats (and no run could be
+    stored: numpy would fail with "Maximum allowed dimension exceeded")."""
     exact = duration * rate
+    if not exact <= MAX_SAMPLES:  # also inf and nan
+        raise ValueError(f"duration {duration} s is {exact:.3g} samples at {rate:g} Hz: more "
+                         f"than 2**53, the most a run can have")
     if exact < 1 - 1e-6:
         raise ValueError(f"duration {duration} s is shorter than one sample at {rate:g} Hz")
     steps = int(round(exact))

@@ -339,6 +339,11 @@ BAD = [
      "options.duration = 0.0004: duration 0.0004 s is shorter than one sample at 1000 Hz"),
     ({"options": {"duration": 1.0004}}, "options.duration = 1.0004: duration 1.0004 s is "
                                         "1000.4 samples at 1000 Hz, not a whole number"),
+    # numpy's "Maximum allowed dimension exceeded" from inside every task before
+    ({"options": {"duration": 1e300}, "fixed": {"fault.kind": "none"}},
+     "options.duration = 1e+300: duration 1e+300 s is 1e+303 samples at 1000 Hz: more than "
+     "2**53"),
+    ({"options": {"torque_limit": float("inf")}}, "torque_limit must be positive and finite"),
     # no duration given: the scenario's own 25 s at a rate that does not divide it
     ({"options": {"rate": 666.67}}, "duration 25.0 s is 16666.75 samples at 666.67 Hz"),
     # one key in two sections: the fixed value would be silently dropped

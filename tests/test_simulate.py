@@ -418,9 +418,24 @@ def test_bad_input_errors(robot):
     from puma_ftc.batch import simulate_batch
     with pytest.raises(ValueError, match="not a whole number"):
         simulate_batch([late], PID())
-    for bad in (-1.0, 0.0, float("nan"), (100.0, -1.0, 100.0)):
-        with pytest.raises(ValueError, match="torque_limit must be positive"):
+    for bad in (-1.0, 0.0, float("nan"), float("inf"), (100.0, -1.0, 100.0)):
+        with pytest.raises(ValueError, match="torque_limit must be positive and finite"):
             SimOptions(torque_limit=bad)
+    with pytest.raises(ValueError, match="noise_q must be non-negative and finite"):
+        SimOptions(noise_q=float("inf"))
+    with pytest.raises(ValueError, match="^rate must be a finite positive number, got inf"):
+        SimOptions(rate=float("inf"))
+    for bad in ("5", None, float("inf"), True):  # a string or None: numpy's TypeError before
+        with pytest.raises(ValueError, match="duration must be a positive number of seconds"):
+            get_scenario("test2", duration=bad)
+    from puma_ftc import generic_scenarios
+    with pytest.raises(ValueError, match="duration must be a positive number of seconds"):
+        generic_scenarios.scenario_for(robots.load("ur5-3dof"), duration="5")
+    huge = get_scenario("test2-nominal", duration=1e300)  # a scenario may say so; a run not
+    with pytest.raises(ValueError, match=r"1e\+303 samples at 1000 Hz: more than 2\*\*53"):
+        simulate(robot, PID(), huge)
+    with pytest.raises(ValueError, match="inf samples"):  # an OverflowError before
+        simulate(robot, PID(), get_scenario("test2-nominal", duration=1e308))
     with pytest.raises(ValueError, match="duration must be a positive"):
         test1(duration=0.0)
     with pytest.raises(ValueError, match="q0 must be a finite 1-D"):

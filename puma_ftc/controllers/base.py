@@ -72,7 +72,9 @@ def check_positive(x: float, name: str) -> float:
     if not is_real(x):
         raise ValueError(f"{name} must be a positive number, got {x!r}")
     v = float(x)
-    if not math.isfinite(v) or v <= 0:
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite positive number, got {x!r}")
+    if v <= 0:
         raise ValueError(f"{name} must be a positive number, got {x!r}")
     return v
 
