@@ -485,6 +485,21 @@ def test_a_second_campaign_on_the_same_out_dir_is_refused(tmp_path):
     assert not (tmp_path / RESULTS).exists()
 
 
+def test_a_seed_past_2_53_reads_back_as_itself(tmp_path):
+    """read_results gave seeds as floats: 2**53 + 1 came back as 2**53, another seed."""
+    from puma_ftc.simulate import SimOptions, run
+    seed = 2 ** 53 + 1
+    spec = {"options": {"duration": 0.05},
+            "fixed": {"scenario": "test2", "controller": "pid", "fault.kind": "none",
+                      "noise.dq": 1e-3}, "grid": {"seed": [3, seed]}}
+    run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    rows = read_results(tmp_path, spec)
+    assert [r["seed"] for r in rows] == [3, seed] and type(rows[1]["seed"]) is int
+    again = run("test2-nofault", "pid", options=SimOptions(duration=0.05, noise_dq=1e-3,
+                                                            seed=rows[1]["seed"]))
+    assert np.array_equal(_metrics_of(rows[1])["IAE"], metrics.of_trace(again)["IAE"])
+
+
 def test_a_row_with_default_parameters_is_puma_ftc_run(tmp_path):
     """scenario + controller + [options] only: the numbers of `puma-ftc run test2
     --controller ctc --duration 3.5` (simulate.run, Pinocchio plant), to the last bit."""
