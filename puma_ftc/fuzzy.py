@@ -31,11 +31,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from puma_ftc._numbers import real_array
+from puma_ftc._numbers import is_real, real_array
 
-# Re-exported so that the whole IT2 toolkit is reachable from this module.
+# Re-exported, so that every class of the toolkit is reachable from this module; the
+# type-reduction functions (centroid, nie_tan, defuzzify, ...) are in type_reduction.
 from puma_ftc.fuzzy_basis import Basis  # noqa: F401
 from puma_ftc.type_reduction import IT2System, set_centroid  # noqa: F401
+
+__all__ = ["IT2Gaussian", "IT2Partition", "RuleGrid", "Basis", "IT2System", "set_centroid",
+           "UPPER_SIGMA_PER_SPACING", "LOWER_TO_UPPER_SIGMA", "FAR", "SIGMA_RANGE"]
 
 UPPER_SIGMA_PER_SPACING = 0.6
 """Default sigma_upper of :meth:`IT2Partition.uniform` as a fraction of centre spacing.
@@ -58,11 +62,18 @@ far-field value at every finite input (rounding, and from ~1e154 overflow, would
 it beyond)."""
 
 
+SIGMA_RANGE = (1e-150, 1e150)
+"""Bounds on every standard deviation: their squares (and 1 / 2 sigma^2) stay normal
+floats. Outside, a membership would be NaN at its own mean (sigma^2 underflows to 0) or
+raise OverflowError."""
+
+
 def _finite_float(value, name):
-    value = float(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return value
+    """``value`` as a float if it is a finite real number (not a bool, a string or None),
+    else a ValueError naming it ``name``."""
+    if not is_real(value) or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
 
 
 def whole_number(value, name, least):
@@ -122,7 +133,11 @@ class IT2Gaussian:
     m1, m2 : float
         Ends of the mean interval, m1 <= m2.
     sigma_lower, sigma_upper : float
-        Standard deviations of the lower and upper MF, 0 < sigma_lower <= sigma_upper.
+        Standard deviations of the lower and upper MF, 0 < sigma_lower <= sigma_upper,
+        both within :data:`SIGMA_RANGE`.
+
+    ValueError, naming the field, for anything else (a value that is not a finite number,
+    a bool or a string included).
     """
 
     m1: float
@@ -138,6 +153,10 @@ class IT2Gaussian:
         sigmas = f"sigma_lower={self.sigma_lower}, sigma_upper={self.sigma_upper}"
         if self.sigma_lower <= 0 or self.sigma_upper <= 0:
             raise ValueError(f"sigmas must be > 0, got {sigmas}")
+        if not all(SIGMA_RANGE[0] <= v <= SIGMA_RANGE[1]
+                   for v in (self.sigma_lower, self.sigma_upper)):
+            raise ValueError(f"sigmas must lie in [{SIGMA_RANGE[0]:g}, {SIGMA_RANGE[1]:g}] (their "
+                             f"squares stay normal floats), got {sigmas}")
         if self.sigma_lower > self.sigma_upper:
             raise ValueError(f"need sigma_lower <= sigma_upper (the upper MF is the wider"
                              f" Gaussian), got {sigmas}")
@@ -229,6 +248,8 @@ class IT2Partition:
         lo, hi = _finite_float(lo, "lo"), _finite_float(hi, "hi")
         if not lo < hi:
             raise ValueError(f"need lo < hi, got lo={lo}, hi={hi}")
+        if not np.isfinite(hi - lo):
+            raise ValueError(f"hi - lo must be a finite number, got lo={lo}, hi={hi}")
         if _finite_float(spread, "spread") < 0:
             raise ValueError(f"spread must be >= 0, got {spread}")
         if sigma is None:
@@ -267,7 +288,13 @@ class RuleGrid:
     partitions: tuple
 
     def __post_init__(self):
-        partitions = tuple(self.partitions)
+        if isinstance(self.partitions, IT2Partition):
+            raise ValueError("partitions must be a sequence of IT2Partition, one per input, "
+                             "got one IT2Partition: give (partition,) for one input")
+        try:
+            partitions = tuple(self.partitions)
+        except TypeError:  # not a sequence at all
+            partitions = ()
         if not partitions or not all(isinstance(p, IT2Partition) for p in partitions):
             raise ValueError("partitions must be a non-empty sequence of IT2Partition")
         object.__setattr__(self, "partitions", partitions)

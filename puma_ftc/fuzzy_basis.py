@@ -76,6 +76,10 @@ class Basis:
     _plain2: float = field(init=False, repr=False)
 
     def __post_init__(self):
+        from puma_ftc.fuzzy import RuleGrid  # fuzzy imports this module
+        if not isinstance(self.grid, RuleGrid):
+            raise ValueError(f"grid must be a RuleGrid, got {type(self.grid).__name__} (one "
+                             "partition per input: RuleGrid((partition, partition)))")
         if len(set(self.grid.shape)) != 1:
             raise ValueError(
                 f"Basis needs the same number of sets on each input, got {self.grid.shape};"

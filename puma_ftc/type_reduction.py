@@ -44,9 +44,12 @@ logic systems", Proc. IEEE Int. Conf. Fuzzy Systems (FUZZ-IEEE 2008) 1425-1432. 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ._numbers import real_array
 
 CENTROID_METHODS = ("km", "ekm", "bruteforce")
 """Methods of :func:`centroid`; :func:`defuzzify` also accepts ``"nt"`` (Nie-Tan)."""
@@ -58,8 +61,11 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
     a rule that does not fire, and shifted so that the largest is 0)."""
     c_right = c_left if c_right is None else c_right
     names = ("f_lower", "f_upper", "c_left", "c_right")
-    arrays = [np.asarray(a, dtype=float) for a in (f_lower, f_upper, c_left, c_right)]
+    arrays = [real_array(a) for a in (f_lower, f_upper, c_left, c_right)]
     for i, (name, a) in enumerate(zip(names, arrays)):
+        if a is None:  # numpy would read True as 1 and "0.2" as 0.2
+            raise ValueError(f"{name} must be an array of numbers, got "
+                             f"{(f_lower, f_upper, c_left, c_right)[i]!r}")
         if a.ndim != 1 or a.size == 0:
             raise ValueError(f"{name} must be a non-empty 1-D array, got shape {a.shape}")
         if log and i < 2:
@@ -78,7 +84,8 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
         raise ValueError("f_lower must be <= f_upper for every rule")
     scale = fu.max()
     if not scale > (-np.inf if log else 0):
-        raise ValueError("at least one rule must fire: all f_upper are 0")
+        raise ValueError("at least one rule must fire: all f_upper are 0 (far outside the "
+                         "sets the firing underflows: give RuleGrid.log_firing with log=True)")
     if (cl > cr).any():
         raise ValueError("c_left must be <= c_right for every rule")
     # The result is invariant to one common factor: divide by the largest f_upper so that
@@ -86,6 +93,18 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
     if log:
         return fl - scale, fu - scale, cl, cr
     return fl / scale, fu / scale, cl, cr
+
+
+def _scaled_consequents(c_left, c_right):
+    """(c_left, c_right, exponent): consequents near the float limit divided by 2**exponent
+    (exactly), so that their differences and weighted sums cannot overflow; a result
+    times 2**exponent (``math.ldexp``) undoes it. Others are returned as they are
+    (exponent 0)."""
+    big = max(np.abs(c_left).max(), np.abs(c_right).max())
+    if big < 1e300 / (4 * len(c_left)):
+        return c_left, c_right, 0
+    exponent = math.frexp(big)[1]  # big / 2**exponent in [0.5, 1)
+    return np.ldexp(c_left, -exponent), np.ldexp(c_right, -exponent), exponent
 
 
 def _switch_weights(f_lower, f_upper, k):
@@ -254,16 +273,22 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
     (y_l, y_r) : tuple of float
         y_l <= y_r always (where rounding would invert a point interval by a few ulps,
         both are its midpoint).
+
+    Consequents near the float limit (up to ±1.8e308) are handled by scaling them by a
+    power of 2, which is exact. ValueError for arrays that are not numbers, of other
+    lengths, not finite, f_lower > f_upper, c_left > c_right, or no rule firing.
     """
     if method not in CENTROID_METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {CENTROID_METHODS}")
     fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right, log)
     fires = fu > (-np.inf if log else 0)
     fl, fu, cl, cr = fl[fires], fu[fires], cl[fires], cr[fires]
+    cl, cr, exponent = _scaled_consequents(cl, cr)
     n = len(fl)
     # EKM starting points of Wu & Mendel (2009); for y_r mirrored onto the negated problem.
-    y_l = _min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5), log)
-    y_r = -_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5), log)
+    y_l = math.ldexp(_min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5), log), exponent)
+    y_r = -math.ldexp(_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5), log),
+                      exponent)
     if y_l > y_r:  # only by rounding, when the interval is a point (lower = upper, crisp c)
         y_l = y_r = 0.5 * (y_l + y_r)
     return y_l, y_r
@@ -318,8 +343,9 @@ def nie_tan(f_lower, f_upper, c_left, c_right=None, log=False):
         The firing strengths are logarithms, as in :func:`centroid`.
     """
     fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right, log)
+    cl, cr, exponent = _scaled_consequents(cl, cr)
     f = np.exp(np.logaddexp(fl, fu)) if log else fl + fu
-    return float(f @ (0.5 * (cl + cr)) / f.sum())
+    return math.ldexp(float(f @ (0.5 * (cl + cr)) / f.sum()), exponent)
 
 
 def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
@@ -365,6 +391,11 @@ class IT2System:
     c_right: np.ndarray = None
 
     def __post_init__(self):
+        if not all(hasattr(self.grid, a) for a in ("n_inputs", "n_rules")) or not (
+                hasattr(self.grid, "log_firing") or hasattr(self.grid, "firing")):
+            raise ValueError(f"grid must be a RuleGrid (or have n_inputs, n_rules and "
+                             f"log_firing(x) or firing(x, scaled)), got "
+                             f"{type(self.grid).__name__}")
         c_left = np.array(self.c_left, dtype=float)
         c_right = c_left.copy() if self.c_right is None else np.array(self.c_right, float)
         for name, c in (("c_left", c_left), ("c_right", c_right)):

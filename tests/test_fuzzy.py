@@ -120,6 +120,46 @@ def test_firing_strengths_near_overflow_give_the_scaled_answer():
     assert tr.nie_tan([1e308, 1e308], [1e308, 1e308], [0.0, 1.0]) == 0.5
 
 
+def _exact_extremes(f_lower, f_upper, c_left, c_right):
+    """min and max over all 2**N vertices in exact rational arithmetic (no overflow)."""
+    from fractions import Fraction
+    fl, fu, cl, cr = ([Fraction(float(v)) for v in a] for a in (f_lower, f_upper, c_left, c_right))
+    lows, highs = [], []
+    for pick in itertools.product((0, 1), repeat=len(fl)):
+        f = [u if p else lo for p, lo, u in zip(pick, fl, fu)]
+        if sum(f) > 0:
+            lows.append(sum(a * b for a, b in zip(f, cl)) / sum(f))
+            highs.append(sum(a * b for a, b in zip(f, cr)) / sum(f))
+    return float(min(lows)), float(max(highs))
+
+
+def test_consequents_near_the_float_limit_give_the_exact_interval():
+    """Their differences and weighted sums overflowed: (inf, inf), NaN, or a wrong finite
+    y_r (1.006e308 for the exact 1.142e308, with only a RuntimeWarning)."""
+    from fractions import Fraction
+    rng = np.random.default_rng(308)
+    case = ([0.1, 0.26, 0.08], [1.0, 0.39, 0.43], [-4.7e307, 1.5e308, -1.4e308],
+            [9.2e307, 1.7e308, -1.3e308])
+    systems = [case] + [random_rules(rng, int(rng.integers(1, 7))) for _ in range(60)]
+    for k, rules in enumerate(systems):
+        rules = list(rules)
+        if k:  # consequents of up to 1.7e308
+            rules[2:] = np.sort(1.7e308 * rng.uniform(-1.0, 1.0, (2, len(rules[0]))), axis=0)
+        exact = _exact_extremes(*rules)
+        rounding = 1e-14 * np.abs(rules[2:]).max()  # sums of terms of either sign cancel
+        with np.errstate(all="raise"):
+            for method in tr.CENTROID_METHODS:
+                np.testing.assert_allclose(tr.centroid(*rules, method=method), exact,
+                                           rtol=1e-14, atol=rounding, err_msg=method)
+            fl, fu, cl, cr = ([Fraction(float(v)) for v in a] for a in rules)
+            nt = sum((a + b) * (c + d) / 2 for a, b, c, d in zip(fl, fu, cl, cr)) / sum(fl + fu)
+            assert tr.nie_tan(*rules) == pytest.approx(float(nt), rel=1e-14, abs=rounding)
+    assert tr.centroid([1, 1], [1, 1], [1.7e308, 1.7e308]) == (1.7e308, 1.7e308)
+    # ordinary consequents keep every bit (not scaled)
+    rules = random_rules(np.random.default_rng(1), 12)
+    assert tr._scaled_consequents(*rules[2:])[2] == 0
+
+
 def test_nie_tan_equals_its_formula_and_lies_in_the_km_interval():
     rng = np.random.default_rng(2008)
     for _ in range(200):
@@ -212,6 +252,13 @@ def test_uniform_partition_is_the_papers_five_sets_with_documented_sigmas():
     assert partition.sets[0].upper(-0.75) == pytest.approx(np.exp(-1 / 2.88))
 
 
+def test_uniform_partition_places_each_mean_interval_around_its_centre():
+    partition = IT2Partition.uniform(k=4, lo=-2, hi=4, sigma=(0.4, 0.9), spread=0.1)
+    np.testing.assert_allclose([(s.m1, s.m2) for s in partition.sets],
+                               [(-2.1, -1.9), (-0.1, 0.1), (1.9, 2.1), (3.9, 4.1)], atol=1e-15)
+    assert all((s.sigma_lower, s.sigma_upper) == (0.4, 0.9) for s in partition.sets)
+
+
 def test_partition_evaluates_each_set():
     partition = IT2Partition.uniform(k=4, lo=-2, hi=3, sigma=(0.4, 0.9), spread=0.1)
     x = np.random.default_rng(0).uniform(-4, 5, (6, 7))
@@ -252,6 +299,11 @@ BASES = {
     "uncertain mean": Basis(RuleGrid.uniform(spread=0.1)),
     "three inputs": Basis(RuleGrid.uniform(n_inputs=3, k=3, sigma=(0.3, 0.5))),
     "nine sets": Basis(RuleGrid.uniform(k=9)),  # numpy sums 8 or more terms pairwise
+    # certain and uncertain means in one partition (one test of "any set uncertain")
+    "mixed means": Basis(RuleGrid((IT2Partition((IT2Gaussian(-1.1, -0.9, 0.3, 0.4),
+                                                  IT2Gaussian.uncertain_sigma(0.0, 0.3, 0.4),
+                                                  IT2Gaussian.type1(1.0, 0.4))),
+                                   IT2Partition.uniform(k=3)))),
 }
 
 
@@ -387,6 +439,17 @@ def test_batched_basis_is_bit_identical_to_one_call_per_system(name):
         assert basis.batch(np.zeros(lead + (basis.grid.n_inputs,))).shape == lead + (basis.n_rules,)
 
 
+@pytest.mark.parametrize("k", range(2, 10))
+def test_batched_basis_is_bit_identical_to_one_call_per_system_for_every_k(k):
+    """The elementwise chain (large batches) and op.reduce (one call) must add alike for
+    every number of sets: numpy's reduce is left to right below 8 terms, pairwise from 8."""
+    basis = Basis(RuleGrid.uniform(k=k))
+    sims = random_inputs(np.random.default_rng(k), (200, 3, 2))
+    assert sims.size * k >= 800  # the chain's size (fuzzy_basis._CHAIN_FROM)
+    per_system = np.array([[basis(x) for x in joints] for joints in sims])
+    np.testing.assert_array_equal(basis.batch(sims), per_system)
+
+
 # ---------------------------------------------------------------- IT2 system
 
 
@@ -477,9 +540,11 @@ def test_an_it2_system_takes_a_grid_of_ones_own_with_firing_only():
         n_inputs, n_rules, firing = grid.n_inputs, grid.n_rules, grid.firing
 
     c = np.linspace(-1.0, 1.0, grid.n_rules)
-    for x in ([0.1, -0.3], [0.9, 0.2]):
+    # at (10, 10) every unscaled firing underflows to 0: the system asks for it scaled
+    for x in ([0.1, -0.3], [0.9, 0.2], [10.0, 10.0]):
         np.testing.assert_allclose(IT2System(OwnGrid(), c).interval(x),
                                    IT2System(grid, c).interval(x), rtol=0, atol=TOL)
+    assert not grid.firing([10.0, 10.0])[1].any()
 
 
     class Broken(OwnGrid):
@@ -548,7 +613,26 @@ T1 = IT2Gaussian.type1(0.0, 0.1)  # covers [-0.5, 0.5], nothing near 50
         (lambda: IT2Gaussian(0, 0, -0.1, 1.0), "sigmas must be > 0"),
         (lambda: IT2Gaussian(0, 0, 0.5, 0.2), "sigma_lower <= sigma_upper"),
         (lambda: IT2Gaussian(0.3, 0.1, 0.2, 0.2), "m1 .* must be <= m2"),
-        (lambda: IT2Gaussian(np.nan, 0, 0.2, 0.2), "m1 must be finite"),
+        (lambda: IT2Gaussian(np.nan, 0, 0.2, 0.2), "m1 must be a finite number"),
+        # strings and bools were read as numbers, None gave float()'s TypeError
+        (lambda: IT2Gaussian(0, 0, "0.1", "0.2"), "sigma_lower must be a finite number"),
+        (lambda: IT2Gaussian(0, 0, True, True), "sigma_lower must be a finite number, got True"),
+        (lambda: IT2Gaussian(None, 0, 0.1, 0.2), "m1 must be a finite number, got None"),
+        (lambda: IT2Partition.uniform(lo="a"), "lo must be a finite number, got 'a'"),
+        (lambda: IT2Partition.uniform(lo=-1e308, hi=1e308), "hi - lo must be a finite number"),
+        # sigma**2 underflowed to 0 (NaN memberships, a NaN W) or overflowed (OverflowError)
+        (lambda: IT2Gaussian.type1(0.0, 1e-200), r"sigmas must lie in \[1e-150, 1e\+150\]"),
+        (lambda: IT2Gaussian.type1(0.0, 1e200), "sigmas must lie in"),
+        (lambda: IT2Partition.uniform(sigma=1e-160), "sigmas must lie in"),
+        (lambda: RuleGrid(IT2Partition.uniform()), r"got one IT2Partition: give \(partition,\)"),
+        (lambda: RuleGrid(5), "non-empty sequence of IT2Partition"),
+        (lambda: Basis(IT2Partition.uniform()), "grid must be a RuleGrid, got IT2Partition"),
+        (lambda: IT2System(BASES["paper"], np.zeros(25)), "grid must be a RuleGrid .*got Basis"),
+        (lambda: tr.centroid([True, False], [True, True], [0, 1]), "f_lower must be an array of"),
+        (lambda: tr.centroid(["0.1", "0.2"], [1, 1], [0, 1]), "f_lower must be an array of"),
+        (lambda: tr.centroid([0.1, [0.2]], [1, 1], [0, 1]), "f_lower must be an array of"),
+        (lambda: tr.nie_tan([0.1, 0.2], [1, 1], [0, "1"]), "c_left must be an array of"),
+        (lambda: set_centroid(T1, [0.0, 0.1], method="nope"), "unknown method 'nope'"),
         (lambda: IT2Gaussian.type1(0, 0.2).bounds([0.0, np.nan]), "x must be finite"),
         (lambda: IT2Partition.uniform(k=1), "k must be an integer >= 2"),
         (lambda: IT2Partition.uniform(lo=1, hi=1), "need lo < hi"),
