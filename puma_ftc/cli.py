@@ -148,10 +148,14 @@ def _check_playback(args, live: bool) -> None:
     if not live:
         given = [f for f, v in (("--port", args.port is not None), ("--open", args.open)) if v]
         if given:
-            raise ValueError(f"{' and '.join(given)} serve(s) a live viewer, which this "
-                             "command does not start (run --meshcat; play without --html)")
+            raise ValueError(f"{' and '.join(given)} {'serves' if len(given) == 1 else 'serve'}"
+                             " a live viewer, which this command does not start (run "
+                             "--meshcat; play without --html)")
         if args.speed is not None and args.html is None:
             raise ValueError("--speed sets the playback of --meshcat or --html: give one")
+    if args.speed is not None:
+        from .playback import check_speed
+        check_speed(args.speed)
     args.speed = 1.0 if args.speed is None else args.speed
 
 
@@ -159,7 +163,7 @@ def _robot_of(trace):
     """The robot a trace was simulated on, with its geometry, for playback."""
     from . import robots
 
-    name, args = trace.meta.get("robot", "puma560_3dof"), trace.meta.get("robot_load")
+    name, args = trace.meta.get("robot", _robot_of_scenario(trace)), trace.meta.get("robot_load")
     hint = ("for this one call puma_ftc.playback.play(trace, robot) or "
             "export_html(trace, path, robot) with the robot it was simulated on")
     if name is None and args is None:  # simulated on a plant of one's own, without a robot
@@ -180,6 +184,15 @@ def _robot_of(trace):
     return robot
 
 
+def _robot_of_scenario(trace) -> str:
+    """The robot of a trace that does not name it (traces from before they did): that of its
+    generic scenario (``ur5-3dof``, ...), else the PUMA."""
+    from .generic_scenarios import REGISTRY
+
+    scenario = trace.meta.get("scenario")
+    return REGISTRY[scenario][0] if scenario in REGISTRY else "puma560_3dof"
+
+
 def _serve(port):
     """A Meshcat server on 127.0.0.1 at ``port`` (None: 7000; 0: any free)."""
     from .playback import MeshcatServer
@@ -187,16 +200,16 @@ def _serve(port):
     return MeshcatServer(port)
 
 
-def _watch(trace, server, speed, open_browser) -> int:
+def _watch(trace, server, speed, open_browser, robot=None) -> int:
     """On ``server`` (a running MeshcatServer, closed here): play once a browser connects,
-    keep serving until Ctrl-C."""
+    keep serving until Ctrl-C. ``robot``: the trace's (None: :func:`_robot_of`)."""
     from .playback import play
 
     try:
         with server:
             print(f"Meshcat viewer: {server.url} (Ctrl-C to quit)", flush=True)
-            play(trace, _robot_of(trace), speed=speed, server=server, open_browser=open_browser,
-                 wait=math.inf)
+            play(trace, _robot_of(trace) if robot is None else robot, speed=speed,
+                 server=server, open_browser=open_browser, wait=math.inf)
             print("playing in the viewer (replay it from Open Controls > Animations)", flush=True)
             while True:
                 time.sleep(1.0)
@@ -218,7 +231,11 @@ def _play(args) -> int:
     if args.html:
         _export_html(trace, args.html, args.speed)
         return 0
-    return _watch(trace, _serve(args.port), args.speed, args.open)
+    from .playback import check_playable
+
+    robot = _robot_of(trace)
+    check_playable(trace, robot, args.speed)  # before a server starts and prints its URL
+    return _watch(trace, _serve(args.port), args.speed, args.open, robot)
 
 
 def _compare(args) -> int:
@@ -489,13 +506,17 @@ def _add_compare(sub) -> None:
 
 def main(argv=None) -> int:
     """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
-    status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError."""
+    status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
+    after Ctrl-C."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C during a run: no traceback (a campaign says more)
+        print("\npuma-ftc: interrupted", file=sys.stderr)
+        return 130
     except MemoryError as exc:  # e.g. --rate 1e11: a run's trace does not fit in memory
         print(f"puma-ftc: error: out of memory ({str(exc) or 'no details'}); a shorter "
               "--duration or a lower --rate needs less", file=sys.stderr)

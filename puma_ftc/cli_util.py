@@ -77,29 +77,38 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def _parsed(text: str, kind, what: str):
+    """``kind(text)``, or argparse's error saying ``what`` was expected (argparse itself
+    would name the function: "invalid _positive_float value: 'abc'")."""
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+
+
 def _positive_int(text: str) -> int:
-    value = int(text)
+    value = _parsed(text, int, "a positive integer")
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
     return value
 
 
 def _positive_float(text: str) -> float:
-    value = float(text)
+    value = _parsed(text, float, "a positive number")
     if not 0 < value < math.inf:
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
     return value
 
 
 def _nonnegative_float(text: str) -> float:
-    value = float(text)
+    value = _parsed(text, float, "a non-negative number")
     if not 0 <= value < math.inf:
         raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
     return value
 
 
 def _port(text: str) -> int:
-    value = int(text)
+    value = _parsed(text, int, "a TCP port, 0 to 65535")
     if not 0 <= value <= 65535:
         raise argparse.ArgumentTypeError(f"must be a TCP port, 0 to 65535, got {text}")
     return value

@@ -21,6 +21,7 @@ reorders the page's commands (:func:`_animation_last`).
 from __future__ import annotations
 
 import base64
+import math
 import re
 import uuid
 import webbrowser
@@ -35,6 +36,7 @@ from meshcat.animation import Animation, AnimationClip, AnimationTrack
 from pinocchio.visualize import MeshcatVisualizer
 
 from ._files import write_text_atomically
+from ._numbers import is_real
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .robot import load_puma
 
@@ -271,13 +273,33 @@ def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animatio
     return Animation(clips, default_framerate=fps)
 
 
+SPEED_RANGE = (1e-6, 1e6)
+"""Playback speeds allowed, trace s per wall s: beyond, a clip's key times overflow to
+infinity or its length rounds to nothing (a page that never plays)."""
+
+
+def check_speed(speed) -> float:
+    """``speed`` as a float if it lies in :data:`SPEED_RANGE`, else a ValueError."""
+    value = float(speed) if is_real(speed) else math.nan  # not True, not "2"
+    if not SPEED_RANGE[0] <= value <= SPEED_RANGE[1]:
+        raise ValueError(f"speed must be a number in [{SPEED_RANGE[0]:g}, {SPEED_RANGE[1]:g}] "
+                         f"(trace s per s), got {speed!r}")
+    return value
+
+
 def _prepare(trace, robot, fps: float, speed: float = 1.0):
     """The robot (default: the PUMA with geometry), the checked samples, fps and speed."""
-    for name, value in (("fps", fps), ("speed", speed)):
-        if not (float(value) > 0 and np.isfinite(float(value))):
-            raise ValueError(f"{name} must be positive and finite, got {value}")
+    if not (float(fps) > 0 and np.isfinite(float(fps))):
+        raise ValueError(f"fps must be positive and finite, got {fps}")
+    speed = check_speed(speed)
     robot = load_puma(with_geometry=True) if robot is None else robot
-    return robot, _checked(trace, robot), float(fps), float(speed)
+    return robot, _checked(trace, robot), float(fps), speed
+
+
+def check_playable(trace, robot=None, speed: float = 1.0, fps: float = 30.0) -> None:
+    """ValueError if :func:`play` or :func:`export_html` would refuse ``trace`` on ``robot``
+    at ``speed`` and ``fps``: to check before a server starts."""
+    _prepare(trace, robot, fps, speed)
 
 
 def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,

@@ -6,6 +6,7 @@ is a test failure, so that CI cannot pass without looking; ``PUMA_FTC_NO_BROWSER
 them on a machine without a browser.
 """
 
+import contextlib
 import copy
 import dataclasses
 import io
@@ -223,8 +224,14 @@ def test_bad_traces_are_refused_before_anything_starts(trace, robot, tmp_path, b
 
 
 def test_bad_settings_are_refused(trace, robot, tmp_path):
-    with pytest.raises(ValueError, match="speed must be positive"):
-        play(trace, robot, speed=0.0, port=0)
+    # 1e-320 gave key times of inf (an overflow warning, a clip of Infinity s); 1e308 a clip
+    # of 0 s, a page that opens on its last frame and never plays
+    for speed in (0.0, 1e-320, 1e308, float("nan"), True, "2"):
+        with pytest.raises(ValueError, match=r"speed must be a number in \[1e-06, 1e\+06\]"):
+            play(trace, robot, speed=speed, port=0)
+    with pytest.raises(ValueError, match="speed must be a number in"):
+        export_html(trace, tmp_path / "x.html", robot, speed=1e-320)
+    assert not (tmp_path / "x.html").exists()
     with pytest.raises(ValueError, match="fps must be positive"):
         export_html(trace, tmp_path / "x.html", robot, fps=-1)
     with pytest.raises(ValueError, match="visual model"):
@@ -520,6 +527,44 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
     assert not playback.external_urls(a)
     assert cli.main(["play", str(tmp_path / "missing")]) == 2
     assert "no trace file" in capsys.readouterr().err
+    for argv, message in ((["--speed", "abc"], "argument --speed: must be a positive number, "
+                                                "got 'abc'"),  # "invalid _positive_float value"
+                          (["--speed", "1e-320", "--html", str(tmp_path / "c.html")],
+                           "speed must be a number in"),
+                          (["--port", "0", "--html", str(tmp_path / "c.html")],
+                           "--port serves a live viewer")):
+        with pytest.raises(SystemExit) if "argument" in message else contextlib.nullcontext():
+            assert cli.main(["play", str(out), *argv]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "c.html").exists()
+
+
+def test_cli_play_refuses_a_bad_trace_before_it_serves(trace, tmp_path, capsys):
+    """The live viewer started, printed its URL, then refused the trace."""
+    from puma_ftc import cli
+
+    path = tmp_path / "nan.npz"
+    _nan_q(trace).save(path)
+    before = _listening()
+    assert cli.main(["play", str(path), "--port", "0"]) == 2
+    out, err = capsys.readouterr()
+    assert "non-finite" in err and "Meshcat viewer" not in out + err
+    assert _listening() == before
+
+
+def test_a_trace_that_does_not_name_its_robot_plays_on_its_scenarios(tmp_path):
+    """Traces from before meta["robot"]: a UR5 run was drawn on the PUMA."""
+    from puma_ftc import cli, robots
+    from puma_ftc.generic_scenarios import setup
+    from puma_ftc.simulate import simulate
+
+    robot, controller, scenario = setup("ur5-3dof-nofault", "pid")
+    ur5 = simulate(robot, controller, scenario, SimOptions(duration=0.2))
+    old = dataclasses.replace(ur5, meta={k: v for k, v in ur5.meta.items()
+                                         if k not in ("robot", "robot_load")})
+    assert cli._robot_of(old).name == robots.load("ur5-3dof").name == ur5.meta["robot"]
+    puma = dataclasses.replace(old, meta={**old.meta, "scenario": "test2"})
+    assert cli._robot_of(puma).name == "puma560_3dof"
 
 
 # A page that loads slowly: every drawing command is handled 15 ms late (busy wait, as on a

@@ -1,6 +1,11 @@
 """The closed loop: accuracy, determinism, files, backends, and errors."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -481,6 +486,20 @@ def test_cli_run_too_large_for_memory_is_a_clear_error(capsys):
     assert err.startswith("puma-ftc: error: out of memory (") and "lower --rate" in err
 
 
+def test_ctrl_c_during_a_cli_run_is_a_quiet_exit(tmp_path):
+    """It printed KeyboardInterrupt's whole traceback."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-m", "puma_ftc.cli", "run", "test1", "--controller",
+                             "aft2bc", "--rate", "10000", "--out", str(tmp_path / "r")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(4.0)  # imports done, simulating (a 25 s run at 10 kHz takes over 20 s)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (out, err)
+    assert "Traceback" not in err and "puma-ftc: interrupted" in err
+    assert not (tmp_path / "r" / "trace.npz").exists()
+
+
 def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
     """--model-scale/--armature-scale reach the controller's nominal model and are recorded."""
     from puma_ftc.controllers import make_controller
@@ -806,10 +825,11 @@ def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
              "name an .html file"),
             (["play", str(a_file), "--html", str(a_file)], "name an .html file"),
             # flags that would be ignored
-            (["run", "test1", "--port", "0"], "--port serve(s) a live viewer"),
+            (["run", "test1", "--port", "0"], "--port serves a live viewer"),
+            (["run", "test1", "--port", "0", "--open"], "--port and --open serve a live viewer"),
             (["run", "test1", "--speed", "2"], "--speed sets the playback of --meshcat or --html"),
             (["play", str(a_file), "--html", str(tmp_path / "p.html"), "--open"],
-             "--open serve(s) a live viewer")):
+             "--open serves a live viewer")):
         assert cli.main(argv) == 2, argv
         captured = capsys.readouterr()
         assert message in captured.err and captured.out == "", argv  # nothing simulated
