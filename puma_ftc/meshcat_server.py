@@ -36,8 +36,10 @@ class PortInUseError(OSError):
 
 def _raise_bind_error(exc, port, what: str):
     if exc.errno == errno.EADDRINUSE:
-        raise PortInUseError(errno.EADDRINUSE, f"{what} port {port} on {LOOPBACK} is already in "
-                             "use; choose another (0 picks any free port)") from exc
+        error = PortInUseError(f"{what} port {port} on {LOOPBACK} is already in use; choose "
+                               "another (0 picks any free port)")
+        error.errno = errno.EADDRINUSE  # str() without the "[Errno 98]" prefix
+        raise error from exc
     raise exc
 
 
@@ -137,23 +139,45 @@ class MeshcatServer(contextlib.AbstractContextManager):
         self.port = sockets[0].getsockname()[1]
         self.url = f"http://{LOOPBACK}:{self.port}/static/"
         self._clients, self._ready = [], threading.Event()
+        self._start, self._abandoned, self._error = threading.Lock(), False, None
         self._thread = threading.Thread(target=self._serve, args=(sockets,), daemon=True,
                                         name=f"meshcat-server-{self.port}")
         self._thread.start()
-        if not self._ready.wait(timeout=10):
+        self._ready.wait(timeout=self.START_TIMEOUT)
+        with self._start:  # the thread either has started serving, or never will
+            failed = self._error is not None or not self._ready.is_set()
+            self._abandoned = failed
+        if failed:
             self._zmq.close(linger=0)
             self._context.term()
             for sock in sockets:
                 sock.close()
-            raise RuntimeError(f"the Meshcat server thread for {self.url} did not start")
+            why = f": {self._error!r}" if self._error is not None else \
+                f" within {self.START_TIMEOUT:g} s"
+            raise RuntimeError(f"the Meshcat server thread for {self.url} did not start{why}") \
+                from self._error
+
+    START_TIMEOUT = 10.0
+    """Seconds to wait for the server thread to start serving."""
 
     def _serve(self, web_sockets) -> None:
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        self._loop = ioloop.IOLoop.current()
-        self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url)
-        self._http = httpserver.HTTPServer(self.bridge.app)
-        self._http.add_sockets(web_sockets)
-        self._ready.set()
+        """The server thread: set up, then serve until closed. It gives up untouched if the
+        caller stopped waiting first, and hands a set-up error back to the caller."""
+        with self._start:
+            if self._abandoned:  # the caller timed out and closed the sockets
+                return
+            try:
+                asyncio.set_event_loop(asyncio.new_event_loop())
+                self._loop = ioloop.IOLoop.current()
+                self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url)
+                self._http = httpserver.HTTPServer(self.bridge.app)
+                self._http.add_sockets(web_sockets)
+            except Exception as exc:  # raised by the caller, not printed by the thread
+                self._error = exc
+                asyncio.get_event_loop().close()
+                return
+            finally:
+                self._ready.set()
         self._loop.start()
         self._loop.close(all_fds=True)
 

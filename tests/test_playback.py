@@ -9,11 +9,13 @@ them on a machine without a browser.
 import contextlib
 import copy
 import dataclasses
+import errno
 import io
 import os
 import re
 import socket
 import threading
+import time
 import urllib.request
 from pathlib import Path
 
@@ -112,11 +114,58 @@ def test_a_taken_port_is_a_clear_error_not_a_shift(blocked_on):
         blocker.listen()
         port = blocker.getsockname()[1]
         before = _listening()
-        with pytest.raises(PortInUseError, match=f"web port {port} on 127.0.0.1 is already in use"):
+        with pytest.raises(PortInUseError, match=f"^web port {port} on 127.0.0.1 is already in "
+                                                 "use") as exc:  # no "[Errno 98] " before it
             MeshcatServer(port=port)
+        assert exc.value.errno == errno.EADDRINUSE
         with pytest.raises(PortInUseError, match=f"zmq port {port} on 127.0.0.1"):
             MeshcatServer(port=0, zmq_port=port)
         assert _listening() == before  # nothing half-open, nothing moved to another port
+
+
+def _thread_errors(monkeypatch) -> list:
+    errors = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: errors.append(args.exc_value))
+    return errors
+
+
+def test_a_server_thread_that_fails_to_start_says_why_at_once(monkeypatch):
+    """The caller waited the whole 10 s for a generic "did not start", and the cause was
+    only a traceback printed by the thread."""
+    from puma_ftc import meshcat_server
+
+    def broken(*args, **kwargs):
+        raise OSError("no event loop for you")
+
+    errors, before = _thread_errors(monkeypatch), _listening()
+    monkeypatch.setattr(meshcat_server._LoopbackBridge, "__init__", broken)
+    started = time.monotonic()
+    with pytest.raises(RuntimeError, match="did not start: OSError..no event loop for you"):
+        MeshcatServer(port=0)
+    assert time.monotonic() - started < 5 and not errors and _listening() == before
+
+
+def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
+    """On a start timeout the thread was left to run on closed sockets and print a
+    ZMQError traceback later."""
+    from puma_ftc import meshcat_server
+
+    real = meshcat_server.MeshcatServer._serve
+
+    def slow(self, sockets):
+        time.sleep(1.0)
+        real(self, sockets)
+
+    def servers():
+        return {t for t in threading.enumerate() if t.name.startswith("meshcat-server-")}
+
+    errors, before, threads = _thread_errors(monkeypatch), _listening(), servers()
+    monkeypatch.setattr(meshcat_server.MeshcatServer, "_serve", slow)
+    monkeypatch.setattr(meshcat_server.MeshcatServer, "START_TIMEOUT", 0.2)
+    with pytest.raises(RuntimeError, match="did not start within 0.2 s"):
+        MeshcatServer(port=0)
+    time.sleep(1.5)  # the thread wakes, finds itself abandoned and returns
+    assert not errors and _listening() == before and servers() == threads
 
 
 @pytest.mark.parametrize("ports", [(70000, None), (1.5, None), (True, None), (-1, None),
