@@ -46,7 +46,8 @@ VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])
 LABEL_SIZE = 0.6  # m: the labels' width beside a drawing of half-diagonal LABEL_RADIUS
 LABEL_RADIUS = 0.67  # m (the labels had that size beside the PUMA before the view was
 # framed by the drawing); the labels and the world axes scale with the drawing
-MAX_FRAMES = 3000  # a clip's frames: a 25 s run at 30 fps has 751; at --speed 0.01, 75,001
+MAX_FRAMES = 3000  # a clip's steps between frames (it has one frame more): a 25 s run at
+# 30 fps takes 750; at --speed 0.01 it would take 75,000
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
 
@@ -305,7 +306,7 @@ def check_playable(trace, robot=None, speed: float = 1.0, fps: float = 30.0) -> 
 def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
                speed: float = 1.0) -> None:
     """Show the first frame, then load the clip (``speed`` trace s per s, a frame every
-    1/fps s, at most :data:`MAX_FRAMES`: three.js interpolates between them):
+    1/fps s, at most :data:`MAX_FRAMES` + 1 of them: three.js interpolates between them):
     ``set_animation`` must be the last command."""
     frames = _frames(robot, geoms, s, max(speed / fps, s.t[-1] / MAX_FRAMES))
     _send_frame(vis, frames, 0)
@@ -355,7 +356,7 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
 
     ``trace``: the run. ``path``: the file to write (atomically: a failure leaves any old
     file intact). ``robot``: as in :func:`play`. ``fps``: animation frames per second of
-    the page's clock (at most :data:`MAX_FRAMES` in all). ``speed``: trace seconds per
+    the page's clock (at most :data:`MAX_FRAMES` + 1 in all). ``speed``: trace seconds per
     second of the page's clock, as in :func:`play`. The page plays once on opening.
     RuntimeError if the page would refer to an external resource (:func:`external_urls`).
     """

@@ -230,6 +230,29 @@ def test_time_labels_stay_few_and_finite_on_long_runs(trace, robot, duration, st
     assert s.label == step and s.t[-1] / s.label <= 100
 
 
+def test_labels_name_the_run_and_count_time_in_seconds(trace, robot):
+    """No test read the labels' text: "t = 4 ms" for "t = 2 s" passed."""
+    import umsgpack
+    from meshcat.servers.tree import find_node
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = play(trace, robot, port=0)
+    try:
+        def text(*path):
+            node = find_node(server.bridge.tree, ["meshcat", "labels", *path])
+            return umsgpack.unpackb(node.object)["object"]["textures"][0]["text"]
+
+        assert text("title") == f"{trace.meta['scenario']} | {trace.meta['controller']}" \
+            == "test2 | pid"
+        times = find_node(server.bridge.tree, ["meshcat", "labels", "time"])
+        assert sorted(times) == [f"{k:04d}" for k in range(8)]  # 0 ... 3.5 s by 0.5 s
+        assert [text("time", k) for k in sorted(times)] == \
+            ["t = 0 s", "t = 0.5 s", "t = 1 s", "t = 1.5 s", "t = 2 s", "t = 2.5 s", "t = 3 s",
+             "t = 3.5 s"]
+    finally:
+        server.close()
+
+
 def test_the_meshcat_0_3_2_traps_we_work_around_are_still_there(robot):
     # If one of these stops raising, meshcat was fixed and the workaround can go.
     with MeshcatServer(port=0) as server:
