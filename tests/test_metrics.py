@@ -93,6 +93,32 @@ def test_default_band_uses_pre_fault_error():
     assert m["band"][0] == pytest.approx(0.008)
 
 
+def test_the_pre_fault_window_is_the_last_second_before_the_onset():
+    """An error just outside the window (from 3.9 to 4.0 s, the window starting at 4.0 s)
+    must not count: a window of 1.05 s passed every test."""
+    t, e = synthetic_fault_response()
+    e[(t >= 4.5) & (t < 5.0)] = 0.004
+    e[(t >= 3.9) & (t < 4.0)] = 0.05
+    m = metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)
+    assert m["band"][0] == pytest.approx(0.008)
+    e[(t >= 4.0) & (t < 4.01)] = 0.05  # inside it: the band is twice its largest error
+    assert metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)["band"][0] == 0.1
+
+
+def test_iate_weights_by_absolute_time():
+    """Eq. (55): int t |e| dt with t the time itself, as a trace's t (which may start
+    elsewhere than 0): every other test started at t = 0."""
+    t = np.linspace(1.0, 2.0, 1001)
+    m = metrics.indices(t, np.ones(t.size), np.zeros(t.size))
+    assert m["IATE"][0] == pytest.approx(1.5, rel=1e-12)  # int_1^2 t dt, not int_0^1
+    assert m["IAE"][0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_an_onset_in_the_last_sample_interval_has_no_tail_to_integrate():
+    m = metrics.indices([0.0, 1.0, 2.0], np.ones(3), np.zeros(3), fault_onset=1.5)
+    assert m["IAE_after_fault"][0] == 0.0 and m["post_fault_peak"][0] == 1.0
+
+
 def test_never_recovered_and_never_left():
     t = np.linspace(0.0, 10.0, 1001)
     e = np.column_stack([np.where(t >= 5.0, 0.5, 0.0), np.full_like(t, 1e-4), np.ones_like(t)])
@@ -144,6 +170,8 @@ def test_recovery_time_ignores_a_late_glitch_only_if_it_ends():
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 5.0}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": -np.inf}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 1.0, "band": -1.0}, "band"),
+    (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 1.0, "band": 0.0}, "band"),
+    (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"fault_onset": 2.0}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros(3), np.zeros(3)), {"band": 0.1}, "fault_onset"),
     (([0.0, 1.0, 2.0], np.zeros((3, 2)), np.zeros((3, 2))), {"fault_onset": [1.0] * 3}, "n = 2"),
 ])
