@@ -40,6 +40,15 @@ def test_one_step_is_the_euler_step_of_eqs_26_28():
     eps_dot = g.eta * e2 * th - g.sigma2 * eps0  # Eq. (28)
     assert np.allclose(c.theta, theta0 + dt * theta_dot, rtol=1e-13, atol=1e-12)
     assert np.allclose(c.eps, eps0 + dt * eps_dot, rtol=1e-13, atol=1e-14)
+    # the diagnostics (plotted, and quoted in docs/reproduction.md): each term of u, and
+    # the adaptive states after the step; swapping u_r and u_p, or |θ|² for |θ|, passed
+    d = c.diagnostics()
+    np.testing.assert_allclose(d["u_a"], np.sum(W * theta0, axis=1), rtol=1e-13, atol=1e-10)
+    np.testing.assert_allclose(d["u_r"], eps0 * th, rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(d["u_p"], g.c2 * e2, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(d["theta_norm"],
+                               np.linalg.norm(theta0 + dt * theta_dot, axis=1), rtol=1e-12)
+    np.testing.assert_allclose(d["eps_hat"], eps0 + dt * eps_dot, rtol=1e-13, atol=1e-14)
 
 
 def test_initial_states_are_zero_and_reset_clears_them():
@@ -118,6 +127,8 @@ def test_reset_refuses_a_sample_time_at_which_the_leakage_step_flips_sign():
     with pytest.raises(ValueError, match=r"dt·sigma1 <= 1 and dt·sigma2 <= 1 \(at dt = 0.51 s"):
         c.reset(3, 0.51)
     assert c.theta is theta and c.dt == dt  # a refused reset leaves it as it was
+    with pytest.raises(ValueError, match=r"dt·sigma1 <= 1 .*at dt = 0.51 s"):  # θ's leakage too
+        AFT2BC(AFT2BCGains(sigma1=[1.0, 2.0, 1.0])).reset(3, 0.51)
     with pytest.raises(ValueError, match="batch must be a positive integer"):
         c.reset(3, 0.1, batch=0)
     assert c.theta is theta and c.dt == dt
