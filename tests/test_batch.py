@@ -9,7 +9,7 @@ from puma_ftc.batch import BatchClosedForm, simulate_batch, solve3, supports_bat
 from puma_ftc.batch_inputs import BatchInputs
 from puma_ftc.batch_metrics import StreamingIndices
 from puma_ftc.closed_form import PRINTED, ClosedForm
-from puma_ftc.controllers import AFT2BC, PID, ComputedTorque
+from puma_ftc.controllers import AFT2BC, PID, ComputedTorque, Controller
 from puma_ftc.plant import ClosedFormPlant
 from puma_ftc.robot import load_puma
 from puma_ftc.scenarios import test1, test2
@@ -37,6 +37,33 @@ def _mixed():
                           noise_dq=1e-3 * (i % 3 > 0), torque_limit=3000.0 if i == 2 else None)
                for i in range(len(scenarios))]
     return scenarios, options
+
+
+class _Constant(Controller):
+    """100 N·m on every joint of every run."""
+
+    name = "constant"
+
+    def reset(self, n, dt, batch=None):
+        super().reset(n, dt)
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return np.full(np.shape(q), 100.0)
+
+
+def test_the_torque_limit_clips_the_command_and_the_fault_adds_after_it():
+    """Worked by hand: 100 N·m clipped to 50, then the additive fault's 30: 80 N·m. Both
+    loops: the batch ignoring its torque limit, and the fault added before the clip in
+    simulate, passed every test."""
+    scenario = test2(duration=0.05).replace(fault=F.Additive(30.0, onset=0.0, n=3))
+    limited, free = SimOptions(duration=0.05, torque_limit=50.0), SimOptions(duration=0.05)
+    single = simulate(ClosedFormPlant(), _Constant(), scenario, limited)
+    batch = simulate_batch([scenario, scenario], _Constant(), [limited, free], traces=True)
+    assert batch.status == ["ok", "ok"]
+    for trace in (single, batch.traces[0]):
+        assert np.all(trace.u_cmd == 100.0) and np.all(trace.u_applied == 80.0)
+    assert np.all(batch.traces[1].u_applied == 130.0)  # the other run of the batch: no limit
+    assert _close(batch.traces[0].q, single.q)
 
 
 def _close(a, b, tol=1e-9):
