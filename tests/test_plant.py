@@ -242,6 +242,14 @@ def test_printed_payload_and_gravity_typos_change_the_dynamics(states):
     Mp = cf.inertia(q) + 5.0 * np.swapaxes(J, 1, 2) @ J
     extra = np.linalg.solve(Mp, cf.gravity(q)[..., None])[..., 0]
     assert np.abs(double_g - (right - extra)).max() < 1e-10
+    # Eq. (4) as printed takes m0 Jᵀ q̇ where m0 Jᵀ J̇q̇ belongs: exactly that difference
+    # (J̇q̇ here by central differences of J along q̇, not the closed form's own J̇q̇; the
+    # check above also passed with the term dropped altogether)
+    h = 1e-6
+    jdot_dq = np.einsum("bij,bj->bi", (cf.jacobian(q + h * dq) - cf.jacobian(q - h * dq)) / (2 * h),
+                        dq)
+    swap = np.linalg.solve(Mp, 5.0 * np.einsum("bji,bj->bi", J, jdot_dq - dq)[..., None])[..., 0]
+    assert np.abs(jdot - (right + swap)).max() < 1e-6
 
 
 def test_every_link_is_physically_valid(robot):
