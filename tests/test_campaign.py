@@ -414,9 +414,9 @@ def test_only_rows_whose_speed_noise_stream_changed_have_a_new_key():
 
     from puma_ftc.campaign_spec import SPEC_VERSION, run_key
 
-    def old_key(params):  # the key as written before the change
-        blob = json.dumps({"v": SPEC_VERSION, "params": params, "options": {}, "plant": "auto"},
-                          sort_keys=True, separators=(",", ":"))
+    def old_key(params, options=None, plant="auto"):  # the key as written before the change
+        blob = json.dumps({"v": SPEC_VERSION, "params": params, "options": options or {},
+                           "plant": plant}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     for params in ({}, {"noise.q": 1e-4}, {"noise.q": 1e-4, "noise.dq": 1e-3},
@@ -424,6 +424,12 @@ def test_only_rows_whose_speed_noise_stream_changed_have_a_new_key():
         assert run_key(params, {}, "auto") == old_key(params), params
     for params in ({"noise.dq": 1e-3}, {"noise.q": 0.0, "noise.dq": 1e-3}):
         assert run_key(params, {}, "auto") != old_key(params), params
+    # the [options] and the plant are in the key too (a table that adopts a spec of other
+    # options must not resume its rows): dropping them from the key passed every test
+    options = {"rate": 2000.0, "duration": 3.0}
+    assert run_key({}, options, "closed-form") == old_key({}, options, "closed-form")
+    assert len({run_key({}, {}, "auto"), run_key({}, options, "auto"),
+                run_key({}, {}, "closed-form")}) == 3
 
 
 def test_per_joint_choice_picks_a_number_for_each_joint():
@@ -627,6 +633,9 @@ def test_rows_carry_their_index_in_the_current_spec(tmp_path):
     with open(out / RESULTS, newline="") as f:  # the file keeps the index it was written with
         assert [(r["run"], r["controller"]) for r in csv.DictReader(f)] == \
             [("0", "pid"), ("1", "aft2bc"), ("0", "ctc")]
+    narrower = parse_spec(tomllib.loads(SMALL.replace('["pid", "aft2bc"]', '["pid"]')))
+    res = run_campaign(narrower, out, LocalExecutor(1), progress=False, plot=False)
+    assert (res.ran, res.skipped) == (0, 1)  # this spec's rows done, not the table's three
 
 
 def test_a_dict_spec_is_copied_to_spec_toml(tmp_path):
