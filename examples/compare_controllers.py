@@ -6,7 +6,7 @@ Run: python examples/compare_controllers.py [--scenario test2] [--out runs/compa
 
 import argparse
 
-from puma_ftc.compare import compare, markdown, table, write_report
+from puma_ftc.compare import CONTROLLERS, compare, markdown, table, write_report
 from puma_ftc.scenarios import get_scenario
 
 
@@ -18,8 +18,17 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     args = ap.parse_args(argv)
     names = args.controllers.split(",") if args.controllers else None
-    # the scenario sized to the run (its payload ramp spans it), as `puma-ftc compare` does
-    scenario = get_scenario(args.scenario, **({"duration": args.duration} if args.duration else {}))
+    unknown = sorted(set(names or ()) - set(CONTROLLERS))
+    if unknown:
+        ap.error(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}")
+    try:  # as `puma-ftc compare`: clear errors before anything runs
+        # the scenario sized to the run (its payload ramp spans it), as the CLI does
+        scenario = get_scenario(args.scenario,
+                                **({} if args.duration is None else {"duration": args.duration}))
+        scenario.validate()  # a fault after the end of a short run
+    except ValueError as exc:
+        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)"
+                 if "outside the run" in str(exc) else str(exc))
     traces, failures = compare(scenario, names)
     print(markdown(table(traces), failures))
     for path in write_report(args.out, args.scenario, traces, failures):

@@ -41,12 +41,14 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
-    # the scenario sized to the run (its payload ramp spans it), as `puma-ftc compare` does
-    scenario = get_scenario(args.scenario, **({"duration": args.duration} if args.duration else {}))
-    try:
-        scenario.validate()  # a fault after the end of a short run, before anything runs
+    try:  # as `puma-ftc compare`: clear errors before anything runs
+        # the scenario sized to the run (its payload ramp spans it), as the CLI does
+        scenario = get_scenario(args.scenario,
+                                **({} if args.duration is None else {"duration": args.duration}))
+        scenario.validate()  # a fault after the end of a short run
     except ValueError as exc:
-        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)")
+        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)"
+                 if "outside the run" in str(exc) else str(exc))
     # an instance runs beside registered controllers named as strings
     traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"])
     results = table(traces)

@@ -4,7 +4,9 @@ A minimum-jerk move (rest to rest), a sinusoidal torque disturbance on joint 2 f
 and a payload picked up at 1 s and dropped at 6 s, on the PUMA of the paper.
 
 Run: python examples/custom_scenario.py [--duration 8] [--out DIR]
-(with --out: the report of `puma-ftc compare`, table.md, table.csv and figures).
+(with --out: the report of `puma-ftc compare`, table.md, table.csv and figures; a scenario
+of one's own has no paper figure numbers: payload.png, tracking.png, errors.png, torques.png,
+and fig11_indices.png, the histogram of indices, as the paper's Figure 11).
 """
 
 import argparse
@@ -64,6 +66,9 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
+    if not args.duration > 3.0:  # the wobble starts at 3 s; reference.check's own message
+        ap.error(f"--duration must be more than 3 s (the disturbance starts at 3 s), got "
+                 f"{args.duration:g}")  # would speak of its internal step h
     traces, failures = compare(scenario(args.duration), ["aft2bc", "pid", "asofntsm"],
                                puma_ftc.SimOptions())
     results = table(traces)

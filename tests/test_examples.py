@@ -27,6 +27,27 @@ def test_custom_controller_example_refuses_a_fault_outside_a_short_run(capsys):
     assert "lie outside the run [0, 2.0) s (for a short run take a -nofault" in capsys.readouterr().err
 
 
+def test_the_examples_refuse_bad_arguments_as_the_cli_does(capsys):
+    """Raw tracebacks before (a fault after a short run, a misspelt scenario or controller),
+    and --duration 0 silently ran the whole scenario."""
+    import pytest
+    for script, argv, message in (
+            ("compare_controllers.py", ["--duration", "5"], "for a short run take a -nofault"),
+            ("compare_controllers.py", ["--scenario", "tset1"], "unknown scenario 'tset1'"),
+            ("compare_controllers.py", ["--controllers", "pid,foo"],
+             "unknown controller(s) ['foo']; known: aft2bc"),
+            ("compare_controllers.py", ["--scenario", "test1-nofault", "--duration", "0"],
+             "duration must be a positive number of seconds, got 0.0"),
+            ("custom_controller.py", ["--scenario", "tset1"], "unknown scenario 'tset1'"),
+            ("custom_controller.py", ["--duration", "0"], "duration must be a positive number"),
+            ("custom_scenario.py", ["--duration", "2"], "--duration must be more than 3 s"),
+            ("custom_scenario.py", ["--duration", "0"], "--duration must be more than 3 s")):
+        with pytest.raises(SystemExit):
+            _load(script)["main"](argv)
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, (script, argv, err)
+
+
 def test_compare_takes_controller_instances_beside_names():
     import pytest
 
