@@ -89,8 +89,9 @@ class Trace:
     def load(cls, path: str | Path) -> "Trace":
         """Read a trace written by :meth:`save` from ``path``, named as :meth:`save` names
         it (a directory means its ``trace.npz``). Raises FileNotFoundError if there is no
-        such file, ValueError if it is not a readable trace (damaged, another kind of file,
-        a CSV export, an array or its metadata missing or malformed)."""
+        such file (a ``compare`` report's directory: it says where its traces are, or that
+        ``--traces`` writes them), ValueError if it is not a readable trace (damaged, another
+        kind of file, a CSV export, an array or its metadata missing or malformed)."""
         path = Path(path)
         if path.suffix.lower() == ".csv":
             raise ValueError(f"{path} is a CSV export (Trace.to_csv), which cannot be read "
@@ -98,8 +99,8 @@ class Trace:
         given, path = path, _npz_path(path)
         if not path.is_file():
             if given.is_file():  # README.md, metrics.json: not a trace, nor beside one
-                raise FileNotFoundError(f"{given} is neither a run directory nor a .npz trace")
-            raise FileNotFoundError(f"no trace file at {path}")
+                raise ValueError(f"{given} is neither a run directory nor a .npz trace")
+            raise FileNotFoundError(f"no trace file at {path}{_report_hint(given)}")
         if not zipfile.is_zipfile(path):  # numpy would take it for a pickle and say so
             raise ValueError(f"{path} is not a readable puma-ftc trace: not a .npz (zip) file")
         try:
@@ -161,6 +162,18 @@ def _json_value(x):
     if isinstance(x, (np.generic, np.ndarray)):
         return x.tolist()
     raise TypeError(f"trace meta holds a {type(x).__name__}, which JSON cannot store: {x!r}")
+
+
+def _report_hint(directory: Path) -> str:
+    """For a ``compare`` report's directory: where its traces are, or how to write them."""
+    if not (directory / "table.md").is_file():
+        return ""
+    traces = sorted(p.name for p in (directory / "traces").glob("*.npz"))
+    if traces:
+        return (f"; {directory} is a compare report: play one of its traces, in "
+                f"{directory / 'traces'}: {', '.join(traces)}")
+    return (f"; {directory} is a compare report without traces: compare --traces writes "
+            f"them, as {directory}/traces/<controller>.npz")
 
 
 def _npz_path(path) -> Path:

@@ -30,6 +30,7 @@ from puma_ftc import playback
 from puma_ftc.playback import MeshcatServer, PortInUseError, export_html, play
 from puma_ftc.robot import load_puma
 from puma_ftc.simulate import SimOptions, run
+from puma_ftc.trace import Trace
 
 CHROMIUM = os.environ.get("PUMA_FTC_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
@@ -599,6 +600,18 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
     assert not playback.external_urls(a)
     assert cli.main(["play", str(tmp_path / "missing")]) == 2
     assert "no trace file" in capsys.readouterr().err
+    report = tmp_path / "report"  # a compare report's directory: where its traces are
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
+                     "--out", str(report)]) == 0
+    assert cli.main(["play", str(report)]) == 2
+    assert "is a compare report without traces: compare --traces writes them, as " \
+        f"{report}/traces/<controller>.npz" in capsys.readouterr().err
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
+                     "--traces", "--out", str(report)]) == 0
+    assert cli.main(["play", str(report)]) == 2
+    assert f"play one of its traces, in {report / 'traces'}: pid.npz" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="neither a run directory nor a .npz trace"):
+        Trace.load(report / "table.md")  # a file that exists: not FileNotFoundError
     for argv, message in ((["--speed", "abc"], "argument --speed: must be a positive number, "
                                                 "got 'abc'"),  # "invalid _positive_float value"
                           (["--speed", "1e-320", "--html", str(tmp_path / "c.html")],
