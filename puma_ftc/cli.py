@@ -124,8 +124,8 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
         written += run_figures(trace, out)
     for old in stale - set(written):
         old.unlink(missing_ok=True)
-    print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (", trace.csv" if csv else "")
-          + (", the figures" if figures else ""))
+    print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (f", {out}/trace.csv" if csv else "")
+          + (f", the figures in {out}" if figures else ""))
 
 
 def _playback_args(p):
@@ -274,7 +274,8 @@ def _compare(args) -> int:
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
-    print(f"{args.scenario}: {len(traces)} controllers in {time.perf_counter() - t0:.1f} s\n")
+    print(f"{args.scenario}: {len(traces)} controller{'s' * (len(traces) != 1)} in "
+          f"{time.perf_counter() - t0:.1f} s\n")
     print(notes_text(notes), end="")
     print(markdown(table(traces), failures))
     if args.out:
@@ -480,7 +481,8 @@ def _add_compare(sub) -> None:
     from .controllers import CONTROLLERS
     from .scenarios import SCENARIOS
 
-    cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and Figures 3-11")
+    cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and the figures (test1: "
+                               "Figures 3-6, 11; test2: 7-11)")
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
     cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
                                                    "missing; an earlier report's files there "

@@ -69,7 +69,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)} "
-                         "(or a Controller instance)")
+                         "(from Python, also a Controller instance)")
     names = [c.name if isinstance(c, Controller) else c for c in given]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
@@ -272,6 +272,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
     for old in set(stale) - set(written):  # an earlier report's, not this one's
         old.unlink(missing_ok=True)
+    traces_dir = out / "traces"
+    if traces_dir.is_dir() and not any(traces_dir.iterdir()):  # emptied above: not left
+        traces_dir.rmdir()
     return written
 
 

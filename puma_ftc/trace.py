@@ -31,7 +31,9 @@ class Trace:
     """t [s]; q, q_ref [rad]; dq, dq_ref [rad/s]; ddq_ref [rad/s²]; u_cmd (controller
     output) and u_applied (after saturation and fault) [N·m]; payload m0 [kg];
     fault_active (bool per joint); diagnostics: controller states by name; meta: run
-    settings (JSON-serialisable)."""
+    settings (JSON-serialisable). q and dq are the plant's true state: with measurement
+    noise (``SimOptions.noise_q``, ``noise_dq``) the controller saw them noisy, and the
+    metrics, from ``error``, measure the true tracking."""
 
     t: np.ndarray
     q: np.ndarray

@@ -297,8 +297,13 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
     assert sorted(p.name for p in out.glob("fig*.png")) == [
         "fig07_payload.png", "fig08_tracking.png", "fig09_errors.png", "fig10_torques.png",
         "fig11_indices.png"]
-    assert not list((out / "traces").glob("*.npz"))  # not asked for this time
+    assert not (out / "traces").exists()  # not asked for this time: no empty folder either
     assert (out / "mine.txt").read_text() == "kept"
+    (out / "traces").mkdir()
+    (out / "traces" / "notes.txt").write_text("mine")  # a folder with one's own files stays
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--out", str(out)]) == 0
+    assert (out / "traces" / "notes.txt").read_text() == "mine"
 
 
 def test_compare_when_every_controller_diverges_or_none_is_named(tmp_path, capsys):
