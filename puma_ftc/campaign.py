@@ -22,7 +22,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
@@ -102,7 +102,9 @@ class CampaignResult:
     """``out``: the output directory; ``rows``: the table of the spec's runs (dicts of
     strings, in spec order, see :func:`read_results` for typed values); ``ran``/``skipped``:
     rows computed now / found done; ``errors``: messages of tasks that raised (their rows
-    run again next time); ``wall``: wall time of the call [s]."""
+    run again next time); ``wall``: wall time of the call [s]; ``figures``: the plots
+    written (none with ``plot=False``, see :func:`campaign_plot.plot_campaign` for when
+    each is drawn)."""
 
     out: Path
     rows: list
@@ -110,6 +112,7 @@ class CampaignResult:
     skipped: int
     errors: list
     wall: float
+    figures: list = field(default_factory=list)
 
 
 def run_campaign(spec, out, executor=None, *, progress: bool = True, plot: bool = True,
@@ -202,12 +205,13 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     bar.close()
     table = sorted(({**r, "run": str(by_key[r["key"]].index)} for r in results.rows
                     if r["key"] in by_key), key=lambda r: int(r["run"]))
+    figures = []
     if plot and table:
         from .campaign_plot import plot_campaign
-        plot_campaign(read_results(out, spec), out, spec.plot, spec.grid, spec.name)
+        figures = plot_campaign(read_results(out, spec), out, spec.plot, spec.grid, spec.name)
     _write_parquet(out, spec)
     return CampaignResult(out, table, ran, len(runs) - len(pending), errors,
-                          time.perf_counter() - t0)
+                          time.perf_counter() - t0, figures)
 
 
 class _Progress:
@@ -288,6 +292,11 @@ def run_args(args) -> int:
     print(f"{spec.name}: {len(res.rows)}/{len(runs)} runs in {res.out / RESULTS} "
           f"({res.ran} now, {res.skipped} already done, {ok} ok, {len(res.rows) - ok} diverged) "
           f"in {res.wall:.1f} s")
+    if not args.no_plot and res.rows:
+        drawn = ", ".join(p.name for p in res.figures)
+        print(f"figures: {drawn or 'none'}" + ("" if any(p.name.startswith("sweep_") for p in
+              res.figures) else " (no heat map: the grid sweeps no parameter besides "
+              "controller; [plot] x names one)"))
     for msg in res.errors:
         print(f"failed task (reruns next time): {msg}", file=sys.stderr)
     return 1 if res.errors else 0

@@ -64,7 +64,9 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     ``metric``, default "IAE"); ``grid``: the spec's [grid] ({parameter: values}), whose
     first two swept scalar axes other than ``controller`` (one heat map per controller)
     are the default ``x`` and ``y`` (no ``x``: no heat map); ``name``: the campaign's
-    name, which starts the titles."""
+    name, which starts the titles. ``recovery_time.png`` only if some run has a fault
+    (or diverged): else it would be an empty box plot. Figures of an earlier spec in
+    ``out`` that these rows do not draw are removed."""
     out = Path(out)
     metric = cfg.get("metric", "IAE")
     x, y = plot_axes(grid, cfg)
@@ -73,7 +75,10 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     if x is not None:
         written.append(_save(_heatmaps(rows, controllers, x, y, metric, name),
                              out / f"sweep_{metric}.png"))
-    written.append(_save(_recovery(rows, controllers, name), out / "recovery_time.png"))
+    if any(r["status"] != "ok" or not np.isnan(_total(r, "recovery_time")) for r in rows):
+        written.append(_save(_recovery(rows, controllers, name), out / "recovery_time.png"))
+    for old in {*out.glob("sweep_*.png"), out / "recovery_time.png"} - set(written):
+        old.unlink(missing_ok=True)  # an earlier spec's figure, which this one does not draw
     return written
 
 

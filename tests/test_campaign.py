@@ -590,6 +590,26 @@ SMALL = ('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\n"fault.kind" =
          '[grid]\ncontroller = ["pid", "aft2bc"]\n')
 
 
+def test_figures_are_drawn_where_they_show_something_and_the_command_says_which(tmp_path,
+                                                                                 capsys):
+    """No fault and no swept parameter but controller: recovery_time.png was an empty box
+    plot ("0/0 recover"), and nothing said why no heat map was drawn."""
+    out, spec = tmp_path / "out", tmp_path / "small.toml"
+    spec.write_text(SMALL)
+    out.mkdir()
+    (out / "sweep_ISE.png").write_bytes(b"old")  # an earlier spec's figures
+    (out / "recovery_time.png").write_bytes(b"old")
+    assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert "figures: none (no heat map: the grid sweeps no parameter besides controller" \
+        in capsys.readouterr().out
+    assert not list(out.glob("*.png"))
+    swept = SMALL.replace('"fault.kind" = "none"\n', '"fault.onset" = 0.1\n') + \
+        '"fault.scale" = [0.5, 1.0]\n'
+    res = run_campaign(parse_spec(tomllib.loads(swept)), tmp_path / "faulty", LocalExecutor(1),
+                       progress=False)
+    assert sorted(p.name for p in res.figures) == ["recovery_time.png", "sweep_IAE.png"]
+
+
 def test_a_rerun_under_other_options_or_plant_is_refused_naming_them(tmp_path):
     """Every key changes with [options], so the old rows would stay beside the new ones
     with the same parameter columns: two experiments in one table."""
@@ -640,7 +660,7 @@ def test_rows_carry_their_index_in_the_current_spec(tmp_path):
 
 def test_a_dict_spec_is_copied_to_spec_toml(tmp_path):
     out = tmp_path / "out"
-    (out).mkdir()
+    out.mkdir()
     (out / "spec.toml").write_text("# a stale copy from another spec\n")
     run_campaign(SPEC, out, LocalExecutor(1), progress=False, plot=False)
     assert tomllib.loads((out / "spec.toml").read_text()) == SPEC
