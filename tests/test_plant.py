@@ -252,6 +252,17 @@ def test_printed_payload_and_gravity_typos_change_the_dynamics(states):
     assert np.abs(jdot - (right + swap)).max() < 1e-6
 
 
+def test_table4_link3_row_is_not_a_possible_inertia():
+    """Erratum A9: I_xx + I_yy − I_zz = 2∫z² dm ≥ 0 about any point, in any frame; the
+    printed link-3 row (and A7's swap, which keeps the sum) breaks it, the tool's row not."""
+    p = PAPER
+    assert p.Ixx3 + p.Iyy3 - p.Izz3 == pytest.approx(-0.0046, abs=1e-12)
+    swapped = p.link3_axes_swapped()
+    assert swapped.Ixx3 + swapped.Iyy3 == p.Ixx3 + p.Iyy3
+    assert p.Ixxt + p.Iyyt - p.Izzt > 0
+    assert (p.Ixx3 + p.Iyy3 - p.Izz3 + p.Ixxt + p.Iyyt - p.Izzt) / 2 == pytest.approx(-0.00153)
+
+
 def test_every_link_is_physically_valid(robot):
     assert model_inertia_problems(robot.model) == {}
     for j in range(1, robot.model.njoints):
