@@ -19,8 +19,8 @@ def real_array(value) -> np.ndarray | None:
     """``value`` as a float array if it is a real number or a (nested, rectangular) sequence
     of them, else None: bools (which numpy reads as 0 and 1, also beside numbers in a
     list), strings (which it reads as the numbers they spell), None, complex numbers and
-    ragged sequences are not numbers here."""
-    if isinstance(value, np.ndarray):
+    ragged sequences are not numbers here; an object array is one if its items are."""
+    if isinstance(value, np.ndarray) and value.dtype.kind != "O":  # object arrays: below
         return value.astype(float) if value.dtype.kind in "iuf" else None
     try:
         items = np.asarray(value, dtype=object)

@@ -95,16 +95,30 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
     return fl / scale, fu / scale, cl, cr
 
 
+_FLOAT_MAX = float(np.finfo(float).max)
+
+
 def _scaled_consequents(c_left, c_right):
     """(c_left, c_right, exponent): consequents near the float limit divided by 2**exponent
-    (exactly), so that their differences and weighted sums cannot overflow; a result
-    times 2**exponent (``math.ldexp``) undoes it. Others are returned as they are
-    (exponent 0)."""
+    (exactly), so that their differences and weighted sums cannot overflow; undo it with
+    :func:`_unscaled`. Others are returned as they are (exponent 0). The exponent is the
+    smallest that brings them under the limit, so small consequents beside them keep
+    their bits (down to 2**exponent times the smallest normal float)."""
     big = max(np.abs(c_left).max(), np.abs(c_right).max())
-    if big < 1e300 / (4 * len(c_left)):
+    limit = _FLOAT_MAX / (4 * len(c_left))  # every sum below stays under half the limit
+    if big < limit:
         return c_left, c_right, 0
-    exponent = math.frexp(big)[1]  # big / 2**exponent in [0.5, 1)
+    exponent = math.frexp(big)[1] - math.frexp(limit)[1] + 1  # big / 2**exponent < limit
     return np.ldexp(c_left, -exponent), np.ldexp(c_right, -exponent), exponent
+
+
+def _unscaled(y, exponent, lo, hi):
+    """``y`` computed from consequents scaled by :func:`_scaled_consequents`, times
+    2**exponent; first kept within [lo, hi] (the scaled consequents' range, where every
+    centroid lies), as rounding may leave it by an ulp, and past the float limit."""
+    if exponent == 0:
+        return y
+    return math.ldexp(min(max(y, lo), hi), exponent)
 
 
 def _switch_weights(f_lower, f_upper, k):
@@ -284,13 +298,15 @@ def centroid(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
     fires = fu > (-np.inf if log else 0)
     fl, fu, cl, cr = fl[fires], fu[fires], cl[fires], cr[fires]
     cl, cr, exponent = _scaled_consequents(cl, cr)
+    lo, hi = float(cl.min()), float(cr.max())
     n = len(fl)
     # EKM starting points of Wu & Mendel (2009); for y_r mirrored onto the negated problem.
-    y_l = math.ldexp(_min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5), log), exponent)
-    y_r = -math.ldexp(_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5), log),
-                      exponent)
+    y_l = _unscaled(_min_endpoint(cl, fl, fu, method, int(n / 2.4 + 0.5), log), exponent,
+                    lo, hi)
+    y_r = _unscaled(-_min_endpoint(-cr, fl, fu, method, n - int(n / 1.7 + 0.5), log),
+                    exponent, lo, hi)
     if y_l > y_r:  # only by rounding, when the interval is a point (lower = upper, crisp c)
-        y_l = y_r = 0.5 * (y_l + y_r)
+        y_l = y_r = 0.5 * y_l + 0.5 * y_r  # not (y_l + y_r) / 2: that overflows near the limit
     return y_l, y_r
 
 
@@ -345,7 +361,8 @@ def nie_tan(f_lower, f_upper, c_left, c_right=None, log=False):
     fl, fu, cl, cr = _as_rules(f_lower, f_upper, c_left, c_right, log)
     cl, cr, exponent = _scaled_consequents(cl, cr)
     f = np.exp(np.logaddexp(fl, fu)) if log else fl + fu
-    return math.ldexp(float(f @ (0.5 * (cl + cr)) / f.sum()), exponent)
+    y = float(f @ (0.5 * (cl + cr)) / f.sum())
+    return _unscaled(y, exponent, float(0.5 * (cl + cr).min()), float(0.5 * (cl + cr).max()))
 
 
 def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
@@ -366,7 +383,7 @@ def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
     if method == "nt":
         return nie_tan(f_lower, f_upper, c_left, c_right, log)
     y_l, y_r = centroid(f_lower, f_upper, c_left, c_right, method=method, log=log)
-    return 0.5 * (y_l + y_r)
+    return 0.5 * y_l + 0.5 * y_r  # not (y_l + y_r) / 2: that overflows near the float limit
 
 
 @dataclass(frozen=True, eq=False)

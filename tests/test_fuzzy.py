@@ -155,6 +155,27 @@ def test_consequents_near_the_float_limit_give_the_exact_interval():
             nt = sum((a + b) * (c + d) / 2 for a, b, c, d in zip(fl, fu, cl, cr)) / sum(fl + fu)
             assert tr.nie_tan(*rules) == pytest.approx(float(nt), rel=1e-14, abs=rounding)
     assert tr.centroid([1, 1], [1, 1], [1.7e308, 1.7e308]) == (1.7e308, 1.7e308)
+    top = np.finfo(float).max
+    for method in tr.CENTROID_METHODS:  # every consequent the largest float: it, exactly
+        assert tr.centroid([0.1, 0.2, 0.1], [1.0, 0.3, 0.9], [top] * 3, method=method) == \
+            (top, top)  # an OverflowError (the scaled result rounded past it) before
+        assert tr.centroid(np.linspace(0.1, 0.5, 6), np.ones(6), [1.7e308] * 6,
+                           method=method) == (1.7e308, 1.7e308)
+        # small consequents beside a huge one keep their bits (they were scaled to 0)
+        for small in (0.1, 1e-10, 1e-300):
+            assert tr.centroid([0, 1], [1, 1], [1e308, small], method=method)[0] == small
+    assert tr.nie_tan([0.1, 0.2, 0.1], [1.0, 0.3, 0.9], [top] * 3) == top
+    # a point interval and the crisp output: (y_l + y_r) / 2 overflowed to inf
+    f = [0.3948659916422025, 0.36377613500371564, 0.5594710737095259, 0.6996536475599279,
+         0.7540033737267129]  # rounding inverts this point interval's y_l and y_r
+    c = [1.3819583826699607e+308, 1.7487700451989668e+308, 1.56985561832651e+308,
+         1.3880924169842157e+308, 1.3421270325056622e+308]
+    y_l, y_r = tr.centroid(f, f, c)
+    assert y_l == y_r and np.isfinite(y_l)
+    y_l, y_r = tr.centroid([0.5, 1], [1, 1], [1.7e308, 1.75e308])
+    assert tr.defuzzify([0.5, 1], [1, 1], [1.7e308, 1.75e308]) == 0.5 * y_l + 0.5 * y_r < np.inf
+    system = IT2System(RuleGrid.uniform(n_inputs=1, k=3), np.full(3, 1.7e308))
+    assert system.output([0.1]) == 1.7e308
     # ordinary consequents keep every bit (not scaled)
     rules = random_rules(np.random.default_rng(1), 12)
     assert tr._scaled_consequents(*rules[2:])[2] == 0

@@ -236,6 +236,11 @@ def test_samples_and_torques_of_ones_own_in_any_numeric_form_or_a_clear_error():
     from puma_ftc._numbers import real_array
     assert real_array([np.array(1.0), 2, np.float32(3.0)]).tolist() == [1.0, 2.0, 3.0]
     assert real_array(np.array([1.0, True], dtype=object)) is None
+    # an object array of numbers is numbers (type reduction refused it, 747706f took it)
+    assert real_array(np.array([0.5, 2], dtype=object)).tolist() == [0.5, 2.0]
+    from puma_ftc import type_reduction as tr
+    assert tr.centroid(np.array([0.1, 0.2], dtype=object), [1, 1], [0, 1]) == \
+        tr.centroid([0.1, 0.2], [1, 1], [0, 1])
 
 
 def test_traces_are_saved_before_the_figures(tmp_path, monkeypatch):
