@@ -295,7 +295,7 @@ def run_args(args) -> int:
     if not args.no_plot and res.rows:
         drawn = ", ".join(p.name for p in res.figures)
         print(f"figures: {drawn or 'none'}" + ("" if any(p.name.startswith("sweep_") for p in
-              res.figures) else " (no heat map: the grid sweeps no parameter besides "
+              res.figures) else " (no heat map: the grid sweeps no scalar parameter besides "
               "controller; [plot] x names one)"))
     for msg in res.errors:
         print(f"failed task (reruns next time): {msg}", file=sys.stderr)

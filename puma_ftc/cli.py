@@ -163,7 +163,8 @@ def _robot_of(trace):
     """The robot a trace was simulated on, with its geometry, for playback."""
     from . import robots
 
-    name, args = trace.meta.get("robot", _robot_of_scenario(trace)), trace.meta.get("robot_load")
+    name = trace.meta["robot"] if "robot" in trace.meta else _robot_of_scenario(trace)
+    args = trace.meta.get("robot_load")
     hint = ("for this one call puma_ftc.playback.play(trace, robot) or "
             "export_html(trace, path, robot) with the robot it was simulated on")
     if name is None and args is None:  # simulated on a plant of one's own, without a robot
@@ -190,7 +191,8 @@ def _robot_of_scenario(trace) -> str:
     from .generic_scenarios import REGISTRY
 
     scenario = trace.meta.get("scenario")
-    return REGISTRY[scenario][0] if scenario in REGISTRY else "puma560_3dof"
+    return REGISTRY[scenario][0] if isinstance(scenario, str) and scenario in REGISTRY \
+        else "puma560_3dof"
 
 
 def _serve(port):

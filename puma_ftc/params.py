@@ -18,7 +18,8 @@ Printed oddities recorded here, not corrected (see ``docs/errata.md``):
 * Table 4 gives link 1 only I_yy1 (the axis it turns about) and no mass: link 1 only spins
   about the vertical, so nothing else of it enters the dynamics.
 * Table 4's link-3 row is not a possible inertia about any point: I_xx3 + I_yy3 = 0.2074 <
-  I_zz3 = 0.212 kg·m² (erratum A9); only I_yy3 − I_xx3 and I_zz3 enter M.
+  I_zz3 = 0.212 kg·m² (erratum A9); M takes I_yy3 − I_xx3, I_xx3 (in the constant I1)
+  and I_zz3 from it.
 * The tool (links 4-6, ``t``) is a lumped body with mass m_t = m4 + m5 + m6 and the
   inertias of row "4+5+6" (the sums of rows 4, 5 and 6).
 """

@@ -600,7 +600,7 @@ def test_figures_are_drawn_where_they_show_something_and_the_command_says_which(
     (out / "sweep_ISE.png").write_bytes(b"old")  # an earlier spec's figures
     (out / "recovery_time.png").write_bytes(b"old")
     assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
-    assert "figures: none (no heat map: the grid sweeps no parameter besides controller" \
+    assert "figures: none (no heat map: the grid sweeps no scalar parameter besides controller" \
         in capsys.readouterr().out
     assert not list(out.glob("*.png"))
     swept = SMALL.replace('"fault.kind" = "none"\n', '"fault.onset" = 0.1\n') + \

@@ -650,6 +650,10 @@ def test_a_trace_that_does_not_name_its_robot_plays_on_its_scenarios(tmp_path):
     assert cli._robot_of(old).name == robots.load("ur5-3dof").name == ur5.meta["robot"]
     puma = dataclasses.replace(old, meta={**old.meta, "scenario": "test2"})
     assert cli._robot_of(puma).name == "puma560_3dof"
+    odd = dataclasses.replace(ur5, meta={**ur5.meta, "scenario": ["not", "a", "name"]})
+    assert cli._robot_of(odd).name == "ur5-3dof"  # named: the scenario is not looked at
+    assert cli._robot_of(dataclasses.replace(old, meta={**old.meta, "scenario": {}})).name \
+        == "puma560_3dof"  # an unhashable scenario: TypeError before
 
 
 # A page that loads slowly: every drawing command is handled 15 ms late (busy wait, as on a
