@@ -101,8 +101,8 @@ def test_the_pre_fault_window_is_the_last_second_before_the_onset():
     e[(t >= 3.9) & (t < 4.0)] = 0.05
     m = metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)
     assert m["band"][0] == pytest.approx(0.008)
-    e[(t >= 4.0) & (t < 4.01)] = 0.05  # inside it: the band is twice its largest error
-    assert metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)["band"][0] == 0.1
+    e[t == 4.0] = 0.05  # its first sample, exactly 1 s before: inside (0.995 s, or > for >=,
+    assert metrics.indices(t, e, np.zeros_like(e), fault_onset=5.0)["band"][0] == 0.1  # passed)
 
 
 def test_iate_weights_by_absolute_time():

@@ -151,11 +151,18 @@ def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
     ZMQError traceback later."""
     from puma_ftc import meshcat_server
 
-    real = meshcat_server.MeshcatServer._serve
+    real, bridges = meshcat_server.MeshcatServer._serve, []
 
     def slow(self, sockets):
         time.sleep(1.0)
         real(self, sockets)
+
+    class Counted(meshcat_server._LoopbackBridge):
+        def __init__(self, *args):
+            bridges.append(self)
+            super().__init__(*args)
+
+    monkeypatch.setattr(meshcat_server, "_LoopbackBridge", Counted)
 
     def servers():
         return {t for t in threading.enumerate() if t.name.startswith("meshcat-server-")}
@@ -167,6 +174,7 @@ def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
         MeshcatServer(port=0)
     time.sleep(1.5)  # the thread wakes, finds itself abandoned and returns
     assert not errors and _listening() == before and servers() == threads
+    assert not bridges  # it set nothing up on the closed sockets
 
 
 @pytest.mark.parametrize("ports", [(70000, None), (1.5, None), (True, None), (-1, None),

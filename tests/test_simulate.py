@@ -441,6 +441,10 @@ def test_bad_input_errors(robot):
         simulate(robot, PID(), huge)
     with pytest.raises(ValueError, match="inf samples"):  # an OverflowError before
         simulate(robot, PID(), get_scenario("test2-nominal", duration=1e308))
+    from puma_ftc.simulate import sample_count
+    assert sample_count(float(2 ** 53), 1.0) == 2 ** 53  # the cap, exactly
+    with pytest.raises(ValueError, match="more than 2\\*\\*53"):
+        sample_count(float(2 ** 53 + 2), 1.0)
     with pytest.raises(ValueError, match="duration must be a positive"):
         test1(duration=0.0)
     with pytest.raises(ValueError, match="q0 must be a finite 1-D"):
