@@ -263,6 +263,35 @@ def test_table4_link3_row_is_not_a_possible_inertia():
     assert (p.Ixx3 + p.Iyy3 - p.Izz3 + p.Ixxt + p.Iyyt - p.Izzt) / 2 == pytest.approx(-0.00153)
 
 
+def test_the_errata_numbers_on_the_link3_row_are_the_tables():
+    """The numbers of docs/errata.md's "The tables cannot be one rigid chain" (and A7, A9),
+    recomputed from Tables 2-4 here and found in the text as printed there."""
+    from pathlib import Path
+
+    from puma_ftc.identification import Choices, identify
+    text = (Path(__file__).parents[1] / "docs" / "errata.md").read_text()
+    p, k = PAPER, PAPER.constants()
+    m, h = p.m3 + p.mt, (p.m3 / 2 + p.mt) * p.l3  # link 3 with the tool; its first moment
+    s_xx = (k.I8 + k.I2) / 2
+    swapped = p.link3_axes_swapped().constants()
+    s_swap = (swapped.I8 + swapped.I2) / 2
+    centre = h / m
+    parallel = p.m3 * (p.l3 / 2) ** 2
+    at_bound = identify(p, Choices(m3_body=h * h / s_xx + 1e-9)).armature
+    numbers = {
+        "1.637": h, "0.2555": s_xx, "10.49": h * h / s_xx, "0.432": s_swap, "6.20": h * h / s_swap,
+        "0.2598": centre, "0.0067": s_swap - m * centre**2, "0.0378": p.mt * (p.l3 - centre) ** 2,
+        "0.2363": parallel, "0.4918": s_xx + parallel, "5.45": h * h / (s_xx + parallel),
+        "0.0177": (p.Izz3 + p.Iyy3 - p.Ixx3) / 2, "0.437": at_bound[0], "3.104": at_bound[1],
+        "0.2074": p.Ixx3 + p.Iyy3, "−0.0023": (p.Ixx3 + p.Iyy3 - p.Izz3) / 2,
+        "−0.0015": (p.Ixx3 + p.Iyy3 - p.Izz3 + p.Ixxt + p.Iyyt - p.Izzt) / 2,
+    }
+    for printed, value in numbers.items():
+        digits = len(printed.split(".")[1])
+        assert f"{value:.{digits}f}".replace("-", "−") == printed, (printed, value)
+        assert printed in text, printed
+
+
 def test_every_link_is_physically_valid(robot):
     assert model_inertia_problems(robot.model) == {}
     for j in range(1, robot.model.njoints):
