@@ -50,6 +50,11 @@ def _gt0(x):
     return None if x > 0 else "must be > 0"
 
 
+def _seed(x):
+    """A noise seed: its column must fit a parquet int64."""
+    return None if 0 <= x < 2**63 else "must lie in [0, 2**63) (its table column is int64)"
+
+
 def _unit(x):
     return None if 0 <= x <= 1 else "must lie in [0, 1]"
 
@@ -81,7 +86,7 @@ PARAMS = {
     "dq0": Param("vector", "initial joint speed [rad/s]"),
     "noise.q": Param("float", "std of q measurement noise [rad]", _ge0),
     "noise.dq": Param("float", "std of dq measurement noise [rad/s]", _ge0),
-    "seed": Param("int", "measurement-noise seed", _ge0),
+    "seed": Param("int", "measurement-noise seed", _seed),
     "model.scale": Param("float", "the nominal model's link masses and inertias x this", _gt0,
                          used_by=MODEL_BASED),
     "model.armature_scale": Param("float", "the nominal model's joint armature x this", _ge0,

@@ -352,6 +352,8 @@ BAD = [
     ({"campaign": {"draws": 2}, "grid": {"seed": [1, 2]},
       "random": {"seed": {"integers": [0, 10]}}},
      "seed is set in more than one of"),
+    # accepted, then (with pyarrow) the int64 parquet column would fail after every run
+    ({"grid": {"seed": [1, 2**64 + 5]}}, "must lie in [0, 2**63)"),
 ]
 
 
