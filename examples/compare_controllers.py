@@ -7,7 +7,7 @@ Run: python examples/compare_controllers.py [--scenario test2] [--out runs/compa
 import argparse
 
 from puma_ftc.compare import CONTROLLERS, compare, markdown, table, write_report
-from puma_ftc.scenarios import get_scenario
+from puma_ftc.scenarios import checked_scenario
 
 
 def main(argv=None):
@@ -21,14 +21,10 @@ def main(argv=None):
     unknown = sorted(set(names or ()) - set(CONTROLLERS))
     if unknown:
         ap.error(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}")
-    try:  # as `puma-ftc compare`: clear errors before anything runs
-        # the scenario sized to the run (its payload ramp spans it), as the CLI does
-        scenario = get_scenario(args.scenario,
-                                **({} if args.duration is None else {"duration": args.duration}))
-        scenario.validate()  # a fault after the end of a short run
+    try:  # as `puma-ftc compare`: the scenario sized to the run (its payload ramp spans
+        scenario = checked_scenario(args.scenario, args.duration)  # it), checked first
     except ValueError as exc:
-        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)"
-                 if "outside the run" in str(exc) else str(exc))
+        ap.error(str(exc))
     traces, failures = compare(scenario, names)
     print(markdown(table(traces), failures))
     for path in write_report(args.out, args.scenario, traces, failures):

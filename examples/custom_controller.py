@@ -10,7 +10,7 @@ import numpy as np
 
 from puma_ftc.compare import compare, table, write_report
 from puma_ftc.controllers import Controller
-from puma_ftc.scenarios import get_scenario
+from puma_ftc.scenarios import checked_scenario
 
 
 class PDPlusAdaptiveBias(Controller):
@@ -41,14 +41,10 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
-    try:  # as `puma-ftc compare`: clear errors before anything runs
-        # the scenario sized to the run (its payload ramp spans it), as the CLI does
-        scenario = get_scenario(args.scenario,
-                                **({} if args.duration is None else {"duration": args.duration}))
-        scenario.validate()  # a fault after the end of a short run
+    try:  # as `puma-ftc compare`: the scenario sized to the run (its payload ramp spans
+        scenario = checked_scenario(args.scenario, args.duration)  # it), checked first
     except ValueError as exc:
-        ap.error(f"{exc} (for a short run take a -nofault scenario, e.g. test1-nofault)"
-                 if "outside the run" in str(exc) else str(exc))
+        ap.error(str(exc))
     # an instance runs beside registered controllers named as strings
     traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"])
     results = table(traces)

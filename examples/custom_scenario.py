@@ -66,9 +66,9 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--out", default=None, help="write the comparison report here")
     args = ap.parse_args(argv)
-    if not args.duration > 3.0:  # the wobble starts at 3 s; reference.check's own message
-        ap.error(f"--duration must be more than 3 s (the disturbance starts at 3 s), got "
-                 f"{args.duration:g}")  # would speak of its internal step h
+    if not 3.0 < args.duration < 1e6:  # the wobble starts at 3 s; reference.check's own
+        ap.error(f"--duration must be more than 3 s (the disturbance starts at 3 s) and "
+                 f"less than 1e6 s, got {args.duration:g}")  # message speaks of its step h
     traces, failures = compare(scenario(args.duration), ["aft2bc", "pid", "asofntsm"],
                                puma_ftc.SimOptions())
     results = table(traces)

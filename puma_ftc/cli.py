@@ -35,7 +35,7 @@ def _run(args) -> int:
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
-    from .scenarios import SCENARIOS
+    from .scenarios import SCENARIOS, checked_scenario
     from .simulate import SimOptions, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
@@ -61,7 +61,7 @@ def _run(args) -> int:
             args.scenario, args.controller, rate=args.rate, model_error=error, **sized)
         notes = _conditions(args, [args.controller], gains_rule=True)
     else:
-        scenario = _scenario(args.scenario, args.duration)
+        scenario = checked_scenario(args.scenario, args.duration, args.rate)
         robot = load_puma()
         controller = make_controller(args.controller, nominal=_nominal(args))
         notes = _conditions(args, [args.controller])
@@ -242,6 +242,7 @@ def _play(args) -> int:
 
 def _compare(args) -> int:
     from .compare import compare, load_gains, markdown, notes_text, table, write_report
+    from .scenarios import checked_scenario
     from .simulate import SimOptions
 
     from .compare import report_names
@@ -270,9 +271,9 @@ def _compare(args) -> int:
     if skipped:
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used "
                      "(not in --controllers).")
+    scenario = checked_scenario(args.scenario, args.duration, args.rate)
     t0 = time.perf_counter()
-    traces, failures = compare(_scenario(args.scenario, args.duration), controllers, options,
-                               gains=gains, nominal=nominal)
+    traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal)
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
@@ -381,25 +382,6 @@ def _noise_args(p):
                    help="measurement-noise seed, with --noise-q or --noise-dq (default 0)")
     p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad (default 0: none)")
     p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s (default 0: none)")
-
-
-def _scenario(name: str, duration: float | None):
-    """A PUMA scenario by name; with ``duration`` its payload ramp spans that run. Checked
-    here (``Scenario.validate``), so that a fault outside a short run is refused with a hint
-    before anything runs."""
-    from .scenarios import get_scenario
-
-    scenario = get_scenario(name, **({"duration": duration} if duration else {}))
-    try:
-        scenario.validate(scenario.duration)
-        return scenario
-    except ValueError as exc:
-        late = [x for x in scenario.fault.onsets if scenario.duration <= x < math.inf]
-        if not late or name.endswith(("-nofault", "-nominal")):
-            raise
-        base = name.split("-")[0]
-        alt = f"{base}-nominal" if name.endswith("-nopayload") else f"{base}-nofault"
-        raise ValueError(f"{exc}; a shorter run without the fault: {alt}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:

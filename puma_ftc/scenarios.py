@@ -7,6 +7,7 @@ in each factory's docstring and in ``docs/scenarios.md``; each is one argument a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -172,3 +173,26 @@ def get_scenario(name: str, **kwargs) -> Scenario:
         raise ValueError(f"{name!r} sets {' and '.join(fixed)} by its name: choose the scenario "
                          f"(e.g. {name.split('-')[0]}-nofault, -nopayload, -nominal) instead")
     return factory(fault=fault, payload=payload, **kwargs)
+
+
+def checked_scenario(name: str, duration: float | None = None, rate: float = 1000.0) -> Scenario:
+    """:func:`get_scenario` ``name``, its payload ramp spanning ``duration`` s if given
+    (else the scenario's own duration), checked before anything runs (what ``puma-ftc``
+    and the examples use): ValueError if the run at ``rate`` Hz is not a whole number of
+    samples or too long (:func:`puma_ftc.simulate.sample_count`), or a fault lies outside
+    it; then the message names the scenario without the fault (``test1-nofault``) to run
+    instead."""
+    from .simulate import sample_count  # simulate imports this module
+
+    scenario = get_scenario(name, **({} if duration is None else {"duration": duration}))
+    sample_count(scenario.duration, rate)
+    try:
+        scenario.validate(scenario.duration)
+        return scenario
+    except ValueError as exc:
+        late = [x for x in scenario.fault.onsets if scenario.duration <= x < math.inf]
+        if not late or name.endswith(("-nofault", "-nominal")):
+            raise
+        base = name.split("-")[0]
+        alt = f"{base}-nominal" if name.endswith("-nopayload") else f"{base}-nofault"
+        raise ValueError(f"{exc}; a shorter run without the fault: {alt}") from None

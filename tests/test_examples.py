@@ -24,7 +24,8 @@ def test_custom_controller_example_refuses_a_fault_outside_a_short_run(capsys):
     import pytest
     with pytest.raises(SystemExit):  # a raw traceback from inside compare before
         _load("custom_controller.py")["main"](["--duration", "2"])
-    assert "lie outside the run [0, 2.0) s (for a short run take a -nofault" in capsys.readouterr().err
+    assert "lie outside the run [0, 2.0) s; a shorter run without the fault: test1-nofault" \
+        in capsys.readouterr().err
 
 
 def test_the_examples_refuse_bad_arguments_as_the_cli_does(capsys):
@@ -32,7 +33,8 @@ def test_the_examples_refuse_bad_arguments_as_the_cli_does(capsys):
     and --duration 0 silently ran the whole scenario."""
     import pytest
     for script, argv, message in (
-            ("compare_controllers.py", ["--duration", "5"], "for a short run take a -nofault"),
+            ("compare_controllers.py", ["--duration", "5"],
+             "a shorter run without the fault: test1-nofault"),
             ("compare_controllers.py", ["--scenario", "tset1"], "unknown scenario 'tset1'"),
             ("compare_controllers.py", ["--controllers", "pid,foo"],
              "unknown controller(s) ['foo']; known: aft2bc"),
@@ -41,7 +43,12 @@ def test_the_examples_refuse_bad_arguments_as_the_cli_does(capsys):
             ("custom_controller.py", ["--scenario", "tset1"], "unknown scenario 'tset1'"),
             ("custom_controller.py", ["--duration", "0"], "duration must be a positive number"),
             ("custom_scenario.py", ["--duration", "2"], "--duration must be more than 3 s"),
-            ("custom_scenario.py", ["--duration", "0"], "--duration must be more than 3 s")):
+            ("custom_scenario.py", ["--duration", "0"], "--duration must be more than 3 s"),
+            ("custom_scenario.py", ["--duration", "inf"], "--duration must be more than 3 s"),
+            ("compare_controllers.py", ["--scenario", "test1-nofault", "--duration", "1e300"],
+             "more than 2**53"),
+            ("custom_controller.py", ["--scenario", "test1-nofault", "--duration", "1e300"],
+             "more than 2**53")):
         with pytest.raises(SystemExit):
             _load(script)["main"](argv)
         err = capsys.readouterr().err
