@@ -31,15 +31,17 @@ DEFAULT_PORT = 7000  # meshcat's own default web port
 
 
 class PortInUseError(OSError):
-    """A port the Meshcat server was asked to use is taken (it never moves to another)."""
+    """A port the Meshcat server was asked to use is taken (it never moves to another):
+    ``errno`` EADDRINUSE, ``strerror`` the message, which ``str()`` gives alone."""
+
+    def __str__(self) -> str:  # not OSError's "[Errno 98] ..."
+        return str(self.strerror)
 
 
 def _raise_bind_error(exc, port, what: str):
     if exc.errno == errno.EADDRINUSE:
-        error = PortInUseError(f"{what} port {port} on {LOOPBACK} is already in use; choose "
-                               "another (0 picks any free port)")
-        error.errno = errno.EADDRINUSE  # str() without the "[Errno 98]" prefix
-        raise error from exc
+        raise PortInUseError(errno.EADDRINUSE, f"{what} port {port} on {LOOPBACK} is already in "
+                             "use; choose another (0 picks any free port)") from exc
     raise exc
 
 

@@ -275,8 +275,9 @@ def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animatio
 
 
 SPEED_RANGE = (1e-6, 1e6)
-"""Playback speeds allowed, trace s per wall s: beyond, a clip's key times overflow to
-infinity or its length rounds to nothing (a page that never plays)."""
+"""Playback speeds allowed, trace s per wall s: wide enough for any use; far beyond, a
+clip's key times overflow to infinity (1e-320) or the clip lasts no time at all (1e308:
+a page that never plays)."""
 
 
 def check_speed(speed) -> float:
@@ -290,8 +291,8 @@ def check_speed(speed) -> float:
 
 def _prepare(trace, robot, fps: float, speed: float = 1.0):
     """The robot (default: the PUMA with geometry), the checked samples, fps and speed."""
-    if not (float(fps) > 0 and np.isfinite(float(fps))):
-        raise ValueError(f"fps must be positive and finite, got {fps}")
+    if not (is_real(fps) and fps > 0 and np.isfinite(fps)):  # not True, not "30"
+        raise ValueError(f"fps must be positive and finite, got {fps!r}")
     speed = check_speed(speed)
     robot = load_puma(with_geometry=True) if robot is None else robot
     return robot, _checked(trace, robot), float(fps), speed

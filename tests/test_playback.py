@@ -118,7 +118,8 @@ def test_a_taken_port_is_a_clear_error_not_a_shift(blocked_on):
         with pytest.raises(PortInUseError, match=f"^web port {port} on 127.0.0.1 is already in "
                                                  "use") as exc:  # no "[Errno 98] " before it
             MeshcatServer(port=port)
-        assert exc.value.errno == errno.EADDRINUSE
+        assert exc.value.errno == errno.EADDRINUSE and exc.value.args[0] == errno.EADDRINUSE
+        assert exc.value.strerror == str(exc.value)
         with pytest.raises(PortInUseError, match=f"zmq port {port} on 127.0.0.1"):
             MeshcatServer(port=0, zmq_port=port)
         assert _listening() == before  # nothing half-open, nothing moved to another port
@@ -313,8 +314,9 @@ def test_bad_settings_are_refused(trace, robot, tmp_path):
     with pytest.raises(ValueError, match="speed must be a number in"):
         export_html(trace, tmp_path / "x.html", robot, speed=1e-320)
     assert not (tmp_path / "x.html").exists()
-    with pytest.raises(ValueError, match="fps must be positive"):
-        export_html(trace, tmp_path / "x.html", robot, fps=-1)
+    for fps in (-1, True, "30"):
+        with pytest.raises(ValueError, match="fps must be positive"):
+            export_html(trace, tmp_path / "x.html", robot, fps=fps)
     with pytest.raises(ValueError, match="visual model"):
         export_html(trace, tmp_path / "x.html", load_puma())
     with pytest.raises(ValueError, match="not both"), MeshcatServer(port=0) as server:
