@@ -2,6 +2,7 @@
 
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -495,10 +496,15 @@ def test_ctrl_c_during_a_cli_run_is_a_quiet_exit(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
     proc = subprocess.Popen([sys.executable, "-m", "puma_ftc.cli", "run", "test1", "--controller",
                              "aft2bc", "--rate", "10000", "--out", str(tmp_path / "r")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(4.0)  # imports done, simulating (a 25 s run at 10 kHz takes over 20 s)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    seen, deadline = b"", time.monotonic() + 120
+    while b"%" not in seen and time.monotonic() < deadline:  # the progress bar: simulating
+        if select.select([proc.stderr], [], [], 1.0)[0]:  # (it shows after 2 s of the run,
+            seen += os.read(proc.stderr.fileno(), 4096)   # a 25 s run at 10 kHz: ~25 s)
+    assert b"%" in seen and proc.poll() is None, seen
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
+    err = (seen + err).decode()
     assert proc.returncode == 130, (out, err)
     assert "Traceback" not in err and "puma-ftc: interrupted" in err
     assert not (tmp_path / "r" / "trace.npz").exists()
