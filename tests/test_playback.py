@@ -173,7 +173,8 @@ def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
     monkeypatch.setattr(meshcat_server.MeshcatServer, "START_TIMEOUT", 0.2)
     with pytest.raises(RuntimeError, match="did not start within 0.2 s"):
         MeshcatServer(port=0)
-    time.sleep(1.5)  # the thread wakes, finds itself abandoned and returns
+    for thread in servers() - threads:  # it wakes, finds itself abandoned and returns
+        thread.join(timeout=30)
     assert not errors and _listening() == before and servers() == threads
     assert not bridges  # it set nothing up on the closed sockets
 
