@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from ._numbers import real_array
 from .params import PAPER, InertiaConstants, PumaParams
 
 
@@ -67,10 +68,17 @@ PRINTED = Errata.printed()
 def check_joint_array(x, name: str, n: int = 3) -> np.ndarray:
     """Return ``x`` as a float array whose last axis has length ``n`` (default 3).
 
-    Raises ValueError, naming the argument as ``name`` (e.g. ``"q"``), if the last axis
-    has another length, ``x`` is a scalar, or it contains NaN or inf.
+    Raises ValueError, naming the argument as ``name`` (e.g. ``"q"``), if it is not numbers
+    (strings, bools, None, complex: numpy would read "0" and True as numbers, and drop
+    an imaginary part), the last axis has another length, ``x`` is a scalar, or it
+    contains NaN or inf.
     """
-    a = np.asarray(x, dtype=float)
+    if isinstance(x, np.ndarray) and x.dtype.kind == "f":  # the usual case, kept fast
+        a = x.astype(float, copy=False)
+    else:
+        a = real_array(x)
+        if a is None:
+            raise ValueError(f"{name} must be an array of numbers, got {x!r}")
     if a.ndim == 0 or a.shape[-1] != n:
         raise ValueError(f"{name} must have last dimension {n}, got shape {a.shape}")
     if not np.all(np.isfinite(a)):

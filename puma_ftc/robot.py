@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ._numbers import is_real, real_array
 from .closed_form import check_joint_array
 
 # urdf/ of the repository; an installed wheel carries it as puma_ftc/urdf (pyproject.toml)
@@ -28,6 +29,7 @@ _PACKAGED_URDF = Path(__file__).resolve().parent / "urdf"
 URDF_DIR = _PACKAGED_URDF if _PACKAGED_URDF.is_dir() else Path(__file__).resolve().parent.parent / "urdf"
 PUMA_URDF = URDF_DIR / "puma560_3dof.urdf"
 TOOL_FRAME = "tool"
+_NOT_GIVEN = object()  # check_state: dq not given (None given is an error)
 
 
 class Robot:
@@ -81,7 +83,10 @@ class Robot:
                          for j, i in enumerate(self.model.inertias) if j > 0))
 
     def set_payload(self, m0: float) -> None:
-        """Put a point mass of ``m0`` kg at the tool frame (0 restores the model exactly)."""
+        """Put a point mass of ``m0`` kg at the tool frame (0 restores the model exactly);
+        ValueError for a value that is not a finite number >= 0 (a string or a bool too)."""
+        if type(m0) is not float and not is_real(m0):  # "1" and True are no masses
+            raise ValueError(f"payload mass must be a number, got {m0!r}")
         m0 = float(m0)
         if m0 == self.payload:
             return
@@ -97,12 +102,13 @@ class Robot:
                 self._nominal_inertia + self._payload_placement.act(point))
         self.payload = m0
 
-    def check_state(self, q, dq=None):
-        """Validate and return (q, dq) as float arrays of the model's sizes."""
+    def check_state(self, q, dq=_NOT_GIVEN):
+        """Validate and return (q, dq) as float arrays of the model's sizes (dq None if not
+        given; given as None, a ValueError, as for any other non-array)."""
         q = check_joint_array(q, "q", self.nq)
         if q.ndim != 1:
             raise ValueError(f"q must be one configuration of shape ({self.nq},), got {q.shape}")
-        if dq is None:
+        if dq is _NOT_GIVEN:
             return q, None
         return q, self._velocity_like(dq, "dq")
 
@@ -219,9 +225,12 @@ def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
 
 def _factors(x, n: int, name: str, positive: bool) -> np.ndarray:
     """``x`` (scalar or length ``n``) as n finite factors, > 0 or >= 0 (ValueError)."""
+    v = real_array(x)  # not "10" (every mass x 10) nor True
     try:
-        v = np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
+        if v is None:
+            raise ValueError
+        v = np.broadcast_to(v, (n,)).copy()
+    except ValueError:  # not numbers, or another length
         raise ValueError(f"{name} must be a number or {n} numbers, got {x!r}") from None
     bad = ~np.isfinite(v) | ((v <= 0.0) if positive else (v < 0.0))
     if bad.any():

@@ -456,6 +456,22 @@ def test_bad_input_errors(robot, tmp_path):
         ClosedForm().payload_torque(np.zeros(3), np.zeros(3), np.zeros(3), -0.1)
     with pytest.raises(ValueError, match="last dimension 3"):
         ClosedForm().inertia([0.0, 1.0])
+    # numpy read these as numbers: M at q = [1, 0, 1] for bools, an imaginary part dropped
+    for bad in ([True, False, True], ["0", "0", "0"], np.array([1j, 0, 0]), None):
+        with pytest.raises(ValueError, match="q must be an array of numbers"):
+            robot.inertia(bad)
+        with pytest.raises(ValueError, match="q must be an array of numbers"):
+            ClosedForm().gravity(bad)
+    for call in (lambda: robot.inverse_dynamics(np.zeros(3), None, np.zeros(3)),
+                 lambda: robot.coriolis(np.zeros(3), None)):  # pinocchio's ArgumentError
+        with pytest.raises(ValueError, match="dq must be an array of numbers, got None"):
+            call()
+    for bad in ("1", True, None):
+        with pytest.raises(ValueError, match="payload mass must be a number"):
+            robot.set_payload(bad)
+    assert robot.payload == 0.0
+    for fine in (np.zeros(3, np.float32), [0, 0, 0], np.zeros(3, int), (0.0, 0.0, 0.0)):
+        assert np.array_equal(robot.inertia(fine), robot.inertia(np.zeros(3)))
 
 
 def test_dynamics_check_leaves_the_robot_payload_as_it_was():
@@ -533,6 +549,9 @@ def test_model_error_keeps_a_loaded_robots_class_and_home():
     ({"scale": np.nan}, "scale must be finite and > 0"),
     ({"scale": [1.0, 1.0]}, "scale must be a number or 3 numbers"),
     ({"scale": "big"}, "scale must be a number or 3 numbers"),
+    ({"scale": "10"}, "scale must be a number or 3 numbers"),  # every mass x 10 before
+    ({"scale": True}, "scale must be a number or 3 numbers"),
+    ({"armature_scale": None}, "armature_scale must be a number or 3 numbers"),
     ({"armature_scale": -1.0}, "armature_scale must be finite and >= 0"),
     ({"armature_scale": np.inf}, "armature_scale must be finite and >= 0"),
 ])
