@@ -15,6 +15,14 @@ def is_real(x) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
+def check_bool(value, name: str) -> bool:
+    """``value`` as a bool if it is one (numpy's too), else a ValueError naming it ``name``:
+    a string such as "no" is truthy, so ``if value`` would read it as True."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def real_array(value) -> np.ndarray | None:
     """``value`` as a float array if it is a real number or a (nested, rectangular) sequence
     of them, else None: bools (which numpy reads as 0 and 1, also beside numbers in a

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._numbers import check_bool
 from .batch_inputs import BatchInputs, _payload_key
 from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
@@ -58,8 +59,10 @@ class BatchClosedForm:
     nv = 3
 
     def __init__(self, closed_form: ClosedForm | None = None, fast: bool = True):
-        self.cf = closed_form or ClosedForm()
-        self.fast = fast
+        if closed_form is not None and not isinstance(closed_form, ClosedForm):
+            raise ValueError(f"closed_form must be a ClosedForm, got {closed_form!r}")
+        self.cf = ClosedForm() if closed_form is None else closed_form
+        self.fast = check_bool(fast, "fast")
 
     def meta(self) -> dict:
         """The closed form's errata and parameters, for the traces (``ClosedForm.meta``)."""
@@ -131,6 +134,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     ``progress(k, total)`` is called once per chunk of samples.
     """
     t_start = time.perf_counter()
+    traces = check_bool(traces, "traces")  # "no" is truthy: every trace kept
     if isinstance(scenarios, Scenario):
         raise ValueError("simulate_batch takes a list of scenarios; for one run, [scenario] "
                          "(or puma_ftc.simulate.simulate)")

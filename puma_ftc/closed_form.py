@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from ._numbers import real_array
+from ._numbers import check_bool, real_array
 from .params import PAPER, InertiaConstants, PumaParams
 
 
@@ -54,6 +54,10 @@ class Errata:
     gravity_with_tool: bool = True
     payload_jdot: bool = True
     single_gravity: bool = True
+
+    def __post_init__(self):
+        for f in fields(self):  # "no" would count as corrected
+            object.__setattr__(self, f.name, check_bool(getattr(self, f.name), f.name))
 
     @classmethod
     def printed(cls) -> "Errata":
@@ -113,6 +117,11 @@ class ClosedForm:
     """
 
     def __init__(self, params: PumaParams = PAPER, errata: Errata = CORRECTED):
+        if not isinstance(params, PumaParams):
+            raise ValueError(f"params must be a PumaParams, got {params!r}")
+        if not isinstance(errata, Errata):  # else an AttributeError at the first step
+            raise ValueError(f"errata must be an Errata (CORRECTED, PRINTED or Errata(...)), "
+                             f"got {errata!r}")
         self.params = params
         self.errata = errata
         self.k: InertiaConstants = params.constants()

@@ -26,9 +26,12 @@ Printed oddities recorded here, not corrected (see ``docs/errata.md``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import math
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+
+from ._numbers import is_real
 
 GRAVITY = 9.81
 """Gravitational acceleration, m/s² (Eq. (2): g = [0 0 9.81]ᵀ)."""
@@ -80,6 +83,18 @@ class PumaParams:
     IM2: float = 4.71
     IM3: float = 0.83
     g: float = GRAVITY
+
+    def __post_init__(self):
+        """Each field as a float; ValueError, naming it, unless it is a finite number
+        (not a bool or a string), and for a negative mass or inertia."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not is_real(value) or not math.isfinite(value):
+                raise ValueError(f"PumaParams.{f.name} must be a finite number, got {value!r}")
+            if f.name[0] in "mI" and value < 0:
+                raise ValueError(f"PumaParams.{f.name} must be >= 0 (a mass or an inertia), "
+                                 f"got {value!r}")
+            object.__setattr__(self, f.name, float(value))
 
     @property
     def mt(self) -> float:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import faults
-from ._numbers import is_real
+from ._numbers import check_bool, is_real
 from ._fault_base import _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
@@ -99,6 +99,7 @@ def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
     [rad/s]. ``duration``: the run [s]; the payload ramp spans the whole run.
     """
     _check_duration(duration)
+    fault, payload = check_bool(fault, "fault"), check_bool(payload, "payload")
     name = "test1" + _suffix(fault, payload)
     return Scenario(
         name=name, reference=eq50(omega),
@@ -123,6 +124,7 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
     ``tf``: t_f [s]; ``duration``: the run [s]; the payload ramp spans the whole run.
     """
     _check_duration(duration)
+    fault, payload = check_bool(fault, "fault"), check_bool(payload, "payload")
     q0 = np.radians(TEST2_Q0_DEG)
     name = "test2" + _suffix(fault, payload)
     return Scenario(

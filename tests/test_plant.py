@@ -292,6 +292,34 @@ def test_the_errata_numbers_on_the_link3_row_are_the_tables():
         assert printed in text, printed
 
 
+def test_parameters_and_errata_refuse_what_they_cannot_be():
+    """ClosedForm computed with a negative mass or a NaN length; "no" counted as
+    corrected; a string for errata failed with an AttributeError at the first step."""
+    from dataclasses import replace
+    for change, message in (({"m2": -5.0}, "PumaParams.m2 must be >= 0"),
+                            ({"Izz3": -0.1}, "PumaParams.Izz3 must be >= 0"),
+                            ({"l2": np.nan}, "PumaParams.l2 must be a finite number"),
+                            ({"m2": "17"}, "PumaParams.m2 must be a finite number"),
+                            ({"IM1": True}, "PumaParams.IM1 must be a finite number")):
+        with pytest.raises(ValueError, match=message):
+            replace(PAPER, **change)
+    assert replace(PAPER, m2=np.float32(17.5)).m2 == 17.5  # numpy numbers, stored as floats
+    assert type(replace(PAPER, l2=np.float64(0.4)).l2) is float
+    with pytest.raises(ValueError, match="m11_uses_I3 must be True or False, got 'no'"):
+        Errata(m11_uses_I3="no")
+    assert Errata(m11_uses_I3=np.bool_(False)) == Errata(m11_uses_I3=False)
+    for kwargs, message in (({"errata": "printed"}, "errata must be an Errata"),
+                            ({"errata": None}, "errata must be an Errata"),
+                            ({"params": "paper"}, "params must be a PumaParams")):
+        with pytest.raises(ValueError, match=message):
+            ClosedForm(**kwargs)
+    from puma_ftc.batch import BatchClosedForm
+    with pytest.raises(ValueError, match="closed_form must be a ClosedForm"):
+        BatchClosedForm("printed")
+    with pytest.raises(ValueError, match="fast must be True or False"):
+        BatchClosedForm(fast="no")
+
+
 def test_every_link_is_physically_valid(robot):
     assert model_inertia_problems(robot.model) == {}
     for j in range(1, robot.model.njoints):
@@ -321,12 +349,13 @@ def test_identify_refuses_what_is_not_a_number_or_not_a_mass():
     for params, choices, message in [
             (PAPER, C(m3_body=np.nan), "Choices.m3_body must be a finite number"),
             (PAPER, C(sigma_y=np.inf), "Choices.sigma_y must be a finite number"),
-            (replace(PAPER, m2=np.nan), C(), "PumaParams.m2 must be a finite number"),
             (replace(PAPER, m2=0.0), C(), "PumaParams.m2 must be positive"),
             (PAPER, C(m3_body=-12.0), "Choices.m3_body must be positive"),
             (PAPER, C(m3_body=True), "Choices.m3_body must be a finite number")]:
         with pytest.raises(ValueError, match=message):
             identification.identify(params, choices)
+    with pytest.raises(ValueError, match="PumaParams.m2 must be a finite number"):
+        replace(PAPER, m2=np.nan)  # refused by PumaParams itself now
     # the one mass that leaves link 2 without a first moment (x2 = y2 = 0/0)
     k = 0.5 * PAPER.m2 + PAPER.m3 + PAPER.mt
     with pytest.raises(ValueError, match="link 2 has no first moment"):

@@ -22,7 +22,7 @@ from puma_ftc.payloads import CallablePayload, ConstantPayload
 from puma_ftc.plant import ClosedFormPlant, PinocchioPlant, make_plant
 from puma_ftc.reference import Constant, Sinusoid
 from puma_ftc.robot import Robot, load_puma
-from puma_ftc.scenarios import Scenario, get_scenario, test1
+from puma_ftc.scenarios import Scenario, get_scenario, test1, test2
 from puma_ftc.simulate import SimOptions, SimulationDiverged, simulate
 from puma_ftc.trace import Trace
 
@@ -448,6 +448,14 @@ def test_bad_input_errors(robot):
         sample_count(float(2 ** 53 + 2), 1.0)
     with pytest.raises(ValueError, match="duration must be a positive"):
         test1(duration=0.0)
+    for factory in (test1, test2):  # "no" is truthy: the fault and the name "test1" stayed
+        with pytest.raises(ValueError, match="fault must be True or False, got 'no'"):
+            factory(fault="no")
+        with pytest.raises(ValueError, match="payload must be True or False"):
+            factory(payload="false")
+    from puma_ftc.batch import simulate_batch as batch
+    with pytest.raises(ValueError, match="traces must be True or False"):
+        batch([get_scenario("test2-nominal")], PID(), SimOptions(duration=0.05), traces="no")
     with pytest.raises(ValueError, match="q0 must be a finite 1-D"):
         get_scenario("test1").replace(q0=np.zeros((3, 1)))
     with pytest.raises(ValueError, match="reference has 3 joints, q0 has 2"):
