@@ -919,8 +919,9 @@ def test_your_own_reference_fault_and_payload_are_checked_where_they_go_wrong(ro
     for wrong in ("shape", "two"):
         with pytest.raises(ValueError, match=r"_Ref.sample\(t\) must return \(q_d, dq_d, ddq_d\)"):
             simulate(robot, make_controller("pid"), sc.replace(reference=_Ref(wrong)), opts)
-    with pytest.raises(SimulationDiverged, match="the reference returned a non-finite q_d"):
-        simulate(robot, make_controller("pid"), sc.replace(reference=_Ref("nan")), opts)
+    for name in ("pid", "aft2bc", "aft1bc"):  # the fuzzy basis raised "x must be finite"
+        with pytest.raises(SimulationDiverged, match="the reference returned a non-finite q_d"):
+            simulate(robot, make_controller(name), sc.replace(reference=_Ref("nan")), opts)
     nan_fault = faults.CallableFault(lambda t, u: u * np.nan, onset=0.05, n=3)
     with pytest.raises(SimulationDiverged,  # at the sample whose torque it spoilt
                        match=r"t = 0.0500 s \(fault CallableFault returned a non-finite torque"):

@@ -148,7 +148,10 @@ class AFT2BC(Controller):
         x = self._x
         np.multiply(e1, self.inv_e1, out=x[..., 0])
         np.multiply(de1, self.inv_de1, out=x[..., 1])
-        W = self.basis._evaluate(x)  # (..., n, R); x is our own float buffer of the shape
+        try:
+            W = self.basis._evaluate(x)  # (..., n, R); x is our own float buffer of the shape
+        except ValueError:  # a non-finite error (a NaN reference): a non-finite torque, which
+            W = np.full(x.shape[:-1] + (self.basis.n_rules,), np.nan)  # the loop blames on it
         theta, eps = self.theta, self.eps
         u_a = _vecdot(W, theta)
         th = np.tanh(e2 / self.chi)
