@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._numbers import is_real
+
 #: Window before the fault [s] used for the default recovery band.
 PRE_FAULT_WINDOW = 1.0
 #: Floor of the default recovery band [rad].
@@ -64,6 +66,24 @@ def _per_joint(name: str, value, n: int) -> np.ndarray:
     return np.broadcast_to(arr, (n,)).copy()
 
 
+def _joint_record(t, abs_e, onset):
+    """(t, abs_e, onset) of one joint checked as :func:`default_band` and
+    :func:`recovery_time` take them: ValueError unless t is 1-D, strictly increasing and
+    finite, abs_e as long and finite and >= 0 (|e|, not e), and onset a number."""
+    t, abs_e = np.asarray(t, dtype=float), np.asarray(abs_e, dtype=float)
+    if t.ndim != 1 or np.any(np.diff(t) <= 0) or not np.isfinite(t).all():
+        raise ValueError(f"t must be a 1-D, finite, strictly increasing array of times, got "
+                         f"shape {t.shape}")
+    if abs_e.shape != t.shape:
+        raise ValueError(f"abs_e must be one joint's |e| at the {t.size} times, got shape "
+                         f"{abs_e.shape}")
+    if not np.isfinite(abs_e).all() or np.any(abs_e < 0):
+        raise ValueError("abs_e must be |e|: finite and >= 0 (take np.abs of the error)")
+    if not is_real(onset) or np.isnan(onset):
+        raise ValueError(f"onset must be a number of seconds, got {onset!r}")
+    return t, abs_e, float(onset)
+
+
 def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
     """Recovery band for one joint [rad]: twice the largest |e| over the last
     :data:`PRE_FAULT_WINDOW` s before ``onset``, and at least :data:`MIN_BAND`.
@@ -76,7 +96,11 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
         |e| of the joint [rad].
     onset : float
         Fault onset [s].
+
+    ValueError unless ``t`` is 1-D, finite and strictly increasing, ``abs_e`` as long, finite
+    and >= 0 (|e|: a signed e would pass as "inside the band"), and ``onset`` a number.
     """
+    t, abs_e, onset = _joint_record(t, abs_e, onset)
     window = (t >= onset - PRE_FAULT_WINDOW) & (t < onset)
     pre = float(np.max(abs_e[window])) if np.any(window) else 0.0
     return max(2.0 * pre, MIN_BAND)
@@ -90,7 +114,8 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
     sample of the record); 0 if |e| never leaves the band at or after the onset (even for
     an onset between two samples); NaN if no sample lies at or after the onset (no fault
     acted in the record). "For good" can only mean "until the end of the record".
-    ValueError for a ``band`` that is NaN or negative (where a sample follows the onset).
+    ValueError for a ``band`` that is NaN or negative (where a sample follows the onset),
+    and for ``t``, ``abs_e`` or ``onset`` as :func:`default_band` refuses them.
 
     Parameters
     ----------
@@ -103,10 +128,11 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
     band : float
         Half-width of the band [rad].
     """
+    t, abs_e, onset = _joint_record(t, abs_e, onset)
     after = t >= onset
     if not after.any():
         return np.nan
-    if not band >= 0:  # NaN compared False everywhere: always "in the band"
+    if not is_real(band) or not band >= 0:  # NaN compared False everywhere: always "in the band"
         raise ValueError(f"band must be a non-negative number of radians, got {band!r}")
     outside = np.flatnonzero(after & (abs_e > band))
     if outside.size == 0:

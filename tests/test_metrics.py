@@ -119,6 +119,22 @@ def test_an_onset_in_the_last_sample_interval_has_no_tail_to_integrate():
     assert m["IAE_after_fault"][0] == 0.0 and m["post_fault_peak"][0] == 1.0
 
 
+def test_the_one_joint_functions_refuse_what_indices_refuses():
+    """recovery_time and default_band called directly: a signed e 'never left the band'
+    (0 s), reversed times gave a negative recovery, an (N, 3) |e| its largest joint's band."""
+    t = np.linspace(0.0, 1.0, 11)
+    for call, message in (
+            (lambda: metrics.recovery_time(t, -np.ones(11), 0.5, 1e-3), "abs_e must be |e|"),
+            (lambda: metrics.recovery_time(t[::-1], np.ones(11), 0.5, 1e-3), "strictly increasing"),
+            (lambda: metrics.default_band(t, np.ones((11, 3)), 0.5), "one joint's |e| at the 11"),
+            (lambda: metrics.default_band(t, np.ones(11), np.nan), "onset must be a number"),
+            (lambda: metrics.recovery_time(t, np.ones(10), 0.5, 0.1), "one joint's |e|"),
+            (lambda: metrics.recovery_time(t, np.ones(11), 0.5, "0.1"), "band must be")):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            call()
+    assert metrics.recovery_time(list(t), [1.0] * 11, 0.5, 0.1) == np.inf  # lists are arrays
+
+
 def test_never_recovered_and_never_left():
     t = np.linspace(0.0, 10.0, 1001)
     e = np.column_stack([np.where(t >= 5.0, 0.5, 0.0), np.full_like(t, 1e-4), np.ones_like(t)])
