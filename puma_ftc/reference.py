@@ -19,10 +19,13 @@ central finite differences, and :func:`check` does the same for a reference of y
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from ._numbers import is_real
 
 #: Eq. (50) as read "8/(5 pi)" rad/s ~= 0.509 rad/s (the default, see :func:`eq50`).
 OMEGA_EQ50 = 8.0 / (5.0 * np.pi)
@@ -344,7 +347,15 @@ def check(reference, duration: float, points: int = 101, h: float = 1e-5,
     (or to 1 if that is smaller); ValueError naming the time and the quantity if it
     exceeds ``tol`` or anything else is wrong. The simulator does not call this: a
     reference with deliberate steps is yours to run."""
-    if isinstance(duration, (bool, np.bool_)) or not (np.isfinite(duration) and duration > 2 * h):
+    for name, value, least in (("h", h, 0.0), ("tol", tol, None)):  # h = 0 or tol = nan
+        if not is_real(value) or not math.isfinite(value) or \
+                (value <= 0 if least is not None else value < 0):  # passed anything
+            raise ValueError(f"{name} must be a finite number {'> 0' if least is not None else '>= 0'}"
+                             f", got {value!r}")
+    if isinstance(points, (bool, np.bool_)) or not isinstance(points, (int, np.integer)) \
+            or points < 1:
+        raise ValueError(f"points must be a whole number >= 1, got {points!r}")
+    if not is_real(duration) or not (np.isfinite(duration) and duration > 2 * h):
         raise ValueError(f"duration must be longer than 2 h = {2 * h:g} s (the times checked "
                          f"lie in [h, duration - h]), got {duration!r}")
     n = int(reference.n)

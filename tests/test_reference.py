@@ -248,3 +248,17 @@ def test_check_catches_a_reference_of_ones_own_that_is_wrong():
                            ("evaluate", "evaluate.t. gives other q_d than sample")):
         with pytest.raises(ValueError, match=message):
             ref.check(_Broken(wrong), 5.0)
+
+
+def test_check_refuses_settings_under_which_it_would_pass_anything():
+    """h = 0 made every difference 0/0 (RuntimeWarnings, then a pass), tol = NaN compared
+    False; points = 0 said 'evaluate(t) gives other q_d than sample'."""
+    for kwargs, message in (({"h": 0.0}, "h must be a finite number > 0"),
+                            ({"h": "1e-5"}, "h must be a finite number > 0"),
+                            ({"tol": np.nan}, "tol must be a finite number >= 0"),
+                            ({"tol": -1.0}, "tol must be a finite number >= 0"),
+                            ({"points": 0}, "points must be a whole number >= 1"),
+                            ({"points": 2.5}, "points must be a whole number >= 1")):
+        with pytest.raises(ValueError, match=message):
+            ref.check(_Broken("dq"), 5.0, **kwargs)
+    assert ref.check(_Broken(), 5.0, points=np.int64(11), h=np.float64(1e-5)) < 1e-6
