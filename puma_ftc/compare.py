@@ -52,8 +52,9 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     warned about: build it from the same robot).
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
-    diverged. ValueError for an unknown or empty list of controllers, a repeated name, or
-    a scenario made for another robot (its ``meta["robot"]``, as
+    diverged. ValueError, before any run, for an unknown or empty list of controllers (one
+    name alone is a list of one), a repeated name, gains a controller refuses (of the wrong
+    length, say), or a scenario made for another robot (its ``meta["robot"]``, as
     :mod:`puma_ftc.generic_scenarios` sets it).
     """
     if isinstance(scenario, str):
@@ -63,6 +64,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
         raise ValueError(f"compare runs every controller on the PUMA; scenario "
                          f"{scenario.name!r} is for robot {robot!r}: run it with "
                          "puma_ftc.simulate.simulate on that robot (puma_ftc.generic_scenarios)")
+    if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
+        controllers = [controllers]
     given = list(CONTROLLERS if controllers is None else controllers)
     if not given:
         raise ValueError("no controller to compare (controllers is empty)")
@@ -89,6 +92,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     nominal = load_puma() if nominal is None else nominal
     built = {name: c if isinstance(c, Controller) else make_controller(c, nominal, gains.get(c))
              for name, c in zip(names, given)}
+    for name in gains:  # a gain of the wrong length fails here, not after the runs before it
+        built[name].reset(len(scenario.q0), 1.0 / options.rate)
     names.sort(key=lambda c: c != proposed)
     traces, failures = {}, {}
     for name in names:
@@ -164,8 +169,9 @@ def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
 
 
 def notes_text(notes) -> str:
-    """``notes`` (lines of the conditions of a run) one per line, then a blank line; ""
-    for none."""
+    """``notes`` (lines of the conditions of a run; one string is one line) one per line,
+    then a blank line; "" for none."""
+    notes = [notes] if isinstance(notes, str) else list(notes)  # not one line per letter
     return "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
 
 
@@ -235,6 +241,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     ``save_traces``, a name is not a plain file name or differs from another only in case.
     """
     out = Path(out)
+    notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")
     if save_traces:

@@ -306,6 +306,27 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
     assert (out / "traces" / "notes.txt").read_text() == "mine"
 
 
+def test_one_name_and_one_note_are_lists_of_one_and_bad_gains_fail_before_any_run(tmp_path,
+                                                                                  monkeypatch):
+    """compare(s, "pid") said unknown controller(s) ['p', 'i', 'd']; notes="..." wrote a
+    line per letter; a gain of the wrong length for the last controller failed after every
+    run before it."""
+    from puma_ftc.trace import Trace
+    opts = SimOptions(duration=0.05)
+    traces, _ = compare("test2-nofault", "pid", opts)
+    assert list(traces) == ["pid"]
+    table_md = write_report(tmp_path, "test2-nofault", traces, {}, notes="one note",
+                            save_traces=True)[0]
+    assert "one note\n\n" in table_md.read_text() and "\no\n" not in table_md.read_text()
+    assert Trace.load(tmp_path / "traces" / "pid.npz").meta["conditions"] == ["one note"]
+    import puma_ftc.compare as cmp
+    ran, real = [], cmp.simulate
+    monkeypatch.setattr(cmp, "simulate", lambda *a, **k: ran.append(a[1].name) or real(*a, **k))
+    with pytest.raises(ValueError, match="gain kp has 2 entries for 3 joints"):
+        compare("test2-nofault", ["aft2bc", "pid"], opts, gains={"pid": {"kp": [1.0, 2.0]}})
+    assert ran == []  # nothing ran
+
+
 def test_compare_when_every_controller_diverges_or_none_is_named(tmp_path, capsys):
     """A clear error (exit 2), not a traceback from the empty table; nothing written."""
     unstable = tmp_path / "unstable.toml"
