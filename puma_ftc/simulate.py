@@ -99,7 +99,10 @@ class SimOptions:
     (q's draws are made even when ``noise_q`` is 0, so for one seed q̇'s noise does not
     depend on ``noise_q``; both depend on the run's number of samples).
     ``max_speed``: |q̇| bound beyond which the run counts as diverged, rad/s.
-    ``duration``: overrides the scenario's duration, s.
+    ``duration``: overrides the scenario's duration, s; its parts keep their own times (the
+    payload ramp of ``test1`` still spans the scenario's 25 s): to size them to the run,
+    make the scenario of that duration (``get_scenario(name, duration=...)``,
+    ``scenarios.checked_scenario``), as ``puma-ftc --duration`` does.
     ``rate``, ``max_speed`` and ``duration`` are stored as Python floats, ``substeps`` and
     ``seed`` (a non-negative integer) as Python ints, ``torque_limit``, ``noise_q`` and
     ``noise_dq`` as a float or a tuple of floats (hashable, and equal when given alike:

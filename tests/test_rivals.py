@@ -263,6 +263,10 @@ def test_gains_that_read_as_something_else_are_refused_by_name():
             FastTerminalSMCGains(**kwargs)
     with pytest.raises(ValueError, match="alpha0 has 2 entries and alpha_max 3"):
         AdaptiveSecondOrderFNTSMGains(alpha0=[100.0, 200.0], alpha_max=[1e4, 2e4, 3e4])
+    # a 0-d array is a number, as for every other gain (it was refused)
+    assert FastTerminalSMCGains(a=np.array(3.0)) == FastTerminalSMCGains(a=3.0)
+    with pytest.raises(ValueError, match="exponents a, b must be numbers"):
+        FastTerminalSMCGains(b=True)
     for bad in ("false", 1, None, float("nan")):
         with pytest.raises(ValueError, match="gain cross_term must be true or false"):
             BacksteppingGains(cross_term=bad)

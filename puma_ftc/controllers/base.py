@@ -134,8 +134,10 @@ def gain(value, name: str, n: int | None = None, allow_zero: bool = False) -> np
 
 class NominalModelController(Controller):
     """A controller that owns a copy of the Pinocchio model of ``nominal`` (a
-    ``robot.Robot``, without payload or fault) and evaluates its inverse dynamics
-    M̂(q)a + Ĉ(q, q̇)q̇ + Ĝ(q) with RNEA."""
+    ``robot.Robot``) as it stands when the controller is made, and evaluates its inverse
+    dynamics M̂(q)a + Ĉ(q, q̇)q̇ + Ĝ(q) with RNEA. A payload set on ``nominal`` then
+    (``set_payload``) is part of what the controller knows; the rivals of the paper are
+    given the robot without payload (``load_puma()``), and never know the fault."""
 
     def __init__(self, nominal):
         if not isinstance(getattr(nominal, "model", None), pin.Model):

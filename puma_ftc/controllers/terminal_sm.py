@@ -59,11 +59,11 @@ the sample is computed (like the PID's integral).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._numbers import is_real
 from .base import NominalModelController, gain
 from .smc import sat
 
@@ -76,8 +76,7 @@ def sig(x: np.ndarray, p: float) -> np.ndarray:
 def check_exponents(a, b) -> tuple[float, float]:
     """The surface exponents as floats, checked 1 < b < 2 and a > b (ValueError otherwise,
     also for a string or a bool, which float() would read)."""
-    if not all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
-               for x in (a, b)):
+    if not all(is_real(x) for x in (a, b)):  # 0-d arrays too, as every other gain takes
         raise ValueError(f"exponents a, b must be numbers, got {a!r}, {b!r}")
     a, b = float(a), float(b)
     if not (math.isfinite(a) and math.isfinite(b)):
