@@ -14,8 +14,19 @@ from typing import Callable
 
 import numpy as np
 
+from ._numbers import is_real
+
+
+def _time(name: str, value) -> float:
+    """``value`` [s] as a float; ValueError for what is not a number (a string, a bool)."""
+    if not is_real(value):
+        raise ValueError(f"{name} must be a number of seconds, got {value!r}")
+    return float(value)
+
 
 def _mass(name: str, value) -> float:
+    if not is_real(value):  # float() would read "5" and True
+        raise ValueError(f"{name} must be a finite mass >= 0 kg, got {value!r}")
     m = float(value)
     if not (np.isfinite(m) and m >= 0.0):
         raise ValueError(f"{name} must be a finite mass >= 0 kg, got {value}")
@@ -93,7 +104,7 @@ class RampPayload(_Payload):
     def __post_init__(self) -> None:
         object.__setattr__(self, "m_start", _mass("m_start", self.m_start))
         object.__setattr__(self, "m_end", _mass("m_end", self.m_end))
-        t0, t1 = float(self.t_start), float(self.t_end)
+        t0, t1 = _time("t_start", self.t_start), _time("t_end", self.t_end)
         if not (np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
             raise ValueError(f"need finite t_start < t_end, got {self.t_start}, {self.t_end}")
         object.__setattr__(self, "t_start", t0)
@@ -134,8 +145,11 @@ class StaircasePayload(_Payload):
     masses: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        times = tuple(float(x) for x in np.atleast_1d(self.times))
-        masses = tuple(_mass("masses[i]", m) for m in np.atleast_1d(self.masses))
+        def items(x):  # as given: np.atleast_1d would make True of (0.0, True) a 1.0
+            return x if isinstance(x, (list, tuple)) else np.atleast_1d(x)
+
+        times = tuple(_time("times[i]", x) for x in items(self.times))
+        masses = tuple(_mass("masses[i]", m) for m in items(self.masses))
         if not times or len(times) != len(masses):
             raise ValueError(f"need as many times as masses (>= 1), "
                              f"got {len(times)} and {len(masses)}")

@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._numbers import is_real
+from ._numbers import is_real, real_array
 
 #: Eq. (50) as read "8/(5 pi)" rad/s ~= 0.509 rad/s (the default, see :func:`eq50`).
 OMEGA_EQ50 = 8.0 / (5.0 * np.pi)
@@ -64,8 +64,11 @@ class Reference(Protocol):
 
 
 def _vector(name: str, value, n: int | None = None) -> np.ndarray:
-    """``value`` as a finite, read-only 1-D float array (of length ``n`` if given)."""
-    arr = np.array(value, dtype=float)
+    """``value`` as a finite, read-only 1-D float array (of length ``n`` if given);
+    ValueError for what is not numbers (strings, bools)."""
+    arr = real_array(value)
+    if arr is None:
+        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}")
     if arr.ndim > 1:
         raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {arr.shape}")
     arr = np.atleast_1d(arr)
@@ -268,9 +271,9 @@ class Cycloid:
         object.__setattr__(self, "n", n)
         object.__setattr__(self, "q0", _vector("q0", self.q0, n))
         object.__setattr__(self, "qf", _vector("qf", self.qf, n))
-        tf = float(self.tf)
+        tf = float(self.tf) if is_real(self.tf) else math.nan  # not True, not "5"
         if not (np.isfinite(tf) and tf > 0.0):
-            raise ValueError(f"tf must be finite and > 0 s, got {self.tf}")
+            raise ValueError(f"tf must be finite and > 0 s, got {self.tf!r}")
         object.__setattr__(self, "tf", tf)
         object.__setattr__(self, "_d", self.qf - self.q0)
         object.__setattr__(self, "_zeros", np.zeros(n))

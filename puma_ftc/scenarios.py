@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import faults
-from ._numbers import check_bool, is_real
+from ._numbers import check_bool, is_real, real_array
 from ._fault_base import _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
@@ -37,11 +37,11 @@ class Scenario:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        q0 = np.asarray(self.q0, dtype=float)
-        if q0.ndim != 1 or not np.all(np.isfinite(q0)):
+        q0 = real_array(self.q0)  # not ["0", "0", "0"], nor [True, False, True] as [1, 0, 1]
+        if q0 is None or q0.ndim != 1 or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be a finite 1-D array, got {self.q0!r}")
-        dq0 = np.zeros_like(q0) if self.dq0 is None else np.asarray(self.dq0, dtype=float)
-        if dq0.shape != q0.shape or not np.all(np.isfinite(dq0)):
+        dq0 = np.zeros_like(q0) if self.dq0 is None else real_array(self.dq0)
+        if dq0 is None or dq0.shape != q0.shape or not np.all(np.isfinite(dq0)):
             raise ValueError(f"dq0 must be finite with the shape of q0 {q0.shape}, got {self.dq0!r}")
         _check_duration(self.duration)
         for part, needs, where in (

@@ -279,3 +279,29 @@ def test_every_parameter_is_documented(cls):
 def test_unknown_keyword_is_rejected():
     with pytest.raises(TypeError):
         faults.Additive(U0=[1.0, 2.0], onset=1.0, stop=3.0)
+
+
+def test_parts_refuse_strings_and_bools_for_numbers():
+    """numpy and float() read "350" as 350 and True as 1: an actuator lost whole
+    (kappa=True), a payload of "5" kg, a fault of "350" N·m, q0 of [True, False, True]."""
+    from puma_ftc import faults as F
+    from puma_ftc.reference import Cycloid, Sinusoid
+    from puma_ftc.scenarios import get_scenario
+    for make, message in (
+            (lambda: F.Additive(U0="350", onset=1.0, n=3), "U0 must be a number or one per joint"),
+            (lambda: F.Additive(U0=None, onset=1.0, n=3), "U0 must be a number or one per joint"),
+            (lambda: F.LossOfEffectiveness(kappa=True, onset=1.0, n=3), "kappa must be a number"),
+            (lambda: F.ConstantPayload("5"), "must be a finite mass >= 0 kg, got '5'"),
+            (lambda: F.ConstantPayload(None), "must be a finite mass"),
+            (lambda: F.RampPayload(10.0, 2.0, "0", 5.0), "t_start must be a number of seconds"),
+            (lambda: F.StaircasePayload((0.0, True), (5.0, 2.0)), "times.i. must be a number"),
+            (lambda: Cycloid(0.0, 1.0, "5"), "tf must be finite and > 0 s, got '5'"),
+            (lambda: Sinusoid("0.5", 1.0, 1.0), "offset must be a number or an array of numbers"),
+            (lambda: get_scenario("test1").replace(q0=["0", "0", "0"]), "q0 must be a finite 1-D"),
+            (lambda: get_scenario("test1").replace(q0=[True, False, True]), "q0 must be a finite"),
+            (lambda: get_scenario("test1").replace(dq0=["0", "0", "0"]), "dq0 must be finite")):
+        with pytest.raises(ValueError, match=message):
+            make()
+    # numpy numbers and 0-d arrays are numbers
+    assert np.array_equal(F.Additive(U0=np.float32(3.0), onset=np.array(1.0), n=3).U0, [3.0] * 3)
+    assert F.RampPayload(np.float64(10.0), 2, np.int64(0), 5).t_start == 0.0
