@@ -82,6 +82,18 @@ class ClosedFormPlant:
                                 np.asarray(tau, float), np.asarray(self.payload))
 
 
+def _is_the_paper_puma(robot) -> bool:
+    """Whether ``robot``'s inverse dynamics (its payload included) equal the corrected
+    closed form's at one generic state (they agree to ~1e-12 for ``load_puma()``)."""
+    q, dq, ddq = np.array([0.3, -0.5, 0.7]), np.array([0.4, -0.2, 0.9]), np.array([1.0, 2.0, -1.5])
+    try:
+        mine = robot.inverse_dynamics(q, dq, ddq)
+    except (AttributeError, TypeError, ValueError):  # not a Robot of three joints
+        return False
+    paper = ClosedForm().inverse_dynamics(q, dq, ddq, robot.payload)
+    return bool(np.allclose(mine, paper, rtol=1e-8, atol=1e-8))
+
+
 def make_plant(kind: str, robot: Robot | None = None):
     """The plant of ``kind``: ``"pinocchio"`` (a :class:`PinocchioPlant` on ``robot``,
     required) or ``"closed-form"`` (a corrected :class:`ClosedFormPlant`: the PUMA of
@@ -96,5 +108,9 @@ def make_plant(kind: str, robot: Robot | None = None):
         if robot is not None and name != "puma560_3dof":
             raise ValueError(f"the closed-form plant is the PUMA's (Appendix A), not robot "
                              f"{name!r}'s: use the pinocchio plant")
+        if robot is not None and not _is_the_paper_puma(robot):  # it would be ignored
+            raise ValueError("the closed-form plant is the paper's PUMA (Appendix A); this "
+                             "robot's dynamics differ from it (a model error, another "
+                             "armature?): use the pinocchio plant")
         return ClosedFormPlant()
     raise ValueError(f"unknown plant {kind!r}; known: pinocchio, closed-form")

@@ -412,6 +412,13 @@ def test_bad_input_errors(robot):
     assert isinstance(make_plant("closed-form", robot), ClosedFormPlant)  # the PUMA: fine
     with pytest.raises(ValueError, match="closed-form plant is the PUMA's .* not robot 'ur5-3dof'"):
         make_plant("closed-form", robots.load("ur5-3dof"))
+    from puma_ftc.robot import with_model_error
+    for other in (with_model_error(robot, 0.8), robots.load("puma", armature=0)):
+        with pytest.raises(ValueError, match="this robot's dynamics differ from it"):
+            make_plant("closed-form", other)  # silently the paper's PUMA before
+    loaded = load_puma()
+    loaded.set_payload(3.0)  # a payload is the plant's to carry: still the paper's PUMA
+    assert isinstance(make_plant("closed-form", loaded), ClosedFormPlant)
     with pytest.raises(ValueError, match="rate must be a positive"):
         SimOptions(rate=0.0)
     with pytest.raises(ValueError, match="duration must be a positive"):
