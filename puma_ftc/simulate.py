@@ -150,6 +150,12 @@ class SimOptions:
                                  f"value, or one per joint): {value!r}")
 
 
+def _what(x) -> str:
+    """``x`` for an error message: a string as itself, anything else by its type (a model's
+    repr runs to many lines)."""
+    return repr(x) if isinstance(x, str) else type(x).__name__
+
+
 def _per_joint_array(value, name: str) -> np.ndarray:
     """``value`` (a number, or one per joint) as a float array; ValueError naming ``name``
     for anything else (numpy would read "150" as 150 and True as 1)."""
@@ -183,8 +189,16 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     if not isinstance(options, SimOptions):  # a dict had no attribute 'duration'
         raise ValueError(f"options must be a SimOptions, got {type(options).__name__}: "
                          "SimOptions(**those) makes one")
+    if not isinstance(controller, Controller):  # a name had no attribute 'reset'
+        raise ValueError(f"controller must be a Controller, got {_what(controller)} (by name: "
+                         "make_controller(name), or puma_ftc.simulate.run)")
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario, got {_what(scenario)} (by name: "
+                         "get_scenario(name), or puma_ftc.simulate.run)")
     if isinstance(plant, Robot):
         plant = PinocchioPlant(plant)
+    if not all(hasattr(plant, a) for a in ("nv", "acceleration")):
+        raise ValueError(f"plant must be a Robot or a plant of puma_ftc.plant, got {_what(plant)}")
     n = plant.nv
     duration = options.duration or scenario.duration
     if scenario.n != n:

@@ -406,6 +406,15 @@ def test_bad_input_errors(robot):
         get_scenario("test2", duration=True)
     with pytest.raises(ValueError, match="unknown controller 'lqr'.*pid"):
         make_controller("lqr")
+    tiny = SimOptions(duration=0.01)  # AttributeErrors ('reset', 'n', 'nv') inside before
+    for args, message in (((robot, "pid", get_scenario("test2-nominal")),
+                           "controller must be a Controller, got 'pid' .by name"),
+                          ((robot, PID(), "test1"), "scenario must be a Scenario, got 'test1'"),
+                          ((None, PID(), get_scenario("test2-nominal")),
+                           "plant must be a Robot or a plant of puma_ftc.plant, got NoneType"),
+                          ((robot.model, PID(), get_scenario("test2-nominal")), "got Model$")):
+        with pytest.raises(ValueError, match=message):
+            simulate(*args, tiny)
     with pytest.raises(ValueError, match="unknown plant"):
         make_plant("mujoco", robot)
     from puma_ftc import robots
