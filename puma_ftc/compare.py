@@ -154,6 +154,7 @@ def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
     """
     if not tab:
         raise ValueError("no controller to tabulate (every one diverged?)")
+    rows = [rows] if isinstance(rows, str) else rows  # one index: not its letters
     names = list(tab)
     n = len(next(iter(tab.values()))["IAE"])
     lines = ["| index | joint | " + " | ".join(names) + " |", "|---|---|" + "---:|" * len(names)]

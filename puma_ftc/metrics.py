@@ -249,6 +249,8 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}", units=None) -> 
     if any(v.ndim != 1 for v in rows.values()) or len(set(sizes.values())) != 1:
         raise ValueError(f"every metric must be a 1-D array of the same length, got {sizes}")
     n = next(iter(rows.values())).size
+    if isinstance(names, str):  # "abc" would name three columns a, b, c
+        raise ValueError(f"names must be a sequence of column names, got the string {names!r}")
     names = [f"joint {j + 1}" for j in range(n)] if names is None else [str(s) for s in names]
     if len(names) != n:
         raise ValueError(f"{len(names)} column names for {n} joints")

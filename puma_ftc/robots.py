@@ -166,6 +166,8 @@ def load(name: str = "puma", joints=None, locked=None, tool_frame: str | None = 
     with_geometry : bool -- also load (and reduce) the visual and collision models.
     package_dirs : list of str, optional -- mesh search paths, for a URDF path only.
     """
+    if isinstance(joints, str):  # one joint's name: not its letters ("no joint 'e'")
+        joints = [joints]
     preset = PRESETS.get(name)
     if preset is not None:
         return _load_preset(name, preset, joints, locked, tool_frame, armature, home,

@@ -315,6 +315,7 @@ def test_one_name_and_one_note_are_lists_of_one_and_bad_gains_fail_before_any_ru
     opts = SimOptions(duration=0.05)
     traces, _ = compare("test2-nofault", "pid", opts)
     assert list(traces) == ["pid"]
+    assert markdown(table(traces), rows="IAE").count("| IAE [rad·s] |") == 3  # one index
     table_md = write_report(tmp_path, "test2-nofault", traces, {}, notes="one note",
                             save_traces=True)[0]
     assert "one note\n\n" in table_md.read_text() and "\no\n" not in table_md.read_text()

@@ -214,6 +214,7 @@ def test_format_table():
     ({"IAE": [1.0, 2.0], "ISE": [1.0]}, None, "same length"),
     ({"IAE": [1.0, 2.0]}, ["a"], "column names"),
     ({}, None, "empty"),
+    ({"IAE": [1.0, 2.0, 3.0]}, "abc", "names must be a sequence of column names"),  # a, b, c
 ])
 def test_format_table_errors(table, names, message):
     with pytest.raises(ValueError, match=message):

@@ -214,6 +214,9 @@ def test_missing_joint_is_named_with_the_model_joints():
         robots.load("ur5", locked={"wrist_4_joint": 0.0})
     with pytest.raises(ValueError, match="both kept and locked"):
         robots.load("ur5", joints=["elbow_joint"], locked={"elbow_joint": 0.0})
+    # one joint's name is a list of one (it was read letter by letter: "no joint 'e'")
+    assert robots.load("ur5", joints="elbow_joint").joint_names == \
+        robots.load("ur5", joints=["elbow_joint"]).joint_names == ["elbow_joint"]
 
 
 def test_locking_more_joints_of_a_preset():
