@@ -104,8 +104,11 @@ def test_small_groups_run_singly_on_pinocchio_where_that_is_faster():
 
 
 def _rows(path):
+    """The complete rows of a results file: a SIGKILL during an append can leave the last
+    line short, which the campaign drops when it resumes."""
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        lines = [line for line in f.read().splitlines(keepends=True) if line.endswith("\n")]
+    return list(csv.DictReader(lines))
 
 
 def test_killed_campaign_resumes_without_recomputing_or_losing_rows(tmp_path):
@@ -130,9 +133,9 @@ seed = { range = [0, 16, 1] }
                             cwd=ROOT, env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     results = out / RESULTS
-    deadline = time.time() + 60
+    deadline = time.monotonic() + 60
     try:
-        while time.time() < deadline and proc.poll() is None:
+        while time.monotonic() < deadline and proc.poll() is None:
             if results.exists() and len(_rows(results)) >= 4:
                 break
             time.sleep(0.02)
@@ -174,15 +177,15 @@ def test_workers_exit_when_the_campaign_is_killed(tmp_path):
                             cwd=ROOT, env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.time() + 60
-        while time.time() < deadline and len(_children(proc.pid)) < 2:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(_children(proc.pid)) < 2:
             time.sleep(0.05)
         workers = _children(proc.pid)
         assert len(workers) >= 2, "the pool never started"
         os.kill(proc.pid, signal.SIGKILL)  # the campaign alone, not its process group
         proc.wait()
-        deadline = time.time() + 15
-        while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
             time.sleep(0.1)
         alive = [w for w in workers if Path(f"/proc/{w}").exists()
                  and Path(f"/proc/{w}/stat").read_text().split()[2] != "Z"]
@@ -216,12 +219,14 @@ def test_dask_cluster_gives_the_local_table(tmp_path):
     spec_path.write_text(SPEC_TOML)
     spec = load_spec(spec_path)
     local = run_campaign(spec, tmp_path / "local", LocalExecutor(1), progress=False, plot=False)
+    others = {c.laddr for c in psutil.Process().net_connections(kind="inet")  # not the cluster's
+              if c.status == psutil.CONN_LISTEN}
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   host="127.0.0.1", protocol="tcp://",
                                   dashboard_address="127.0.0.1:0",
                                   worker_dashboard_address="127.0.0.1:0") as cluster:
         listening = [c.laddr.ip for c in psutil.Process().net_connections(kind="inet")
-                     if c.status == psutil.CONN_LISTEN]
+                     if c.status == psutil.CONN_LISTEN and c.laddr not in others]
         assert listening and all(ip in ("127.0.0.1", "::1") for ip in listening), listening
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")

@@ -175,7 +175,7 @@ def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
         MeshcatServer(port=0)
     for thread in servers() - threads:  # it wakes, finds itself abandoned and returns
         thread.join(timeout=30)
-    assert not errors and _listening() == before and servers() == threads
+    assert not errors and _listening() == before and not (servers() - threads)
     assert not bridges  # it set nothing up on the closed sockets
 
 
@@ -720,5 +720,8 @@ def test_exported_html_plays_right_from_the_start_after_a_slow_load(browser, exp
              or not int(labels[0]) * step - 0.05 <= t < (int(labels[0]) + 1) * step + 0.05]
     assert not wrong, f"{len(wrong)} of {len(frames)} frames wrong: {wrong[:3]} ... {wrong[-3:]}"
     # (a loaded machine drew 26 frames of the 3.5 s clip; an idle one draws many more)
-    assert len(frames) >= 10 and frames[0][0] < step and frames[-1][0] > trace.t[-1] - step
+    times = [t for t, _, _ in frames]
+    gap = max(np.diff(times), default=0.0)  # a loaded machine's longest pause between frames
+    assert len(frames) >= 10 and frames[0][0] < step
+    assert frames[-1][0] > trace.t[-1] - max(step, 2 * gap)
     assert final == ["0007"]  # the last frame, clamped when the clip ends

@@ -520,18 +520,31 @@ def test_ctrl_c_during_a_cli_run_is_a_quiet_exit(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
     proc = subprocess.Popen([sys.executable, "-m", "puma_ftc.cli", "run", "test1", "--controller",
                              "aft2bc", "--rate", "10000", "--out", str(tmp_path / "r")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            # a suite started in the background has SIGINT ignored, which
+                            # the child would inherit (and never see the signal)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        _interrupt_when_simulating(proc)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, (out, err)
+    err = err.decode()
+    assert "Traceback" not in err and "puma-ftc: interrupted" in err
+    assert not (tmp_path / "r" / "trace.npz").exists()
+
+
+def _interrupt_when_simulating(proc) -> None:
+    """SIGINT to ``proc`` once its progress bar shows (it simulates then)."""
     seen, deadline = b"", time.monotonic() + 120
     while b"%" not in seen and time.monotonic() < deadline:  # the progress bar: simulating
         if select.select([proc.stderr], [], [], 1.0)[0]:  # (it shows after 2 s of the run,
             seen += os.read(proc.stderr.fileno(), 4096)   # a 25 s run at 10 kHz: ~25 s)
     assert b"%" in seen and proc.poll() is None, seen
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    err = (seen + err).decode()
-    assert proc.returncode == 130, (out, err)
-    assert "Traceback" not in err and "puma-ftc: interrupted" in err
-    assert not (tmp_path / "r" / "trace.npz").exists()
 
 
 def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
