@@ -100,7 +100,11 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
     ValueError unless ``t`` is 1-D, finite and strictly increasing, ``abs_e`` as long, finite
     and >= 0 (|e|: a signed e would pass as "inside the band"), and ``onset`` a number.
     """
-    t, abs_e, onset = _joint_record(t, abs_e, onset)
+    return _default_band(*_joint_record(t, abs_e, onset))
+
+
+def _default_band(t, abs_e, onset) -> float:
+    """:func:`default_band` of inputs already checked (as :func:`indices` has them)."""
     window = (t >= onset - PRE_FAULT_WINDOW) & (t < onset)
     pre = float(np.max(abs_e[window])) if np.any(window) else 0.0
     return max(2.0 * pre, MIN_BAND)
@@ -129,11 +133,17 @@ def recovery_time(t: np.ndarray, abs_e: np.ndarray, onset: float, band: float) -
         Half-width of the band [rad].
     """
     t, abs_e, onset = _joint_record(t, abs_e, onset)
+    # (a NaN band compared False everywhere: always "in the band")
+    if (t >= onset).any() and not (is_real(band) and band >= 0):
+        raise ValueError(f"band must be a non-negative number of radians, got {band!r}")
+    return _recovery_time(t, abs_e, onset, band)
+
+
+def _recovery_time(t, abs_e, onset, band) -> float:
+    """:func:`recovery_time` of inputs already checked (as :func:`indices` has them)."""
     after = t >= onset
     if not after.any():
         return np.nan
-    if not is_real(band) or not band >= 0:  # NaN compared False everywhere: always "in the band"
-        raise ValueError(f"band must be a non-negative number of radians, got {band!r}")
     outside = np.flatnonzero(after & (abs_e > band))
     if outside.size == 0:
         return 0.0
@@ -152,7 +162,7 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
         raise ValueError(f"fault_onset {onset} must lie in the record [{t[0]}, {t[-1]}) s "
                          "(np.inf for a joint without fault)")
     if band is None:
-        bands = np.array([default_band(t, abs_e[:, j], onset[j]) if finite[j] else np.nan
+        bands = np.array([_default_band(t, abs_e[:, j], onset[j]) if finite[j] else np.nan
                           for j in range(n)])
     else:  # checked where it is used: a joint without fault has none (NaN, as returned)
         bands = _per_joint("band", band, n)
@@ -164,7 +174,7 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
     for j in np.flatnonzero(finite):
         after = t >= onset[j]
         peak[j] = np.max(abs_e[after, j])
-        recovery[j] = recovery_time(t, abs_e[:, j], onset[j], bands[j])
+        recovery[j] = _recovery_time(t, abs_e[:, j], onset[j], bands[j])
         iae_after[j] = _trapezoid(t[after], abs_e[after, j:j + 1])[0] if after.sum() > 1 else 0.0
     return {"post_fault_peak": peak, "recovery_time": recovery, "IAE_after_fault": iae_after,
             "band": bands}
