@@ -241,11 +241,10 @@ def _play(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import compare, load_gains, markdown, notes_text, table, write_report
+    from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
+                          write_report)
     from .scenarios import checked_scenario
     from .simulate import SimOptions
-
-    from .compare import report_names
 
     _check_out(args.out, report_names(), other=("metrics.json", "run"))
     _check_seed(args)

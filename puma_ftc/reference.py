@@ -350,11 +350,11 @@ def check(reference, duration: float, points: int = 101, h: float = 1e-5,
     (or to 1 if that is smaller); ValueError naming the time and the quantity if it
     exceeds ``tol`` or anything else is wrong. The simulator does not call this: a
     reference with deliberate steps is yours to run."""
-    for name, value, least in (("h", h, 0.0), ("tol", tol, None)):  # h = 0 or tol = nan
-        if not is_real(value) or not math.isfinite(value) or \
-                (value <= 0 if least is not None else value < 0):  # passed anything
-            raise ValueError(f"{name} must be a finite number {'> 0' if least is not None else '>= 0'}"
-                             f", got {value!r}")
+    # h = 0 or tol = NaN passed anything
+    if not (is_real(h) and math.isfinite(h) and h > 0):
+        raise ValueError(f"h must be a finite number > 0, got {h!r}")
+    if not (is_real(tol) and math.isfinite(tol) and tol >= 0):
+        raise ValueError(f"tol must be a finite number >= 0, got {tol!r}")
     if isinstance(points, (bool, np.bool_)) or not isinstance(points, (int, np.integer)) \
             or points < 1:
         raise ValueError(f"points must be a whole number >= 1, got {points!r}")

@@ -226,12 +226,9 @@ def with_model_error(robot: Robot, scale=1.0, armature_scale=1.0) -> Robot:
 def _factors(x, n: int, name: str, positive: bool) -> np.ndarray:
     """``x`` (scalar or length ``n``) as n finite factors, > 0 or >= 0 (ValueError)."""
     v = real_array(x)  # not "10" (every mass x 10) nor True
-    try:
-        if v is None:
-            raise ValueError
-        v = np.broadcast_to(v, (n,)).copy()
-    except ValueError:  # not numbers, or another length
-        raise ValueError(f"{name} must be a number or {n} numbers, got {x!r}") from None
+    if v is None or v.ndim > 1 or v.size not in (1, n):  # not numbers, or another length
+        raise ValueError(f"{name} must be a number or {n} numbers, got {x!r}")
+    v = np.broadcast_to(v, (n,)).copy()
     bad = ~np.isfinite(v) | ((v <= 0.0) if positive else (v < 0.0))
     if bad.any():
         rule = "> 0" if positive else ">= 0"
