@@ -114,8 +114,8 @@ def _table_row(run, result) -> dict:
 
 def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict]:
     """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times),
-    except the integer parameters (``seed``) as ints (a seed past 2**53 read as a float is
-    another seed), and True/False as bools (gains such as the backstepping's ``cross_term``);
+    except ``run`` and the integer parameters (``seed``) as ints (a seed past 2**53 read as
+    a float is another seed), and True/False as bools (gains such as the backstepping's ``cross_term``);
     with ``spec`` (a :class:`Spec`, a path or a dict, as :func:`run_campaign` takes it),
     only its runs, in spec order, ``run`` their index in it (the file keeps the index in the
     spec that wrote each row)."""
@@ -124,7 +124,7 @@ def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict
         spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
     text_cols = {"key", "plant", "status", "message", "worker", "scenario", "controller",
                  "fault.kind", "fault.joints", "payload.profile"}
-    int_cols = {name for name, p in PARAMS.items() if p.kind == "int"}
+    int_cols = {"run"} | {name for name, p in PARAMS.items() if p.kind == "int"}
     with open(Path(out) / RESULTS, newline="") as f:
         reader = csv.DictReader(f)
         rows = [r for r in reader if None not in r.values()]
@@ -145,7 +145,7 @@ def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict
         typed.append(row)
     if spec is not None:
         keys = {run.key: run.index for run in spec.runs()}
-        typed = sorted(({**r, "run": float(keys[r["key"]])} for r in typed if r["key"] in keys),
+        typed = sorted(({**r, "run": keys[r["key"]]} for r in typed if r["key"] in keys),
                        key=lambda r: r["run"])
     return typed
 

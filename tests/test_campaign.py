@@ -785,7 +785,9 @@ def test_rows_carry_their_index_in_the_current_spec(tmp_path):
     assert (res.ran, res.skipped) == (1, 2)
     assert [(r["run"], r["controller"]) for r in res.rows] == [("0", "ctc"), ("1", "pid"), ("2", "aft2bc")]
     assert [(r["run"], r["controller"]) for r in read_results(out, wider)] == \
-        [(0.0, "ctc"), (1.0, "pid"), (2.0, "aft2bc")]
+        [(0, "ctc"), (1, "pid"), (2, "aft2bc")]
+    # an index, as the file writes it: an int (it was a float), with a spec and without
+    assert {type(r["run"]) for r in read_results(out, wider) + read_results(out)} == {int}
     with open(out / RESULTS, newline="") as f:  # the file keeps the index it was written with
         assert [(r["run"], r["controller"]) for r in csv.DictReader(f)] == \
             [("0", "pid"), ("1", "aft2bc"), ("0", "ctc")]
