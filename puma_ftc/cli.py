@@ -35,7 +35,7 @@ def _run(args) -> int:
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
-    from .scenarios import SCENARIOS, checked_scenario
+    from .scenarios import checked_scenario
     from .simulate import SimOptions, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
@@ -47,10 +47,7 @@ def _run(args) -> int:
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
                          seed=args.seed or 0, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
-    if args.scenario not in generic_scenarios.REGISTRY and args.scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {args.scenario!r}; known: the PUMA's "
-                         f"{', '.join(SCENARIOS)}; other robots' "
-                         f"{', '.join(generic_scenarios.REGISTRY)}")
+    _check_scenario_name(args.scenario)
     if args.scenario in generic_scenarios.REGISTRY:
         if args.plant != "pinocchio":
             raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
@@ -131,7 +128,6 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def _compare(args) -> int:
     from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
                           write_report)
-    from .scenarios import checked_scenario
     from .simulate import SimOptions
 
     _check_out(args.out, report_names(), other=("metrics.json", "run"))
@@ -149,18 +145,18 @@ def _compare(args) -> int:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed or 0,
                          noise_q=args.noise_q, noise_dq=args.noise_dq)
-    nominal = _nominal(args)  # the model-based controllers' robot, also the gains' check's
+    robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     if gains and controllers is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(controllers))
         gains = {k: v for k, v in gains.items() if k in controllers}
-    notes = _conditions(args, controllers, gains_used=bool(gains))
+    notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains))
     if skipped:
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used "
                      "(not in --controllers).")
-    scenario = checked_scenario(args.scenario, args.duration, args.rate)
     t0 = time.perf_counter()
-    traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal)
+    traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal,
+                               robot=robot)
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
@@ -173,6 +169,39 @@ def _compare(args) -> int:
                                save_traces=args.traces)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
+
+
+def _check_scenario_name(name: str) -> str:
+    """``name``, if it is a PUMA scenario's or another robot's generic scenario's; else a
+    ValueError listing both."""
+    from . import generic_scenarios
+    from .scenarios import SCENARIOS
+
+    if name not in generic_scenarios.REGISTRY and name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; known: the PUMA's {', '.join(SCENARIOS)}; "
+                         f"other robots' {', '.join(generic_scenarios.REGISTRY)}")
+    return name
+
+
+def _compare_setup(args):
+    """``compare``'s (robot, scenario, nominal robot): for the PUMA's scenarios (None, the
+    scenario, :func:`_nominal`); for another robot's generic scenario its preset, the
+    scenario (sized to ``--duration``), and a payload-free copy of the preset, wrong as
+    the model-error options say (the gains rule's model too)."""
+    from . import generic_scenarios
+    from .robot import with_model_error
+    from .robots import load
+    from .scenarios import SCENARIOS, checked_scenario
+
+    name = _check_scenario_name(args.scenario)
+    if name in SCENARIOS:
+        return None, checked_scenario(name, args.duration, args.rate), _nominal(args)
+    sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
+    robot, scenario = generic_scenarios.get(name, **sized)
+    nominal = load(generic_scenarios.REGISTRY[name][0])
+    if _model_error(args):
+        nominal = with_model_error(nominal, args.model_scale, args.armature_scale)
+    return robot, scenario, nominal
 
 
 def _campaign(args) -> int:
@@ -229,6 +258,12 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
     from .controllers import CONTROLLERS, REGISTRY
 
     lines = []
+    if gains_rule:
+        from .generic_scenarios import REGISTRY as GENERIC
+
+        lines.append(f"Robot {GENERIC[args.scenario][0]}: gains from the gains rule "
+                     "(puma_ftc.gains.suggested_gains) for its payload-free nominal model, "
+                     "not the PUMA's tuning.")
     if getattr(args, "gains", None) and gains_used:
         lines.append(f"Gains replaced from `{args.gains}`.")
     if _model_error(args):
@@ -350,11 +385,15 @@ def _add_run(sub) -> None:
 def _add_compare(sub) -> None:
     """The ``compare`` subcommand."""
     from .controllers import CONTROLLERS
+    from .gains import RULED
     from .scenarios import SCENARIOS
 
     cmp_ = sub.add_parser("compare", help="every controller on one scenario: Table 1 and the figures (test1: "
                                "Figures 3-6, 11; test2: 7-11)")
-    cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}")
+    cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}; or another robot's "
+                                       "(ur5-3dof, panda-3dof-cycloid, ...: "
+                                       "puma_ftc.generic_scenarios), with the controllers "
+                                       "that have a gain rule")
     cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
                                                    "missing; an earlier report's files there "
                                                    "that this one does not write are removed, "
@@ -364,7 +403,8 @@ def _add_compare(sub) -> None:
                       help="also save every run as OUT/traces/<controller>.npz, for "
                            "`puma-ftc play` (5-8 MB each on Test 1)")
     cmp_.add_argument("--controllers", default=None,
-                      help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default all)")
+                      help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
+                           f"all; on other robots {', '.join(RULED)})")
     cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
     cmp_.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's; fault onsets must lie "
                                                   "inside it)")
@@ -373,7 +413,7 @@ def _add_compare(sub) -> None:
                            "(examples/gains/*.toml); with --controllers, the tables of the "
                            "others are skipped, and table.md says so")
     _noise_args(cmp_)
-    _model_error_args(cmp_)
+    _model_error_args(cmp_, other_robots=True)
     cmp_.set_defaults(func=_compare)
 
 

@@ -22,7 +22,9 @@ from .metrics import UNITS  # noqa: F401  (re-exported: compare.UNITS was its fi
 from ._toml import tomllib
 from .controllers import (CONTROLLERS, Controller, NominalModelController, controller_gains,
                           make_controller)
-from .robot import load_puma
+from .gains import RULED
+from .gains import make_controller as ruled_controller
+from .robot import Robot, load_puma, with_model_error
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions, SimulationDiverged, simulate
 
@@ -36,44 +38,59 @@ _FILE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9_.+-]*")
 
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
-            proposed: str | None = None, gains=None, nominal=None):
+            proposed: str | None = None, gains=None, nominal=None, robot=None):
     """Run ``controllers`` (names, default all registered, or :class:`Controller`
-    instances of your own, mixed freely) on ``scenario`` (a :class:`Scenario` or its
-    name), each on a fresh PUMA, all with the same ``options``; ``proposed`` (a name among
-    them; default ``"aft2bc"`` if it is run) runs first.
+    instances of your own, mixed freely) on ``scenario`` (a :class:`Scenario`, or the
+    name of one of :data:`~puma_ftc.scenarios.SCENARIOS` or of
+    :data:`puma_ftc.generic_scenarios.REGISTRY`), all with the same ``options``;
+    ``proposed`` (a name among them; default ``"aft2bc"`` if it is run) runs first.
     An instance is run as given (simulate resets it) under its ``name``, which must not
     repeat another's. ``gains``: ``{controller: {field: value}}`` replacing some default
     gains of named controllers (for example from :func:`load_gains`); every named
     controller must be among those run. ``nominal``: the :class:`~puma_ftc.robot.Robot`
     whose model the named model-based controllers are given (each takes its own copy; default
-    the exact PUMA without payload, :func:`~puma_ftc.robot.load_puma`); a wrong one from
+    the exact robot without payload); a wrong one from
     :func:`~puma_ftc.robot.with_model_error` measures what the exact model is worth. An
     instance keeps the model it was built with (a model-based one of yours,
     :class:`~puma_ftc.controllers.NominalModelController`, given ``nominal`` here is
     warned about: build it from the same robot).
 
+    The robot: the PUMA (a fresh :func:`~puma_ftc.robot.load_puma` for each run, and
+    each named controller with its default gains, tuned on the PUMA), unless ``robot``
+    (a :class:`~puma_ftc.robot.Robot`, such as one of :func:`puma_ftc.robots.load`) or the
+    scenario's ``meta["robot"]`` (a :data:`puma_ftc.robots.PRESETS` name, as
+    :mod:`puma_ftc.generic_scenarios` sets it) names another. On another robot every run
+    is on that one robot (:func:`simulate` restores its payload after each), and each
+    named controller gets :func:`puma_ftc.gains.suggested_gains` for ``nominal`` over 51
+    configurations of the reference, at ``options.rate``, as
+    :func:`puma_ftc.generic_scenarios.setup` gives them, then ``gains`` replaces some of
+    those; only the controllers with a gain rule, :data:`puma_ftc.gains.RULED`, can be
+    named there (the default is those).
+
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged. ValueError, before any run, for an unknown or empty list of controllers (one
     name alone is a list of one), a repeated name, a ``proposed`` not among them, gains a
-    controller refuses (of the wrong length, say), or a scenario made for another robot (its
-    ``meta["robot"]``, as :mod:`puma_ftc.generic_scenarios` sets it).
+    controller refuses (of the wrong length, say), a controller without a gain rule named
+    for another robot, a scenario for another robot than ``robot`` (or, without
+    ``robot``, for a robot that is not a preset) or for another number of joints.
     """
-    if isinstance(scenario, str):
-        scenario = get_scenario(scenario)
-    robot = scenario.meta.get("robot", "puma560_3dof")
-    if robot not in ("puma560_3dof", "puma"):  # it would run on the PUMA all the same
-        raise ValueError(f"compare runs every controller on the PUMA; scenario "
-                         f"{scenario.name!r} is for robot {robot!r}: run it with "
-                         "puma_ftc.simulate.simulate on that robot (puma_ftc.generic_scenarios)")
+    scenario, robot = _scenario_and_robot(scenario, robot)
+    on_puma = robot is None or robot.name in _PUMA
     if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
         controllers = [controllers]
-    given = list(CONTROLLERS if controllers is None else controllers)
+    given = list((CONTROLLERS if on_puma else RULED) if controllers is None else controllers)
     if not given:
         raise ValueError("no controller to compare (controllers is empty)")
     unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)} "
                          "(from Python, also a Controller instance)")
+    unruled = [c for c in given if not on_puma and isinstance(c, str) and c not in RULED]
+    if unruled:
+        raise ValueError(f"controller(s) {unruled} have gains for the PUMA alone, no rule "
+                         f"that sizes them to {robot.name!r}; those with one: "
+                         f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains), or give "
+                         "an instance with gains of your own")
     names = [c.name if isinstance(c, Controller) else c for c in given]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
@@ -91,9 +108,18 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
                           "they were built with (build them from the same nominal robot)",
                           stacklevel=2)
-    nominal = load_puma() if nominal is None else nominal
-    built = {name: c if isinstance(c, Controller) else make_controller(c, nominal, gains.get(c))
-             for name, c in zip(names, given)}
+    if on_puma:
+        nominal = load_puma() if nominal is None else nominal
+
+        def build(c):
+            return make_controller(c, nominal, gains.get(c))
+    else:
+        nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
+        q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]
+
+        def build(c):
+            return ruled_controller(c, nominal, q=q_path, rate=options.rate, gains=gains.get(c))
+    built = {name: c if isinstance(c, Controller) else build(c) for name, c in zip(names, given)}
     for name in gains:  # a gain of the wrong length fails here, not after the runs before it
         built[name].reset(len(scenario.q0), 1.0 / options.rate)
     first = "aft2bc" if proposed is None else proposed
@@ -101,7 +127,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     traces, failures = {}, {}
     for name in names:
         try:
-            traces[name] = simulate(load_puma(), built[name], scenario, options)
+            plant = load_puma() if robot is None else robot
+            traces[name] = simulate(plant, built[name], scenario, options)
         except SimulationDiverged as exc:
             failures[name] = str(exc)
         except Exception as exc:  # a fault of the code: raised, saying whose run it was
@@ -111,6 +138,44 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
                              f"{', '.join(failures) or 'none'})")
             raise
     return traces, failures
+
+
+_PUMA = ("puma560_3dof", "puma")  # the PUMA's names in a scenario's and a robot's meta
+
+
+def _scenario_and_robot(scenario, robot):
+    """``(scenario, robot)`` as :func:`compare` runs them: the scenario by name or as
+    given; the robot given, that of the scenario's preset, or None for the PUMA."""
+    from . import generic_scenarios, robots
+
+    if isinstance(scenario, str):
+        if scenario in generic_scenarios.REGISTRY:
+            preset, scenario = generic_scenarios.get(scenario)
+            robot = preset if robot is None else robot
+        else:
+            scenario = get_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario or a scenario's name, got "
+                         f"{type(scenario).__name__}")
+    meant = scenario.meta.get("robot")
+    if robot is None:
+        if meant is None or meant in _PUMA:
+            return scenario, None
+        if meant not in robots.PRESETS:
+            raise ValueError(f"scenario {scenario.name!r} is for robot {meant!r}, which is not "
+                             f"a preset ({', '.join(robots.PRESETS)}): give robot=, the robot "
+                             "it was made for")
+        robot = robots.load(meant)
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot must be a puma_ftc Robot (robots.load, load_puma), got "
+                         f"{type(robot).__name__}")
+    if meant is not None and meant != robot.name and not {meant, robot.name} <= set(_PUMA):
+        raise ValueError(f"scenario {scenario.name!r} is for robot {meant!r}, not for the "
+                         f"robot given, {robot.name!r}")
+    if scenario.n != robot.nv:
+        raise ValueError(f"scenario {scenario.name!r} has {scenario.n} joints, robot "
+                         f"{robot.name!r} {robot.nv}")
+    return scenario, robot
 
 
 def _check_proposed(proposed, names):

@@ -151,14 +151,15 @@ def suggested_gains(robot: Robot, controller: str = "aft2bc", q=None, rate: floa
                      f"PUMA alone); known: {', '.join(RULED)}")
 
 
-def make_controller(name: str, nominal: Robot, q=None, rate: float = 1000.0):
+def make_controller(name: str, nominal: Robot, q=None, rate: float = 1000.0, gains=None):
     """Controller ``name`` with :func:`suggested_gains` for ``nominal`` (a robot without
     payload or fault; model-based controllers get it as their model), over the
-    configurations ``q`` (default ``nominal.home``) at ``rate`` Hz."""
-    from .controllers import REGISTRY
+    configurations ``q`` (default ``nominal.home``) at ``rate`` Hz; ``gains``: a mapping
+    of fields replacing some of those (as for :func:`controllers.make_controller`)."""
+    from .controllers import REGISTRY, controller_gains
 
-    gains = suggested_gains(nominal, name, q=q, rate=rate)  # ValueError: no rule for name
-    return REGISTRY[name][0](nominal, gains)
+    suggested = suggested_gains(nominal, name, q=q, rate=rate)  # ValueError: no rule for name
+    return REGISTRY[name][0](nominal, controller_gains(name, gains, base=suggested))
 
 
 def _tuple(a) -> tuple:

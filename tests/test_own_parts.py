@@ -6,13 +6,12 @@ import numpy as np
 import pytest
 
 from puma_ftc import faults as F
-from puma_ftc import generic_scenarios
 from puma_ftc.batch import simulate_batch
 from puma_ftc.compare import compare, write_report
 from puma_ftc.controllers import PID, Controller
 from puma_ftc.plant import ClosedFormPlant
 from puma_ftc.scenarios import test1
-from puma_ftc.simulate import SimOptions, simulate
+from puma_ftc.simulate import simulate
 from puma_ftc.trace import Trace
 
 
@@ -125,13 +124,6 @@ def test_a_diagnostic_named_eps_hat_is_not_taken_for_aft2bc(tmp_path):
     assert not (tmp_path / "adaptive_states.png").exists() and len(written) == 9
     saved = Trace.load(tmp_path / "traces" / "pd-est.npz")
     assert saved.meta.pop("conditions") == [] and saved == traces["pd-est"]
-
-
-def test_compare_refuses_another_robots_scenario():
-    _, sc = generic_scenarios.get("ur5-3dof")
-    with pytest.raises(ValueError, match="compare runs every controller on the PUMA; scenario "
-                                         "'ur5-3dof' is for robot 'ur5-3dof'"):
-        compare(sc, ["pid"], options=SimOptions(duration=0.1))
 
 
 class _ScalarsAtRest:

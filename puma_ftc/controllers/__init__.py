@@ -38,13 +38,18 @@ DEFAULT_GAINS = {name: entry[1] for name, entry in REGISTRY.items()}
 CONTROLLERS = tuple(REGISTRY)
 
 
-def controller_gains(name: str, gains=None):
-    """The gains ``make_controller(name, gains=gains)`` uses: :data:`DEFAULT_GAINS` of
-    ``name`` with the fields of the mapping ``gains`` replaced (None: the defaults).
-    ValueError for an unknown ``name`` or field, or a value the gains class refuses."""
+def controller_gains(name: str, gains=None, base=None):
+    """The gains ``make_controller(name, gains=gains)`` uses: ``base`` (a gains object of
+    ``name``'s class; default :data:`DEFAULT_GAINS` of ``name``) with the fields of the
+    mapping ``gains`` replaced (None: ``base`` itself). ValueError for an unknown ``name``
+    or field, or a value the gains class refuses; TypeError for a ``base`` of another
+    class."""
     if name not in REGISTRY:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(REGISTRY)}")
-    default = DEFAULT_GAINS[name]
+    default = DEFAULT_GAINS[name] if base is None else base
+    if type(default) is not type(DEFAULT_GAINS[name]):
+        raise TypeError(f"base must be a {type(DEFAULT_GAINS[name]).__name__} for {name!r}, "
+                        f"got {type(base).__name__}")
     if not gains:
         return default
     known = [f.name for f in fields(default)]
