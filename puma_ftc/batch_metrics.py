@@ -6,8 +6,8 @@ numbers each); it hands them to :class:`StreamingIndices` in chunks of samples
 ``metrics.of_trace`` would return for the full trace: the same integrals, the IAE after
 the fault included (trapezoidal rule on t_k = k / rate, summed chunk by chunk, so they differ
 from the one-shot sums only by rounding) and the same maxima, post-fault peak, default
-band and recovery time (exact: the window before the onset is complete before the first
-sample at or after it).
+band and recovery time (exact: the band's window, before the run's first onset, is
+complete before the first sample at or after any joint's onset).
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ class StreamingIndices:
         self._chatter = np.zeros(shape)
         self._track_fault = bool(np.isfinite(self.onsets).any())
         self._pre = np.zeros(shape)
+        # the default band's window ends at each run's first onset, on every joint
+        self._first = self.onsets.min(axis=-1, keepdims=True) if shape[-1] else self.onsets
         self._peak = np.full(shape, -np.inf)
         self._last_out = np.full(shape, -1, dtype=np.int64)
         self._iae_after = np.zeros(shape)  # twice the trapezoid sum over t_k >= onset
@@ -76,8 +78,8 @@ class StreamingIndices:
         self._prev = (t[-1], {key: fk[-1].copy() for key, fk in f.items()}, u[-1].copy())
 
     def _fault_update(self, k, t, abs_e):
-        onset = self.onsets
-        window = (t >= onset - PRE_FAULT_WINDOW) & (t < onset)
+        onset, first = self.onsets, self._first
+        window = (t >= first - PRE_FAULT_WINDOW) & (t < first)
         if window.any():
             np.maximum(self._pre, np.where(window, abs_e, 0.0).max(axis=0), out=self._pre)
         after = t >= onset

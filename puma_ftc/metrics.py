@@ -19,7 +19,7 @@ import numpy as np
 
 from ._numbers import is_real
 
-#: Window before the fault [s] used for the default recovery band.
+#: Window before the run's first fault [s] used for the default recovery band.
 PRE_FAULT_WINDOW = 1.0
 #: Floor of the default recovery band [rad].
 MIN_BAND = 1e-3
@@ -91,8 +91,12 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
     Each run gets the band of its own pre-fault error, so two controllers' recovery times
     are in bands of different widths; and for a fault within a second of the start the
     window holds the start-up transient (a band of 0.6 rad for Test 1's initial error, in
-    which recovery is 0 s). Give ``band`` to :func:`indices` (or ``metrics.of_trace``,
-    ``compare.table``) for one band.
+    which recovery is 0 s), and for a fault at the first sample it is empty (the 1 mrad
+    floor). Give ``band`` to :func:`indices` (or ``metrics.of_trace``, ``compare.table``)
+    for one band. :func:`indices` passes, for every joint, the run's first onset on any
+    joint: the joints are coupled, and after one joint's fault another's error already
+    carries it (Test 2's joint 3, whose fault starts 1 s after the others'; a saturated
+    arm that had already fallen gave joint 3 a band of 5.7 rad and a recovery of 0 s).
 
     Parameters
     ----------
@@ -101,7 +105,7 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
     abs_e : array (N,)
         |e| of the joint [rad].
     onset : float
-        Fault onset [s].
+        Fault onset [s] (of a run with several: the first).
 
     ValueError unless ``t`` is 1-D, finite and strictly increasing, ``abs_e`` as long, finite
     and >= 0 (|e|: a signed e would pass as "inside the band"), and ``onset`` a number.
@@ -167,8 +171,9 @@ def _fault_indices(t, abs_e, fault_onset, band) -> dict[str, np.ndarray]:
             np.any(finite & ((onset < t[0]) | (onset >= t[-1]))):
         raise ValueError(f"fault_onset {onset} must lie in the record [{t[0]}, {t[-1]}) s "
                          "(np.inf for a joint without fault)")
-    if band is None:
-        bands = np.array([_default_band(t, abs_e[:, j], onset[j]) if finite[j] else np.nan
+    if band is None:  # the window before the run's first fault, on every joint
+        first = onset[finite].min() if finite.any() else np.inf
+        bands = np.array([_default_band(t, abs_e[:, j], first) if finite[j] else np.nan
                           for j in range(n)])
     else:  # checked where it is used: a joint without fault has none (NaN, as returned)
         bands = _per_joint("band", band, n)
@@ -194,8 +199,9 @@ UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE"
 LEGEND = ("ISV, max_abs_u and chattering are of the commanded torque (the controller's "
           "output, before saturation and the fault). recovery_time: from the fault's onset "
           "until |e| stays inside band for good (inf: not by the end); band: twice the largest "
-          "|e| over the last second before the onset, at least 1 mrad, unless given (a fault "
-          "within a second of the start has the start-up transient in that window).")
+          "|e| over the last second before the run's first fault onset, at least 1 mrad, "
+          "unless given (a fault within a second of the start has the start-up transient in "
+          "that window).")
 """One paragraph explaining the indices of :func:`of_trace` that are not self-evident."""
 
 
@@ -209,8 +215,9 @@ def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
 
     With ``fault_onset``: ``post_fault_peak`` = max |e| for t >= onset [rad],
     ``recovery_time`` [s] (see :func:`recovery_time`), ``IAE_after_fault`` = the IAE
-    over the samples t >= onset [rad s] (the fault-tolerance share of the IAE: the
-    initial-error transient is excluded) and the ``band`` [rad] used. Joints whose
+    over the samples t >= onset [rad s] (the fault-tolerance share of the IAE: for a fault
+    after the start-up, the initial-error transient is excluded) and the ``band`` [rad]
+    used. Joints whose
     onset is np.inf get NaN for the first three, and for ``band`` unless it was given.
 
     Parameters
@@ -225,7 +232,8 @@ def indices(t, e, u, fault_onset=None, band=None) -> dict[str, np.ndarray]:
         Fault onset(s) [s] inside [t[0], t[-1]); np.inf for a healthy joint.
     band : float or array (n,), optional
         Recovery band [rad], > 0. Default per joint: :func:`default_band`, i.e.
-        2 x max |e| over the last second before the onset, floored at 1e-3 rad.
+        2 x max |e| over the last second before the first finite onset (of any joint),
+        floored at 1e-3 rad.
     """
     t, e, u = _signals(t, e, u)
     abs_e = np.abs(e)

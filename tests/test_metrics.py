@@ -93,6 +93,23 @@ def test_default_band_uses_pre_fault_error():
     assert m["band"][0] == pytest.approx(0.008)
 
 
+def test_every_joints_default_band_is_of_the_error_before_the_runs_first_fault():
+    """Test 2's joint 3 faults 1 s after joints 1 and 2: its window was [2, 3) s, where the
+    others' faults already moved it (on a saturated arm, a band of 5.7 rad and a recovery
+    of 0 s for a joint that peaked at 1.5 rad and ended 0.8 rad off)."""
+    t = np.arange(0.0, 5.0 + 1e-9, 1e-3)
+    e = np.full((t.size, 2), 2e-3)
+    e[(t >= 2.0) & (t < 3.0), 1] = 1.0     # joint 2, moved by joint 1's fault at 2 s
+    e[(t >= 3.0) & (t < 3.5), 1] = 0.5     # then its own fault at 3 s, recovered at 3.5 s
+    m = metrics.indices(t, e, np.zeros_like(e), fault_onset=[2.0, 3.0])
+    assert list(m["band"]) == [4e-3, 4e-3]  # both of [1, 2) s, not joint 2's [2, 3) s
+    assert m["recovery_time"][1] == pytest.approx(0.5)  # not 0: the 1 rad band held it
+    # as default_band for the first onset, which is what a joint alone still gets
+    assert m["band"][1] == metrics.default_band(t, np.abs(e[:, 1]), 2.0)
+    alone = metrics.indices(t, e[:, 1], np.zeros(t.size), fault_onset=3.0)
+    assert alone["band"][0] == 2.0  # one joint, one onset: the second before it
+
+
 def test_the_pre_fault_window_is_the_last_second_before_the_onset():
     """An error just outside the window (from 3.9 to 4.0 s, the window starting at 4.0 s)
     must not count: a window of 1.05 s passed every test."""
