@@ -161,7 +161,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     if len(durations) > 1:
         raise ValueError(f"the runs of a batch must have one duration; got {sorted(durations)}")
     duration = durations.pop()
-    _validate(scenarios, n, duration)
+    _validate(scenarios, n, duration, o0.rate)
     for o in opts:
         o.check_joints(n)
     dt = 1.0 / o0.rate
@@ -172,7 +172,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     return loop.result(time.perf_counter() - t_start)
 
 
-def _validate(scenarios, n, duration):
+def _validate(scenarios, n, duration, rate):
     """``Scenario.validate`` for each scenario, but each distinct payload schedule is sampled
     once (its check loops over 1001 times in Python; a batch often shares one schedule)."""
     checked = set()
@@ -181,9 +181,9 @@ def _validate(scenarios, n, duration):
             raise ValueError(f"scenario {s.name!r} has {s.n} joints, the plant has {n}")
         key = _payload_key(s.payload)
         if key in checked:
-            s.validate_fault(duration)
+            s.validate_fault(duration, rate)
         else:
-            s.validate(duration)
+            s.validate(duration, rate)
             checked.add(key)
 
 

@@ -292,7 +292,7 @@ def _check_runs(spec: Spec) -> None:
         if onset is not None and kind != "none" and onset >= duration:
             raise SpecError(f"fault.onset = {onset} s lies outside the run (duration {duration} s)")
         try:
-            build_scenario(p, duration).validate(duration)  # also the base's own onsets
+            build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
     controllers = {r.params["controller"] for r in runs}

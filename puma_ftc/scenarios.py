@@ -62,19 +62,37 @@ class Scenario:
     def n(self) -> int:
         return self.q0.size
 
-    def validate(self, duration: float | None = None) -> None:
-        """Check the fault and payload against this scenario (or a given duration):
-        :meth:`validate_fault`, then the payload's own ``validate``."""
+    def validate(self, duration: float | None = None, rate: float | None = None) -> None:
+        """Check the fault and payload against this scenario (or a given duration, and
+        the controller ``rate``): :meth:`validate_fault`, then the payload's own
+        ``validate``."""
         d = self.duration if duration is None else duration
-        self.validate_fault(d)
+        self.validate_fault(d, rate)
         self.payload.validate(d)
 
-    def validate_fault(self, duration: float) -> None:
+    def validate_fault(self, duration: float, rate: float | None = None) -> None:
         """The fault's own ``validate(n, duration)``, then the rule every fault keeps
         whatever its own check does: ``onsets`` of shape (n,) (or none), each finite one
-        inside the run [0, duration) (the metrics would refuse it after the run)."""
+        inside the run [0, duration) (the metrics would refuse it after the run); with the
+        controller ``rate`` [Hz] (as :func:`~puma_ftc.simulate.simulate` checks), at or
+        before the run's last sample but one, the last whose torque is applied over a step
+        (a fault first active at the last sample never acts, and its metrics would say
+        "recovered in 0 s")."""
         self.fault.validate(self.n, duration)
-        _validate_fit(None, checked_onsets(self.fault, self.n), self.n, duration)
+        onsets = checked_onsets(self.fault, self.n)
+        _validate_fit(None, onsets, self.n, duration)
+        if rate is None:
+            return
+        from .simulate import sample_count, sample_times
+
+        last = sample_times(sample_count(duration, rate) - 1, rate)
+        late = np.isfinite(onsets) & (onsets > last)
+        if late.any():
+            which = ", ".join(str(j + 1) for j in np.flatnonzero(late))
+            raise ValueError(f"fault onset(s) {onsets[late]} s of joint(s) {which} (counting "
+                             f"from 1) lie after t = {last!r} s, the last sample whose torque "
+                             f"acts in a {duration} s run at {rate:g} Hz: the fault would "
+                             "never act")
 
     def replace(self, **changes) -> "Scenario":
         """A copy with the fields named in ``changes`` set to the given values

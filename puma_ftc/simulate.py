@@ -180,7 +180,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     plant = _checked_plant(plant, controller, scenario, options)
     n = plant.nv
     duration = options.duration or scenario.duration
-    scenario.validate(duration)
+    scenario.validate(duration, options.rate)
     dt = 1.0 / options.rate
     steps = sample_count(duration, options.rate)
     noise_q, noise_dq = measurement_noise(options, steps + 1, n)

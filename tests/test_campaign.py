@@ -314,6 +314,9 @@ BAD = [
     # the base scenario's own fault onset (12 s) against a shorter run
     ({"options": {"duration": 5.0}}, "fault onset(s) [12. 12. 12.] s of joint(s) 1, 2, 3 "
                                      "(counting from 1) lie outside the run"),
+    # inside the run, but first active at its last sample, whose torque never acts
+    ({"options": {"duration": 12.0005, "rate": 2000.0}, "fixed": {"fault.onset": 12.0002}},
+     "lie after t = 12.0 s, the last sample whose torque acts in a 12.0005 s run at 2000 Hz"),
     ({"campaign": {"seed": -1}}, "campaign.seed = -1: must be >= 0"),
     ({"grid": {"controller": ["pid"]}, "gains": {"pid": {"kp": [True]}}},
      "[gains.pid] kp = True: gain kp must be a number"),

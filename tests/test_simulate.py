@@ -1192,3 +1192,27 @@ def test_fault_active_is_each_samples_active_for_every_fault_kind(robot):
         want = np.array([w if w.size else np.zeros(3, bool) for w in want])
         assert np.array_equal(tr.fault_active, want), type(f).__name__
         assert tr.fault_active.any() == (type(f) is not faults.NoFault), type(f).__name__
+
+
+def test_an_onset_after_the_last_acting_sample_is_refused_and_one_at_it_acts():
+    """Onset 2.9995 s in a 3 s run at 1 kHz: the fault was first active at t = 3.0 s, the
+    last sample, whose torque is never applied over a step; the run equalled the healthy one
+    and the metrics said "recovered in 0 s" (a researcher's trial)."""
+    from puma_ftc.batch import simulate_batch
+
+    base = get_scenario("test2", duration=3.0)
+    late = base.replace(fault=Additive(1000.0, 2.9995, n=3))
+    message = (r"fault onset\(s\) \[2.9995 2.9995 2.9995\] s of joint\(s\) 1, 2, 3 \(counting "
+               r"from 1\) lie after t = 2.999 s, the last sample whose torque acts in a 3.0 s "
+               r"run at 1000 Hz: the fault would never act")
+    with pytest.raises(ValueError, match=message):
+        simulate(load_puma(), make_controller("pid"), late)
+    with pytest.raises(ValueError, match=message):
+        simulate_batch([late], make_controller("pid"))
+    with pytest.raises(ValueError, match="lie after t = 2.998 s"):  # at 500 Hz
+        simulate(load_puma(), make_controller("pid"), late, SimOptions(rate=500.0))
+    last = base.replace(fault=Additive(1000.0, 2.999, n=3))
+    tr = simulate(load_puma(), make_controller("pid"), last)
+    healthy = simulate(load_puma(), make_controller("pid"), base.replace(fault=NoFault()))
+    assert tr.fault_active[-2:].all() and not tr.fault_active[:-2].any()
+    assert not np.array_equal(tr.q[-1], healthy.q[-1])  # it acted, over the last step
