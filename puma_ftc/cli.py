@@ -128,6 +128,7 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def _compare(args) -> int:
     from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
                           write_report)
+    from .metrics import LEGEND
     from .simulate import SimOptions
 
     _check_out(args.out, report_names(), other=("metrics.json", "run"))
@@ -144,7 +145,8 @@ def _compare(args) -> int:
         if not controllers:
             raise ValueError(f"--controllers names no controller: {args.controllers!r}")
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed or 0,
-                         noise_q=args.noise_q, noise_dq=args.noise_dq)
+                         noise_q=args.noise_q, noise_dq=args.noise_dq,
+                         torque_limit=args.torque_limit)
     robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     if gains and controllers is not None:  # a file of every controller's gains, a subset run
@@ -164,6 +166,7 @@ def _compare(args) -> int:
           f"{time.perf_counter() - t0:.1f} s\n")
     print(notes_text(notes), end="")
     print(markdown(table(traces), failures))
+    print(textwrap.fill(LEGEND, 90) + "\n")
     if args.out:
         written = write_report(args.out, args.scenario, traces, failures, notes=notes,
                                save_traces=args.traces)
@@ -285,7 +288,9 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed or 0}.")
     if getattr(args, "torque_limit", None) is not None:
-        lines.append(f"Actuator saturation: |u| ≤ {args.torque_limit:g} N·m.")
+        lines.append(f"Actuator saturation: the commanded torque clipped to "
+                     f"±{args.torque_limit:g} N·m, before the fault; the indices of u are of "
+                     "the commanded torque.")
     return lines
 
 
@@ -297,6 +302,12 @@ def _model_error_args(p, other_robots: bool = False):
     p.add_argument("--armature-scale", type=_nonnegative_float, default=1.0,
                    help="and the joint armature (model.armature; on the PUMA "
                         "[0.31, 2.78, 0.83] kg m^2) times this (default 1; 0: none)")
+
+
+def _torque_limit_arg(p):
+    p.add_argument("--torque-limit", type=float, default=None,
+                   help="actuator saturation: the commanded torque clipped to +-this, N m, "
+                        "before the fault (default: none)")
 
 
 def _noise_args(p):
@@ -369,7 +380,7 @@ def _add_run(sub) -> None:
                           "the run: its motion, move time and fault onsets scale with it)")
     _noise_args(run)
     _model_error_args(run, other_robots=True)
-    run.add_argument("--torque-limit", type=float, default=None, help="actuator saturation |u| <= this, N m (default: none)")
+    _torque_limit_arg(run)
     run.add_argument("--csv", action="store_true", help="also write trace.csv")
     run.add_argument("--figures", action="store_true",
                      help="also write payload, tracking, errors, torques (and adaptive_states) "
@@ -413,6 +424,7 @@ def _add_compare(sub) -> None:
                            "(examples/gains/*.toml); with --controllers, the tables of the "
                            "others are skipped, and table.md says so")
     _noise_args(cmp_)
+    _torque_limit_arg(cmp_)
     _model_error_args(cmp_, other_robots=True)
     cmp_.set_defaults(func=_compare)
 

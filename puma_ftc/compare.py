@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import re
+import textwrap
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -308,6 +309,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
 
     ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
+    ``table.md`` ends with :data:`metrics.LEGEND` (what the indices measure);
     ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
     :func:`compare`; the single-run figures (payload, torques, adaptive states) show
     ``proposed`` (a name among ``traces`` or ``failures``, default ``"aft2bc"``), or the
@@ -341,7 +343,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     stale = report_files(out)
     tab = table(traces, band)
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
-    written = [write_text_atomically(out / "table.md", header + markdown(tab, failures)),
+    legend = "\n" + textwrap.fill(metrics.LEGEND, 90) + "\n"
+    written = [write_text_atomically(out / "table.md", header + markdown(tab, failures) + legend),
                write_csv(out / "table.csv", tab, failures)]
     if save_traces:  # before the figures: a figure that fails loses no run
         conditions = {"conditions": list(notes)}

@@ -387,3 +387,24 @@ def test_compare_when_every_controller_diverges_or_none_is_named(tmp_path, capsy
         compare("test1", [])
     with pytest.raises(ValueError, match="no controller to tabulate"):
         markdown({})
+
+
+def test_compare_takes_a_torque_limit_and_its_table_says_what_the_indices_measure(tmp_path):
+    """`compare` had no --torque-limit (a saturated Table 1 needed Python), and table.md no
+    word that ISV, max |u| and chattering are of the commanded torque (a researcher's
+    trial)."""
+    from puma_ftc.metrics import LEGEND, of_trace
+    out = tmp_path / "sat"
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
+                     "--torque-limit", "100", "--out", str(out)]) == 0
+    text = (out / "table.md").read_text()
+    assert ("Actuator saturation: the commanded torque clipped to ±100 N·m, before the fault; "
+            "the indices of u are of the commanded torque.") in text
+    assert " ".join(text.split("\n\n")[-1].split()) == LEGEND
+    limited = simulate(load_puma(), make_controller("pid"),
+                       get_scenario("test1-nofault", duration=0.3),
+                       SimOptions(duration=0.3, torque_limit=100.0))
+    assert np.abs(limited.u_applied).max() == 100.0  # it bit
+    with open(out / "table.csv", newline="") as f:
+        iae = [float(r["value"]) for r in csv.DictReader(f) if r["index"] == "IAE"]
+    assert iae == list(of_trace(limited)["IAE"])

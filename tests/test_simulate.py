@@ -758,7 +758,8 @@ def test_the_cli_records_saturation_and_noise_and_refuses_bad_playback_options(t
     assert cli.main(["run", "test2-nofault", "--controller", "pid", "--duration", "0.2",
                      "--torque-limit", "150", "--noise-q", "1e-4", "--out", str(out)]) == 0
     saved = json.loads((out / "metrics.json").read_text())
-    assert "Actuator saturation: |u| ≤ 150 N·m." in saved["conditions"]
+    assert ("Actuator saturation: the commanded torque clipped to ±150 N·m, before the fault; "
+            "the indices of u are of the commanded torque.") in saved["conditions"]
     printed = capsys.readouterr().out  # the table's max_abs_u is commanded; this line applied
     applied = np.abs(Trace.load(out).u_applied).max(axis=0)
     assert ("max |u| applied (saturated, then the fault) [N·m]: "
