@@ -1,6 +1,7 @@
 """Interval type-2 (IT2) fuzzy sets, rule grids and the fuzzy basis W(x) of the paper.
 
-Pieces, each usable on its own (numpy only):
+Pieces, each usable on its own (their code needs numpy alone; importing the module still
+runs the package's ``__init__``, which loads Pinocchio):
 
 * :class:`IT2Gaussian` -- Gaussian membership function with uncertain standard deviation
   [sigma_lower, sigma_upper] and optionally uncertain mean [m1, m2] (Mendel 2001, ch. 6).
@@ -35,7 +36,7 @@ from puma_ftc._numbers import is_finite, real_array, whole_number
 
 # Re-exported, so that every class of the toolkit is reachable from this module; the
 # type-reduction functions (centroid, nie_tan, defuzzify, ...) are in type_reduction.
-from puma_ftc.fuzzy_basis import Basis  # noqa: F401
+from puma_ftc.fuzzy_basis import OVERFLOW, Basis  # noqa: F401
 from puma_ftc.type_reduction import IT2System, set_centroid  # noqa: F401
 
 __all__ = ["IT2Gaussian", "IT2Partition", "RuleGrid", "Basis", "IT2System", "set_centroid",
@@ -59,7 +60,9 @@ There every membership is exp(-5e15) or less, which is 0 in floating point as it
 farther out, while the exponents, shifted by their minimum (:class:`Basis`,
 ``RuleGrid.firing(scaled=True)``), still resolve which set is nearest: W keeps its
 far-field value at every finite input (rounding, and from ~1e154 overflow, would destroy
-it beyond)."""
+it beyond). A partition whose means lie ~1e154 of its sigmas apart or more overflows
+between them: there every exponent is inf, and :class:`Basis`, ``RuleGrid.firing(scaled=True)``
+and :class:`IT2System` raise ValueError (:data:`OVERFLOW`) rather than return NaN."""
 
 
 SIGMA_RANGE = (1e-150, 1e150)
@@ -87,7 +90,9 @@ def _sigma_pair(sigma):
 
 
 def _finite_array(x, name):
-    x = np.asarray(x, dtype=float)
+    given, x = x, real_array(x)  # not "0.5" nor True, as the sets' parameters
+    if x is None:
+        raise ValueError(f"{name} must be numbers (not strings or bools), got {given!r}")
     if not np.isfinite(x).all():
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return x
@@ -328,6 +333,8 @@ class RuleGrid:
         for e_lower, e_upper in self._exponents(x):
             if scaled:
                 shift = e_upper.min(axis=-1, keepdims=True)
+                if not np.isfinite(shift).all():  # inf - inf below
+                    raise ValueError(OVERFLOW)
                 e_lower, e_upper = e_lower - shift, e_upper - shift
             lower.append(np.exp(-e_lower))
             upper.append(np.exp(-e_upper))

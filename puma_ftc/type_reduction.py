@@ -84,8 +84,10 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
         raise ValueError("f_lower must be <= f_upper for every rule")
     scale = fu.max()
     if not scale > (-np.inf if log else 0):
-        raise ValueError("at least one rule must fire: all f_upper are 0 (far outside the "
-                         "sets the firing underflows: give RuleGrid.log_firing with log=True)")
+        hint = "" if log else (" (far outside the sets the firing underflows: give "
+                               "RuleGrid.log_firing with log=True)")
+        raise ValueError(f"at least one rule must fire: all f_upper are "
+                         f"{'-inf' if log else '0'}{hint}")
     if (cl > cr).any():
         raise ValueError("c_left must be <= c_right for every rule")
     # The result is invariant to one common factor: divide by the largest f_upper so that
@@ -432,11 +434,17 @@ class IT2System:
     def _firing(self, x):
         """(f_lower, f_upper, log): the firing at ``x``, as logarithms (log True) from a
         grid with ``log_firing``, else as it is."""
-        x = np.asarray(x, dtype=float)
+        given, x = x, real_array(x)  # not "0.5" nor True, as the consequents
+        if x is None:
+            raise ValueError(f"x must be numbers (not strings or bools), got {given!r}")
         if x.shape != (self.grid.n_inputs,):
             raise ValueError(f"x must have shape ({self.grid.n_inputs},), got {x.shape}")
         if hasattr(self.grid, "log_firing"):  # exact also far outside the partitions
-            return (*self.grid.log_firing(x), True)
+            f_lower, f_upper = self.grid.log_firing(x)
+            if np.isnan(f_upper).any() or not (f_upper > -np.inf).any():
+                from .fuzzy_basis import OVERFLOW  # every exponent inf: no rule fires
+                raise ValueError(OVERFLOW)
+            return f_lower, f_upper, True
         return (*self.grid.firing(x, scaled=True), False)  # a grid of one's own
 
     def interval(self, x, method="km"):

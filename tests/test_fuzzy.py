@@ -729,3 +729,40 @@ def test_every_public_parameter_is_documented():
             if param not in ("self", "cls") and not re.search(rf"\b{param}\b", doc):
                 missing.append(f"{qualname}({param})")
     assert not missing, f"undocumented parameters: {missing}"
+
+
+def test_inputs_that_are_strings_or_bools_are_refused_as_the_parameters_are():
+    """numpy reads "0.5" as 0.5 and True as 1: the sets' parameters refused them, the
+    inputs did not (IT2System.output([True]) gave a number; a fuzzy researcher's trial)."""
+    part = IT2Partition.uniform()
+    grid = RuleGrid((part, part))
+    system = IT2System(grid, np.arange(25.0))
+    calls = [lambda x: part.sets[0].bounds(x[0]), lambda x: part.bounds(x[0]),
+             grid.firing, grid.log_firing, Basis(grid), Basis(grid).batch, system.output,
+             system.interval]
+    for call in calls:
+        for bad in (["0.5", "0.1"], [True, False]):
+            with pytest.raises(ValueError, match="x must be numbers"):
+                call(bad)
+        call([0.5, 0.1])  # numbers pass
+
+
+def test_a_partition_whose_exponents_all_overflow_raises_instead_of_giving_nan():
+    """Means 2e10 apart with sigma 1e-150: half-way, (distance / sigma)^2 / 2 is inf for
+    every set, and the shift by the smallest gave inf - inf = NaN in W and the scaled
+    firing (no error, only RuntimeWarnings)."""
+    from puma_ftc.fuzzy import OVERFLOW
+    from puma_ftc.type_reduction import centroid
+    part = IT2Partition([IT2Gaussian.type1(-1e10, 1e-150), IT2Gaussian.type1(1e10, 1e-150)])
+    grid = RuleGrid((part,))
+    system = IT2System(grid, [0.0, 1.0])
+    with np.errstate(all="ignore"):
+        for call in (Basis(grid), lambda x: grid.firing(x, scaled=True), system.interval):
+            with pytest.raises(ValueError, match=re.escape(OVERFLOW)):
+                call([0.0])
+        assert list(Basis(grid)([1e10])) == [0.0, 1.0]  # at a mean it is defined
+        assert system.interval([1e10]) == (1.0, 1.0)
+    with pytest.raises(ValueError, match=r"all f_upper are -inf$"):  # log=True: no hint to it
+        centroid([-np.inf, -np.inf], [-np.inf, -np.inf], [0.0, 1.0], log=True)
+    with pytest.raises(ValueError, match="give RuleGrid.log_firing with log=True"):
+        centroid([0.0, 0.0], [0.0, 0.0], [0.0, 1.0])
