@@ -55,6 +55,10 @@ class Scenario:
                                 f"see {where}")
         if self.reference.n != q0.size:
             raise ValueError(f"reference has {self.reference.n} joints, q0 has {q0.size}")
+        own = getattr(self.fault, "n", None)  # None: a NoFault that fits any robot
+        if own is not None and own != q0.size:  # not only at simulate, as "the robot's"
+            raise ValueError(f"fault {type(self.fault).__name__} is for {own} joints, the "
+                             f"scenario has {q0.size} (q0)")
         object.__setattr__(self, "q0", q0)
         object.__setattr__(self, "dq0", dq0)
 
