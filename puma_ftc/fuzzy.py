@@ -222,8 +222,8 @@ class IT2Partition:
         """K sets with centres evenly spaced on [lo, hi], end points included.
 
         The paper (Section 4) has five sets on [-1, 1]; their even spacing, centres -1,
-        -0.5, 0, 0.5, 1, and by default here sigma = (0.24, 0.30) are our choices (the
-        paper prints neither; docs/scenarios.md).
+        -0.5, 0, 0.5, 1, and by default there sigma = (0.24, 0.30) (the rule below for a
+        spacing of 0.5) are our choices (the paper prints neither; docs/scenarios.md).
 
         Parameters
         ----------

@@ -47,8 +47,10 @@ class Basis:
         W(x) = ( f_lower(x) / sum_r f_lower_r(x) + f_upper(x) / sum_r f_upper_r(x) ) / 2,
 
     "the average of the corresponding left and right basis functions". W >= 0, sum W = 1,
-    and u_hat is linear in theta. (This is not the Nie-Tan weight (f_lower + f_upper) /
-    sum(f_lower + f_upper): each bound is normalised on its own.)
+    and u_hat is linear in theta. W^T theta is the Begian-Melek-Mendel output with m = n =
+    1/2 (M. Begian, W. Melek, J. Mendel, FUZZ-IEEE 2008) for the consequents theta: the
+    mean of the lower and the upper firing's type-1 outputs; it is not the Nie-Tan weight
+    (f_lower + f_upper) / sum(f_lower + f_upper), where the bounds share one sum.
 
     Built once per grid for the controller's hot path. It uses that the sum over a full
     product grid factorises, sum_r prod_i mu_{i,k_i} = prod_i sum_k mu_{i,k}, so each

@@ -766,3 +766,18 @@ def test_a_partition_whose_exponents_all_overflow_raises_instead_of_giving_nan()
         centroid([-np.inf, -np.inf], [-np.inf, -np.inf], [0.0, 1.0], log=True)
     with pytest.raises(ValueError, match="give RuleGrid.log_firing with log=True"):
         centroid([0.0, 0.0], [0.0, 0.0], [0.0, 1.0])
+
+
+def test_w_theta_is_the_bmm_output_with_m_n_one_half():
+    """The docstring's claim: W(x)^T theta = (sum f_lower theta / sum f_lower + sum f_upper
+    theta / sum f_upper) / 2, Begian-Melek-Mendel with m = n = 1/2; not Nie-Tan."""
+    rng = np.random.default_rng(3)
+    part = IT2Partition.uniform(spread=0.1)
+    grid = RuleGrid((part, part))
+    basis = Basis(grid)
+    for x in rng.uniform(-1.5, 1.5, size=(50, 2)):
+        theta = rng.normal(size=grid.n_rules)
+        fl, fu = grid.firing(x)
+        bmm = 0.5 * (fl @ theta / fl.sum() + fu @ theta / fu.sum())
+        assert basis(x) @ theta == pytest.approx(bmm, abs=1e-12)
+        assert tr.defuzzify(fl, fu, theta, None, "nt") != pytest.approx(bmm, abs=1e-6)
