@@ -115,7 +115,8 @@ class _Fault(_Timed):
 
     def __post_init__(self) -> None:
         values = {k: getattr(self, k) for k in (*self._params, "onset")}
-        n = _joint_count(self.n, values)
+        ends = {"end": self.end} if hasattr(self, "end") else {}  # its length tells n too
+        n = _joint_count(self.n, {**values, **ends})
         object.__setattr__(self, "n", n)
         for name, value in values.items():
             object.__setattr__(self, name, _per_joint(name, value, n))

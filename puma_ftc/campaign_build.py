@@ -80,7 +80,7 @@ PARAMS = {
                          used_by=("additive", "intermittent")),
     "fault.onset": Param("float", "onset on every faulty joint [s]", _ge0, used_by=_FAULTED),
     "fault.end": Param("float", "the fault clears at end [s]", _gt0,
-                       used_by=("additive", "intermittent"), allow_inf=True),
+                       used_by=_FAULTED, allow_inf=True),
     "fault.joints": Param("joints", "faulty joints (1-based)", used_by=_FAULTED),
     "fault.kappa": Param("float", "lost fraction of torque", _unit, used_by=("loe",)),
     "fault.rate": Param("float", "drift rate [N m/s]", used_by=("drift",)),
@@ -150,11 +150,11 @@ def _fault(p, base):
         return F.Intermittent(U0=u0, onset=onset, period=p.get("fault.period", 1.0),
                               duty=p.get("fault.duty", 0.5), end=end, **kw)
     if kind == "loe":
-        return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, **kw)
+        return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, end=end, **kw)
     if kind == "drift":
         return F.Drift(rate=p.get("fault.rate", 100.0), onset=onset,
-                       limit=p.get("fault.limit", np.inf), **kw)
-    return F.Stuck(onset=onset, **kw)
+                       limit=p.get("fault.limit", np.inf), end=end, **kw)
+    return F.Stuck(onset=onset, end=end, **kw)
 
 
 def _payload(p, base, duration):

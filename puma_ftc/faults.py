@@ -82,17 +82,19 @@ class Additive(_Fault):
 
 @dataclass(frozen=True, eq=False)
 class LossOfEffectiveness(_Fault):
-    """Partial loss of effectiveness: u_f = (1 - kappa) u from onset on.
+    """Partial loss of effectiveness: u_f = (1 - kappa) u while onset <= t < end.
 
     Parameters
     ----------
     kappa : float or array (n,) -- lost fraction, 0 (healthy) ... 1 (dead actuator).
     onset : float or array (n,) -- onset [s]; np.inf = never.
+    end : float or array (n,) -- the actuator recovers at ``end`` [s]; np.inf = never.
     joints, n : the faulty joints (numbered from 0) and the joint count, as for every fault.
     """
 
     kappa: np.ndarray
     onset: np.ndarray
+    end: np.ndarray = np.inf
     _params = ("kappa",)
 
     def _check(self) -> None:
@@ -105,19 +107,23 @@ class LossOfEffectiveness(_Fault):
 
 @dataclass(frozen=True, eq=False)
 class Drift(_Fault):
-    """Incipient bias: u_f = u + clip(rate (t - onset), -limit, limit) for t >= onset.
+    """Incipient bias: u_f = u + clip(rate (t - onset), -limit, limit) while
+    onset <= t < end.
 
     Parameters
     ----------
     rate : float or array (n,) -- growth rate of the bias [N m / s].
     onset : float or array (n,) -- onset [s]; np.inf = never.
     limit : float or array (n,) -- cap on |bias| [N m], >= 0; np.inf = none.
+    end : float or array (n,) -- the bias vanishes at ``end`` [s] (a repaired or
+        recalibrated actuator); np.inf = never.
     joints, n : the faulty joints (numbered from 0) and the joint count, as for every fault.
     """
 
     rate: np.ndarray
     onset: np.ndarray
     limit: np.ndarray = np.inf
+    end: np.ndarray = np.inf
     _params = ("rate", "limit")
 
     def _check(self) -> None:
@@ -128,23 +134,26 @@ class Drift(_Fault):
 
     def _apply(self, t: float, u: np.ndarray) -> np.ndarray:
         # t - inf = -inf, so joints that are never faulty get a zero bias.
-        bias = self.rate * np.maximum(t - self.onset, 0.0)
-        return u + np.clip(bias, -self.limit, self.limit)
+        bias = np.clip(self.rate * np.maximum(t - self.onset, 0.0), -self.limit, self.limit)
+        return u + np.where(self.active(t), bias, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
 class Stuck(_Fault):
-    """Lock-in-place: from onset on, a faulty joint applies the torque it was
-    commanded at the first call of :meth:`apply` with t >= onset, whatever is
+    """Lock-in-place: from onset on (until ``end``), a faulty joint applies the torque it
+    was commanded at the first call of :meth:`apply` with t >= onset, whatever is
     commanded afterwards. This fault has memory; :meth:`reset` clears it.
 
     Parameters
     ----------
     onset : float or array (n,) -- onset [s]; np.inf = never.
+    end : float or array (n,) -- the joint is freed at ``end`` [s] and applies what is
+        commanded again; np.inf = never.
     joints, n : the faulty joints (numbered from 0) and the joint count, as for every fault.
     """
 
     onset: np.ndarray
+    end: np.ndarray = np.inf
     _held: np.ndarray = field(init=False, repr=False)
     _latched: np.ndarray = field(init=False, repr=False)
 

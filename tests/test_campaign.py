@@ -904,3 +904,17 @@ def test_a_heat_map_over_a_gain_sorts_its_values_and_labels_other_controllers_un
     fig = _heatmaps(rows, ["pid", "aft2bc"], "gains.aft2bc.c2", None, "IAE")
     assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["400", "450", "500", "unset"]
     matplotlib.pyplot.close(fig)
+
+
+def test_fault_end_reaches_every_fault_kind():
+    """fault.end was used by additive and intermittent faults alone."""
+    for kind in ("additive", "intermittent", "loe", "drift", "stuck"):
+        p = {"scenario": "test1", "controller": "pid", "fault.kind": kind, "fault.onset": 1.0,
+             "fault.end": 2.0}
+        fault = build_scenario(p, 3.0).fault
+        assert list(fault.end) == [2.0] * 3 and fault.active(1.25).all(), kind
+        assert not fault.active(2.0).any(), kind
+    spec = parse_spec({"options": {"duration": 3.0}, "fixed": {"fault.kind": "stuck",
+                                                                "fault.onset": 1.0},
+                       "grid": {"fault.end": [2.0, 2.5], "controller": ["pid"]}})
+    assert [r.params["fault.end"] for r in spec.runs()] == [2.0, 2.5]  # used: not refused

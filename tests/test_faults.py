@@ -307,3 +307,50 @@ def test_parts_refuse_strings_and_bools_for_numbers():
     # numpy numbers and 0-d arrays are numbers
     assert np.array_equal(F.Additive(U0=np.float32(3.0), onset=np.array(1.0), n=3).U0, [3.0] * 3)
     assert F.RampPayload(np.float64(10.0), 2, np.int64(0), 5).t_start == 0.0
+
+
+@pytest.mark.parametrize("make, faulty", [
+    (lambda **kw: faults.LossOfEffectiveness(0.4, 1.0, **kw), lambda t, u: 0.6 * u),
+    (lambda **kw: faults.Drift(100.0, 1.0, limit=30.0, **kw),
+     lambda t, u: u + min(100.0 * (t - 1.0), 30.0)),
+    (lambda **kw: faults.Stuck(1.0, **kw), lambda t, u: np.array([11.0, -20.0])),  # u(1 s)
+])
+def test_loe_drift_and_stuck_clear_at_end_as_additive_does(make, faulty):
+    """end was Additive's and Intermittent's alone: a loss of effectiveness, a drift or a
+    stuck joint could not clear (a researcher's trial). Joint 1 clears at 2 s, joint 2
+    never; the torque commanded is u(t) = (10 + t, -20)."""
+    fault = make(end=[2.0, np.inf], n=2)
+    fault.reset()
+    for t in (0.5, 1.0, 1.5, 1.999, 2.0, 3.0):
+        u = np.array([10.0 + t, -20.0])
+        on = np.array([1.0 <= t < 2.0, t >= 1.0])
+        assert list(fault.active(t)) == list(on), t
+        assert np.allclose(fault.apply(t, u), np.where(on, faulty(t, u), u), rtol=0,
+                           atol=1e-12), t
+    never = make(n=2)
+    assert (never.end == np.inf).all() and never.active(1e9).all()
+    with pytest.raises(ValueError, match="must be later than onset"):
+        make(end=1.0, n=2)
+    assert make(end=[2.0, 3.0, 4.0]).n == 3  # end's length tells the joints, as onset's
+
+
+def test_the_batch_and_simulate_agree_on_clearing_faults():
+    from puma_ftc.batch import simulate_batch
+    from puma_ftc.controllers import PID
+    from puma_ftc.plant import ClosedFormPlant
+    from puma_ftc.scenarios import test2
+    from puma_ftc.simulate import SimOptions, simulate
+    base = test2(fault=False, duration=0.4)
+    options = SimOptions(duration=0.4)
+    kinds = [faults.LossOfEffectiveness(0.5, 0.1, end=0.2, n=3),
+             faults.Drift(2000.0, 0.1, end=0.25, n=3),
+             faults.Stuck(0.1, end=(0.2, 0.3, np.inf))]
+    scenarios = [base.replace(fault=f) for f in kinds]
+    batch = simulate_batch(scenarios, PID(), options, traces=True)
+    for s, bt in zip(scenarios, batch.traces):
+        single = simulate(ClosedFormPlant(), PID(), s, options)
+        assert np.allclose(bt.u_applied, single.u_applied, rtol=0, atol=1e-9)
+        assert np.array_equal(bt.fault_active, single.fault_active)
+        k = int(np.flatnonzero(single.t == 0.3)[0])  # every one cleared on joint 1 by 0.3 s
+        assert not single.fault_active[k:, 0].any() and single.fault_active[k - 110, 0]
+        assert np.array_equal(single.u_applied[k:, 0], single.u_cmd[k:, 0])

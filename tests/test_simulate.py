@@ -822,7 +822,7 @@ def test_the_trace_says_what_ran_the_errata_the_scenario_parts_and_no_robot_it_d
     stuck = sc.replace(fault=Stuck(0.02, joints=(1,), n=3))
     meta = simulate(load_puma(), PID(), stuck).meta
     assert meta["scenario"] == "test1-nofault" and meta["fault"] == (
-        "Stuck(joints=(1,), n=3, onset=[inf, 0.02, inf])")
+        "Stuck(joints=(1,), n=3, onset=[inf, 0.02, inf], end=[inf, inf, inf])")
     assert meta["reference"].startswith("Sinusoid(offset=[-1.0, 0.0, -1.0], amplitude=[1.0, 1.0, 1.0], "
                                         "omega=[0.5092958178940651,")
     assert meta["payload"] == "RampPayload(m_start=10.0, m_end=2.0, t_start=0.0, t_end=0.05)"
