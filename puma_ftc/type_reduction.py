@@ -400,9 +400,11 @@ class IT2System:
     grid : puma_ftc.fuzzy.RuleGrid
         Antecedents (anything with ``n_inputs``, ``n_rules`` and ``log_firing(x)``, or
         ``firing(x, scaled)``, which underflows far out).
-    c_left, c_right : array_like, shape (R,)
+    c_left, c_right : array_like, shape (R,) or the grid's shape (K1, K2, ...)
         Consequent interval [c_left_r, c_right_r] of each rule; c_right=None gives crisp
-        consequents.
+        consequents. Rules are numbered in C order over the inputs (the first input
+        varies slowest: rule i*K2 + j pairs set i of input 1 with set j of input 2), so a
+        table of the grid's shape, entry [i, j] for that pair, is read as its ``ravel()``.
     """
 
     grid: object
@@ -415,13 +417,21 @@ class IT2System:
             raise ValueError(f"grid must be a RuleGrid (or have n_inputs, n_rules and "
                              f"log_firing(x) or firing(x, scaled)), got "
                              f"{type(self.grid).__name__}")
-        c_left = np.array(self.c_left, dtype=float)
-        c_right = c_left.copy() if self.c_right is None else np.array(self.c_right, float)
+        table = tuple(getattr(self.grid, "shape", ()))  # (K1, K2, ...) of a RuleGrid
+        given = {"c_left": self.c_left,
+                 "c_right": self.c_left if self.c_right is None else self.c_right}
+        arrays = []
+        for name, value in given.items():
+            c = real_array(value)  # not "0.5" nor True, as centroid refuses them
+            if c is None:
+                raise ValueError(f"{name} must be numbers, one per rule, got {value!r}")
+            arrays.append(c.ravel() if c.ndim > 1 and c.shape == table else c.copy())
+        c_left, c_right = arrays
         for name, c in (("c_left", c_left), ("c_right", c_right)):
             if c.shape != (self.grid.n_rules,):
                 raise ValueError(
                     f"{name} must have shape ({self.grid.n_rules},), one per rule, "
-                    f"got {c.shape}"
+                    f"or the grid's {table}, got {c.shape}"
                 )
             if not np.isfinite(c).all():
                 raise ValueError(f"{name} must be finite (no NaN or inf)")

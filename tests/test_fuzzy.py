@@ -781,3 +781,24 @@ def test_w_theta_is_the_bmm_output_with_m_n_one_half():
         bmm = 0.5 * (fl @ theta / fl.sum() + fu @ theta / fu.sum())
         assert basis(x) @ theta == pytest.approx(bmm, abs=1e-12)
         assert tr.defuzzify(fl, fu, theta, None, "nt") != pytest.approx(bmm, abs=1e-6)
+
+
+def test_consequents_may_be_a_table_of_the_grids_shape_read_in_rule_order():
+    """Entry [i, j] is the rule of set i of input 1 and set j of input 2 (C order); a
+    (3, 3) table was refused as 'must have shape (9,)', and strings were read as numbers."""
+    grid = RuleGrid((IT2Partition.uniform(3), IT2Partition.uniform(3)))
+    table = np.arange(9.0).reshape(3, 3) ** 2
+    as_table, flat = IT2System(grid, table, table + 1.0), IT2System(grid, table.ravel(),
+                                                                    table.ravel() + 1.0)
+    for x in ([0.9, -1.0], [-1.0, 0.9], [0.2, 0.3]):
+        assert as_table.interval(x) == flat.interval(x)
+    one = IT2Partition.uniform(3, sigma=0.3)  # type-1: far out, the nearest corner alone
+    corner = IT2System(RuleGrid((one, one)), table, table + 1.0)
+    assert corner.interval([-50.0, 50.0]) == (table[0, 2], table[0, 2] + 1.0)
+    assert corner.interval([50.0, -50.0]) == (table[2, 0], table[2, 0] + 1.0)
+    with pytest.raises(ValueError, match=r"or the grid's \(3, 3\), got \(3, 2\)"):
+        IT2System(grid, np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="c_left must be numbers, one per rule"):
+        IT2System(grid, ["0.5"] * 9)
+    with pytest.raises(ValueError, match="c_right must be numbers"):
+        IT2System(grid, np.zeros(9), [True] * 9)
