@@ -128,6 +128,7 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def _compare(args) -> int:
     from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
                           write_report)
+    from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
 
@@ -149,13 +150,14 @@ def _compare(args) -> int:
                          torque_limit=args.torque_limit)
     robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
-    if gains and controllers is not None:  # a file of every controller's gains, a subset run
-        skipped = sorted(set(gains) - set(controllers))
-        gains = {k: v for k, v in gains.items() if k in controllers}
+    run = controllers if controllers is not None or robot is None else RULED  # names run
+    if gains and run is not None:  # a file of every controller's gains, a subset run
+        skipped = sorted(set(gains) - set(run))
+        gains = {k: v for k, v in gains.items() if k in run}
     notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains))
     if skipped:
-        notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used "
-                     "(not in --controllers).")
+        why = "not in --controllers" if controllers is not None else "no gain rule on this robot"
+        notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used ({why}).")
     t0 = time.perf_counter()
     traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal,
                                robot=robot)
@@ -417,8 +419,9 @@ def _add_compare(sub) -> None:
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
                            f"all; on other robots {', '.join(RULED)})")
     cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
-    cmp_.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's; fault onsets must lie "
-                                                  "inside it)")
+    cmp_.add_argument("--duration", type=float, default=None,
+                      help="seconds (default: the scenario's; on the PUMA fault onsets must "
+                           "lie inside it, other robots' scenarios are sized to it)")
     cmp_.add_argument("--gains", default=None, metavar="FILE",
                       help="TOML file of gains replacing defaults, one table per controller "
                            "(examples/gains/*.toml); with --controllers, the tables of the "

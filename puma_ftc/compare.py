@@ -79,7 +79,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     on_puma = robot is None or robot.name in _PUMA
     if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
         controllers = [controllers]
-    given = list((CONTROLLERS if on_puma else RULED) if controllers is None else controllers)
+    default = CONTROLLERS if on_puma else [c for c in CONTROLLERS if c in RULED]
+    given = list(default if controllers is None else controllers)
     if not given:
         raise ValueError("no controller to compare (controllers is empty)")
     unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
@@ -90,8 +91,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     if unruled:
         raise ValueError(f"controller(s) {unruled} have gains for the PUMA alone, no rule "
                          f"that sizes them to {robot.name!r}; those with one: "
-                         f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains), or give "
-                         "an instance with gains of your own")
+                         f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains); from "
+                         "Python, also an instance with gains of your own")
     names = [c.name if isinstance(c, Controller) else c for c in given]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
@@ -104,6 +105,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
         raise ValueError(f"gains for {unused}, which this comparison does not run by name "
                          f"({', '.join(names)})")
     if nominal is not None:
+        _check_nominal(nominal, scenario, "puma560_3dof" if robot is None else robot.name)
         own = [c.name for c in given if isinstance(c, NominalModelController)]
         if own:
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
@@ -148,6 +150,7 @@ def _scenario_and_robot(scenario, robot):
     """``(scenario, robot)`` as :func:`compare` runs them: the scenario by name or as
     given; the robot given, that of the scenario's preset, or None for the PUMA."""
     from . import generic_scenarios, robots
+    from .generic_scenarios import robot_signature
 
     if isinstance(scenario, str):
         if scenario in generic_scenarios.REGISTRY:
@@ -159,24 +162,48 @@ def _scenario_and_robot(scenario, robot):
         raise ValueError(f"scenario must be a Scenario or a scenario's name, got "
                          f"{type(scenario).__name__}")
     meant = scenario.meta.get("robot")
+    made = scenario.meta.get("robot_load")  # how scenario_for's robot was loaded
     if robot is None:
         if meant is None or meant in _PUMA:
             return scenario, None
-        if meant not in robots.PRESETS:
+        if made is None and meant not in robots.PRESETS:
             raise ValueError(f"scenario {scenario.name!r} is for robot {meant!r}, which is not "
                              f"a preset ({', '.join(robots.PRESETS)}): give robot=, the robot "
                              "it was made for")
-        robot = robots.load(meant)
+        try:  # the robot it was made for: a preset, or as it was loaded
+            robot = robots.load(meant) if made is None else robots.load(**made)
+        except (ValueError, TypeError, OSError) as exc:
+            raise ValueError(f"cannot load robot {meant!r} as scenario {scenario.name!r} "
+                             f"records it ({exc}): give robot=, the robot it was made for") \
+                from None
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a puma_ftc Robot (robots.load, load_puma), got "
                          f"{type(robot).__name__}")
     if meant is not None and meant != robot.name and not {meant, robot.name} <= set(_PUMA):
         raise ValueError(f"scenario {scenario.name!r} is for robot {meant!r}, not for the "
                          f"robot given, {robot.name!r}")
+    if made is not None and hasattr(robot, "load_args") and robot_signature(robot) != made:
+        raise ValueError(f"scenario {scenario.name!r} was made for {meant!r} loaded as "
+                         f"{made}, not as the robot given, {robot_signature(robot)}")
     if scenario.n != robot.nv:
         raise ValueError(f"scenario {scenario.name!r} has {scenario.n} joints, robot "
                          f"{robot.name!r} {robot.nv}")
     return scenario, robot
+
+
+def _check_nominal(nominal, scenario, plant: str) -> None:
+    """ValueError for a ``nominal`` that is not a Robot of the scenario's joint count; a
+    warning for one of another name than the ``plant``'s (a wrong model is made from the
+    robot itself: robot.with_model_error keeps its name)."""
+    if not isinstance(nominal, Robot):
+        raise ValueError(f"nominal must be a puma_ftc Robot, got {type(nominal).__name__}")
+    if nominal.nv != scenario.n:
+        raise ValueError(f"nominal robot {nominal.name!r} has {nominal.nv} joints, scenario "
+                         f"{scenario.name!r} {scenario.n}")
+    if nominal.name != plant and not {nominal.name, plant} <= set(_PUMA):
+        warnings.warn(f"nominal is robot {nominal.name!r}, the runs are on {plant!r}: the "
+                      "model-based controllers (and on another robot than the PUMA, every "
+                      "gain rule) get another robot's model", stacklevel=3)
 
 
 def _check_proposed(proposed, names):
@@ -289,7 +316,7 @@ def write_csv(path: Path, tab: dict, failures: dict | None = None) -> Path:
 def report_names() -> list[str]:
     """The names of the files :func:`write_report` may write in its ``out`` (besides
     ``traces/*.npz``): the tables and every test's figures."""
-    names = {"table.md", "table.csv", "fig11_indices.png", "adaptive_states.png"}
+    names = {"table.md", "table.csv", "fig11_indices.png", "indices.png", "adaptive_states.png"}
     for numbers in (*FIGURES.values(), _FIGURE_KINDS):
         names.update(_name(k, what) for k, what in zip(numbers, _FIGURE_KINDS))
     return sorted(names)
@@ -358,7 +385,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         _name(f_track, "tracking"): plots.tracking(traces, f"Joint angle tracking ({scenario_name})"),
         _name(f_err, "errors"): plots.errors(traces, f"Tracking errors ({scenario_name})"),
         _name(f_u, "torques"): plots.torques(main, f"Control input of {main.meta['controller']} ({scenario_name})"),
-        "fig11_indices.png": plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
+        _name(11 if base in FIGURES else None, "indices"):
+            plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
     }
     if plots.has_adaptive_states(main):
         figs["adaptive_states.png"] = plots.adaptive_states(

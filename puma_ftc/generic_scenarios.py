@@ -97,6 +97,8 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
     fault_obj = _fault(fault, robot, q_path, m_hi, onset, fault_size, fault_basis)
     q0, dq0, _ = ref.sample(0.0)
     label = name or f"{robot.name}-{kind}"
+    if hasattr(robot, "load_args"):  # how to load it again: compare runs on that robot
+        meta["robot_load"] = robot_signature(robot)
     meta.update(robot=robot.name, home=home.tolist(), amplitude=A.tolist(),
                 payload_max=float(m_hi) if payload is True else None,
                 fault_U0=np.asarray(fault_obj.U0).tolist() if hasattr(fault_obj, "U0") else None)
@@ -108,6 +110,13 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
 
 
 scenario_for.__test__ = False
+
+
+def robot_signature(robot) -> dict:
+    """The keyword arguments of :func:`robots.load` that load ``robot`` (a
+    :class:`robots.LoadedRobot`) again: :meth:`~robots.LoadedRobot.load_args` and its
+    armature; :func:`scenario_for` records them as ``meta["robot_load"]``."""
+    return {**robot.load_args(), "armature": robot.model.armature.tolist()}
 
 
 def torque_scale(robot, q_path, m_hi: float, basis: str = "gravity") -> np.ndarray:

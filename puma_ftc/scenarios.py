@@ -104,6 +104,8 @@ class Scenario:
         return replace(self, **changes)
 
 
+#: The PUMA's name, as its scenarios' ``meta["robot"]`` and ``load_puma().name`` give it.
+PUMA_NAME = "puma560_3dof"
 TEST1_Q0_DEG = (17.2, 14.3, 17.2)
 TEST2_Q0_DEG = (-54.0, -130.0, 125.0)
 TEST2_QF_DEG = (36.0, -40.0, 35.0)
@@ -129,7 +131,7 @@ def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
         fault=faults.test1_fault() if fault else faults.NoFault(),
         q0=np.radians(TEST1_Q0_DEG), duration=duration,
         description="Eq. (50) sinusoids, additive fault at 12 s, payload 10->2 kg",
-        meta={"omega": omega})
+        meta={"omega": omega, "robot": PUMA_NAME})
 
 
 def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: float = 5.0,
@@ -156,7 +158,7 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
         fault=faults.test2_fault() if fault else faults.NoFault(),
         q0=q0, duration=duration,
         description="Eq. (51) cycloids, Eq. (52) faults at 2/2/3 s, payload 10->2 kg",
-        meta={"qf_deg": list(map(float, qf_deg)), "tf": tf})
+        meta={"qf_deg": list(map(float, qf_deg)), "tf": tf, "robot": PUMA_NAME})
 
 
 test1.__test__ = False  # scenario factories, not pytest tests

@@ -3,6 +3,7 @@ generic_scenarios.setup and simulate give one controller at a time."""
 
 import csv
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,9 +30,32 @@ def test_each_run_is_the_one_setup_and_simulate_give():
         alone = simulate(*generic_scenarios.setup("ur5-3dof", name, duration=1.0))
         assert _same(trace, alone), name
         assert trace.meta["robot"] == "ur5-3dof"
-    # not the PUMA's tuning: those gains give another run (on the UR5 they diverge)
-    puma_gains = compare(test1(fault=False, duration=0.2), ["pid"])[0]["pid"]
-    assert puma_gains.meta["robot"] == "puma560_3dof"
+    # not the PUMA's tuning: its PID, given as an instance, runs otherwise
+    from puma_ftc.controllers import make_controller
+    puma_pid = make_controller("pid")
+    puma_pid.name = "pid-puma"
+    tuned = compare(scenario, [puma_pid])[0]["pid-puma"]
+    assert not np.allclose(tuned.u_cmd, traces["pid"].u_cmd)
+
+
+def test_a_scenario_made_for_a_robot_loaded_otherwise_runs_on_that_robot():
+    """scenario_for on a UR5 with its wrist locked elsewhere ran on the preset's UR5 (wrist
+    at -pi/2) when no robot= was given: the scenario now records how its robot was
+    loaded, compare loads that one, and refuses a robot= loaded otherwise."""
+    flat = {"wrist_1_joint": 0.0, "wrist_2_joint": 0.0, "wrist_3_joint": 0.0}
+    arm = robots.load("ur5-3dof", locked=flat)
+    scenario = generic_scenarios.scenario_for(arm, duration=0.5)
+    assert scenario.meta["robot_load"]["locked"] == flat
+    found = compare(scenario, ["pid"])[0]["pid"]
+    assert _same(found, compare(scenario, ["pid"], robot=arm)[0]["pid"])
+    assert found.meta["robot_load"]["locked"] == flat
+    with pytest.raises(ValueError, match="was made for 'ur5-3dof' loaded as .*wrist_1_joint"
+                                         "': 0.0.*not as the robot given"):
+        compare(scenario, ["pid"], robot=robots.load("ur5-3dof"))
+    made = dataclasses.replace(scenario, meta={**scenario.meta, "robot_load": {"name": "nope"}})
+    with pytest.raises(ValueError, match="cannot load robot 'ur5-3dof' as scenario "
+                                         "'ur5-3dof-sinusoid' records it .*give robot="):
+        compare(made, ["pid"])
 
 
 def test_by_name_the_default_is_every_controller_with_a_gain_rule():
@@ -77,6 +101,12 @@ def test_the_robot_given_runs_a_scenario_without_one_and_the_puma_keeps_its_defa
      "scenario 'ur5-3dof' is for robot 'ur5-3dof', not for the robot given, 'panda-3dof'"),
     (lambda sc: compare(sc, ["pid"], robot=load_puma()),
      "is for robot 'ur5-3dof', not for the robot given, 'puma560_3dof'"),
+    # the PUMA's own scenarios name their robot: not run on another one of 3 joints
+    (lambda sc: compare("test1", ["pid"], robot=robots.load("ur5-3dof")),
+     "scenario 'test1' is for robot 'puma560_3dof', not for the robot given, 'ur5-3dof'"),
+    (lambda sc: compare(sc, ["ctc"], nominal=robots.load("double_pendulum")),
+     "nominal robot 'double_pendulum' has 2 joints, scenario 'ur5-3dof' 3"),
+    (lambda sc: compare(test1(), ["ctc"], nominal="puma"), "nominal must be a puma_ftc Robot"),
     (lambda sc: compare(dataclasses.replace(sc, meta={"robot": "myarm"}), ["pid"]),
      "is for robot 'myarm', which is not a preset .*: give robot="),
     (lambda sc: compare(dataclasses.replace(sc, meta={}), ["pid"],
@@ -90,6 +120,16 @@ def test_refusals_before_any_run(call, message):
     _, scenario = generic_scenarios.get("ur5-3dof")
     with pytest.raises(ValueError, match=message):
         call(scenario)
+
+
+def test_a_nominal_robot_of_another_name_is_warned_about():
+    _, scenario = generic_scenarios.get("ur5-3dof-nofault", duration=0.05)
+    with pytest.warns(UserWarning, match="nominal is robot 'panda-3dof', the runs are on "
+                                         "'ur5-3dof'"):
+        compare(scenario, ["ctc"], nominal=robots.load("panda-3dof"))
+    with pytest.warns(UserWarning, match="nominal is robot 'ur5-3dof', the runs are on "
+                                         "'puma560_3dof'"):
+        compare(test1(fault=False, duration=0.05), ["ctc"], nominal=robots.load("ur5-3dof"))
 
 
 def test_the_command_compares_on_another_robot(tmp_path, capsys):
@@ -106,6 +146,14 @@ def test_the_command_compares_on_another_robot(tmp_path, capsys):
     assert iae == list(of_trace(alone)["IAE"])
     note = "Robot ur5-3dof: gains from the gains rule (puma_ftc.gains.suggested_gains)"
     assert note in (out / "table.md").read_text() and note in capsys.readouterr().out
+    assert sorted(p.name for p in out.glob("*.png")) == [  # no paper figure numbers
+        "adaptive_states.png", "errors.png", "indices.png", "payload.png", "torques.png",
+        "tracking.png"]
+    # the PUMA's gains file: the tables of controllers without a rule here are skipped
+    path = str(Path(__file__).parents[1] / "examples" / "gains" / "on_test2.toml")
+    assert cli.main(["compare", "ur5-3dof", "--duration", "0.5", "--gains", path]) == 0
+    assert (f"Gains of asofntsm, rfntsm, smc in `{path}` not used (no gain rule on this "
+            "robot).") in capsys.readouterr().out
     assert cli.main(["compare", "ur5-3dof", "--controllers", "rfntsm"]) == 2
     assert "['rfntsm'] have gains for the PUMA alone" in capsys.readouterr().err
     assert cli.main(["compare", "ur6"]) == 2
