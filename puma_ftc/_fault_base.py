@@ -1,5 +1,6 @@
 """What every actuator fault of :mod:`puma_ftc.faults` shares: per-joint parameters, the
-onset rule (joint j is faulty from ``onsets[j]`` on, never if it is np.inf), ``active``,
+onset rule (joint j is faulty from ``onsets[j]`` on, until ``end[j]`` for a fault with an
+``end``, never if the onset is np.inf), ``active``,
 ``validate`` and the shape check of ``apply``. The fault kinds themselves, and the rules
 they follow, are documented in :mod:`puma_ftc.faults`.
 """

@@ -7,6 +7,7 @@ in tests that check a row against ``simulate``; the meaning of each parameter is
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,6 +132,23 @@ def build_scenario(params: dict, duration: float) -> Scenario:
     dq0 = base.dq0 + np.asarray(params.get("dq0", 0.0), float)
     return base.replace(fault=_fault(params, base), q0=q0, dq0=dq0,
                         payload=_payload(params, base, duration))
+
+
+@functools.lru_cache(maxsize=4096)
+def onsets_differ(scenario: str, kind: str, onset, joints) -> bool:
+    """Whether the faulty joints of a row (base ``scenario``, ``fault.kind``, and
+    ``fault.onset`` and ``fault.joints`` or None) start at different times, as Test 2's
+    base fault does (2, 2, 3 s); cached, as every row's key asks."""
+    if kind == "none":
+        return False
+    params = {"fault.kind": kind, "fault.onset": onset, "fault.joints": joints}
+    try:
+        fault = _fault({k: v for k, v in params.items() if v is not None},
+                       get_scenario(scenario))
+    except (ValueError, TypeError):  # a bad row: the spec's own checks say what is wrong
+        return False
+    finite = fault.onsets[np.isfinite(fault.onsets)]
+    return finite.size > 1 and finite.min() != finite.max()
 
 
 def _fault(p, base):

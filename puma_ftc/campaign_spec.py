@@ -23,7 +23,7 @@ import numpy as np
 
 from ._toml import dumps, tomllib
 from .batch_metrics import FAULT_KEYS, INTEGRALS
-from .campaign_build import PARAMS
+from .campaign_build import PARAMS, onsets_differ
 from .campaign_gains import check_gains, gain_axes
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
@@ -259,10 +259,16 @@ def run_key(params: dict, options: dict, plant: str) -> str:
     spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`. A row
     with q̇ noise and no q noise also hashes the noise stream it draws (since 2026-12-17 q's
     draws are made whatever noise_q, which changed its q̇ noise): a table written before
-    runs it once more, not resumed with the old stream's numbers."""
+    runs it once more, not resumed with the old stream's numbers. So does a row whose
+    faulty joints start at different times (:func:`campaign_build.onsets_differ`): since
+    2026-12-17 the default recovery band of each joint is of the second before the run's
+    first onset, not the joint's own."""
     row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
     if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
         row["noise_stream"] = 2
+    if onsets_differ(params.get("scenario", "test1"), params.get("fault.kind", "additive"),
+                     params.get("fault.onset"), params.get("fault.joints")):
+        row["band_window"] = 2  # the default band's window moved for these on 2026-12-17
     blob = json.dumps(row, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

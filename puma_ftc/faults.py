@@ -7,9 +7,11 @@ u_f = f(t, u); Eq. (5), u_f = u + U0, is the additive case. Every fault has ``n`
 ``reset()`` (forget internal memory; only :class:`Stuck` has any) and
 ``validate(n, duration)`` (ValueError unless the fault fits the run).
 
-Which joints are faulty follows one rule: joint j is faulty from ``onsets[j]`` on,
-and never if ``onsets[j]`` is np.inf. ``onset`` is a scalar (all joints) or a
-per-joint array; ``joints=(i, ...)``, accepted by every fault but :class:`NoFault`, is shorthand that
+Which joints are faulty follows one rule: joint j is faulty from ``onsets[j]`` on (until
+its ``end``, for the faults that take one: every kind here but :class:`NoFault` and
+:class:`Compose`), and never if ``onsets[j]`` is np.inf. ``onset`` is a scalar (all joints)
+or a per-joint array; ``joints=(i, ...)``, accepted by every fault but :class:`NoFault` and
+:class:`Compose`, is shorthand that
 sets the onset of every joint *not* listed to np.inf. Joints are numbered from 0 here, as
 every per-joint array is indexed (campaign specs' ``fault.joints`` count from 1, and so do
 messages that say so). A joint whose fault is zero (U0 = 0) but whose onset is finite still

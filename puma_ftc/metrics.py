@@ -96,7 +96,8 @@ def default_band(t: np.ndarray, abs_e: np.ndarray, onset: float) -> float:
     for one band. :func:`indices` passes, for every joint, the run's first onset on any
     joint: the joints are coupled, and after one joint's fault another's error already
     carries it (Test 2's joint 3, whose fault starts 1 s after the others'; a saturated
-    arm that had already fallen gave joint 3 a band of 5.7 rad and a recovery of 0 s).
+    arm that had already fallen gave joint 3 a band of 5.7 rad and a recovery of 0 s). So a
+    fault at the first sample on one joint gives every joint the 1 mrad floor.
 
     Parameters
     ----------

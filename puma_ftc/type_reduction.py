@@ -496,7 +496,9 @@ def set_centroid(mf, x, method="km"):
     method : {"km", "ekm", "bruteforce"}
         Centroid algorithm.
     """
-    x = np.asarray(x, dtype=float)
+    given, x = x, real_array(x)  # not "0.5" nor True, as the sets' bounds refuse them
+    if x is None:
+        raise ValueError(f"x must be sample points (numbers), got {given!r}")
     if x.ndim != 1 or x.size == 0:
         raise ValueError(f"x must be a non-empty 1-D array of sample points, got shape {x.shape}")
     lower, upper = mf.bounds(x)

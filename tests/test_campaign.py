@@ -557,6 +557,15 @@ def test_only_rows_whose_speed_noise_stream_changed_have_a_new_key():
         assert run_key(params, {}, "auto") == old_key(params), params
     for params in ({"noise.dq": 1e-3}, {"noise.q": 0.0, "noise.dq": 1e-3}):
         assert run_key(params, {}, "auto") != old_key(params), params
+    # faulty joints that start at different times (Test 2's 2, 2, 3 s): their default
+    # recovery band moved to the second before the first onset, so they run once more
+    for params in ({"scenario": "test2"}, {"scenario": "test2", "fault.joints": "1,3"},
+                   {"scenario": "test2", "fault.kind": "loe"}):
+        assert run_key(params, {}, "auto") != old_key(params), params
+    for params in ({"scenario": "test2", "fault.onset": 2.5}, {"scenario": "test2",
+                   "fault.joints": "1,2"}, {"scenario": "test2", "fault.kind": "none"},
+                   {"scenario": "test2", "fault.joints": "3"}, {"scenario": "test1"}):
+        assert run_key(params, {}, "auto") == old_key(params), params
     # the [options] and the plant are in the key too (a table that adopts a spec of other
     # options must not resume its rows): dropping them from the key passed every test
     options = {"rate": 2000.0, "duration": 3.0}

@@ -745,6 +745,9 @@ def test_inputs_that_are_strings_or_bools_are_refused_as_the_parameters_are():
             with pytest.raises(ValueError, match="x must be numbers"):
                 call(bad)
         call([0.5, 0.1])  # numbers pass
+    for bad in (["-1", "0", "1"], [True, False]):  # set_centroid's sample points too
+        with pytest.raises(ValueError, match="x must be sample points"):
+            set_centroid(part.sets[0], bad)
 
 
 def test_a_partition_whose_exponents_all_overflow_raises_instead_of_giving_nan():
