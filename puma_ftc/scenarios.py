@@ -14,7 +14,7 @@ import numpy as np
 
 from . import faults
 from ._numbers import check_bool, is_finite, real_array
-from ._fault_base import _validate_fit, checked_onsets
+from ._fault_base import _Fault, _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
 
@@ -89,14 +89,23 @@ class Scenario:
             return
         from .simulate import sample_count, sample_times
 
-        last = sample_times(sample_count(duration, rate) - 1, rate)
-        late = np.isfinite(onsets) & (onsets > last)
-        if late.any():
-            which = ", ".join(str(j + 1) for j in np.flatnonzero(late))
-            raise ValueError(f"fault onset(s) {onsets[late]} s of joint(s) {which} (counting "
-                             f"from 1) lie after t = {last!r} s, the last sample whose torque "
-                             f"acts in a {duration} s run at {rate:g} Hz: the fault would "
-                             "never act")
+        steps = sample_count(duration, rate)
+        last = sample_times(steps - 1, rate)
+        stages = self.fault.faults if isinstance(self.fault, faults.Compose) else ()
+        for stage in (self.fault, *stages):  # the whole fault, then each stage of a Compose
+            own = onsets if stage is self.fault else getattr(stage, "onsets", None)
+            if own is None:  # a stage of one's own without onsets: its validate spoke
+                continue
+            own = np.asarray(own, dtype=float)
+            what = "" if stage is self.fault else f" (the composed {type(stage).__name__})"
+            late = np.isfinite(own) & (own > last)
+            if late.any():
+                which = ", ".join(str(j + 1) for j in np.flatnonzero(late))
+                raise ValueError(f"fault onset(s) {own[late]} s{what} of joint(s) {which} "
+                                 f"(counting from 1) lie after t = {last!r} s, the last "
+                                 f"sample whose torque acts in a {duration} s run at "
+                                 f"{rate:g} Hz: the fault would never act")
+            _check_some_sample_acts(stage, own, steps, rate, what)  # a Compose: per stage
 
     def replace(self, **changes) -> "Scenario":
         """A copy with the fields named in ``changes`` set to the given values
@@ -106,6 +115,30 @@ class Scenario:
 
 #: The PUMA's name, as its scenarios' ``meta["robot"]`` and ``load_puma().name`` give it.
 PUMA_NAME = "puma560_3dof"
+def _check_some_sample_acts(fault, onsets, steps: int, rate: float, what: str) -> None:
+    """ValueError naming the joints of a built-in fault that clears (``end``) or pulses
+    (:class:`faults.Intermittent`) whose faulty window holds none of the ``steps`` samples
+    whose torque acts (an end within a sample of the onset, pulses shorter than one)."""
+    if not isinstance(fault, _Fault) or not (
+            isinstance(fault, faults.Intermittent) or np.isfinite(getattr(fault, "end", np.inf)).any()):
+        return  # active from its onset on: the onset check above suffices
+    from .simulate import sample_times
+
+    finite = np.isfinite(onsets)
+    if not finite.any():
+        return
+    first = int(np.floor(onsets[finite].min() * rate))  # the samples from the first onset on
+    t = sample_times(np.arange(max(first, 0), steps), rate)
+    acts = np.asarray(fault.active(t[:, None])).any(axis=0) if t.size else np.zeros(fault.n, bool)
+    never = finite & ~acts
+    if never.any():
+        which = ", ".join(str(j + 1) for j in np.flatnonzero(never))
+        raise ValueError(f"fault {type(fault).__name__}{what} on joint(s) {which} (counting "
+                         f"from 1) is active at no sample of the run at {rate:g} Hz (its "
+                         f"onset {onsets[never]} s, end {np.asarray(fault.end)[never]} s): it "
+                         "would never act")
+
+
 TEST1_Q0_DEG = (17.2, 14.3, 17.2)
 TEST2_Q0_DEG = (-54.0, -130.0, 125.0)
 TEST2_QF_DEG = (36.0, -40.0, 35.0)

@@ -1221,3 +1221,30 @@ def test_an_onset_after_the_last_acting_sample_is_refused_and_one_at_it_acts():
     healthy = simulate(load_puma(), make_controller("pid"), base.replace(fault=NoFault()))
     assert tr.fault_active[-2:].all() and not tr.fault_active[:-2].any()
     assert not np.array_equal(tr.q[-1], healthy.q[-1])  # it acted, over the last step
+
+
+def test_a_fault_that_acts_at_no_sample_is_refused_a_stage_of_a_compose_too():
+    """An Additive from 1.0001 to 1.0009 s at 1 kHz, or a composed Stuck whose onset is
+    after the last acting sample (hidden by the Compose's earliest onset), never acted
+    and passed (a review of the change)."""
+    from puma_ftc import faults as F
+    base = get_scenario("test2", duration=3.0)
+    with pytest.raises(ValueError, match=r"fault Additive on joint\(s\) 1, 2, 3 \(counting from "
+                                         r"1\) is active at no sample of the run at 1000 Hz"):
+        simulate(load_puma(), make_controller("pid"),
+                 base.replace(fault=F.Additive(1000.0, 1.0001, end=1.0009, n=3)))
+    late = F.Compose(F.Additive(100.0, 1.0, n=3), F.Stuck(2.9995, joints=(1,), n=3))
+    with pytest.raises(ValueError, match=r"\[2.9995\] s \(the composed Stuck\) of joint\(s\) 2 "
+                                         r"\(counting from 1\) lie after t = 2.999 s"):
+        simulate(load_puma(), make_controller("pid"), base.replace(fault=late))
+    short = F.Compose(F.Additive(1000.0, 1.0001, end=1.0009, joints=(0,), n=3),
+                      F.Additive(1.0, 0.5, n=3))
+    with pytest.raises(ValueError, match=r"Additive \(the composed Additive\) on joint\(s\) 1 "):
+        base.replace(fault=short).validate(3.0, 1000.0)
+    # one sample in the window, or pulses of half a sample that still hit one each period
+    base.replace(fault=F.Additive(1000.0, 1.0001, end=1.0011, n=3)).validate(3.0, 1000.0)
+    pulses = F.Intermittent(50.0, 1.0, period=0.01, duty=0.05, n=3)
+    base.replace(fault=pulses).validate(3.0, 1000.0)
+    with pytest.raises(ValueError, match="Intermittent on joint"):  # at 300 Hz they miss
+        base.replace(fault=F.Intermittent(50.0, 1.001, period=0.01, duty=0.05, end=1.005,
+                                          n=3)).validate(3.0, 300.0)
