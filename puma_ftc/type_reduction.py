@@ -441,14 +441,19 @@ class IT2System:
         object.__setattr__(self, "c_left", c_left)
         object.__setattr__(self, "c_right", c_right)
 
-    def _firing(self, x):
-        """(f_lower, f_upper, log): the firing at ``x``, as logarithms (log True) from a
-        grid with ``log_firing``, else as it is."""
+    def _inputs(self, x) -> np.ndarray:
+        """``x`` as a float array of shape (d,) or (..., d); ValueError otherwise."""
         given, x = x, real_array(x)  # not "0.5" nor True, as the consequents
         if x is None:
             raise ValueError(f"x must be numbers (not strings or bools), got {given!r}")
-        if x.shape != (self.grid.n_inputs,):
-            raise ValueError(f"x must have shape ({self.grid.n_inputs},), got {x.shape}")
+        if x.ndim == 0 or x.shape[-1] != self.grid.n_inputs:
+            raise ValueError(f"x must have shape ({self.grid.n_inputs},) or (..., "
+                             f"{self.grid.n_inputs}), got {x.shape}")
+        return x
+
+    def _firing(self, x):
+        """(f_lower, f_upper, log): the firing at one checked input ``x`` (d,), as
+        logarithms (log True) from a grid with ``log_firing``, else as it is."""
         if hasattr(self.grid, "log_firing"):  # exact also far outside the partitions
             f_lower, f_upper = self.grid.log_firing(x)
             if np.isnan(f_upper).any() or not (f_upper > -np.inf).any():
@@ -457,31 +462,42 @@ class IT2System:
             return f_lower, f_upper, True
         return (*self.grid.firing(x, scaled=True), False)  # a grid of one's own
 
+    def _each(self, x, one):
+        """``one(f_lower, f_upper, log)`` at the input ``x`` (d,), or an array of its
+        results over a batch (..., d), one type reduction per input."""
+        x = self._inputs(x)
+        if x.ndim == 1:
+            return one(*self._firing(x))
+        rows = [one(*self._firing(xi)) for xi in x.reshape(-1, x.shape[-1])]
+        return np.array(rows, dtype=float).reshape(x.shape[:-1] + np.shape(rows[0]))
+
     def interval(self, x, method="km"):
-        """Type-reduced interval (y_l, y_r) at one input.
+        """Type-reduced interval (y_l, y_r) at one input, or an array (..., 2) of them
+        for a batch of inputs.
 
         Parameters
         ----------
-        x : array_like, shape (d,)
-            One input vector.
+        x : array_like, shape (d,) or (..., d)
+            One input vector, or a batch of them.
         method : {"km", "ekm", "bruteforce"}
             Centroid algorithm.
         """
-        f_lower, f_upper, log = self._firing(x)
-        return centroid(f_lower, f_upper, self.c_left, self.c_right, method, log=log)
+        return self._each(x, lambda fl, fu, log: centroid(fl, fu, self.c_left, self.c_right,
+                                                          method, log=log))
 
     def output(self, x, method="km"):
-        """Crisp output: (y_l + y_r)/2, or the Nie-Tan closed form for method="nt".
+        """Crisp output: (y_l + y_r)/2, or the Nie-Tan closed form for method="nt"; a
+        float at one input, an array (...,) for a batch of inputs.
 
         Parameters
         ----------
-        x : array_like, shape (d,)
-            One input vector.
+        x : array_like, shape (d,) or (..., d)
+            One input vector, or a batch of them.
         method : {"km", "ekm", "bruteforce", "nt"}
             Type-reduction method.
         """
-        f_lower, f_upper, log = self._firing(x)
-        return defuzzify(f_lower, f_upper, self.c_left, self.c_right, method, log=log)
+        return self._each(x, lambda fl, fu, log: defuzzify(fl, fu, self.c_left, self.c_right,
+                                                           method, log=log))
 
 
 def set_centroid(mf, x, method="km"):

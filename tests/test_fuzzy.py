@@ -805,3 +805,22 @@ def test_consequents_may_be_a_table_of_the_grids_shape_read_in_rule_order():
         IT2System(grid, ["0.5"] * 9)
     with pytest.raises(ValueError, match="c_right must be numbers"):
         IT2System(grid, np.zeros(9), [True] * 9)
+
+
+def test_interval_and_output_take_a_batch_of_inputs():
+    """A batch (..., d) gives what one call per input gives (a (5, 2) batch was refused)."""
+    grid = RuleGrid((IT2Partition.uniform(3), IT2Partition.uniform(4)))
+    rng = np.random.default_rng(7)
+    c = rng.normal(size=grid.n_rules)
+    system = IT2System(grid, c - 0.2, c + 0.3)
+    x = rng.uniform(-1.5, 1.5, size=(2, 3, 2))
+    for method in ("km", "ekm", "nt"):
+        y = system.output(x, method)
+        assert y.shape == (2, 3)
+        assert [[system.output(xi, method) for xi in row] for row in x] == y.tolist()
+    y = system.interval(x, "ekm")
+    assert y.shape == (2, 3, 2)
+    assert [[list(system.interval(xi, "ekm")) for xi in row] for row in x] == y.tolist()
+    assert isinstance(system.output(x[0, 0]), float)  # one input: a float, as before
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\) or \(\.\.\., 2\), got \(4, 3\)"):
+        system.output(np.zeros((4, 3)))
