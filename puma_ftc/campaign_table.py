@@ -61,7 +61,8 @@ class ResultsFile:
                     f"this spec adds {', '.join(new)}" if new else "",
                     f"it lacks {', '.join(gone)}" if gone else "") if part)
                 raise SpecError(f"{path} has other columns than this spec ({changed or 'none'}"
-                                "): its parameters changed; use another --out")
+                                "): the parameters set, or the table's metrics (a file from "
+                                "an older puma-ftc), differ; use another --out")
             self.cols = header  # the same columns in another order (axes reordered): the file's
             self.rows = [dict(zip(header, r)) for r in reader if len(r) == len(header)]
 

@@ -414,7 +414,7 @@ def _add_compare(sub) -> None:
                                                    "is printed)")
     cmp_.add_argument("--traces", action="store_true",
                       help="also save every run as OUT/traces/<controller>.npz, for "
-                           "`puma-ftc play` (5-8 MB each on Test 1)")
+                           "`puma-ftc play` (4.7-7.7 MB each on Test 1)")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
                            f"all; on other robots {', '.join(RULED)})")

@@ -343,7 +343,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     first trace if it diverged or was not run; ``notes``: lines written under the title of
     ``table.md`` (the conditions of the comparison); ``band``: as for :func:`table`.
     ``save_traces``: also each trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`, with ``notes`` as
-    ``meta["conditions"]``; ``puma-ftc play`` replays one; 5-8 MB each for Test 1). The files
+    ``meta["conditions"]``; ``puma-ftc play`` replays one; 4.7-7.7 MB each for Test 1). The files
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
     (another test's figures, a trace of a run that now diverged or was not asked for) are
     removed once the report is written, so that ``out`` holds one report; other files

@@ -708,7 +708,8 @@ def test_a_refused_rerun_leaves_the_out_dir_as_it_was(tmp_path):
     run_campaign(load_spec(first), out, LocalExecutor(1), progress=False, plot=False)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     with pytest.raises(SpecError, match=r"other columns than this spec \(this spec adds "
-                                        r"noise.dq\): its parameters changed"):
+                                        r"noise.dq\): the parameters set, or the "
+                                        r"table's metrics .*, differ; use another --out"):
         run_campaign(load_spec(other), out, LocalExecutor(1), progress=False, plot=False)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     run_campaign(load_spec(other), tmp_path / "out2", LocalExecutor(1), progress=False,

@@ -328,6 +328,15 @@ def test_make_controller_overrides_gains_and_names_an_unknown_one():
         make_controller("asofntsm", load_puma(), {"alpha0": -1.0})
     with pytest.raises(ValueError, match="unknown controller 'mpc'"):
         make_controller("mpc")
+    # a whole gains object is taken as it is; one of another controller, or a list, named
+    # (it was "TypeError: 'ComputedTorqueGains' object is not iterable"; a docs trial)
+    from puma_ftc.controllers import ComputedTorqueGains, PIDGains
+    mine = ComputedTorqueGains(kp=400.0, kd=40.0)
+    assert make_controller("ctc", load_puma(), mine).gains is mine
+    for wrong in (PIDGains(), [1.0, 2.0]):
+        with pytest.raises(ValueError, match="gains for 'ctc' must be a mapping of gain fields "
+                                             r"\(e.g. \{'kp': ...\}\) or a ComputedTorqueGains"):
+            make_controller("ctc", load_puma(), wrong)
 
 
 def test_check_positive_takes_numpy_scalars_and_refuses_bools_strings_and_arrays():

@@ -9,6 +9,7 @@ payload or fault). :data:`REGISTRY` is the one table behind it, the campaigns an
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields, replace
 
 from .aft2bc import AFT1BC_GAINS, AFT2BC, AFT2BCGains, type1_twin
@@ -41,15 +42,22 @@ CONTROLLERS = tuple(REGISTRY)
 def controller_gains(name: str, gains=None, base=None):
     """The gains ``make_controller(name, gains=gains)`` uses: ``base`` (a gains object of
     ``name``'s class; default :data:`DEFAULT_GAINS` of ``name``) with the fields of the
-    mapping ``gains`` replaced (None: ``base`` itself). ValueError for an unknown ``name``
-    or field, or a value the gains class refuses; TypeError for a ``base`` of another
+    mapping ``gains`` replaced (None: ``base`` itself), or ``gains`` itself if it is a
+    gains object of that class. ValueError for an unknown ``name`` or field, gains of
+    another kind, or a value the gains class refuses; TypeError for a ``base`` of another
     class."""
     if name not in REGISTRY:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(REGISTRY)}")
+    kind = type(DEFAULT_GAINS[name])
     default = DEFAULT_GAINS[name] if base is None else base
-    if type(default) is not type(DEFAULT_GAINS[name]):
-        raise TypeError(f"base must be a {type(DEFAULT_GAINS[name]).__name__} for {name!r}, "
-                        f"got {type(base).__name__}")
+    if type(default) is not kind:
+        raise TypeError(f"base must be a {kind.__name__} for {name!r}, got {type(base).__name__}")
+    if isinstance(gains, kind):  # a whole gains object: as it is
+        return gains
+    if gains is not None and not isinstance(gains, Mapping):
+        raise ValueError(f"gains for {name!r} must be a mapping of gain fields (e.g. "
+                         f"{{'{fields(kind)[0].name}': ...}}) or a {kind.__name__}, got "
+                         f"{type(gains).__name__}")
     if not gains:
         return default
     known = [f.name for f in fields(default)]
@@ -68,7 +76,8 @@ def make_controller(name: str, nominal=None, gains=None) -> Controller:
     ``backstepping``, ``smc``, ``rfntsm``, ``asofntsm``) copy as their model; the model-free
     ones (``aft2bc``, ``aft1bc``, ``pid``) ignore it, so None (default) only suits those
     (TypeError naming the controller otherwise). ``gains``: a mapping of gain fields to
-    override in the defaults (:func:`controller_gains`; lists become per-joint tuples).
+    override in the defaults (:func:`controller_gains`; lists become per-joint tuples), or
+    a whole gains object of the controller's class (``ComputedTorqueGains(kp=400.0)``).
     ValueError for an unknown ``name`` or gain.
     """
     gains = controller_gains(name, gains)
