@@ -59,8 +59,10 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     The robot: the PUMA (a fresh :func:`~puma_ftc.robot.load_puma` for each run, and
     each named controller with its default gains, tuned on the PUMA), unless ``robot``
     (a :class:`~puma_ftc.robot.Robot`, such as one of :func:`puma_ftc.robots.load`) or the
-    scenario's ``meta["robot"]`` (a :data:`puma_ftc.robots.PRESETS` name, as
-    :mod:`puma_ftc.generic_scenarios` sets it) names another. On another robot every run
+    scenario's ``meta`` names another: ``meta["robot_load"]``, how
+    :func:`~puma_ftc.generic_scenarios.scenario_for` records the robot it was made for (that
+    robot is loaded), else ``meta["robot"]``, a :data:`puma_ftc.robots.PRESETS` name (the
+    preset is loaded). On another robot every run
     is on that one robot (:func:`simulate` restores its payload after each), and each
     named controller gets :func:`puma_ftc.gains.suggested_gains` for ``nominal`` over 51
     configurations of the reference, at ``options.rate``, as
@@ -72,8 +74,10 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     diverged. ValueError, before any run, for an unknown or empty list of controllers (one
     name alone is a list of one), a repeated name, a ``proposed`` not among them, gains a
     controller refuses (of the wrong length, say), a controller without a gain rule named
-    for another robot, a scenario for another robot than ``robot`` (or, without
-    ``robot``, for a robot that is not a preset) or for another number of joints.
+    for another robot, a scenario for another robot than ``robot`` or for that robot loaded
+    otherwise (or, without ``robot``, for a robot neither recorded nor a preset), a
+    scenario or ``nominal`` for another number of joints; a warning for a ``nominal`` of
+    another robot.
     """
     scenario, robot = _scenario_and_robot(scenario, robot)
     on_puma = robot is None or robot.name in _PUMA
