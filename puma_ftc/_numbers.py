@@ -41,6 +41,15 @@ def whole_number(value, name: str, least: int = 1) -> int:
     return int(value)
 
 
+def number_array(value, name: str, what: str = "numbers (not strings or bools)") -> np.ndarray:
+    """:func:`real_array` of ``value``, or a ValueError "``name`` must be ``what``, got
+    ..." where it is None (strings and bools, which numpy reads as numbers)."""
+    array = real_array(value)
+    if array is None:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return array
+
+
 def check_bool(value, name: str) -> bool:
     """``value`` as a bool if it is one (numpy's too), else a ValueError naming it ``name``:
     a string such as "no" is truthy, so ``if value`` would read it as True."""

@@ -26,7 +26,7 @@ from .controllers import (CONTROLLERS, Controller, NominalModelController, contr
 from .gains import RULED
 from .gains import make_controller as ruled_controller
 from .robot import Robot, load_puma, with_model_error
-from .scenarios import Scenario, get_scenario
+from .scenarios import PUMA_NAME, Scenario, get_scenario
 from .simulate import SimOptions, SimulationDiverged, simulate
 
 TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
@@ -109,7 +109,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
         raise ValueError(f"gains for {unused}, which this comparison does not run by name "
                          f"({', '.join(names)})")
     if nominal is not None:
-        _check_nominal(nominal, scenario, "puma560_3dof" if robot is None else robot.name)
+        _check_nominal(nominal, scenario, PUMA_NAME if robot is None else robot.name)
         own = [c.name for c in given if isinstance(c, NominalModelController)]
         if own:
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
@@ -147,7 +147,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     return traces, failures
 
 
-_PUMA = ("puma560_3dof", "puma")  # the PUMA's names in a scenario's and a robot's meta
+_PUMA = (PUMA_NAME, "puma")  # the PUMA's names in a scenario's and a robot's meta
 
 
 def _scenario_and_robot(scenario, robot):

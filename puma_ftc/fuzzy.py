@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from puma_ftc._numbers import is_finite, real_array, whole_number
+from puma_ftc._numbers import is_finite, number_array, real_array, whole_number
 
 # Re-exported, so that every class of the toolkit is reachable from this module; the
 # type-reduction functions (centroid, nie_tan, defuzzify, ...) are in type_reduction.
@@ -90,9 +90,7 @@ def _sigma_pair(sigma):
 
 
 def _finite_array(x, name):
-    given, x = x, real_array(x)  # not "0.5" nor True, as the sets' parameters
-    if x is None:
-        raise ValueError(f"{name} must be numbers (not strings or bools), got {given!r}")
+    x = number_array(x, name)  # not "0.5" nor True, as the sets' parameters
     if not np.isfinite(x).all():
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return x

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._numbers import real_array
+from ._numbers import number_array
 
 if TYPE_CHECKING:
     from puma_ftc.fuzzy import RuleGrid
@@ -193,7 +193,7 @@ class Basis:
     def batch(self, x):
         """W, shape (..., R), for many input vectors `x` of shape (..., d) sharing this
         grid: (J, d) for J joints, or (B, J, d) for B simulations of J joints."""
-        x = _numbers(x)
+        x = number_array(x, "x")
         if x.ndim == 0 or x.shape[-1] != self._centre.shape[0]:
             raise ValueError(f"x must have shape (..., {len(self._centre)}), got {x.shape}")
         if x.size == 0:  # no input vector: no row of W
@@ -203,7 +203,7 @@ class Basis:
     def __call__(self, x):
         """W(x), shape (R,), for one input vector `x` of shape (d,), e.g. the normalised
         (e1, de1) of one joint. Bit-identical to the matching row of :meth:`batch`."""
-        x = _numbers(x)
+        x = number_array(x, "x")
         if x.shape != self._centre.shape[:1]:
             raise ValueError(f"x must have shape ({self._centre.shape[0]},), got {x.shape};"
                              " use Basis.batch for several input vectors")
@@ -213,11 +213,3 @@ class Basis:
 OVERFLOW = ("the memberships are undefined at this x: every set's exponent "
             "(distance / sigma)^2 / 2 overflows there, the partition's means lying ~1e154 "
             "sigmas or more apart (puma_ftc.fuzzy.FAR); bring them closer or widen the sets")
-
-
-def _numbers(x) -> np.ndarray:
-    """``x`` as a float array; ValueError for strings and bools (numpy reads "0.5" as 0.5)."""
-    given, x = x, real_array(x)
-    if x is None:
-        raise ValueError(f"x must be numbers (not strings or bools), got {given!r}")
-    return x

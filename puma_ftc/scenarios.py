@@ -115,6 +115,8 @@ class Scenario:
 
 #: The PUMA's name, as its scenarios' ``meta["robot"]`` and ``load_puma().name`` give it.
 PUMA_NAME = "puma560_3dof"
+
+
 def _check_some_sample_acts(fault, onsets, steps: int, rate: float, what: str) -> None:
     """ValueError naming the joints of a built-in fault that clears (``end``) or pulses
     (:class:`faults.Intermittent`) whose faulty window holds none of the ``steps`` samples

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._numbers import real_array
+from ._numbers import number_array, real_array
 
 CENTROID_METHODS = ("km", "ekm", "bruteforce")
 """Methods of :func:`centroid`; :func:`defuzzify` also accepts ``"nt"`` (Nie-Tan)."""
@@ -422,10 +422,8 @@ class IT2System:
                  "c_right": self.c_left if self.c_right is None else self.c_right}
         arrays = []
         for name, value in given.items():
-            c = real_array(value)  # not "0.5" nor True, as centroid refuses them
-            if c is None:
-                raise ValueError(f"{name} must be numbers, one per rule, got {value!r}")
-            arrays.append(c.ravel() if c.ndim > 1 and c.shape == table else c.copy())
+            c = number_array(value, name, "numbers, one per rule")  # as centroid takes them
+            arrays.append(c.ravel() if c.ndim > 1 and c.shape == table else c)
         c_left, c_right = arrays
         for name, c in (("c_left", c_left), ("c_right", c_right)):
             if c.shape != (self.grid.n_rules,):
@@ -443,9 +441,7 @@ class IT2System:
 
     def _inputs(self, x) -> np.ndarray:
         """``x`` as a float array of shape (d,) or (..., d); ValueError otherwise."""
-        given, x = x, real_array(x)  # not "0.5" nor True, as the consequents
-        if x is None:
-            raise ValueError(f"x must be numbers (not strings or bools), got {given!r}")
+        x = number_array(x, "x")  # not "0.5" nor True, as the consequents
         if x.ndim == 0 or x.shape[-1] != self.grid.n_inputs:
             raise ValueError(f"x must have shape ({self.grid.n_inputs},) or (..., "
                              f"{self.grid.n_inputs}), got {x.shape}")
@@ -512,9 +508,7 @@ def set_centroid(mf, x, method="km"):
     method : {"km", "ekm", "bruteforce"}
         Centroid algorithm.
     """
-    given, x = x, real_array(x)  # not "0.5" nor True, as the sets' bounds refuse them
-    if x is None:
-        raise ValueError(f"x must be sample points (numbers), got {given!r}")
+    x = number_array(x, "x", "sample points (numbers)")  # as the sets' bounds take them
     if x.ndim != 1 or x.size == 0:
         raise ValueError(f"x must be a non-empty 1-D array of sample points, got shape {x.shape}")
     lower, upper = mf.bounds(x)
