@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import BATCHED, run_duration
+from .campaign_build import DEFAULT_ROBOT, is_batched, run_duration
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
@@ -49,8 +49,10 @@ BATCH_MIN = math.ceil(BATCH_STEP / (SINGLE_STEP - BATCH_RUN))
 
 def _group(params, spec):
     """The lock-step group of a row of ``spec`` (controller, gains, steps), or None if its
-    controller has no batch mode or the spec's plant is "pinocchio"."""
-    if params["controller"] not in BATCHED or spec.plant == "pinocchio":
+    controller has no batch mode, its robot is not the PUMA or the spec's plant is
+    "pinocchio"."""
+    if (not is_batched(params["controller"], params.get("robot", DEFAULT_ROBOT))
+            or spec.plant == "pinocchio"):
         return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))
     steps = run_duration(params, spec.options) * spec.options.get("rate", 1000.0)

@@ -13,11 +13,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults as F
-from .controllers import CONTROLLERS, REGISTRY, make_controller
+from .controllers import CONTROLLERS, REGISTRY, controller_gains, make_controller
+from .gains import RULED
+from .robots import PRESETS
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions
 
-SCENARIO_BASES = ("test1", "test2")
+#: The PUMA's own scenarios (the paper's Test 1 and Test 2), then the shapes every robot
+#: has (:func:`puma_ftc.generic_scenarios.scenario_for`: Test 1's and Test 2's, sized to
+#: the robot).
+PUMA_BASES = ("test1", "test2")
+GENERIC_BASES = {"sinusoid": "sinusoid", "cycloid": "cycloid"}
+SCENARIO_BASES = (*PUMA_BASES, *GENERIC_BASES)
+#: The robot of a row that sets none (a row of the PUMA keeps no robot parameter).
+DEFAULT_ROBOT = "puma"
 #: "additive" is the base scenario's fault (Eq. (5)) with U0 scaled by fault.scale.
 FAULT_KINDS = ("additive", "none", "loe", "drift", "intermittent", "stuck")
 #: "paper" is the base scenario's schedule (10 -> 2 kg over its nominal duration).
@@ -74,6 +83,7 @@ _FAULTED = tuple(k for k in FAULT_KINDS if k != "none")
 MODEL_BASED = tuple(name for name, (_, _, model_based) in REGISTRY.items() if model_based)
 
 PARAMS = {
+    "robot": Param("str", "robot preset (robots.PRESETS)", choices=tuple(PRESETS)),
     "scenario": Param("str", "base scenario", choices=tuple(SCENARIO_BASES)),
     "controller": Param("str", "controller name", choices=tuple(CONTROLLERS)),
     "fault.kind": Param("str", "fault model", choices=FAULT_KINDS),
@@ -105,15 +115,59 @@ PARAMS = {
 }
 
 
-def n_joints() -> int:
-    """The number of joints of a campaign run: 3 (the PUMA's first three)."""
-    return 3
+def n_joints(robot: str = DEFAULT_ROBOT) -> int:
+    """The number of joints of a campaign run on preset ``robot``: 3 on the PUMA (its
+    first three), the preset's joints on another."""
+    return 3 if robot == DEFAULT_ROBOT else _robot(robot).nv
+
+
+@functools.lru_cache(maxsize=None)
+def _robot(name: str):
+    """The preset ``name``, loaded once per process, to size scenarios and gains (left
+    unchanged: plants and nominal models are loaded afresh, :func:`load_robot`)."""
+    from .robots import load
+    return load(name)
+
+
+def load_robot(name: str):
+    """A fresh copy of preset ``name`` (a plant, or a controller's nominal model)."""
+    from .robots import load
+    return load(name)
+
+
+def default_scenario(robot: str) -> str:
+    """The base scenario of a row of ``robot`` that names none: the PUMA's Test 1, another
+    robot's sinusoid (Test 1's shape)."""
+    return PUMA_BASES[0] if robot == DEFAULT_ROBOT else "sinusoid"
+
+
+def base_scenario(params: dict) -> Scenario:
+    """The base scenario of row ``params``: the PUMA's ``test1``/``test2``
+    (:func:`scenarios.get_scenario`), or the ``sinusoid``/``cycloid`` of
+    :func:`generic_scenarios.scenario_for` on the row's robot with its defaults (10 s, the
+    fault and the payload ramp sized to the robot), as ``generic_scenarios.get`` builds
+    them. ValueError for test1/test2 on another robot."""
+    robot = params.get("robot", DEFAULT_ROBOT)
+    name = params.get("scenario", default_scenario(robot))
+    return _base(robot, name)
+
+
+@functools.lru_cache(maxsize=64)
+def _base(robot: str, name: str) -> Scenario:
+    if name in PUMA_BASES:
+        if robot != DEFAULT_ROBOT:
+            raise ValueError(f"scenario {name!r} is the PUMA's; on {robot} use "
+                             f"{' or '.join(GENERIC_BASES)} (Test 1's or Test 2's shape, "
+                             "sized to the robot)")
+        return get_scenario(name)
+    from .generic_scenarios import scenario_for
+    return scenario_for(_robot(robot), GENERIC_BASES[name], name=f"{robot}-{name}")
 
 
 def run_duration(params: dict, options: dict) -> float:
     """The run length [s] of row ``params``: ``options["duration"]`` (the spec's
     [options]), else the base scenario's."""
-    return options.get("duration") or get_scenario(params.get("scenario", "test1")).duration
+    return options.get("duration") or base_scenario(params).duration
 
 
 def sim_options(params: dict, options: dict) -> SimOptions:
@@ -127,7 +181,7 @@ def build_scenario(params: dict, duration: float) -> Scenario:
     """The scenario of row ``params``: the base (test1/test2) with its fault, payload and
     initial state replaced as the parameters say (absent parameters keep the base's);
     ``duration`` [s]: the run length, over which the "ramp" payload profile runs."""
-    base = get_scenario(params.get("scenario", "test1"))
+    base = base_scenario(params)
     q0 = base.q0 + np.radians(params.get("q0_offset_deg", 0.0))
     dq0 = base.dq0 + np.asarray(params.get("dq0", 0.0), float)
     return base.replace(fault=_fault(params, base), q0=q0, dq0=dq0,
@@ -135,16 +189,16 @@ def build_scenario(params: dict, duration: float) -> Scenario:
 
 
 @functools.lru_cache(maxsize=4096)
-def onsets_differ(scenario: str, kind: str, onset, joints) -> bool:
+def onsets_differ(scenario: str, kind: str, onset, joints, robot: str = DEFAULT_ROBOT) -> bool:
     """Whether the faulty joints of a row (base ``scenario``, ``fault.kind``, and
-    ``fault.onset`` and ``fault.joints`` or None) start at different times, as Test 2's
-    base fault does (2, 2, 3 s); cached, as every row's key asks."""
+    ``fault.onset`` and ``fault.joints`` or None, on ``robot``) start at different times,
+    as Test 2's base fault does (2, 2, 3 s); cached, as every row's key asks."""
     if kind == "none":
         return False
     params = {"fault.kind": kind, "fault.onset": onset, "fault.joints": joints}
     try:
         fault = _fault({k: v for k, v in params.items() if v is not None},
-                       get_scenario(scenario))
+                       _base(robot, scenario))
     except (ValueError, TypeError):  # a bad row: the spec's own checks say what is wrong
         return False
     finite = fault.onsets[np.isfinite(fault.onsets)]
@@ -194,30 +248,59 @@ def gains_of(params: dict) -> dict:
             for k, v in params.items() if k.startswith(prefix)}
 
 
-def build_controller(params: dict, nominal_factory=None):
-    """The controller of row ``params``: ``make_controller``'s defaults for it (for
-    ``aft1bc`` the twin's own) with the row's gains replaced; model-based ones get
-    ``nominal_factory()`` (None: a fresh nominal PUMA, ``robot.load_puma()``), made wrong
-    by the row's ``model.scale`` and ``model.armature_scale`` if it has them
-    (:func:`puma_ftc.robot.with_model_error`)."""
+def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0):
+    """The controller of row ``params``.
+
+    On the PUMA: ``make_controller``'s defaults for it (for ``aft1bc`` the twin's own, the
+    paper's tuning) with the row's gains replaced. On another robot (only the controllers
+    of :data:`gains.RULED`): :func:`gains.suggested_gains` for a fresh, exact, payload-free
+    copy of it over 51 configurations of the base scenario's reference at ``rate`` Hz
+    [Hz] (as :func:`generic_scenarios.setup` sizes them), with the row's gains replaced.
+    Model-based controllers get ``nominal_factory()`` (None: a fresh copy of the row's
+    robot, ``robot.load_puma()`` for the PUMA) as their model, made wrong by the row's
+    ``model.scale`` and ``model.armature_scale`` if it has them
+    (:func:`puma_ftc.robot.with_model_error`); a wrong model changes the model alone,
+    not the gains. ValueError for a controller without a gain rule on another robot."""
     name = params["controller"]
+    robot = params.get("robot", DEFAULT_ROBOT)
     nominal = None
     if REGISTRY[name][2]:  # model-based
-        nominal = _nominal(nominal_factory)
+        nominal = _nominal(nominal_factory, robot)
         if "model.scale" in params or "model.armature_scale" in params:
             from .robot import with_model_error
             nominal = with_model_error(nominal, params.get("model.scale", 1.0),
                                        params.get("model.armature_scale", 1.0))
-    return make_controller(name, nominal, gains_of(params))
+    if robot == DEFAULT_ROBOT:
+        return make_controller(name, nominal, gains_of(params))
+    base = rule_gains(robot, params.get("scenario", default_scenario(robot)), name, rate)
+    return REGISTRY[name][0](nominal, controller_gains(name, gains_of(params), base=base))
 
 
-def _nominal(factory):
+@functools.lru_cache(maxsize=256)
+def rule_gains(robot: str, scenario: str, controller: str, rate: float):
+    """:func:`gains.suggested_gains` of ``controller`` for preset ``robot`` over 51
+    configurations of base ``scenario``'s reference at ``rate`` Hz; ValueError for a
+    controller with no rule (not in :data:`gains.RULED`)."""
+    from .gains import suggested_gains
+    if controller not in RULED:
+        raise ValueError(f"controller {controller!r} has no gain rule for {robot} (its gains "
+                         f"are tuned on the PUMA alone); on another robot a campaign runs "
+                         f"{', '.join(RULED)}")
+    base = _base(robot, scenario)
+    q_path = base.reference.evaluate(np.linspace(0.0, base.duration, 51))[0]
+    return suggested_gains(_robot(robot), controller, q=q_path, rate=rate)
+
+
+def _nominal(factory, robot):
     if factory is not None:
         return factory()
+    if robot != DEFAULT_ROBOT:
+        return load_robot(robot)
     from .robot import load_puma
     return load_puma()
 
 
-def is_batched(controller_name: str) -> bool:
-    """Whether controller ``controller_name`` runs in the batched loop (:data:`BATCHED`)."""
-    return controller_name in BATCHED
+def is_batched(controller_name: str, robot: str = DEFAULT_ROBOT) -> bool:
+    """Whether controller ``controller_name`` runs in the batched loop (:data:`BATCHED`) on
+    ``robot`` (the batch's closed-form plant is the PUMA's)."""
+    return controller_name in BATCHED and robot == DEFAULT_ROBOT

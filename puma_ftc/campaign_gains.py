@@ -11,13 +11,18 @@ from .campaign_values import SpecError, axis_values, check_keys
 from .controllers import DEFAULT_GAINS, controller_gains
 
 
-def _reset(ctrl, gains, dt):
-    """Build controller ``ctrl`` with the gains ``gains`` ({field: value}) and reset it for
-    the PUMA's joints at sample time ``dt``: what every run will do first."""
-    from .campaign_build import build_controller
+def _reset(ctrl, gains, rate, robot):
+    """Build controller ``ctrl`` with the gains ``gains`` ({field: value}) for preset
+    ``robot`` and reset it for its joints at ``rate`` Hz: what every run will do first.
+    Another robot's rule gains are those of its default scenario (they differ between
+    scenarios in value, not in what is valid)."""
+    from .campaign_build import DEFAULT_ROBOT, build_controller, n_joints
 
     row = {"controller": ctrl, **{f"gains.{ctrl}.{k}": v for k, v in gains.items()}}
-    build_controller(row, _nominal_puma).reset(_nominal_puma().nv, dt)
+    if robot == DEFAULT_ROBOT:
+        build_controller(row, _nominal_puma).reset(_nominal_puma().nv, 1.0 / rate)
+    else:
+        build_controller({**row, "robot": robot}, rate=rate).reset(n_joints(robot), 1.0 / rate)
 
 
 @functools.lru_cache(maxsize=1)
@@ -45,23 +50,31 @@ def gain_axes(table) -> dict:
     return out
 
 
-def check_gains(given: dict, dt: float = 1e-3) -> dict:
+def check_gains(given: dict, rate: float = 1000.0, robots=("puma",)) -> dict:
     """``given`` (from :func:`gain_axes`) checked and made canonical: {controller:
     {"gains.<controller>.<field>": [values]}}. Each combination of values, as the runs
     will cross them, is checked by the controller's gains class and by building and
-    resetting the controller (sample time ``dt``): one gain may bound another (the
-    RFNTSM's k_max >= k0), so a value is checked beside the others it runs with, not
-    beside the defaults (about 1.4 ms per AFT2BC combination)."""
+    resetting the controller at ``rate`` Hz on each of ``robots`` (presets; on another
+    robot than the PUMA, only a controller with a gain rule, the rows checking the
+    others): one gain may bound another (the RFNTSM's k_max >= k0), so a value is
+    checked beside the others it runs with, not beside the defaults (about 1.4 ms per
+    AFT2BC combination on the PUMA)."""
+    from .gains import RULED
+
     out = {}
     for ctrl, axes in given.items():  # their number is capped by the spec's run count
+        on = [r for r in robots if r == "puma" or ctrl in RULED]
         for combo in itertools.product(*axes.values()):
             gains = dict(zip(axes, combo))
+            robot = "puma"
             try:
                 controller_gains(ctrl, gains)  # exactly as build_controller will
-                _reset(ctrl, gains, dt)  # per-joint lengths, sets, ... (reset checks)
+                for robot in on:  # per-joint lengths, sets, ... (reset checks)
+                    _reset(ctrl, gains, rate, robot)
             except (ValueError, TypeError) as exc:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in gains.items())
-                raise SpecError(f"[gains.{ctrl}] {shown}: {exc}") from None
+                where = "" if robot == "puma" else f" (on {robot})"
+                raise SpecError(f"[gains.{ctrl}] {shown}{where}: {exc}") from None
         out[ctrl] = {}
         for name, values in axes.items():
             values = [_canonical_gain(v, getattr(DEFAULT_GAINS[ctrl], name)) for v in values]

@@ -23,7 +23,7 @@ import numpy as np
 
 from ._toml import dumps, tomllib
 from .batch_metrics import FAULT_KEYS, INTEGRALS
-from .campaign_build import PARAMS, onsets_differ
+from .campaign_build import DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ
 from .campaign_gains import check_gains, gain_axes
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
@@ -63,7 +63,9 @@ class Spec:
     :class:`campaign_values.Distribution`}; ``gains``: {controller:
     {"gains.<controller>.<field>": [values]}}; ``plot``: [plot] (x, y, metric); ``source``:
     the TOML text (of a dict spec: the dict written as TOML), which a campaign copies to
-    ``OUT/spec.toml``.
+    ``OUT/spec.toml``. ``n_joints``: the joints of every run (the robots of a spec have
+    as many); ``robots``: the robot presets its rows run on (the PUMA unless the spec sets
+    ``robot``).
     """
 
     name: str
@@ -78,6 +80,8 @@ class Spec:
     gains: dict
     plot: dict
     source: str = ""
+    n_joints: int = 3
+    robots: tuple = (DEFAULT_ROBOT,)
     _runs: list = field(default=None, repr=False)
 
     def runs(self) -> list[Run]:
@@ -126,10 +130,16 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     if camp.get("seed", 0) < 0:
         raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
-    fixed = {k: canonical(k, v, "fixed") for k, v in _flat(data.get("fixed", {}), "fixed").items()}
-    grid = {k: [canonical(k, v, "grid") for v in axis_values(k, v, "grid")]
-            for k, v in _flat(data.get("grid", {}), "grid").items()}
-    random = {k: distribution(k, v) for k, v in _flat(data.get("random", {}), "random").items()}
+    flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
+    robots, n = _robots(flat)
+    if plant == "closed-form" and robots != (DEFAULT_ROBOT,):
+        raise SpecError(f"campaign.plant = 'closed-form' is the PUMA's; the spec runs on "
+                        f"{', '.join(r for r in robots if r != DEFAULT_ROBOT)}: use 'auto' "
+                        "or 'pinocchio'")
+    fixed = {k: canonical(k, v, "fixed", n=n) for k, v in flat["fixed"].items()}
+    grid = {k: [canonical(k, v, "grid", n=n) for v in axis_values(k, v, "grid")]
+            for k, v in flat["grid"].items()}
+    random = {k: distribution(k, v, n) for k, v in flat["random"].items()}
     names = [*fixed, *grid, *random]
     twice = sorted({k for k in names if names.count(k) > 1})
     if twice:
@@ -145,10 +155,11 @@ def parse_spec(data: dict, source: str = "") -> Spec:
                         "none (the measurement-noise seed is the parameter seed, e.g. [fixed] "
                         "seed = 1)")
     _check_run_count(grid, fixed, random, draws, given)  # before the gains are built
-    gains = check_gains(given, 1.0 / options.get("rate", 1000.0))
+    gains = check_gains(given, options.get("rate", 1000.0), robots)
     spec = Spec(name=camp.get("name", "campaign"), seed=camp.get("seed", 0), draws=draws,
                 batch=camp.get("batch", 500), plant=plant, options=options, fixed=fixed,
-                grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data))
+                grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data),
+                n_joints=n, robots=robots)
     _check_runs(spec)
     _check_plot(spec)
     return spec
@@ -238,15 +249,42 @@ def _flat(table, where, prefix=""):
     return out
 
 
+def _robots(flat: dict) -> tuple[tuple, int]:
+    """(the robot presets a spec's rows run on, their number of joints), from its
+    [fixed], [grid] and [random] as :func:`_flat` gives them; SpecError for a robot that
+    is not a preset, or robots of different joint counts (their vector parameters and
+    per-joint columns would differ)."""
+    where = {"fixed": [flat["fixed"].get("robot")], "grid": [], "random": []}
+    if "robot" in flat["grid"]:
+        where["grid"] = axis_values("robot", flat["grid"]["robot"], "grid")
+    if "robot" in flat["random"]:
+        where["random"] = list(distribution("robot", flat["random"]["robot"]).args)
+    names = [canonical("robot", v, s) for s, values in where.items() for v in values
+             if v is not None]
+    robots = tuple(dict.fromkeys(names)) or (DEFAULT_ROBOT,)
+    try:
+        counts = {r: n_joints(r) for r in robots}
+    except Exception as exc:  # a preset whose models are missing here
+        raise SpecError(f"robot: cannot load {', '.join(robots)}: {exc}") from None
+    if len(set(counts.values())) > 1:
+        shown = ", ".join(f"{r} {c}" for r, c in counts.items())
+        raise SpecError(f"robot: the robots of one campaign must have as many joints "
+                        f"(their vectors and per-joint columns are one per joint); joints: "
+                        f"{shown}")
+    return robots, counts[robots[0]]
+
+
 def _expand(spec: Spec) -> list[Run]:
     rng = np.random.default_rng(spec.seed)
-    draws = [{d.name: canonical(d.name, d.draw(rng), "random", PARAMS[d.name])
+    draws = [{d.name: canonical(d.name, d.draw(rng), "random", PARAMS[d.name], spec.n_joints)
               for d in spec.random.values()} for _ in range(spec.draws)]
     axes = list(spec.grid.items())
     runs = []
     for point in itertools.product(*(values for _, values in axes)):
         for drawn in draws:
             base = {**DEFAULTS, **spec.fixed, **dict(zip((k for k, _ in axes), point)), **drawn}
+            if "scenario" not in {*spec.fixed, *spec.grid, *drawn}:  # the robot's own default
+                base["scenario"] = default_scenario(base.get("robot", DEFAULT_ROBOT))
             own = list(spec.gains.get(base["controller"], {}).items())  # its gain axes
             for gains in itertools.product(*(v for _, v in own)):
                 params = {**base, **dict(zip((k for k, _ in own), gains))}
@@ -266,8 +304,10 @@ def run_key(params: dict, options: dict, plant: str) -> str:
     row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
     if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
         row["noise_stream"] = 2
-    if onsets_differ(params.get("scenario", "test1"), params.get("fault.kind", "additive"),
-                     params.get("fault.onset"), params.get("fault.joints")):
+    robot = params.get("robot", DEFAULT_ROBOT)
+    if onsets_differ(params.get("scenario", default_scenario(robot)),
+                     params.get("fault.kind", "additive"), params.get("fault.onset"),
+                     params.get("fault.joints"), robot):
         row["band_window"] = 2  # the default band's window moved for these on 2026-12-17
     blob = json.dumps(row, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -275,12 +315,20 @@ def run_key(params: dict, options: dict, plant: str) -> str:
 
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
-    from .campaign_build import build_scenario, run_duration
+    from .campaign_build import base_scenario, build_scenario, rule_gains, run_duration
     from .simulate import sample_count
     runs = spec.runs()
     used = set()
     for run in runs:
         p = run.params
+        robot = p.get("robot", DEFAULT_ROBOT)
+        try:  # the PUMA's scenarios and the rivals' gains are the PUMA's alone
+            base_scenario(p)
+            if robot != DEFAULT_ROBOT:
+                rule_gains(robot, p["scenario"], p["controller"],
+                           spec.options.get("rate", 1000.0))
+        except ValueError as exc:
+            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
         for name in p:
             param = PARAMS.get(name)

@@ -27,7 +27,7 @@ def param_columns(spec: Spec) -> list[str]:
     cols = []
     for name in spec.params():
         if name in PARAMS and PARAMS[name].kind == "vector":
-            cols += [f"{name}_{j + 1}" for j in range(3)]
+            cols += [f"{name}_{j + 1}" for j in range(spec.n_joints)]
         else:
             cols.append(name)
     return cols
@@ -35,7 +35,7 @@ def param_columns(spec: Spec) -> list[str]:
 
 def columns(spec: Spec) -> list[str]:
     """Every column of the results table of ``spec``, in order."""
-    metric_cols = [f"{k}_{j + 1}" for k in METRIC_KEYS for j in range(3)]
+    metric_cols = [f"{k}_{j + 1}" for k in METRIC_KEYS for j in range(spec.n_joints)]
     return ["key", "run", *param_columns(spec), "plant", "status", "message", *metric_cols, *TAIL]
 
 
@@ -123,8 +123,8 @@ def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict
     if spec is not None and not isinstance(spec, Spec):  # 'str' object has no attribute 'runs'
         from .campaign_spec import load_spec, parse_spec
         spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
-    text_cols = {"key", "plant", "status", "message", "worker", "scenario", "controller",
-                 "fault.kind", "fault.joints", "payload.profile"}
+    text_cols = {"key", "plant", "status", "message", "worker"} | {
+        name for name, p in PARAMS.items() if p.kind in ("str", "joints")}
     int_cols = {"run"} | {name for name, p in PARAMS.items() if p.kind == "int"}
     with open(Path(out) / RESULTS, newline="") as f:
         reader = csv.DictReader(f)

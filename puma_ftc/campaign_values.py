@@ -14,7 +14,7 @@ from decimal import Decimal
 import numpy as np
 
 from ._numbers import is_finite
-from .campaign_build import PARAMS, n_joints
+from .campaign_build import PARAMS
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "integers", "choice")
 MAX_RUNS = 1_000_000
@@ -65,12 +65,13 @@ def param_of(name, where):
     return PARAMS[name]
 
 
-def canonical(name, value, where, param=None):
+def canonical(name, value, where, param=None, n: int = 3):
     """The canonical value of parameter ``name`` set to ``value`` in section ``where``, or
     SpecError naming it. ``param``: its :class:`campaign_build.Param` (default: looked up
-    by ``name``). Numbers become float or int (finite unless the parameter allows inf, and
-    passing its check), joints the sorted string "1,3", vectors a list of ``n_joints()``
-    floats (a number is repeated)."""
+    by ``name``); ``n``: the number of joints of the runs (the PUMA's 3 by default).
+    Numbers become float or int (finite unless the parameter allows inf, and passing its
+    check), joints the sorted string "1,3", vectors a list of ``n`` floats (a number is
+    repeated)."""
     p = param or param_of(name, where)
     bad = f"[{where}] {name} = {value!r}"
     if p.kind in ("float", "int"):
@@ -94,13 +95,13 @@ def canonical(name, value, where, param=None):
     if p.kind == "joints":
         joints = [value] if isinstance(value, int) else value
         if (not isinstance(joints, list) or not joints or
-                not all(isinstance(j, int) and not isinstance(j, bool) and 1 <= j <= n_joints()
+                not all(isinstance(j, int) and not isinstance(j, bool) and 1 <= j <= n
                         for j in joints)):
-            raise SpecError(f"{bad}: must be a joint number or a list of them, 1 ... {n_joints()}")
+            raise SpecError(f"{bad}: must be a joint number or a list of them, 1 ... {n}")
         return ",".join(str(j) for j in sorted(set(joints)))
-    vec = [value] * n_joints() if isinstance(value, (int, float)) else value
-    if not isinstance(vec, list) or len(vec) != n_joints() or not all(map(_is_number, vec)):
-        raise SpecError(f"{bad}: must be a finite number or a list of {n_joints()} of them")
+    vec = [value] * n if isinstance(value, (int, float)) else value
+    if not isinstance(vec, list) or len(vec) != n or not all(map(_is_number, vec)):
+        raise SpecError(f"{bad}: must be a finite number or a list of {n} of them")
     return [float(x) for x in vec]
 
 
@@ -169,17 +170,18 @@ class Distribution:
     ``args``: (low, high) for "uniform", "loguniform" and "integers" (high excluded),
     (mean, std) for "normal", the canonical values for "choice" (with ``per_joint``: the
     numbers to pick from, one pick per joint); ``per_joint``: draw one number per joint
-    (vector parameters) instead of one for all."""
+    (vector parameters) instead of one for all; ``n``: the number of joints."""
 
     name: str
     kind: str
     args: tuple
     per_joint: bool
+    n: int = 3
 
     def draw(self, rng):
         """One value drawn with ``rng`` (a ``numpy.random.Generator``): a number, a choice,
-        or a list of ``n_joints()`` of them if ``per_joint``; not yet canonical."""
-        size = n_joints() if self.per_joint else None
+        or a list of ``n`` of them if ``per_joint``; not yet canonical."""
+        size = self.n if self.per_joint else None
         if self.kind == "choice":
             i = rng.integers(len(self.args), size=size)
             return [self.args[j] for j in i] if size else self.args[int(i)]
@@ -191,11 +193,11 @@ class Distribution:
         return np.asarray(x).tolist()
 
 
-def distribution(name, value):
+def distribution(name, value, n: int = 3):
     """The checked :class:`Distribution` of ``[random] name = value``; ``value`` is a table
     with exactly one of :data:`DISTRIBUTIONS` (a list of arguments) and optionally
-    ``per_joint``. The bounds of a scalar parameter's non-normal draw must be valid values;
-    SpecError otherwise."""
+    ``per_joint``; ``n``: the number of joints. The bounds of a scalar parameter's
+    non-normal draw must be valid values; SpecError otherwise."""
     p = param_of(name, "random")
     where = f"[random] {name}"
     if not isinstance(value, dict):
@@ -226,13 +228,13 @@ def distribution(name, value):
             raise SpecError(f"{where}: empty range {kind} {args}"
                             + (" (std must be > 0)" if kind == "normal" else ""))
         if kind != "normal" and p.kind != "vector":  # the bounds must be valid values
-            canonical(name, lo, "random", p)
-            canonical(name, hi if kind != "integers" else hi - 1, "random", p)
+            canonical(name, lo, "random", p, n)
+            canonical(name, hi if kind != "integers" else hi - 1, "random", p, n)
     elif per_joint:  # one of the numbers for each joint, made canonical once drawn
         if not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args):
             raise SpecError(f"{where}: choice with per_joint picks one number per joint; "
                             f"give a list of numbers, got {args!r}")
         args = [float(a) for a in args]
     else:
-        args = [canonical(name, a, "random", p) for a in args]
-    return Distribution(name, kind, tuple(args), bool(per_joint))
+        args = [canonical(name, a, "random", p, n) for a in args]
+    return Distribution(name, kind, tuple(args), bool(per_joint), n)

@@ -21,7 +21,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from . import metrics
-from .campaign_build import build_controller, build_scenario, run_duration, sim_options
+from .campaign_build import (build_controller, build_scenario, load_robot, run_duration,
+                             sim_options)
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ def _run_batch(task, worker):
     duration = run_duration(params[0], task.options)
     scenarios = [build_scenario(p, duration) for p in params]
     options = [sim_options(p, task.options) for p in params]
-    result = simulate_batch(scenarios, build_controller(params[0]), options)
+    result = simulate_batch(scenarios, build_controller(params[0]), options)  # the PUMA's
     wall = result.wall / len(params)
     return [_row(key, status, msg, "closed-form", m, wall, worker)
             for (key, _), status, msg, m in zip(task.runs, result.status, result.messages,
@@ -73,10 +74,11 @@ def _run_single(key, params, task, worker):
 
     t0 = time.perf_counter()
     scenario = build_scenario(params, run_duration(params, task.options))
-    plant = PinocchioPlant(load_puma()) if task.plant == "pinocchio" else ClosedFormPlant()
+    robot = load_robot(params["robot"]) if "robot" in params else load_puma()
+    plant = PinocchioPlant(robot) if task.plant == "pinocchio" else ClosedFormPlant()
+    controller = build_controller(params, rate=task.options.get("rate", 1000.0))
     try:
-        trace = simulate(plant, build_controller(params), scenario,
-                         sim_options(params, task.options))
+        trace = simulate(plant, controller, scenario, sim_options(params, task.options))
     except SimulationDiverged as exc:
         return _row(key, "diverged", str(exc), plant.name, None, time.perf_counter() - t0, worker)
     return _row(key, "ok", "", plant.name, metrics.of_trace(trace), time.perf_counter() - t0,

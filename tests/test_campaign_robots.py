@@ -1,0 +1,111 @@
+"""Campaigns on other robots than the PUMA (``robot = "<preset>"``): a row runs exactly what
+``generic_scenarios.setup`` builds for that robot, on the Pinocchio plant, with the gain
+rule's gains; what cannot run there is refused before anything runs, naming why."""
+
+import numpy as np
+import pytest
+
+from puma_ftc import campaign, metrics
+from puma_ftc.campaign import read_results, run_campaign
+from puma_ftc.campaign_build import build_controller, rule_gains
+from puma_ftc.campaign_spec import SpecError, parse_spec
+from puma_ftc.executors import LocalExecutor, Task, run_task
+from puma_ftc.generic_scenarios import setup
+from puma_ftc.simulate import SimOptions, simulate
+
+pytestmark = pytest.mark.xdist_group("robots")  # the presets load once per worker
+
+
+def _row_metrics(spec):
+    """{index: per-joint values} of each row of ``spec`` (a dict), run one by one."""
+    s = parse_spec(spec)
+    out = []
+    for run in s.runs():
+        (row,) = run_task(Task("single", ((run.key, run.params),), s.options, "pinocchio", 0.0))
+        assert row["status"] == "ok" and row["plant"] == "pinocchio", row["message"]
+        out.append((run.params, row["metrics"]))
+    return out
+
+
+@pytest.mark.parametrize("scenario, fault, name, duration, rate, controllers", [
+    ("cycloid", "additive", "ur5-3dof-cycloid", 3.5, 1000.0, ["aft2bc", "backstepping"]),
+    ("sinusoid", "none", "ur5-3dof-nofault", 0.5, 1000.0, ["pid", "ctc", "aft1bc"]),
+    ("sinusoid", "none", "ur5-3dof-nofault", 0.5, 400.0, ["aft2bc"]),  # gains for the rate
+])
+def test_a_row_runs_what_setup_builds_for_the_robot(scenario, fault, name, duration, rate,
+                                                    controllers):
+    spec = {"options": {"duration": duration, "rate": rate},
+            "grid": {"controller": controllers},
+            "fixed": {"robot": "ur5-3dof", "scenario": scenario, "fault.kind": fault}}
+    rows = _row_metrics(spec)
+    assert [p["controller"] for p, _ in rows] == controllers
+    for params, got in rows:
+        trace = simulate(*setup(name, params["controller"], rate=rate),
+                         SimOptions(duration=duration, rate=rate))
+        for key, value in metrics.of_trace(trace).items():
+            np.testing.assert_array_equal(got[key], value, err_msg=f"{params} {key}")
+
+
+def test_the_robot_default_scenario_and_gains_and_columns(tmp_path):
+    spec = parse_spec({"options": {"duration": 0.3}, "fixed": {"robot": "double_pendulum",
+                       "fault.onset": 0.1, "q0_offset_deg": [1.0, -1.0]},
+                       "grid": {"controller": ["aft2bc", "pid"]},
+                       "gains": {"aft2bc": {"c1": [8.0, 12.0]}}})
+    assert spec.robots == ("double_pendulum",) and spec.n_joints == 2
+    assert {r.params["scenario"] for r in spec.runs()} == {"sinusoid"}  # not the PUMA's test1
+    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    assert res.errors == [] and res.ran == 3
+    rows = read_results(tmp_path, spec)
+    assert {r["robot"] for r in rows} == {"double_pendulum"}  # a text column
+    assert "IAE_2" in rows[0] and "IAE_3" not in rows[0]
+    assert "q0_offset_deg_2" in rows[0] and "q0_offset_deg_3" not in rows[0]
+    aft = [r for r in spec.runs() if r.params["controller"] == "aft2bc"]
+    rule = rule_gains("double_pendulum", "sinusoid", "aft2bc", 1000.0)
+    for run in aft:  # the rule's gains, c1 replaced
+        gains = build_controller(run.params).gains
+        assert gains.c1 == run.params["gains.aft2bc.c1"] and gains.c2 == rule.c2
+
+
+def test_a_wrong_model_changes_the_model_not_the_rule_gains():
+    row = {"robot": "ur5-3dof", "scenario": "sinusoid", "controller": "backstepping"}
+    exact = build_controller(row)
+    wrong = build_controller({**row, "model.scale": 1.5})
+    assert wrong.gains == exact.gains == rule_gains("ur5-3dof", "sinusoid", "backstepping",
+                                                    1000.0)
+    mass = [sum(i.mass for i in c.model.inertias[1:]) for c in (exact, wrong)]  # [0]: base
+    assert mass[1] == pytest.approx(1.5 * mass[0])
+
+
+def test_other_robots_run_on_pinocchio_the_puma_in_batches(monkeypatch):
+    spec = parse_spec({"options": {"duration": 0.2}, "fixed": {"fault.kind": "none"},
+                       "grid": {"robot": ["puma", "ur5-3dof"], "scenario": ["sinusoid"],
+                                "q0_offset_deg": [[float(i), 0.0, 0.0] for i in range(12)]}})
+    assert spec.robots == ("puma", "ur5-3dof") and len(spec.runs()) == 24
+    tasks = campaign.plan(spec.runs(), spec, 1)
+    robot_of = {run.key: run.params["robot"] for run in spec.runs()}
+    batched = {robot_of[k] for t in tasks if t.kind == "batch" for k, _ in t.runs}
+    single = {robot_of[k] for t in tasks if t.kind == "single" for k, _ in t.runs}
+    assert batched == {"puma"} and single == {"ur5-3dof"}
+    assert {t.plant for t in tasks if t.kind == "single"} == {"pinocchio"}
+
+
+BAD = [
+    ({"fixed": {"robot": "ur5-3dof", "scenario": "test1"}}, "'test1' is the PUMA's"),
+    ({"fixed": {"robot": "ur5-3dof", "controller": "smc"}}, "no gain rule for ur5-3dof"),
+    ({"campaign": {"plant": "closed-form"}, "fixed": {"robot": "ur5-3dof"}},
+     "'closed-form' is the PUMA's"),
+    ({"grid": {"robot": ["puma", "double_pendulum"]}}, "as many joints"),
+    ({"fixed": {"robot": "ur5"}}, "must be one of puma, ur5-3dof"),
+    ({"fixed": {"robot": "double_pendulum", "q0_offset_deg": [1.0, 2.0, 3.0]}},
+     "a list of 2 of them"),
+    ({"fixed": {"robot": "double_pendulum", "fault.joints": 3}}, "1 ... 2"),
+    ({"fixed": {"robot": "double_pendulum"}, "gains": {"aft2bc": {"c2": [[1.0, 2.0, 3.0]]}}},
+     "(on double_pendulum)"),
+]
+
+
+@pytest.mark.parametrize("spec, message", BAD, ids=[m for _, m in BAD])
+def test_what_cannot_run_on_the_robot_is_refused_before_anything_runs(spec, message):
+    with pytest.raises(SpecError, match=None) as info:
+        parse_spec(spec)
+    assert message in str(info.value)
