@@ -279,7 +279,8 @@ def run_args(args) -> int:
     runs = spec.runs()
     check_writable(args.out, "--out", directory=True)
     if args.dry_run:
-        print(f"{args.spec}: {len(runs)} runs, parameters: {', '.join(spec.params())}")
+        on = "" if spec.robots == ("puma",) else f" on {', '.join(spec.robots)}"
+        print(f"{args.spec}: {len(runs)} runs{on}, parameters: {', '.join(spec.params())}")
         return 0
     executor = DaskExecutor(args.scheduler) if args.executor == "dask" else \
         LocalExecutor(args.workers)
