@@ -79,8 +79,17 @@ def _unit(x):
 
 
 _FAULTED = tuple(k for k in FAULT_KINDS if k != "none")
-#: The controllers given a nominal model (the only ones the model.* parameters reach).
+#: The controllers given a nominal model (on the PUMA, the only ones the model.* parameters
+#: reach).
 MODEL_BASED = tuple(name for name, (_, _, model_based) in REGISTRY.items() if model_based)
+_MODEL_ROWS = (f"the rows of {', '.join(MODEL_BASED)}, and on another robot than the PUMA "
+               "every row (the gain rule sizes the gains from the nominal model)")
+
+
+def _reads_model(params):
+    """Whether row ``params`` reads the model.* parameters: a model-based controller's, or
+    any row on another robot than the PUMA (its gains come from the nominal model)."""
+    return params["controller"] in MODEL_BASED or params.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT
 
 PARAMS = {
     "robot": Param("str", "robot preset (robots.PRESETS)", choices=tuple(PRESETS)),
@@ -109,9 +118,9 @@ PARAMS = {
     "seed": Param("int", "measurement-noise seed", _seed, used_if=_noisy,
                   used_when="runs with measurement noise, noise.q or noise.dq > 0"),
     "model.scale": Param("float", "the nominal model's link masses and inertias x this", _gt0,
-                         used_by=MODEL_BASED),
+                         used_if=_reads_model, used_when=_MODEL_ROWS),
     "model.armature_scale": Param("float", "the nominal model's joint armature x this", _ge0,
-                                  used_by=MODEL_BASED),
+                                  used_if=_reads_model, used_when=_MODEL_ROWS),
 }
 
 
@@ -253,34 +262,39 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0):
 
     On the PUMA: ``make_controller``'s defaults for it (for ``aft1bc`` the twin's own, the
     paper's tuning) with the row's gains replaced. On another robot (only the controllers
-    of :data:`gains.RULED`): :func:`gains.suggested_gains` for a fresh, exact, payload-free
-    copy of it over 51 configurations of the base scenario's reference at ``rate`` Hz
-    [Hz] (as :func:`generic_scenarios.setup` sizes them), with the row's gains replaced.
-    Model-based controllers get ``nominal_factory()`` (None: a fresh copy of the row's
-    robot, ``robot.load_puma()`` for the PUMA) as their model, made wrong by the row's
-    ``model.scale`` and ``model.armature_scale`` if it has them
-    (:func:`puma_ftc.robot.with_model_error`); a wrong model changes the model alone,
-    not the gains. ValueError for a controller without a gain rule on another robot."""
+    of :data:`gains.RULED`): :func:`gains.suggested_gains` for the payload-free nominal
+    model over 51 configurations of the base scenario's reference at ``rate`` Hz (as
+    :func:`generic_scenarios.setup` sizes them), with the row's gains replaced.
+    The nominal model is ``nominal_factory()`` (None: a fresh copy of the row's robot,
+    ``robot.load_puma()`` for the PUMA), made wrong by the row's ``model.scale`` and
+    ``model.armature_scale`` if it has them (:func:`puma_ftc.robot.with_model_error`);
+    model-based controllers get it as their model, and on another robot the gain rule
+    sizes from it, as ``setup(..., model_error=)`` does for a designer who holds that
+    model. ValueError for a controller without a gain rule on another robot."""
     name = params["controller"]
     robot = params.get("robot", DEFAULT_ROBOT)
+    error = (params.get("model.scale", 1.0), params.get("model.armature_scale", 1.0))
+    wrong = "model.scale" in params or "model.armature_scale" in params
     nominal = None
     if REGISTRY[name][2]:  # model-based
         nominal = _nominal(nominal_factory, robot)
-        if "model.scale" in params or "model.armature_scale" in params:
+        if wrong:
             from .robot import with_model_error
-            nominal = with_model_error(nominal, params.get("model.scale", 1.0),
-                                       params.get("model.armature_scale", 1.0))
+            nominal = with_model_error(nominal, *error)
     if robot == DEFAULT_ROBOT:
         return make_controller(name, nominal, gains_of(params))
-    base = rule_gains(robot, params.get("scenario", default_scenario(robot)), name, rate)
+    base = rule_gains(robot, params.get("scenario", default_scenario(robot)), name, rate,
+                      error if wrong else None)
     return REGISTRY[name][0](nominal, controller_gains(name, gains_of(params), base=base))
 
 
 @functools.lru_cache(maxsize=256)
-def rule_gains(robot: str, scenario: str, controller: str, rate: float):
+def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_error=None):
     """:func:`gains.suggested_gains` of ``controller`` for preset ``robot`` over 51
-    configurations of base ``scenario``'s reference at ``rate`` Hz; ValueError for a
-    controller with no rule (not in :data:`gains.RULED`)."""
+    configurations of base ``scenario``'s reference at ``rate`` Hz, sized from the robot
+    or, with ``model_error`` = (scale, armature_scale), from the wrong model
+    :func:`robot.with_model_error` makes of it; ValueError for a controller with no rule
+    (not in :data:`gains.RULED`)."""
     from .gains import suggested_gains
     if controller not in RULED:
         raise ValueError(f"controller {controller!r} has no gain rule for {robot} (its gains "
@@ -288,7 +302,11 @@ def rule_gains(robot: str, scenario: str, controller: str, rate: float):
                          f"{', '.join(RULED)}")
     base = _base(robot, scenario)
     q_path = base.reference.evaluate(np.linspace(0.0, base.duration, 51))[0]
-    return suggested_gains(_robot(robot), controller, q=q_path, rate=rate)
+    model = _robot(robot)
+    if model_error is not None:
+        from .robot import with_model_error
+        model = with_model_error(model, *model_error)
+    return suggested_gains(model, controller, q=q_path, rate=rate)
 
 
 def _nominal(factory, robot):

@@ -66,12 +66,18 @@ def test_the_robot_default_scenario_and_gains_and_columns(tmp_path):
         assert gains.c1 == run.params["gains.aft2bc.c1"] and gains.c2 == rule.c2
 
 
-def test_a_wrong_model_changes_the_model_not_the_rule_gains():
+def test_a_wrong_model_is_what_setup_makes_of_it_the_rule_sizing_from_it():
+    spec = {"options": {"duration": 0.5}, "grid": {"controller": ["aft2bc", "backstepping"]},
+            "fixed": {"robot": "ur5-3dof", "fault.kind": "none", "model.scale": 1.5,
+                      "model.armature_scale": 0.5}}
+    for params, got in _row_metrics(spec):
+        built = setup("ur5-3dof-nofault", params["controller"], model_error=(1.5, 0.5))
+        trace = simulate(*built, SimOptions(duration=0.5))
+        for key, value in metrics.of_trace(trace).items():
+            np.testing.assert_array_equal(got[key], value, err_msg=f"{params} {key}")
     row = {"robot": "ur5-3dof", "scenario": "sinusoid", "controller": "backstepping"}
-    exact = build_controller(row)
-    wrong = build_controller({**row, "model.scale": 1.5})
-    assert wrong.gains == exact.gains == rule_gains("ur5-3dof", "sinusoid", "backstepping",
-                                                    1000.0)
+    exact, wrong = build_controller(row), build_controller({**row, "model.scale": 1.5})
+    assert wrong.gains.c2 != exact.gains.c2  # the model reached the rule
     mass = [sum(i.mass for i in c.model.inertias[1:]) for c in (exact, wrong)]  # [0]: base
     assert mass[1] == pytest.approx(1.5 * mass[0])
 
@@ -99,6 +105,7 @@ BAD = [
     ({"fixed": {"robot": "double_pendulum", "q0_offset_deg": [1.0, 2.0, 3.0]}},
      "a list of 2 of them"),
     ({"fixed": {"robot": "double_pendulum", "fault.joints": 3}}, "1 ... 2"),
+    ({"fixed": {"model.scale": 1.2}}, "on another robot than the PUMA every row"),
     ({"fixed": {"robot": "double_pendulum"}, "gains": {"aft2bc": {"c2": [[1.0, 2.0, 3.0]]}}},
      "(on double_pendulum)"),
 ]
