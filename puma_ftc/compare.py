@@ -81,26 +81,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     """
     scenario, robot = _scenario_and_robot(scenario, robot)
     on_puma = robot is None or robot.name in _PUMA
-    if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
-        controllers = [controllers]
-    default = CONTROLLERS if on_puma else [c for c in CONTROLLERS if c in RULED]
-    given = list(default if controllers is None else controllers)
-    if not given:
-        raise ValueError("no controller to compare (controllers is empty)")
-    unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
-    if unknown:
-        raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)} "
-                         "(from Python, also a Controller instance)")
-    unruled = [c for c in given if not on_puma and isinstance(c, str) and c not in RULED]
-    if unruled:
-        raise ValueError(f"controller(s) {unruled} have gains for the PUMA alone, no rule "
-                         f"that sizes them to {robot.name!r}; those with one: "
-                         f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains); from "
-                         "Python, also an instance with gains of your own")
-    names = [c.name if isinstance(c, Controller) else c for c in given]
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise ValueError(f"controller name(s) {repeated} given twice")
+    given, names = _controllers_to_run(controllers, on_puma, robot)
     _check_proposed(proposed, names)
     gains = dict(gains or {})
     by_name = [c for c in given if isinstance(c, str)]  # instances take no gains
@@ -115,17 +96,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
                           "they were built with (build them from the same nominal robot)",
                           stacklevel=2)
-    if on_puma:
-        nominal = load_puma() if nominal is None else nominal
-
-        def build(c):
-            return make_controller(c, nominal, gains.get(c))
-    else:
-        nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
-        q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]
-
-        def build(c):
-            return ruled_controller(c, nominal, q=q_path, rate=options.rate, gains=gains.get(c))
+    build = _builder(scenario, robot, on_puma, nominal, gains, options.rate)
     built = {name: c if isinstance(c, Controller) else build(c) for name, c in zip(names, given)}
     for name in gains:  # a gain of the wrong length fails here, not after the runs before it
         built[name].reset(len(scenario.q0), 1.0 / options.rate)
@@ -148,6 +119,49 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
 
 
 _PUMA = (PUMA_NAME, "puma")  # the PUMA's names in a scenario's and a robot's meta
+
+
+def _controllers_to_run(controllers, on_puma: bool, robot):
+    """(the controllers of :func:`compare`, names and instances, as a list; their names):
+    ``controllers`` as given (one name or instance alone is a list of one), by default
+    every registered one, on another robot than the PUMA (``on_puma`` False, ``robot``)
+    those with a gain rule. ValueError for none, an unknown name, a name without a gain
+    rule on another robot, or a name given twice."""
+    if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
+        controllers = [controllers]
+    default = CONTROLLERS if on_puma else [c for c in CONTROLLERS if c in RULED]
+    given = list(default if controllers is None else controllers)
+    if not given:
+        raise ValueError("no controller to compare (controllers is empty)")
+    unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
+    if unknown:
+        raise ValueError(f"unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)} "
+                         "(from Python, also a Controller instance)")
+    unruled = [c for c in given if not on_puma and isinstance(c, str) and c not in RULED]
+    if unruled:
+        raise ValueError(f"controller(s) {unruled} have gains for the PUMA alone, no rule "
+                         f"that sizes them to {robot.name!r}; those with one: "
+                         f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains); from "
+                         "Python, also an instance with gains of your own")
+    names = [c.name if isinstance(c, Controller) else c for c in given]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"controller name(s) {repeated} given twice")
+    return given, names
+
+
+def _builder(scenario, robot, on_puma: bool, nominal, gains: dict, rate: float):
+    """A function of a controller's name building it for :func:`compare`: on the PUMA
+    with its default gains and ``nominal`` (default a fresh PUMA), on another ``robot``
+    with the gain rule's gains for ``nominal`` (default a payload-free copy of ``robot``)
+    over 51 configurations of ``scenario``'s reference at ``rate`` Hz; ``gains``
+    ({name: {field: value}}) replacing some."""
+    if on_puma:
+        nominal = load_puma() if nominal is None else nominal
+        return lambda c: make_controller(c, nominal, gains.get(c))
+    nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
+    q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]
+    return lambda c: ruled_controller(c, nominal, q=q_path, rate=rate, gains=gains.get(c))
 
 
 def _scenario_and_robot(scenario, robot):
