@@ -11,15 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._numbers import real_array, whole_number
+from ._numbers import number_array, whole_number
 
 
 def _per_joint(name: str, value, n: int) -> np.ndarray:
     """``value`` broadcast to a read-only float array of shape (n,); NaN rejected, and what
     is not numbers (numpy would read "350" as 350, True as 1 and None as NaN)."""
-    arr = real_array(value)
-    if arr is None:
-        raise ValueError(f"{name} must be a number or one per joint, got {value!r}")
+    arr = number_array(value, name, "a number or one per joint")
     arr = np.atleast_1d(arr)
     if arr.ndim != 1 or arr.size not in (1, n):
         raise ValueError(f"{name} must be a scalar or have n = {n} entries, got shape {arr.shape}")

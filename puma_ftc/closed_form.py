@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from ._numbers import check_bool, real_array
+from ._numbers import check_bool, number_array, real_array
 from .params import PAPER, InertiaConstants, PumaParams
 
 
@@ -80,9 +80,7 @@ def check_joint_array(x, name: str, n: int = 3) -> np.ndarray:
     if isinstance(x, np.ndarray) and x.dtype.kind == "f":  # the usual case, kept fast
         a = x.astype(float, copy=False)
     else:
-        a = real_array(x)
-        if a is None:
-            raise ValueError(f"{name} must be an array of numbers, got {x!r}")
+        a = number_array(x, name, "an array of numbers")
     if a.ndim == 0 or a.shape[-1] != n:
         raise ValueError(f"{name} must have last dimension {n}, got shape {a.shape}")
     if not np.all(np.isfinite(a)):

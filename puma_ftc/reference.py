@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._numbers import is_finite, is_real, real_array, whole_number
+from ._numbers import is_finite, is_real, number_array, whole_number
 
 #: Eq. (50) as read "8/(5 pi)" rad/s ~= 0.509 rad/s (the default, see :func:`eq50`).
 OMEGA_EQ50 = 8.0 / (5.0 * np.pi)
@@ -66,9 +66,7 @@ class Reference(Protocol):
 def _vector(name: str, value, n: int | None = None) -> np.ndarray:
     """``value`` as a finite, read-only 1-D float array (of length ``n`` if given);
     ValueError for what is not numbers (strings, bools)."""
-    arr = real_array(value)
-    if arr is None:
-        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}")
+    arr = number_array(value, name, "a number or an array of numbers")
     if arr.ndim > 1:
         raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {arr.shape}")
     arr = np.atleast_1d(arr)
