@@ -84,12 +84,27 @@ _FAULTED = tuple(k for k in FAULT_KINDS if k != "none")
 MODEL_BASED = tuple(name for name, (_, _, model_based) in REGISTRY.items() if model_based)
 _MODEL_ROWS = (f"the rows of {', '.join(MODEL_BASED)}, and on another robot than the PUMA "
                "every row (the gain rule sizes the gains from the nominal model)")
+_ARMATURE_ROWS = (f"the rows that read the model (those of {', '.join(MODEL_BASED)}; on "
+                  "another robot, every row) on a robot whose model has armature: the PUMA, "
+                  "not the other presets")
 
 
 def _reads_model(params):
     """Whether row ``params`` reads the model.* parameters: a model-based controller's, or
     any row on another robot than the PUMA (its gains come from the nominal model)."""
     return params["controller"] in MODEL_BASED or params.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT
+
+
+def _reads_armature(params):
+    """Whether row ``params`` reads model.armature_scale: as :func:`_reads_model`, on a robot
+    whose model has armature (x 0 or x 5 of none is none)."""
+    return _reads_model(params) and has_armature(params.get("robot", DEFAULT_ROBOT))
+
+
+def has_armature(robot: str) -> bool:
+    """Whether preset ``robot``'s model has joint armature (the PUMA's motors; the
+    example-robot-data presets have none)."""
+    return robot == DEFAULT_ROBOT or bool(np.any(_robot(robot).model.armature != 0))
 
 PARAMS = {
     "robot": Param("str", "robot preset (robots.PRESETS)", choices=tuple(PRESETS)),
@@ -112,7 +127,7 @@ PARAMS = {
     "payload.start": Param("float", "ramp start mass [kg]", _ge0, used_by=("ramp",)),
     "payload.end": Param("float", "ramp end mass [kg]", _ge0, used_by=("ramp",)),
     "q0_offset_deg": Param("vector", "added to q(0) [deg]"),
-    "dq0": Param("vector", "initial joint speed [rad/s]"),
+    "dq0": Param("vector", "added to q̇(0) [rad/s]"),
     "noise.q": Param("float", "std of q measurement noise [rad]", _ge0),
     "noise.dq": Param("float", "std of dq measurement noise [rad/s]", _ge0),
     "seed": Param("int", "measurement-noise seed", _seed, used_if=_noisy,
@@ -120,7 +135,7 @@ PARAMS = {
     "model.scale": Param("float", "the nominal model's link masses and inertias x this", _gt0,
                          used_if=_reads_model, used_when=_MODEL_ROWS),
     "model.armature_scale": Param("float", "the nominal model's joint armature x this", _ge0,
-                                  used_if=_reads_model, used_when=_MODEL_ROWS),
+                                  used_if=_reads_armature, used_when=_ARMATURE_ROWS),
 }
 
 
@@ -223,7 +238,8 @@ def _fault(p, base):
     kw = {"n": base.n}
     if joints is not None:
         kw["joints"] = tuple(int(j) - 1 for j in joints.split(","))
-    u0 = p.get("fault.scale", 1.0) * np.asarray(base.fault.U0)
+    u0_base = np.asarray(base.fault.U0)
+    u0 = p.get("fault.scale", 1.0) * u0_base
     end = p.get("fault.end", np.inf)
     if kind == "additive":
         return F.Additive(U0=u0, onset=onset, end=end, **kw)
@@ -233,9 +249,15 @@ def _fault(p, base):
     if kind == "loe":
         return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, end=end, **kw)
     if kind == "drift":
-        return F.Drift(rate=p.get("fault.rate", 100.0), onset=onset,
-                       limit=p.get("fault.limit", np.inf), end=end, **kw)
+        rate, limit = (100.0, np.inf) if _on_puma(p) else (u0_base, u0_base)  # as
+        # generic_scenarios' drift: to the additive size in 1 s, held there
+        return F.Drift(rate=p.get("fault.rate", rate), onset=onset,
+                       limit=p.get("fault.limit", limit), end=end, **kw)
     return F.Stuck(onset=onset, end=end, **kw)
+
+
+def _on_puma(p) -> bool:
+    return p.get("robot", DEFAULT_ROBOT) == DEFAULT_ROBOT
 
 
 def _payload(p, base, duration):
@@ -244,9 +266,11 @@ def _payload(p, base, duration):
         return base.payload
     if profile == "none":
         return F.ConstantPayload(0.0)
-    if profile == "constant":
-        return F.ConstantPayload(p.get("payload.mass", 5.0))
-    return F.RampPayload(p.get("payload.start", 10.0), p.get("payload.end", 2.0), 0.0, duration)
+    m_hi = 10.0 if _on_puma(p) else base.meta["payload_max"]  # the paper's 10 kg, or the
+    if profile == "constant":  # same share of another robot's moving mass
+        return F.ConstantPayload(p.get("payload.mass", m_hi / 2))
+    return F.RampPayload(p.get("payload.start", m_hi), p.get("payload.end", m_hi / 5), 0.0,
+                         duration)
 
 
 def gains_of(params: dict) -> dict:

@@ -131,6 +131,10 @@ def parse_spec(data: dict, source: str = "") -> Spec:
         raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
     flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
+    names = [k for table in flat.values() for k in table]
+    twice = sorted({k for k in names if names.count(k) > 1})
+    if twice:
+        raise SpecError(f"{twice[0]} is set in more than one of [fixed], [grid], [random]")
     robots, n = _robots(flat)
     if plant == "closed-form" and robots != (DEFAULT_ROBOT,):
         raise SpecError(f"campaign.plant = 'closed-form' is the PUMA's; the spec runs on "
@@ -140,10 +144,6 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     grid = {k: [canonical(k, v, "grid", n=n) for v in axis_values(k, v, "grid")]
             for k, v in flat["grid"].items()}
     random = {k: distribution(k, v, n) for k, v in flat["random"].items()}
-    names = [*fixed, *grid, *random]
-    twice = sorted({k for k in names if names.count(k) > 1})
-    if twice:
-        raise SpecError(f"{twice[0]} is set in more than one of [fixed], [grid], [random]")
     given = gain_axes(data.get("gains", {}))
     draws = camp.get("draws", 1)
     if random and "draws" not in camp:
@@ -318,11 +318,12 @@ def _check_runs(spec: Spec) -> None:
     from .campaign_build import base_scenario, build_scenario, rule_gains, run_duration
     from .simulate import sample_count
     runs = spec.runs()
+    _check_ruled(runs)
     used = set()
     for run in runs:
         p = run.params
         robot = p.get("robot", DEFAULT_ROBOT)
-        try:  # the PUMA's scenarios and the rivals' gains are the PUMA's alone
+        try:  # the PUMA's scenarios are the PUMA's alone
             base_scenario(p)
             if robot != DEFAULT_ROBOT:
                 rule_gains(robot, p["scenario"], p["controller"],
@@ -344,7 +345,8 @@ def _check_runs(spec: Spec) -> None:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         onset = p.get("fault.onset")
         if onset is not None and kind != "none" and onset >= duration:
-            raise SpecError(f"fault.onset = {onset} s lies outside the run (duration {duration} s)")
+            raise SpecError(f"run {run.index} ({_short(p)}): fault.onset = {onset} s lies "
+                            f"outside the run (duration {duration} s)")
         try:
             build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
@@ -365,6 +367,24 @@ def _check_runs(spec: Spec) -> None:
             raise SpecError(f"runs {other.index} and {run.index} have the same parameters "
                             f"({_short(run.params)}): a grid axis or a [random] draw repeats "
                             "a value")
+
+
+def _check_ruled(runs) -> None:
+    """SpecError naming at once every controller without a gain rule that the rows run on
+    another robot than the PUMA (the rivals' gains are tuned on the PUMA alone)."""
+    from .gains import RULED
+    bad = {}
+    for run in runs:
+        robot, ctrl = run.params.get("robot", DEFAULT_ROBOT), run.params["controller"]
+        if robot != DEFAULT_ROBOT and ctrl not in RULED:
+            bad.setdefault(ctrl, run)
+    if bad:
+        robots = sorted({r.params["robot"] for r in bad.values()})
+        raise SpecError(f"controller(s) {', '.join(bad)} have no gain rule for "
+                        f"{', '.join(robots)} (their gains are tuned on the PUMA alone; e.g. "
+                        f"run {next(iter(bad.values())).index}); on another robot a campaign "
+                        f"runs {', '.join(RULED)}: drop the others, or keep them to "
+                        "robot = \"puma\" in a campaign of their own")
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

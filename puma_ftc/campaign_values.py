@@ -214,6 +214,9 @@ def distribution(name, value, n: int = 3):
         raise SpecError(f"{where}: per_joint only applies to q0_offset_deg and dq0")
     if not isinstance(args, list) or not args:
         raise SpecError(f"{where}: {kind} needs a non-empty list")
+    if p.kind == "str" and kind != "choice":
+        raise SpecError(f"{where}: {kind} draws numbers; draw {name} with "
+                        f"choice = [...] of {', '.join(p.choices)}")
     if kind != "choice":
         if len(args) != 2 or not all(map(_is_number, args)):
             raise SpecError(f"{where}: {kind} needs [low, high] finite numbers")

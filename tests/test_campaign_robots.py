@@ -68,10 +68,9 @@ def test_the_robot_default_scenario_and_gains_and_columns(tmp_path):
 
 def test_a_wrong_model_is_what_setup_makes_of_it_the_rule_sizing_from_it():
     spec = {"options": {"duration": 0.5}, "grid": {"controller": ["aft2bc", "backstepping"]},
-            "fixed": {"robot": "ur5-3dof", "fault.kind": "none", "model.scale": 1.5,
-                      "model.armature_scale": 0.5}}
+            "fixed": {"robot": "ur5-3dof", "fault.kind": "none", "model.scale": 1.5}}
     for params, got in _row_metrics(spec):
-        built = setup("ur5-3dof-nofault", params["controller"], model_error=(1.5, 0.5))
+        built = setup("ur5-3dof-nofault", params["controller"], model_error=(1.5, 1.0))
         trace = simulate(*built, SimOptions(duration=0.5))
         for key, value in metrics.of_trace(trace).items():
             np.testing.assert_array_equal(got[key], value, err_msg=f"{params} {key}")
@@ -97,7 +96,7 @@ def test_other_robots_run_on_pinocchio_the_puma_in_batches(monkeypatch):
 
 BAD = [
     ({"fixed": {"robot": "ur5-3dof", "scenario": "test1"}}, "'test1' is the PUMA's"),
-    ({"fixed": {"robot": "ur5-3dof", "controller": "smc"}}, "no gain rule for ur5-3dof"),
+    ({"fixed": {"robot": "ur5-3dof", "controller": "smc"}}, "smc have no gain rule for ur5-3dof"),
     ({"campaign": {"plant": "closed-form"}, "fixed": {"robot": "ur5-3dof"}},
      "'closed-form' is the PUMA's"),
     ({"grid": {"robot": ["puma", "double_pendulum"]}}, "as many joints"),
@@ -106,6 +105,18 @@ BAD = [
      "a list of 2 of them"),
     ({"fixed": {"robot": "double_pendulum", "fault.joints": 3}}, "1 ... 2"),
     ({"fixed": {"model.scale": 1.2}}, "on another robot than the PUMA every row"),
+    ({"fixed": {"robot": "ur5-3dof", "model.armature_scale": 2.0}},  # its armature is 0
+     "model.armature_scale is set but no run uses it (it applies to the rows that read the "
+     "model (those of ctc"),
+    ({"fixed": {"robot": "double_pendulum"}, "grid": {"robot": ["ur5-3dof"]}},
+     "robot is set in more than one of [fixed], [grid], [random]"),
+    ({"fixed": {"robot": "ur5-3dof"}, "grid": {"controller": ["aft2bc", "smc", "rfntsm"]}},
+     "controller(s) smc, rfntsm have no gain rule for ur5-3dof"),
+    ({"grid": {"robot": ["puma", "ur5-3dof"]}, "fixed": {"fault.onset": 12.0}},
+     "run 1 (scenario=sinusoid, controller=aft2bc, fault.onset=12.0, robot=ur5-3dof): "
+     "fault.onset = 12.0 s lies outside the run (duration 10.0 s)"),
+    ({"campaign": {"draws": 2}, "random": {"robot": {"uniform": [0, 1]}}},
+     "[random] robot: uniform draws numbers; draw robot with choice = [...] of puma"),
     ({"fixed": {"robot": "double_pendulum"}, "gains": {"aft2bc": {"c2": [[1.0, 2.0, 3.0]]}}},
      "(on double_pendulum)"),
 ]
@@ -116,3 +127,29 @@ def test_what_cannot_run_on_the_robot_is_refused_before_anything_runs(spec, mess
     with pytest.raises(SpecError, match=None) as info:
         parse_spec(spec)
     assert message in str(info.value)
+
+
+def test_the_absolute_defaults_are_sized_to_the_robot():
+    from puma_ftc import robots
+    from puma_ftc.campaign_build import build_scenario
+    from puma_ftc.generic_scenarios import scenario_for
+
+    arm = robots.load("double_pendulum")  # 0.6 kg of links: the PUMA's 5 kg would be 8x that
+    drift = scenario_for(arm, "sinusoid", fault="drift").fault
+    row = {"robot": "double_pendulum", "scenario": "sinusoid", "controller": "pid",
+           "fault.kind": "drift"}
+    got = build_scenario(row, 10.0).fault  # generic_scenarios' drift: to U0 in 1 s, held
+    for name in ("rate", "limit", "onset"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(drift, name), err_msg=name)
+    m_hi = scenario_for(arm, "sinusoid").meta["payload_max"]
+    assert build_scenario({**row, "payload.profile": "constant"}, 10.0).payload(3.0) == m_hi / 2
+    ramp = build_scenario({**row, "payload.profile": "ramp"}, 4.0).payload
+    assert ramp(0.0) == m_hi and ramp(4.0) == pytest.approx(m_hi / 5)
+    puma = build_scenario({"controller": "pid", "fault.kind": "drift",
+                           "payload.profile": "constant"}, 25.0)
+    assert np.all(puma.fault.rate == 100.0) and np.all(np.isinf(puma.fault.limit))
+    assert puma.payload(3.0) == 5.0
+    rows = _row_metrics({"options": {"duration": 2.0}, "grid": {"payload.profile": [
+        "constant", "ramp"]}, "fixed": {**row, "fault.onset": 0.5}})
+    assert len(rows) == 2  # both ok (_row_metrics checks); with the PUMA's 100 N m/s drift
+    # and 5 kg or 10 -> 2 kg they diverged at 1.29 s and 1.35 s
