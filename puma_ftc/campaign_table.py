@@ -11,6 +11,7 @@ import io
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 from ._files import write_text_atomically
@@ -59,10 +60,15 @@ class ResultsFile:
                 gone = [c for c in header or [] if c not in cols]
                 changed = "; ".join(part for part in (
                     f"this spec adds {', '.join(new)}" if new else "",
-                    f"it lacks {', '.join(gone)}" if gone else "") if part)
+                    f"the table has {', '.join(gone)}, this spec not" if gone else "") if part)
+                joints = [sum(bool(re.fullmatch(r"IAE_\d+", c)) for c in names)
+                          for names in (header or [], cols)]
+                why = (f"the table's rows have {joints[0]} joints, this spec's robots "
+                       f"{joints[1]}" if joints[0] != joints[1] else
+                       "the parameters set, or the table's metrics (a file from an older "
+                       "puma-ftc), differ")
                 raise SpecError(f"{path} has other columns than this spec ({changed or 'none'}"
-                                "): the parameters set, or the table's metrics (a file from "
-                                "an older puma-ftc), differ; use another --out")
+                                f"): {why}; use another --out")
             self.cols = header  # the same columns in another order (axes reordered): the file's
             self.rows = [dict(zip(header, r)) for r in reader if len(r) == len(header)]
 

@@ -718,7 +718,8 @@ def test_a_refused_rerun_leaves_the_out_dir_as_it_was(tmp_path):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     run_campaign(load_spec(other), tmp_path / "out2", LocalExecutor(1), progress=False,
                  plot=False)
-    with pytest.raises(SpecError, match=r"other columns than this spec \(it lacks noise.dq\)"):
+    with pytest.raises(SpecError, match=r"other columns than this spec \(the table has "
+                                        r"noise.dq, this spec not\)"):
         run_campaign(load_spec(first), tmp_path / "out2", LocalExecutor(1), progress=False,
                      plot=False)
 

@@ -153,3 +153,13 @@ def test_the_absolute_defaults_are_sized_to_the_robot():
         "constant", "ramp"]}, "fixed": {**row, "fault.onset": 0.5}})
     assert len(rows) == 2  # both ok (_row_metrics checks); with the PUMA's 100 N m/s drift
     # and 5 kg or 10 -> 2 kg they diverged at 1.29 s and 1.35 s
+
+
+def test_a_table_of_another_joint_count_is_refused_saying_so(tmp_path):
+    spec = {"options": {"duration": 0.1}, "fixed": {"robot": "ur5-3dof", "fault.kind": "none",
+                                                    "controller": "pid"}}
+    run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    spec["fixed"]["robot"] = "double_pendulum"
+    with pytest.raises(SpecError, match="the table's rows have 3 joints, this spec's robots 2; "
+                                        "use another --out"):
+        run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
