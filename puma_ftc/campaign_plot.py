@@ -7,7 +7,9 @@ parameter and draw; diverged runs are left out and counted in the cell, runs tha
 recover are kept (as infinitely slow) and counted. ``recovery_time.png``: a box plot per
 controller of the slowest joint's recovery time over the runs that recover, with how many
 of its faulty runs did (the others never recovered or diverged; runs without a fault are
-counted apart). Titles start with the campaign's name; axes and colour bars carry units.
+counted apart). Runs on several robots (the ``robot`` parameter) get a heat map and a box
+per controller and robot, unless the robot is a heat map's axis. Titles start with the
+campaign's name; axes and colour bars carry units.
 """
 
 from __future__ import annotations
@@ -71,25 +73,45 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     metric = cfg.get("metric", "IAE")
     x, y = plot_axes(grid, cfg)
     written = []
-    controllers = _levels(rows, "controller")
     if x is not None:
-        written.append(_save(_heatmaps(rows, controllers, x, y, metric, name),
+        written.append(_save(_heatmaps(rows, _groups(rows, (x, y)), x, y, metric, name),
                              out / f"sweep_{metric}.png"))
     if any(r["status"] != "ok" or not np.isnan(_total(r, "recovery_time")) for r in rows):
-        written.append(_save(_recovery(rows, controllers, name), out / "recovery_time.png"))
+        written.append(_save(_recovery(rows, _groups(rows, ()), name), out / "recovery_time.png"))
     for old in {*out.glob("sweep_*.png"), out / "recovery_time.png"} - set(written):
         old.unlink(missing_ok=True)  # an earlier spec's figure, which this one does not draw
     return written
 
 
-def _heatmaps(rows, controllers, x, y, metric, name="campaign"):
+def _groups(rows, axes) -> list[tuple]:
+    """The (controller, robot) panels of ``rows``: robot None (every robot pooled) unless
+    the rows are of several robots and ``robot`` is none of ``axes``; the pairs no row has
+    are left out."""
+    controllers, robots = _levels(rows, "controller"), _levels(rows, "robot")
+    if len(robots) < 2 or "robot" in axes:
+        return [(c, None) for c in controllers]
+    have = {(r["controller"], r.get("robot")) for r in rows}
+    return [(c, rb) for rb in robots for c in controllers if (c, rb) in have]
+
+
+def _in(row, group) -> bool:
+    ctrl, robot = group
+    return row["controller"] == ctrl and (robot is None or row.get("robot") == robot)
+
+
+def _title(group) -> str:
+    ctrl, robot = group
+    return ctrl if robot is None else f"{ctrl}\n{_label(robot)}"
+
+
+def _heatmaps(rows, groups, x, y, metric, name="campaign"):
     xs, ys = _levels(rows, x), (_levels(rows, y) if y else [None])
-    cells = np.full((len(controllers), len(ys), len(xs)), np.nan)
+    cells = np.full((len(groups), len(ys), len(xs)), np.nan)
     diverged, never = np.zeros(cells.shape, int), np.zeros(cells.shape, int)
-    for c, ctrl in enumerate(controllers):
+    for c, group in enumerate(groups):
         for i, yv in enumerate(ys):
             for j, xv in enumerate(xs):
-                sel = [r for r in rows if r["controller"] == ctrl and r.get(x) == xv
+                sel = [r for r in rows if _in(r, group) and r.get(x) == xv
                        and (y is None or r.get(y) == yv)]
                 vals = [_total(r, metric) for r in sel]
                 diverged[c, i, j] = sum(r["status"] != "ok" for r in sel)
@@ -97,7 +119,7 @@ def _heatmaps(rows, controllers, x, y, metric, name="campaign"):
                 kept = [v for v in vals if not np.isnan(v)]
                 cells[c, i, j] = np.median(kept) if kept else np.nan
     panel = max(2.6, 1.0 * len(xs))  # room for each cell's label
-    fig, axes = plt.subplots(1, len(controllers), figsize=(2.2 + panel * len(controllers), 3.4),
+    fig, axes = plt.subplots(1, len(groups), figsize=(2.2 + panel * len(groups), 3.4),
                              squeeze=False, sharey=True)
     finite = cells[np.isfinite(cells)]
     vmin, vmax = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
@@ -119,7 +141,7 @@ def _heatmaps(rows, controllers, x, y, metric, name="campaign"):
                 light = not np.isfinite(cells[c, i, j]) or im.norm(cells[c, i, j]) > 0.6
                 ax.text(j, i, text, ha="center", va="center", fontsize=7,
                         color="k" if light else "w")
-        ax.set_title(controllers[c], fontsize=9)
+        ax.set_title(_title(groups[c]), fontsize=9)
         ax.set_xticks(range(len(xs)), [_label(v) for v in xs])
         ax.set_xlabel(_unit_of(x))
         ax.set_yticks(range(len(ys)), ["" if v is None and y is None else _label(v)
@@ -134,11 +156,11 @@ def _heatmaps(rows, controllers, x, y, metric, name="campaign"):
     return fig
 
 
-def _recovery(rows, controllers, name="campaign"):
-    fig, ax = plt.subplots(figsize=(1.5 + 1.3 * len(controllers), 3.4))
+def _recovery(rows, groups, name="campaign"):
+    fig, ax = plt.subplots(figsize=(1.5 + 1.3 * len(groups), 3.4))
     data, notes = [], []
-    for ctrl in controllers:
-        mine = [r for r in rows if r["controller"] == ctrl]
+    for group in groups:
+        mine = [r for r in rows if _in(r, group)]
         vals = [_total(r, "recovery_time") for r in mine]
         data.append([v for v in vals if np.isfinite(v)])
         never = sum(np.isinf(v) for v in vals)
@@ -150,7 +172,7 @@ def _recovery(rows, controllers, name="campaign"):
     ax.boxplot([d if d else [np.nan] for d in data], showfliers=True)
     lo, hi = ax.get_ylim()
     ax.set_ylim(lo, hi + 0.3 * (hi - lo))  # room for the counts above the boxes
-    ax.set_xticks(range(1, len(controllers) + 1), controllers)
+    ax.set_xticks(range(1, len(groups) + 1), [_title(g) for g in groups])
     for i, note in enumerate(notes):
         ax.annotate(note, (i + 1, 1.0), xycoords=("data", "axes fraction"), ha="center",
                     va="top", fontsize=7)

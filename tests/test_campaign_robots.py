@@ -163,3 +163,29 @@ def test_a_table_of_another_joint_count_is_refused_saying_so(tmp_path):
     with pytest.raises(SpecError, match="the table's rows have 3 joints, this spec's robots 2; "
                                         "use another --out"):
         run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+
+
+def test_the_figures_split_the_robots_unless_one_is_an_axis(tmp_path):
+    from puma_ftc import campaign_plot
+
+    spec = parse_spec({"options": {"duration": 0.3}, "fixed": {"fault.onset": 0.1},
+                       "grid": {"robot": ["ur5-3dof", "panda-3dof"], "fault.scale": [0.5, 1.0],
+                                "controller": ["aft2bc", "pid"]},
+                       "plot": {"x": "fault.scale"}})
+    run_campaign(spec, tmp_path, LocalExecutor(2), progress=False, plot=False)
+    rows = read_results(tmp_path, spec)
+    fig = campaign_plot._heatmaps(rows, campaign_plot._groups(rows, ("fault.scale", None)),
+                                  "fault.scale", None, "IAE")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["aft2bc\nur5-3dof", "pid\nur5-3dof", "aft2bc\npanda-3dof",
+                      "pid\npanda-3dof"]
+    ur5 = [r for r in rows if r["controller"] == "aft2bc" and r["robot"] == "ur5-3dof"
+           and r["fault.scale"] == 0.5]
+    first = fig.axes[0].texts[0].get_text()  # the cell of its one run, not the robots' median
+    assert first == f"{sum(ur5[0][f'IAE_{j}'] for j in (1, 2, 3)):.3g}"
+    box = campaign_plot._recovery(rows, campaign_plot._groups(rows, ()))
+    assert [t.get_text() for t in box.axes[0].get_xticklabels()] == titles
+    by_axis = campaign_plot._groups(rows, ("robot", "fault.scale"))
+    assert by_axis == [("aft2bc", None), ("pid", None)]  # the robot is an axis: not split
+    written = campaign_plot.plot_campaign(rows, tmp_path, spec.plot, spec.grid, "robots")
+    assert {p.name for p in written} == {"sweep_IAE.png", "recovery_time.png"}
