@@ -730,7 +730,7 @@ def test_a_heat_map_cell_where_every_run_diverged_is_readable():
     from puma_ftc.campaign_plot import _heatmaps
     rows = [{"controller": "pid", "fault.scale": s, "status": st, "IAE_1": v, "IAE_2": v,
              "IAE_3": v} for s, st, v in ((1.0, "ok", 0.1), (30.0, "diverged", float("nan")))]
-    fig = _heatmaps(rows, ["pid"], "fault.scale", None, "IAE")
+    fig = _heatmaps(rows, [("pid", None)], "fault.scale", None, "IAE")
     ax = fig.axes[0]
     (dead,) = [t for t in ax.texts if "div." in t.get_text()]
     assert dead.get_text() == "-\n1 div."
@@ -832,7 +832,7 @@ def test_heat_map_cells_count_runs_that_never_recover():
     rows = [{"controller": "pid", "status": "ok", "fault.scale": s, "recovery_time_1": r,
              "recovery_time_2": 0.1, "recovery_time_3": 0.1}
             for s, r in ((1.0, 0.2), (1.0, math.inf), (1.0, math.inf), (2.0, math.inf), (3.0, 0.3))]
-    fig = _heatmaps(rows, ["pid"], "fault.scale", None, "recovery_time")
+    fig = _heatmaps(rows, [("pid", None)], "fault.scale", None, "recovery_time")
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert texts == ["never\n2 never", "never\n1 never", "0.3"]
     assert "slowest joint" in fig.axes[-1].get_ylabel()
@@ -916,7 +916,7 @@ def test_a_heat_map_over_a_gain_sorts_its_values_and_labels_other_controllers_un
     rows = [{"controller": c, "gains.aft2bc.c2": g, "status": "ok", "IAE_1": 1.0, "IAE_2": 1.0,
              "IAE_3": 1.0} for c, g in (("pid", ""), ("aft2bc", 500.0), ("aft2bc", 400.0),
                                          ("aft2bc", 450.0))]
-    fig = _heatmaps(rows, ["pid", "aft2bc"], "gains.aft2bc.c2", None, "IAE")
+    fig = _heatmaps(rows, [("pid", None), ("aft2bc", None)], "gains.aft2bc.c2", None, "IAE")
     assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["400", "450", "500", "unset"]
     matplotlib.pyplot.close(fig)
 

@@ -105,13 +105,13 @@ def test_campaign_figures_carry_the_name_units_and_how_many_runs_recovered():
             for s, st, v, r in ((1.0, "ok", 0.1, 0.2), (2.0, "ok", 0.2, math.inf),
                                 (3.0, "diverged", math.nan, math.nan), (0.0, "ok", 0.1, math.nan))]
     rows[3].update(recovery_time_2=math.nan, recovery_time_3=math.nan)  # no fault: no recovery
-    fig = _heatmaps(rows, ["pid"], "fault.scale", "fault.onset", "IAE", "sweep-1")
+    fig = _heatmaps(rows, [("pid", None)], "fault.scale", "fault.onset", "IAE", "sweep-1")
     assert fig._suptitle.get_text() == "sweep-1: IAE over the sweep"
     assert fig.axes[0].get_xlabel() == "fault.scale [×]"
     assert fig.axes[0].get_ylabel() == "fault.onset [s]"
     assert fig.axes[-1].get_ylabel() == "IAE [rad·s], sum over joints (median)"
     _close(fig)
-    fig = _recovery(rows, ["pid"], "sweep-1")
+    fig = _recovery(rows, [("pid", None)], "sweep-1")
     (note,) = [t.get_text() for t in fig.axes[0].texts]
     assert note == "1/3 recover\n1 never\n1 div.\n1 no fault"
     assert fig.axes[0].get_title() == "sweep-1: recovery after the fault onset"
