@@ -92,7 +92,8 @@ _ARMATURE_ROWS = (f"the rows that read the model (those of {', '.join(MODEL_BASE
 def _reads_model(params):
     """Whether row ``params`` reads the model.* parameters: a model-based controller's, or
     any row on another robot than the PUMA (its gains come from the nominal model)."""
-    return params["controller"] in MODEL_BASED or params.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT
+    return (params["controller"] in MODEL_BASED
+            or params.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT)
 
 
 def _reads_armature(params):
