@@ -23,7 +23,7 @@ from .metrics import UNITS  # noqa: F401  (re-exported: compare.UNITS was its fi
 from ._toml import tomllib
 from .controllers import (CONTROLLERS, Controller, NominalModelController, controller_gains,
                           make_controller)
-from .gains import RULED
+from .gains import RULED, reference_configurations
 from .gains import make_controller as ruled_controller
 from .robot import Robot, load_puma, with_model_error
 from .scenarios import PUMA_NAME, Scenario, get_scenario
@@ -160,7 +160,7 @@ def _builder(scenario, robot, on_puma: bool, nominal, gains: dict, rate: float):
         nominal = load_puma() if nominal is None else nominal
         return lambda c: make_controller(c, nominal, gains.get(c))
     nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
-    q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]
+    q_path = reference_configurations(scenario)
     return lambda c: ruled_controller(c, nominal, q=q_path, rate=rate, gains=gains.get(c))
 
 

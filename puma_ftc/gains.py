@@ -24,6 +24,14 @@ RULED = ("aft2bc", "aft1bc", "ctc", "pid", "backstepping")
 RHO = 0.5
 
 
+def reference_configurations(scenario, count: int = 51) -> np.ndarray:
+    """(count, n) configurations of ``scenario``'s reference, evenly spaced over its
+    duration (both ends): the ``q`` the gain rule is sized over wherever the package
+    builds a controller for a scenario (``generic_scenarios.setup``, ``compare`` and
+    campaigns on another robot)."""
+    return scenario.reference.evaluate(np.linspace(0.0, scenario.duration, count))[0]
+
+
 def inertia_scale(robot: Robot, q=None) -> np.ndarray:
     """Effective inertia per joint [kg m^2]: min over the configurations ``q`` (one (nv,)
     or several (k, nv); default ``robot.home``, zeros for a robot without one) of μ(q) · M_jj(q), with μ the smallest

@@ -37,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import faults, robots
+from .gains import reference_configurations
 from .reference import Cycloid, Sinusoid
 from .scenarios import Scenario, _check_duration
 
@@ -229,6 +230,6 @@ def setup(name: str, controller: str = "aft2bc", rate: float = 1000.0, model_err
     if model_error is not None:
         from .robot import with_model_error
         nominal = with_model_error(nominal, *model_error)
-    q_path = scenario.reference.evaluate(np.linspace(0.0, scenario.duration, 51))[0]
+    q_path = reference_configurations(scenario)
     return Setup(robot, robots.make_controller(controller, nominal, q=q_path, rate=rate),
                  scenario)
