@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import DEFAULT_ROBOT, is_batched, run_duration
+from .campaign_build import DEFAULT_ROBOT, is_batched, robot_of, run_duration
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
@@ -51,8 +51,7 @@ def _group(params, spec):
     """The lock-step group of a row of ``spec`` (controller, gains, steps), or None if its
     controller has no batch mode, its robot is not the PUMA or the spec's plant is
     "pinocchio"."""
-    if (not is_batched(params["controller"], params.get("robot", DEFAULT_ROBOT))
-            or spec.plant == "pinocchio"):
+    if not is_batched(params["controller"], robot_of(params)) or spec.plant == "pinocchio":
         return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))
     steps = run_duration(params, spec.options) * spec.options.get("rate", 1000.0)
@@ -279,7 +278,8 @@ def run_args(args) -> int:
     runs = spec.runs()
     check_writable(args.out, "--out", directory=True)
     if args.dry_run:
-        on = "" if spec.robots == ("puma",) else f" on {', '.join(spec.robots)}"
+        robots = list(dict.fromkeys(robot_of(r.params) for r in runs))  # those drawn
+        on = "" if robots == [DEFAULT_ROBOT] else f" on {', '.join(robots)}"
         print(f"{args.spec}: {len(runs)} runs{on}, parameters: {', '.join(spec.params())}")
         return 0
     executor = DaskExecutor(args.scheduler) if args.executor == "dask" else \

@@ -14,7 +14,6 @@ import numpy as np
 
 from . import faults as F
 from .controllers import CONTROLLERS, REGISTRY, controller_gains, make_controller
-from .gains import RULED
 from .robots import PRESETS
 from .scenarios import Scenario, get_scenario
 from .simulate import SimOptions
@@ -23,9 +22,11 @@ from .simulate import SimOptions
 #: has (:func:`puma_ftc.generic_scenarios.scenario_for`: Test 1's and Test 2's, sized to
 #: the robot).
 PUMA_BASES = ("test1", "test2")
-GENERIC_BASES = {"sinusoid": "sinusoid", "cycloid": "cycloid"}
+GENERIC_BASES = ("sinusoid", "cycloid")  # generic_scenarios.KINDS, by the same names
 SCENARIO_BASES = (*PUMA_BASES, *GENERIC_BASES)
-#: The robot of a row that sets none (a row of the PUMA keeps no robot parameter).
+#: The robot of a row that sets none. A spec that never sets ``robot`` keeps it out of its
+#: rows, so their keys and columns are those from before the parameter existed; writing
+#: robot = "puma" runs the same numbers under other keys, with a robot column.
 DEFAULT_ROBOT = "puma"
 #: "additive" is the base scenario's fault (Eq. (5)) with U0 scaled by fault.scale.
 FAULT_KINDS = ("additive", "none", "loe", "drift", "intermittent", "stuck")
@@ -92,14 +93,13 @@ _ARMATURE_ROWS = (f"the rows that read the model (those of {', '.join(MODEL_BASE
 def _reads_model(params):
     """Whether row ``params`` reads the model.* parameters: a model-based controller's, or
     any row on another robot than the PUMA (its gains come from the nominal model)."""
-    return (params["controller"] in MODEL_BASED
-            or params.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT)
+    return params["controller"] in MODEL_BASED or robot_of(params) != DEFAULT_ROBOT
 
 
 def _reads_armature(params):
     """Whether row ``params`` reads model.armature_scale: as :func:`_reads_model`, on a robot
     whose model has armature (x 0 or x 5 of none is none)."""
-    return _reads_model(params) and has_armature(params.get("robot", DEFAULT_ROBOT))
+    return _reads_model(params) and has_armature(robot_of(params))
 
 
 def has_armature(robot: str) -> bool:
@@ -146,18 +146,22 @@ def n_joints(robot: str = DEFAULT_ROBOT) -> int:
     return 3 if robot == DEFAULT_ROBOT else _robot(robot).nv
 
 
-@functools.lru_cache(maxsize=None)
-def _robot(name: str):
-    """The preset ``name``, loaded once per process, to size scenarios and gains (left
-    unchanged: plants and nominal models are loaded afresh, :func:`load_robot`)."""
-    from .robots import load
-    return load(name)
+def robot_of(params: dict) -> str:
+    """The robot preset of row ``params`` (:data:`DEFAULT_ROBOT` if it sets none)."""
+    return params.get("robot", DEFAULT_ROBOT)
 
 
 def load_robot(name: str):
-    """A fresh copy of preset ``name`` (a plant, or a controller's nominal model)."""
+    """A fresh copy of preset ``name`` (a plant, a controller's nominal model, a robot to
+    size a scenario on: :func:`generic_scenarios.scenario_for` sets its payload while it
+    sizes the fault)."""
     from .robots import load
     return load(name)
+
+
+#: The preset, loaded once per process and never changed: its joint count, armature and
+#: the gain rule's sizes (suggested_gains reads the model only).
+_robot = functools.lru_cache(maxsize=None)(load_robot)
 
 
 def default_scenario(robot: str) -> str:
@@ -172,9 +176,8 @@ def base_scenario(params: dict) -> Scenario:
     :func:`generic_scenarios.scenario_for` on the row's robot with its defaults (10 s, the
     fault and the payload ramp sized to the robot), as ``generic_scenarios.get`` builds
     them. ValueError for test1/test2 on another robot."""
-    robot = params.get("robot", DEFAULT_ROBOT)
-    name = params.get("scenario", default_scenario(robot))
-    return _base(robot, name)
+    robot = robot_of(params)
+    return _base(robot, params.get("scenario", default_scenario(robot)))
 
 
 @functools.lru_cache(maxsize=64)
@@ -186,7 +189,7 @@ def _base(robot: str, name: str) -> Scenario:
                              "sized to the robot)")
         return get_scenario(name)
     from .generic_scenarios import scenario_for
-    return scenario_for(_robot(robot), GENERIC_BASES[name], name=f"{robot}-{name}")
+    return scenario_for(load_robot(robot), name, name=f"{robot}-{name}")
 
 
 def run_duration(params: dict, options: dict) -> float:
@@ -203,8 +206,10 @@ def sim_options(params: dict, options: dict) -> SimOptions:
 
 
 def build_scenario(params: dict, duration: float) -> Scenario:
-    """The scenario of row ``params``: the base (test1/test2) with its fault, payload and
-    initial state replaced as the parameters say (absent parameters keep the base's);
+    """The scenario of row ``params``: the base (:func:`base_scenario`) with its fault,
+    payload and initial state replaced as the parameters say (absent parameters keep the
+    base's; the defaults of a drift and of a constant or ramp payload are the PUMA's on
+    the PUMA, sized to the robot on another);
     ``duration`` [s]: the run length, over which the "ramp" payload profile runs."""
     base = base_scenario(params)
     q0 = base.q0 + np.radians(params.get("q0_offset_deg", 0.0))
@@ -250,15 +255,11 @@ def _fault(p, base):
     if kind == "loe":
         return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, end=end, **kw)
     if kind == "drift":
-        rate, limit = (100.0, np.inf) if _on_puma(p) else (u0_base, u0_base)  # as
-        # generic_scenarios' drift: to the additive size in 1 s, held there
+        # elsewhere than on the PUMA, generic_scenarios' drift: to the base U0 in 1 s, held
+        rate, limit = (100.0, np.inf) if robot_of(p) == DEFAULT_ROBOT else (u0_base, u0_base)
         return F.Drift(rate=p.get("fault.rate", rate), onset=onset,
                        limit=p.get("fault.limit", limit), end=end, **kw)
     return F.Stuck(onset=onset, end=end, **kw)
-
-
-def _on_puma(p) -> bool:
-    return p.get("robot", DEFAULT_ROBOT) == DEFAULT_ROBOT
 
 
 def _payload(p, base, duration):
@@ -267,8 +268,9 @@ def _payload(p, base, duration):
         return base.payload
     if profile == "none":
         return F.ConstantPayload(0.0)
-    m_hi = 10.0 if _on_puma(p) else base.meta["payload_max"]  # the paper's 10 kg, or the
-    if profile == "constant":  # same share of another robot's moving mass
+    # the paper's 10 kg, or the same share of another robot's moving mass (its base ramp's)
+    m_hi = 10.0 if robot_of(p) == DEFAULT_ROBOT else base.meta["payload_max"]
+    if profile == "constant":
         return F.ConstantPayload(p.get("payload.mass", m_hi / 2))
     return F.RampPayload(p.get("payload.start", m_hi), p.get("payload.end", m_hi / 5), 0.0,
                          duration)
@@ -297,7 +299,7 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0):
     sizes from it, as ``setup(..., model_error=)`` does for a designer who holds that
     model. ValueError for a controller without a gain rule on another robot."""
     name = params["controller"]
-    robot = params.get("robot", DEFAULT_ROBOT)
+    robot = robot_of(params)
     error = (params.get("model.scale", 1.0), params.get("model.armature_scale", 1.0))
     wrong = "model.scale" in params or "model.armature_scale" in params
     nominal = None
@@ -320,13 +322,8 @@ def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_er
     or, with ``model_error`` = (scale, armature_scale), from the wrong model
     :func:`robot.with_model_error` makes of it; ValueError for a controller with no rule
     (not in :data:`gains.RULED`)."""
-    from .gains import suggested_gains
-    if controller not in RULED:
-        raise ValueError(f"controller {controller!r} has no gain rule for {robot} (its gains "
-                         f"are tuned on the PUMA alone); on another robot a campaign runs "
-                         f"{', '.join(RULED)}")
-    base = _base(robot, scenario)
-    q_path = base.reference.evaluate(np.linspace(0.0, base.duration, 51))[0]
+    from .gains import reference_configurations, suggested_gains
+    q_path = reference_configurations(_base(robot, scenario))
     model = _robot(robot)
     if model_error is not None:
         from .robot import with_model_error

@@ -7,6 +7,7 @@ import functools
 import itertools
 from dataclasses import fields
 
+from .campaign_build import DEFAULT_ROBOT
 from .campaign_values import SpecError, axis_values, check_keys
 from .controllers import DEFAULT_GAINS, controller_gains
 
@@ -14,12 +15,13 @@ from .controllers import DEFAULT_GAINS, controller_gains
 def _reset(ctrl, gains, rate, robot):
     """Build controller ``ctrl`` with the gains ``gains`` ({field: value}) for preset
     ``robot`` and reset it for its joints at ``rate`` Hz: what every run will do first.
-    Another robot's rule gains are those of its default scenario (they differ between
-    scenarios in value, not in what is valid)."""
-    from .campaign_build import DEFAULT_ROBOT, build_controller, n_joints
+    On another robot the gain rule's gains it replaces are those of the robot's default
+    scenario and exact model (the rows' own scenarios and models are checked with the
+    rows, ``campaign_spec._check_other_robots_controllers``)."""
+    from .campaign_build import build_controller, n_joints
 
     row = {"controller": ctrl, **{f"gains.{ctrl}.{k}": v for k, v in gains.items()}}
-    if robot == DEFAULT_ROBOT:
+    if robot == DEFAULT_ROBOT:  # the PUMA's defaults, its nominal model loaded once
         build_controller(row, _nominal_puma).reset(_nominal_puma().nv, 1.0 / rate)
     else:
         build_controller({**row, "robot": robot}, rate=rate).reset(n_joints(robot), 1.0 / rate)
@@ -50,7 +52,7 @@ def gain_axes(table) -> dict:
     return out
 
 
-def check_gains(given: dict, rate: float = 1000.0, robots=("puma",)) -> dict:
+def check_gains(given: dict, *, rate: float = 1000.0, robots=(DEFAULT_ROBOT,)) -> dict:
     """``given`` (from :func:`gain_axes`) checked and made canonical: {controller:
     {"gains.<controller>.<field>": [values]}}. Each combination of values, as the runs
     will cross them, is checked by the controller's gains class and by building and
@@ -63,17 +65,17 @@ def check_gains(given: dict, rate: float = 1000.0, robots=("puma",)) -> dict:
 
     out = {}
     for ctrl, axes in given.items():  # their number is capped by the spec's run count
-        on = [r for r in robots if r == "puma" or ctrl in RULED]
+        on = [r for r in robots if r == DEFAULT_ROBOT or ctrl in RULED]
         for combo in itertools.product(*axes.values()):
             gains = dict(zip(axes, combo))
-            robot = "puma"
+            robot = DEFAULT_ROBOT
             try:
                 controller_gains(ctrl, gains)  # exactly as build_controller will
                 for robot in on:  # per-joint lengths, sets, ... (reset checks)
                     _reset(ctrl, gains, rate, robot)
             except (ValueError, TypeError) as exc:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in gains.items())
-                where = "" if robot == "puma" else f" (on {robot})"
+                where = "" if robot == DEFAULT_ROBOT else f" (on {robot})"
                 raise SpecError(f"[gains.{ctrl}] {shown}{where}: {exc}") from None
         out[ctrl] = {}
         for name, values in axes.items():

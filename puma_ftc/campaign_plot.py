@@ -53,7 +53,8 @@ def _label(value):
 
 
 def _total(row, metric):
-    vals = [row.get(f"{metric}_{j}") for j in (1, 2, 3)]
+    prefix = f"{metric}_"  # metric_1 ... metric_n, one per joint (not IAE_after_fault_1)
+    vals = [v for k, v in row.items() if k.startswith(prefix) and k[len(prefix):].isdigit()]
     vals = [v for v in vals if isinstance(v, float) and not np.isnan(v)]
     if not vals or row.get("status") != "ok":
         return np.nan

@@ -23,7 +23,8 @@ import numpy as np
 
 from ._toml import dumps, tomllib
 from .batch_metrics import FAULT_KEYS, INTEGRALS
-from .campaign_build import DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ
+from .campaign_build import (DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ,
+                             robot_of)
 from .campaign_gains import check_gains, gain_axes
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
@@ -155,7 +156,7 @@ def parse_spec(data: dict, source: str = "") -> Spec:
                         "none (the measurement-noise seed is the parameter seed, e.g. [fixed] "
                         "seed = 1)")
     _check_run_count(grid, fixed, random, draws, given)  # before the gains are built
-    gains = check_gains(given, options.get("rate", 1000.0), robots)
+    gains = check_gains(given, rate=options.get("rate", 1000.0), robots=robots)
     spec = Spec(name=camp.get("name", "campaign"), seed=camp.get("seed", 0), draws=draws,
                 batch=camp.get("batch", 500), plant=plant, options=options, fixed=fixed,
                 grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data),
@@ -262,10 +263,12 @@ def _robots(flat: dict) -> tuple[tuple, int]:
     names = [canonical("robot", v, s) for s, values in where.items() for v in values
              if v is not None]
     robots = tuple(dict.fromkeys(names)) or (DEFAULT_ROBOT,)
-    try:
-        counts = {r: n_joints(r) for r in robots}
-    except Exception as exc:  # a preset whose models are missing here
-        raise SpecError(f"robot: cannot load {', '.join(robots)}: {exc}") from None
+    counts = {}
+    for robot in robots:
+        try:
+            counts[robot] = n_joints(robot)
+        except (OSError, ValueError, ImportError) as exc:  # its model files missing here
+            raise SpecError(f"robot = {robot!r}: cannot load it: {exc}") from None
     if len(set(counts.values())) > 1:
         shown = ", ".join(f"{r} {c}" for r, c in counts.items())
         raise SpecError(f"robot: the robots of one campaign must have as many joints "
@@ -284,7 +287,7 @@ def _expand(spec: Spec) -> list[Run]:
         for drawn in draws:
             base = {**DEFAULTS, **spec.fixed, **dict(zip((k for k, _ in axes), point)), **drawn}
             if "scenario" not in {*spec.fixed, *spec.grid, *drawn}:  # the robot's own default
-                base["scenario"] = default_scenario(base.get("robot", DEFAULT_ROBOT))
+                base["scenario"] = default_scenario(robot_of(base))
             own = list(spec.gains.get(base["controller"], {}).items())  # its gain axes
             for gains in itertools.product(*(v for _, v in own)):
                 params = {**base, **dict(zip((k for k, _ in own), gains))}
@@ -304,7 +307,7 @@ def run_key(params: dict, options: dict, plant: str) -> str:
     row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
     if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
         row["noise_stream"] = 2
-    robot = params.get("robot", DEFAULT_ROBOT)
+    robot = robot_of(params)
     if onsets_differ(params.get("scenario", default_scenario(robot)),
                      params.get("fault.kind", "additive"), params.get("fault.onset"),
                      params.get("fault.joints"), robot):
@@ -315,19 +318,15 @@ def run_key(params: dict, options: dict, plant: str) -> str:
 
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
-    from .campaign_build import base_scenario, build_scenario, rule_gains, run_duration
+    from .campaign_build import base_scenario, build_scenario, run_duration
     from .simulate import sample_count
     runs = spec.runs()
     _check_ruled(runs)
     used = set()
     for run in runs:
         p = run.params
-        robot = p.get("robot", DEFAULT_ROBOT)
         try:  # the PUMA's scenarios are the PUMA's alone
             base_scenario(p)
-            if robot != DEFAULT_ROBOT:
-                rule_gains(robot, p["scenario"], p["controller"],
-                           spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
@@ -351,6 +350,7 @@ def _check_runs(spec: Spec) -> None:
             build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0))
     controllers = {r.params["controller"] for r in runs}
     for ctrl in spec.gains:
         if ctrl not in controllers:
@@ -371,20 +371,41 @@ def _check_runs(spec: Spec) -> None:
 
 def _check_ruled(runs) -> None:
     """SpecError naming at once every controller without a gain rule that the rows run on
-    another robot than the PUMA (the rivals' gains are tuned on the PUMA alone)."""
+    another robot than the PUMA, and those robots (the rivals' gains are tuned on the PUMA
+    alone)."""
     from .gains import RULED
-    bad = {}
-    for run in runs:
-        robot, ctrl = run.params.get("robot", DEFAULT_ROBOT), run.params["controller"]
-        if robot != DEFAULT_ROBOT and ctrl not in RULED:
-            bad.setdefault(ctrl, run)
+    bad = [run for run in runs if robot_of(run.params) != DEFAULT_ROBOT
+           and run.params["controller"] not in RULED]
     if bad:
-        robots = sorted({r.params["robot"] for r in bad.values()})
-        raise SpecError(f"controller(s) {', '.join(bad)} have no gain rule for "
+        controllers = dict.fromkeys(r.params["controller"] for r in bad)
+        robots = dict.fromkeys(r.params["robot"] for r in bad)
+        raise SpecError(f"controller(s) {', '.join(controllers)} have no gain rule for "
                         f"{', '.join(robots)} (their gains are tuned on the PUMA alone; e.g. "
-                        f"run {next(iter(bad.values())).index}); on another robot a campaign "
-                        f"runs {', '.join(RULED)}: drop the others, or keep them to "
+                        f"run {bad[0].index}); on another robot a campaign runs "
+                        f"{', '.join(RULED)}: drop the others, or keep them to "
                         "robot = \"puma\" in a campaign of their own")
+
+
+def _check_other_robots_controllers(runs, rate: float) -> None:
+    """Build and reset each distinct controller the rows on another robot than the PUMA
+    run (robot, base scenario, controller, model error, gains), as the runs will: its gain
+    rule's gains come from that scenario and model, which [gains]'s own check does not
+    see. SpecError naming the first row whose controller fails."""
+    from .campaign_build import build_controller, n_joints
+    seen = set()
+    for run in runs:
+        p = run.params
+        if robot_of(p) == DEFAULT_ROBOT:
+            continue
+        what = json.dumps({k: v for k, v in p.items() if k.startswith(("gains.", "model."))
+                           or k in ("robot", "scenario", "controller")}, sort_keys=True)
+        if what in seen:
+            continue
+        seen.add(what)
+        try:
+            build_controller(p, rate=rate).reset(n_joints(p["robot"]), 1.0 / rate)
+        except (ValueError, TypeError) as exc:
+            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

@@ -64,7 +64,7 @@ class ResultsFile:
                 joints = [sum(bool(re.fullmatch(r"IAE_\d+", c)) for c in names)
                           for names in (header or [], cols)]
                 why = (f"the table's rows have {joints[0]} joints, this spec's robots "
-                       f"{joints[1]}" if joints[0] != joints[1] else
+                       f"{joints[1]}" if joints[0] != joints[1] and min(joints) > 0 else
                        "the parameters set, or the table's metrics (a file from an older "
                        "puma-ftc), differ")
                 raise SpecError(f"{path} has other columns than this spec ({changed or 'none'}"
