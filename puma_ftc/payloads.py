@@ -181,5 +181,10 @@ class CallablePayload(_Payload):
             raise ValueError(f"fn must be callable, got {self.fn!r}")
 
     def __call__(self, t: float) -> float:
-        """m0 [kg] at time ``t`` [s]."""
-        return float(self.fn(t))
+        """m0 [kg] at time ``t`` [s]; ValueError naming the time if ``fn`` returns what is
+        not one real number (None, a string, which float() would read, an array)."""
+        m = self.fn(t)
+        if not is_real(m):
+            raise ValueError(f"CallablePayload: fn({t!r}) returned {m!r}; a payload mass is "
+                             "one real number [kg] (not None, a string or an array)")
+        return float(m)

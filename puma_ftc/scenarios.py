@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import faults
-from ._numbers import check_bool, is_finite, real_array
+from ._numbers import check_bool, is_finite, is_real, real_array
 from ._fault_base import _Fault, _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
@@ -53,8 +53,12 @@ class Scenario:
             if missing:
                 raise TypeError(f"{part} {getattr(self, part)!r} lacks {', '.join(missing)}: "
                                 f"see {where}")
-        if self.reference.n != q0.size:
-            raise ValueError(f"reference has {self.reference.n} joints, q0 has {q0.size}")
+        ref_n = self.reference.n
+        if callable(ref_n) or not is_real(ref_n):  # a method n(self): make it a property
+            raise ValueError(f"reference {type(self.reference).__name__}.n must be its number "
+                             f"of joints (an int attribute or property), got {ref_n!r}")
+        if ref_n != q0.size:
+            raise ValueError(f"reference has {ref_n} joints, q0 has {q0.size}")
         own = getattr(self.fault, "n", None)  # None: a NoFault that fits any robot
         if own is not None and own != q0.size:  # not only at simulate, as "the robot's"
             raise ValueError(f"fault {type(self.fault).__name__} is for {own} joints, the "

@@ -235,18 +235,29 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                 progress(k, steps + 1)
         if progress is not None:
             progress(steps + 1, steps + 1)
+    except AttributeError as exc:  # most often a reset() of one's own that skips the base's
+        if not hasattr(controller, "dt") and hasattr(exc, "add_note"):
+            exc.add_note(f"(controller {controller.name!r} has no dt after reset(n, dt): a "
+                         "reset() of your own must call super().reset(n, dt))")
+        raise
     finally:
         plant.set_payload(payload_before)
     return rec.trace(options.rate, scenario, run_meta(plant, controller.name, scenario, options,
                                                       duration, onsets))
 
 
-def _checked_plant(plant, controller, scenario, options):
-    """``plant`` as a plant backend (a Robot in a PinocchioPlant), after checking the kinds
-    of :func:`simulate`'s arguments and that they agree on the number of joints."""
+def check_options(options) -> None:
+    """ValueError unless ``options`` is a :class:`SimOptions` (a dict of its fields is
+    not: ``SimOptions(**those)`` makes one)."""
     if not isinstance(options, SimOptions):  # a dict had no attribute 'duration'
         raise ValueError(f"options must be a SimOptions, got {type(options).__name__}: "
                          "SimOptions(**those) makes one")
+
+
+def _checked_plant(plant, controller, scenario, options):
+    """``plant`` as a plant backend (a Robot in a PinocchioPlant), after checking the kinds
+    of :func:`simulate`'s arguments and that they agree on the number of joints."""
+    check_options(options)
     if not isinstance(controller, Controller):  # a name had no attribute 'reset'
         raise ValueError(f"controller must be a Controller, got {_what(controller)} (by name: "
                          "make_controller(name), or puma_ftc.simulate.run)")
@@ -364,7 +375,15 @@ def _check_torque(u, n, controller, t, q, v, ref):
     if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == (n,) and \
             math.isfinite(u.dot(u)):
         return u
-    u = np.asarray(u, dtype=float)
+    given = u
+    if u is None:
+        raise ValueError(f"controller {controller.name!r} returned None at t = {t:.4f} s "
+                         f"(does its step end without 'return u'?), expected a torque of "
+                         f"shape ({n},)")
+    u = real_array(u)
+    if u is None:  # strings numpy would read as numbers, bools, complex
+        raise ValueError(f"controller {controller.name!r} returned {given!r} at t = {t:.4f} s:"
+                         f" a torque is real numbers (not strings, bools or complex)")
     if u.shape != (n,):
         raise ValueError(f"controller {controller.name!r} returned torque of shape {u.shape} "
                          f"at t = {t:.4f} s, expected ({n},)")
