@@ -27,7 +27,7 @@ from .gains import RULED, reference_configurations
 from .gains import make_controller as ruled_controller
 from .robot import Robot, load_puma, with_model_error
 from .scenarios import PUMA_NAME, Scenario, get_scenario
-from .simulate import SimOptions, SimulationDiverged, simulate
+from .simulate import SimOptions, SimulationDiverged, check_options, simulate
 
 TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
               "band", "max_abs_u", "chattering")
@@ -79,6 +79,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     scenario or ``nominal`` for another number of joints; a warning for a ``nominal`` of
     another robot.
     """
+    check_options(options)
     scenario, robot = _scenario_and_robot(scenario, robot)
     on_puma = robot is None or robot.name in _PUMA
     given, names = _controllers_to_run(controllers, on_puma, robot)
@@ -96,6 +97,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
                           "they were built with (build them from the same nominal robot)",
                           stacklevel=2)
+    # a fault or payload wrong for the run is the scenario's, not the first controller's
+    scenario.validate(options.duration or scenario.duration, options.rate)
     build = _builder(scenario, robot, on_puma, nominal, gains, options.rate)
     built = {name: c if isinstance(c, Controller) else build(c) for name, c in zip(names, given)}
     for name in gains:  # a gain of the wrong length fails here, not after the runs before it
@@ -160,8 +163,11 @@ def _builder(scenario, robot, on_puma: bool, nominal, gains: dict, rate: float):
         nominal = load_puma() if nominal is None else nominal
         return lambda c: make_controller(c, nominal, gains.get(c))
     nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
-    q_path = reference_configurations(scenario)
-    return lambda c: ruled_controller(c, nominal, q=q_path, rate=rate, gains=gains.get(c))
+
+    def build(c):  # the configurations only if a named controller asks for them
+        return ruled_controller(c, nominal, q=reference_configurations(scenario), rate=rate,
+                                gains=gains.get(c))
+    return build
 
 
 def _scenario_and_robot(scenario, robot):

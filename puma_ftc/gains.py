@@ -28,8 +28,12 @@ def reference_configurations(scenario, count: int = 51) -> np.ndarray:
     """(count, n) configurations of ``scenario``'s reference, evenly spaced over its
     duration (both ends): the ``q`` the gain rule is sized over wherever the package
     builds a controller for a scenario (``generic_scenarios.setup``, ``compare`` and
-    campaigns on another robot)."""
-    return scenario.reference.evaluate(np.linspace(0.0, scenario.duration, count))[0]
+    campaigns on another robot); a reference without ``evaluate`` is sampled
+    (:func:`reference.evaluate_by_sampling`)."""
+    from .reference import evaluate_by_sampling
+    t = np.linspace(0.0, scenario.duration, count)
+    ref = scenario.reference
+    return (ref.evaluate(t) if hasattr(ref, "evaluate") else evaluate_by_sampling(ref, t))[0]
 
 
 def inertia_scale(robot: Robot, q=None) -> np.ndarray:

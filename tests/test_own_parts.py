@@ -246,3 +246,105 @@ def test_traces_are_saved_before_the_figures(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="a figure failed"):
         write_report(tmp_path, "mine", traces, failures, save_traces=True)
     assert (tmp_path / "traces" / "pid.npz").is_file()  # the run is not lost
+
+
+class _Returns(Controller):
+    """Returns ``value`` as its torque (a step that forgets its return gives None)."""
+
+    name = "returns"
+
+    def __init__(self, value):
+        self.value = value
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return self.value
+
+
+class _NoBaseReset(Controller):
+    """A reset of one's own that forgets super().reset(n, dt); step reads self.dt."""
+
+    name = "nobase"
+
+    def reset(self, n, dt):
+        self.integral = np.zeros(n)
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        self.integral += (qd - q) * self.dt
+        return 100.0 * (qd - q)
+
+
+class _NMethod:
+    """A reference whose n is a method, where a property was meant."""
+
+    def n(self):  # noqa: D102
+        return 3
+
+    def sample(self, t):
+        return np.zeros(3), np.zeros(3), np.zeros(3)
+
+
+class _SampleOnly:
+    """A reference of one's own with sample alone (evaluate is optional)."""
+
+    n = 3
+
+    def __init__(self, home):
+        self.home = np.asarray(home, float)
+
+    def sample(self, t):
+        w = 2 * np.pi / 3.0
+        return (self.home + 0.1 * np.sin(w * t), np.full(3, 0.1 * w * np.cos(w * t)),
+                np.full(3, -0.1 * w * w * np.sin(w * t)))
+
+
+def test_torques_of_ones_own_that_are_not_real_numbers_are_named():
+    s = test1(fault=False, duration=0.01)
+    for value, message in [(None, r"returned None at t = 0.0000 s \(does its step end without "
+                                  r"'return u'\?\)"),
+                           (np.array(["1", "2", "3"]), r"a torque is real numbers \(not strings"),
+                           (np.array([1j, 0, 0]), r"a torque is real numbers"),
+                           ([True, False, True], r"a torque is real numbers")]:
+        with pytest.raises(ValueError, match=r"controller 'returns' .*" + message):
+            simulate(ClosedFormPlant(), _Returns(value), s)
+    ok = simulate(ClosedFormPlant(), _Returns([1, 2, 3]), s)  # ints in a list are numbers
+    assert ok.u_cmd[-1].tolist() == [1.0, 2.0, 3.0]
+
+
+def test_a_reset_of_ones_own_without_the_base_is_pointed_to():
+    with pytest.raises(AttributeError, match="dt") as info:
+        simulate(ClosedFormPlant(), _NoBaseReset(), test1(fault=False, duration=0.01))
+    assert "must call super().reset(n, dt)" in "".join(getattr(info.value, "__notes__", []))
+
+
+def test_a_reference_whose_n_is_a_method_is_named():
+    with pytest.raises(ValueError, match=r"reference _NMethod.n must be its number of joints "
+                                         r"\(an int attribute or property\), got <bound method"):
+        test1().replace(reference=_NMethod())
+
+
+def test_a_payload_function_that_returns_no_mass_is_named_with_its_time():
+    from puma_ftc.payloads import CallablePayload
+    for value in (None, "5", np.array([5.0])):
+        with pytest.raises(ValueError, match=r"CallablePayload: fn\(0.0\) returned .*; a "
+                                             r"payload mass is one real number \[kg\]"):
+            CallablePayload(lambda t, v=value: v).validate(1.0)
+    assert CallablePayload(lambda t: np.float32(2.5))(0.0) == 2.5
+
+
+def test_compare_on_another_robot_with_a_reference_of_ones_own_and_options_checked():
+    from puma_ftc import robots
+    from puma_ftc.generic_scenarios import scenario_for
+    from puma_ftc.simulate import SimOptions
+
+    ur5 = robots.load("ur5-3dof")
+    sc = scenario_for(ur5, duration=0.2, fault=False)
+    mine = sc.replace(reference=_SampleOnly(ur5.home), q0=ur5.home)
+    traces, failures = compare(mine, ["pid", _Returns(np.zeros(3))], SimOptions())  # it had
+    assert set(traces) == {"pid", "returns"} and not failures  # no attribute 'evaluate'
+    with pytest.raises(ValueError, match=r"options must be a SimOptions, got dict: "
+                                         r"SimOptions\(\*\*those\) makes one"):
+        compare(mine, ["pid"], {"rate": 500.0})  # 'dict' object has no attribute 'rate'
+    late = test1(duration=0.5).replace(fault=F.Additive(U0=[1.0, 1.0, 1.0], onset=2.0))
+    with pytest.raises(ValueError, match="outside the run") as info:
+        compare(late, ["pid", "ctc"])  # the scenario's error, before any controller runs
+    assert not getattr(info.value, "__notes__", [])
