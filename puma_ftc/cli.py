@@ -98,7 +98,7 @@ def _report(args, trace, scenario, controller, plant, notes) -> None:
 
 
 RUN_FILES = ("trace.npz", "metrics.json", "trace.csv", "payload.png", "tracking.png",
-             "errors.png", "torques.png", "adaptive_states.png")
+             "errors.png", "torques.png", "adaptive_states.png", "diagnostics.png")
 """The files ``run --out`` may write; a run removes those of an earlier one it does not
 rewrite (a trace.csv or figures of another controller)."""
 
@@ -385,8 +385,8 @@ def _add_run(sub) -> None:
     _torque_limit_arg(run)
     run.add_argument("--csv", action="store_true", help="also write trace.csv")
     run.add_argument("--figures", action="store_true",
-                     help="also write payload, tracking, errors, torques (and adaptive_states) "
-                          "PNGs into --out")
+                     help="also write payload, tracking, errors, torques (and adaptive_states, "
+                          "or the controller's diagnostics) PNGs into --out")
     run.add_argument("--meshcat", action="store_true",
                      help="then play it in a Meshcat viewer on 127.0.0.1 (prints the URL)")
     run.add_argument("--html", metavar="PATH", default=None,

@@ -340,7 +340,8 @@ def write_csv(path: Path, tab: dict, failures: dict | None = None) -> Path:
 def report_names() -> list[str]:
     """The names of the files :func:`write_report` may write in its ``out`` (besides
     ``traces/*.npz``): the tables and every test's figures."""
-    names = {"table.md", "table.csv", "fig11_indices.png", "indices.png", "adaptive_states.png"}
+    names = {"table.md", "table.csv", "fig11_indices.png", "indices.png", "adaptive_states.png",
+             "diagnostics.png"}
     for numbers in (*FIGURES.values(), _FIGURE_KINDS):
         names.update(_name(k, what) for k, what in zip(numbers, _FIGURE_KINDS))
     return sorted(names)
@@ -412,9 +413,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         _name(11 if base in FIGURES else None, "indices"):
             plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
     }
-    if plots.has_adaptive_states(main):
-        figs["adaptive_states.png"] = plots.adaptive_states(
-            main, f"{main.meta['controller']} adaptive states ({scenario_name})")
+    states = plots.controller_figure(main, f" of {main.meta['controller']} ({scenario_name})")
+    if states is not None:
+        figs[f"{states[0]}.png"] = states[1]
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
     for old in set(stale) - set(written):  # an earlier report's, not this one's
         old.unlink(missing_ok=True)

@@ -187,6 +187,64 @@ def adaptive_states(trace, title="Adaptive states"):
     return fig
 
 
+#: At most this many diagnostics in :func:`diagnostics`, and columns in one of them.
+MAX_DIAGNOSTICS, MAX_COLUMNS = 8, 12
+
+
+def plotted_diagnostics(trace) -> list[str]:
+    """The names of ``trace``'s diagnostics :func:`diagnostics` draws, in the trace's
+    order: one value or a row of at most :data:`MAX_COLUMNS` per sample (not a matrix per
+    sample), at most :data:`MAX_DIAGNOSTICS` of them."""
+    rows = len(trace.t)
+    names = [k for k, v in trace.diagnostics.items()
+             if np.ndim(v) in (1, 2) and np.shape(v)[0] == rows
+             and (np.ndim(v) == 1 or np.shape(v)[1] <= MAX_COLUMNS)]
+    return names[:MAX_DIAGNOSTICS]
+
+
+def diagnostics(trace, title="Controller diagnostics"):
+    """The diagnostics of the run ``trace`` of a controller of any kind (its sliding
+    variables, adaptive gains, integrals, ...: :func:`plotted_diagnostics`), one panel each
+    against time, a line per joint (or per column), with the fault onsets, under ``title``. The units are the
+    controller's own, so each panel is labelled by its name only. ValueError if there is
+    none to draw."""
+    names = plotted_diagnostics(trace)
+    if not names:
+        raise ValueError(f"trace of {trace.meta.get('controller')!r} has no diagnostics to "
+                         f"draw (one value or row per sample; it has "
+                         f"{ {k: np.shape(v) for k, v in trace.diagnostics.items()} })")
+    fig, axes = plt.subplots(len(names), 1, sharex=True, squeeze=False,
+                             figsize=(8.0, 1.2 + 1.7 * len(names)))
+    fig.suptitle(title)
+    onsets = sorted({float(x) for x in trace.meta.get("fault_onsets", []) if np.isfinite(x)})
+    for ax, name in zip(axes[:, 0], names):
+        values = np.asarray(trace.diagnostics[name], float).reshape(len(trace.t), -1)
+        for j in range(values.shape[1]):
+            label = f"joint {j + 1}" if values.shape[1] == trace.n else f"[{j}]"
+            ax.plot(trace.t, values[:, j], label=label if values.shape[1] > 1 else None)
+        for k, onset in enumerate(onsets):
+            ax.axvline(onset, color="0.35", lw=0.9, ls=":", zorder=1,
+                       label="fault onset" if k == 0 else None)
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel("time [s]")
+    return fig
+
+
+def controller_figure(trace, title_suffix: str = "") -> tuple[str, object] | None:
+    """(file stem, figure) of the controller states of the run ``trace``:
+    ``adaptive_states`` for an AFT2BC-like run (:func:`has_adaptive_states`), else
+    ``diagnostics`` if it has some to draw (:func:`plotted_diagnostics`), else None; the
+    title is "Adaptive states" or "Controller diagnostics" followed by ``title_suffix``."""
+    if has_adaptive_states(trace):
+        return "adaptive_states", adaptive_states(trace, f"Adaptive states{title_suffix}")
+    if plotted_diagnostics(trace):
+        return "diagnostics", diagnostics(trace, f"Controller diagnostics{title_suffix}")
+    return None
+
+
 def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
                     title="Performance indices"):
     """Bar chart per index, joints side by side, one bar group per controller (Fig. 11).
@@ -240,8 +298,9 @@ def save(fig, path: str | Path, dpi: int = 110) -> Path:
 def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
     """The figures of one run ``trace`` saved as ``out_dir/{prefix}{figure}.png`` with
     figure = payload, tracking, errors, torques and, for a trace with ε̂ (AFT2BC),
-    adaptive_states (the names :func:`puma_ftc.compare.write_report` uses), each titled
-    with the trace's scenario and controller; returns the paths written."""
+    adaptive_states, for another with diagnostics, diagnostics (:func:`controller_figure`;
+    the names :func:`puma_ftc.compare.write_report` uses), each titled with the trace's
+    scenario and controller; returns the paths written."""
     out = Path(out_dir)
     label = trace.meta.get("controller", "run")
     run = f" ({trace.meta['scenario']}, {label})" if "scenario" in trace.meta else f" ({label})"
@@ -249,6 +308,7 @@ def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
             "tracking": tracking({label: trace}, "Joint angle tracking" + run),
             "errors": errors({label: trace}, "Joint angle tracking errors" + run),
             "torques": torques(trace, "Control input" + run)}
-    if has_adaptive_states(trace):
-        figs["adaptive_states"] = adaptive_states(trace, "Adaptive states" + run)
+    states = controller_figure(trace, run)
+    if states is not None:
+        figs[states[0]] = states[1]
     return [save(fig, out / f"{prefix}{name}.png") for name, fig in figs.items()]

@@ -121,7 +121,8 @@ def test_a_diagnostic_named_eps_hat_is_not_taken_for_aft2bc(tmp_path):
                                proposed="pd-est")
     assert not failures
     written = write_report(tmp_path, "mine", traces, failures, proposed="pd-est", save_traces=True)
-    assert not (tmp_path / "adaptive_states.png").exists() and len(written) == 9
+    assert not (tmp_path / "adaptive_states.png").exists() and len(written) == 10
+    assert tmp_path / "diagnostics.png" in written  # its own eps_hat, drawn as it is
     saved = Trace.load(tmp_path / "traces" / "pd-est.npz")
     assert saved.meta.pop("conditions") == [] and saved == traces["pd-est"]
 

@@ -131,3 +131,32 @@ def test_run_figures_name_the_scenario_and_controller(traces, tmp_path, monkeypa
     assert len(titles) == 5 and all(t.endswith(f"({tr.meta['scenario']}, aft2bc)")
                                     for _, t in titles), titles
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(name for name, _ in titles)
+
+
+def test_a_controller_without_adaptive_states_gets_its_diagnostics_drawn(traces, tmp_path):
+    from dataclasses import replace
+
+    pid = traces["pid"]  # its diagnostics: the integral of e1, one column per joint
+    written = plots.run_figures(pid, tmp_path)
+    assert tmp_path / "diagnostics.png" in written
+    assert not (tmp_path / "adaptive_states.png").exists()
+    fig = plots.diagnostics(pid, "d")
+    (ax,) = fig.axes  # one panel: PID has one diagnostic
+    assert ax.get_ylabel() == "integral"
+    for j, line in enumerate(ax.get_lines()[:3]):  # one line per joint, the values themselves
+        assert line.get_label() == f"joint {j + 1}"
+        np.testing.assert_array_equal(line.get_ydata(), pid.diagnostics["integral"][:, j])
+    onset = [ln for ln in ax.get_lines() if ln.get_label() == "fault onset"]
+    assert onset and onset[0].get_xdata()[0] == 12.0
+    _close(fig)
+    stem, fig = plots.controller_figure(pid, " (x)")
+    assert stem == "diagnostics" and fig._suptitle.get_text() == "Controller diagnostics (x)"
+    _close(fig)
+    stem, fig = plots.controller_figure(traces["aft2bc"])
+    assert stem == "adaptive_states"  # AFT2BC's own figure, not its five diagnostics
+    _close(fig)
+    matrices = replace(pid, diagnostics={"M": np.zeros((len(pid.t), 3, 3))})
+    assert plots.plotted_diagnostics(matrices) == [] and plots.controller_figure(matrices) is None
+    assert plots.controller_figure(traces["ctc"]) is None  # it has none
+    with pytest.raises(ValueError, match="has no diagnostics to draw"):
+        plots.diagnostics(traces["ctc"])
