@@ -147,6 +147,10 @@ def _controllers_to_run(controllers, on_puma: bool, robot):
                          f"{', '.join(RULED)} (puma_ftc.gains.suggested_gains); from "
                          "Python, also an instance with gains of your own")
     names = [c.name if isinstance(c, Controller) else c for c in given]
+    unnamed = [type(c).__name__ for c, n in zip(given, names) if not (isinstance(n, str) and n)]
+    if unnamed:
+        raise ValueError(f"controller(s) of class {unnamed} have no name (a name = '...' "
+                         "string of the class or instance labels its runs and files)")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ValueError(f"controller name(s) {repeated} given twice")

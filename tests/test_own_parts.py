@@ -349,3 +349,10 @@ def test_compare_on_another_robot_with_a_reference_of_ones_own_and_options_check
     with pytest.raises(ValueError, match="outside the run") as info:
         compare(late, ["pid", "ctc"])  # the scenario's error, before any controller runs
     assert not getattr(info.value, "__notes__", [])
+
+
+def test_a_controller_named_none_is_refused_by_compare():
+    nameless = _Returns(np.zeros(3))
+    nameless.name = None
+    with pytest.raises(ValueError, match=r"controller\(s\) of class \['_Returns'\] have no name"):
+        compare(test1(fault=False, duration=0.01), [nameless, "pid"])

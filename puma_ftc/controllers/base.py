@@ -13,6 +13,11 @@ Writing a new controller is one small class::
             self.kp, self.kd = kp, kd
         def step(self, t, q, dq, qd, dqd, ddqd):
             return self.kp * (qd - q) + self.kd * (dqd - dq)
+
+State that ``step`` changes (an integral, an estimate) is set in ``reset``, after
+``super().reset(n, dt)``, not in ``__init__``: ``simulate`` and ``compare`` reset the
+instance before each run, and state set only in ``__init__`` would carry one run's end into
+the next run of the same instance.
 """
 
 from __future__ import annotations
