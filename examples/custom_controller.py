@@ -1,7 +1,9 @@
 """Write your own controller in ~30 lines and compare it with the paper's AFT2BC.
 
 Run: python examples/custom_controller.py [--scenario test1] [--duration 25] [--out DIR]
-(with --out: the same report as `puma-ftc compare`, table.md, table.csv and figures).
+(with --out: the same report as `puma-ftc compare`, table.md, table.csv and figures), or
+without a script of your own: puma-ftc compare test1 --controllers aft2bc
+--add examples/custom_controller.py:PDPlusAdaptiveBias --proposed pd+bias --out DIR
 """
 
 import argparse

@@ -12,7 +12,8 @@ from pathlib import Path
 from .cli_playback import (add_playback_args, check_playback, play_command, serve, watch,
                            write_html)
 from .cli_util import (ProgressBar, _nonnegative_float, _nonnegative_int,
-                       _positive_float, _positive_int, _write_json, check_writable)
+                       _positive_float, _positive_int, _write_json, check_writable,
+                       load_controller)
 
 
 def _check_dynamics(args) -> int:
@@ -128,6 +129,7 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def _compare(args) -> int:
     from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
                           write_report)
+    from .controllers import CONTROLLERS
     from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
@@ -149,6 +151,7 @@ def _compare(args) -> int:
                          noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
     robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
+    own = [load_controller(spec, nominal) for spec in args.add or ()]
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     run = controllers if controllers is not None or robot is None else RULED  # names run
     if gains and run is not None:  # a file of every controller's gains, a subset run
@@ -158,9 +161,15 @@ def _compare(args) -> int:
     if skipped:
         why = "not in --controllers" if controllers is not None else "no gain rule on this robot"
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used ({why}).")
+    if own:
+        notes.append("Controllers of one's own: " + ", ".join(
+            f"{c.name} (`{spec}`)" for c, spec in zip(own, args.add)) + ".")
+        named = list(controllers if controllers is not None
+                     else (CONTROLLERS if robot is None else RULED))
+        controllers = [*named, *own]
     t0 = time.perf_counter()
     traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal,
-                               robot=robot)
+                               robot=robot, proposed=args.proposed)
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
@@ -171,7 +180,7 @@ def _compare(args) -> int:
     print(textwrap.fill(LEGEND, 90) + "\n")
     if args.out:
         written = write_report(args.out, args.scenario, traces, failures, notes=notes,
-                               save_traces=args.traces)
+                               save_traces=args.traces, proposed=args.proposed)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 
@@ -426,6 +435,15 @@ def _add_compare(sub) -> None:
                       help="TOML file of gains replacing defaults, one table per controller "
                            "(examples/gains/*.toml); with --controllers, the tables of the "
                            "others are skipped, and table.md says so")
+    cmp_.add_argument("--add", action="append", metavar="FILE.py:NAME",
+                      help="also run a controller of one's own: NAME in the Python file FILE "
+                           "(a Controller instance or class, a NominalModelController class "
+                           "built with the nominal robot, or a function returning one; "
+                           "repeatable), e.g. examples/custom_controller.py:PDPlusAdaptiveBias")
+    cmp_.add_argument("--proposed", default=None, metavar="NAME",
+                      help="the controller run first and shown in the single-run figures "
+                           "(torques, its adaptive states or diagnostics; default aft2bc if "
+                           "it runs, else the first)")
     _noise_args(cmp_)
     _torque_limit_arg(cmp_)
     _model_error_args(cmp_, other_robots=True)

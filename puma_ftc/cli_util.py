@@ -112,3 +112,52 @@ def _port(text: str) -> int:
     if not 0 <= value <= 65535:
         raise argparse.ArgumentTypeError(f"must be a TCP port, 0 to 65535, got {text}")
     return value
+
+
+def load_controller(spec: str, nominal):
+    """The controller ``FILE.py:NAME`` names (``--add`` of ``puma-ftc compare``): NAME in
+    the Python file FILE, imported as a module of its own, is a
+    :class:`~puma_ftc.controllers.Controller` instance (used as it is), a subclass of
+    :class:`~puma_ftc.controllers.NominalModelController` (built as ``NAME(nominal)``, with
+    the comparison's nominal robot), another Controller subclass (``NAME()``), or a
+    function of no arguments returning a Controller. ValueError, naming ``spec``, for a
+    missing file or name, a file that fails to import, or what is none of these."""
+    import importlib.util
+
+    from .controllers import Controller, NominalModelController
+
+    path, sep, name = spec.rpartition(":")
+    if not sep or not path or not name:
+        raise ValueError(f"--add {spec!r}: give FILE.py:NAME, e.g. "
+                         "examples/custom_controller.py:PDPlusAdaptiveBias")
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"--add {spec!r}: no file {file}")
+    module_name = f"puma_ftc_own_{abs(hash(str(file.resolve())))}"
+    loader = importlib.util.spec_from_file_location(module_name, file)
+    if loader is None or loader.loader is None:
+        raise ValueError(f"--add {spec!r}: {file} is not a Python file")
+    module = importlib.util.module_from_spec(loader)
+    sys.modules[module_name] = module  # dataclasses and pickling look classes up there
+    try:
+        loader.loader.exec_module(module)
+    except Exception as exc:
+        sys.modules.pop(module_name, None)
+        raise ValueError(f"--add {spec!r}: importing {file} failed: "
+                         f"{type(exc).__name__}: {exc}") from exc
+    if not hasattr(module, name):
+        found = sorted(k for k, v in vars(module).items() if isinstance(v, type)
+                       and issubclass(v, Controller) and v.__module__ == module_name)
+        raise ValueError(f"--add {spec!r}: {file} has no {name!r}; its controllers: "
+                         f"{', '.join(found) or 'none'}")
+    obj = getattr(module, name)
+    if isinstance(obj, type) and issubclass(obj, NominalModelController):
+        obj = obj(nominal)
+    elif isinstance(obj, type) and issubclass(obj, Controller):
+        obj = obj()
+    elif callable(obj) and not isinstance(obj, (Controller, type)):
+        obj = obj()
+    if not isinstance(obj, Controller):
+        raise ValueError(f"--add {spec!r}: {name} is not a Controller, a Controller class or a "
+                         f"function returning one (got {type(obj).__name__})")
+    return obj

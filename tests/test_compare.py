@@ -408,3 +408,59 @@ def test_compare_takes_a_torque_limit_and_its_table_says_what_the_indices_measur
     with open(out / "table.csv", newline="") as f:
         iae = [float(r["value"]) for r in csv.DictReader(f) if r["index"] == "IAE"]
     assert iae == list(of_trace(limited)["IAE"])
+
+
+OWN = '''
+import numpy as np
+import pinocchio as pin
+from puma_ftc.controllers import Controller, NominalModelController
+
+class GravityPD(NominalModelController):
+    name = "gpd"
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        g = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return 2000.0 * (qd - q) + 200.0 * (dqd - dq) + g
+
+def made():
+    from puma_ftc.controllers import PID
+    c = PID()
+    c.name = "pid2"
+    return c
+
+NOT_ONE = 3
+'''
+
+
+def test_compare_cli_runs_controllers_of_ones_own_from_a_file(tmp_path, capsys):
+    root = Path(__file__).resolve().parent.parent
+    example = f"{root / 'examples' / 'custom_controller.py'}:PDPlusAdaptiveBias"
+    own = tmp_path / "own.py"
+    own.write_text(OWN)
+    out = tmp_path / "out"
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
+                     "--add", example, "--add", f"{own}:GravityPD", "--add", f"{own}:made",
+                     "--proposed", "pd+bias", "--out", str(out)]) == 0
+    text = (out / "table.md").read_text()
+    assert "| index | joint | pd+bias | pid | gpd | pid2 |" in text  # proposed first
+    assert f"Controllers of one's own: pd+bias (`{example}`), gpd (`{own}:GravityPD`)" in text
+    assert (out / "diagnostics.png").is_file()  # pd+bias's bias, the proposed run's states
+    import importlib.util  # the same run as compare() given the instance from Python
+    spec = importlib.util.spec_from_file_location("example_cc", root / "examples" /
+                                                  "custom_controller.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    from puma_ftc.scenarios import checked_scenario  # as the CLI sizes it (payload ramp)
+    traces, _ = compare(checked_scenario("test1-nofault", 0.3, 1000.0),
+                        [mod.PDPlusAdaptiveBias()], SimOptions(duration=0.3))
+    with open(out / "table.csv", newline="") as f:
+        iae = [r for r in csv.DictReader(f) if r["controller"] == "pd+bias"
+               and r["index"] == "IAE" and r["joint"] == "1"][0]
+    assert float(iae["value"]) == table(traces)["pd+bias"]["IAE"][0]  # written by repr
+    capsys.readouterr()
+    for spec, message in [("nofile.py:X", "no file nofile.py"),
+                          (f"{own}", "give FILE.py:NAME"),
+                          (f"{own}:Missing", "has no 'Missing'; its controllers: GravityPD"),
+                          (f"{own}:NOT_ONE", "NOT_ONE is not a Controller")]:
+        assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration",
+                         "0.1", "--add", spec]) == 2
+        assert message in capsys.readouterr().err, spec
