@@ -49,10 +49,16 @@ def _run(args) -> int:
                          seed=args.seed or 0, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
     _check_scenario_name(args.scenario)
-    if args.scenario in generic_scenarios.REGISTRY:
-        if args.plant != "pinocchio":
-            raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
-                             "(the closed form is the PUMA's)")
+    if args.scenario in generic_scenarios.REGISTRY and args.plant != "pinocchio":
+        raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
+                         "(the closed form is the PUMA's)")
+    if ":" in args.controller:  # FILE.py:NAME, a controller of one's own
+        robot, scenario, nominal = _compare_setup(args)
+        robot = load_puma() if robot is None else robot
+        controller = load_controller(args.controller, nominal)
+        notes = [*_conditions(args, None),
+                 f"Controller of one's own: {controller.name} (`{args.controller}`)."]
+    elif args.scenario in generic_scenarios.REGISTRY:
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         robot, controller, scenario = generic_scenarios.setup(
@@ -374,7 +380,8 @@ def _add_run(sub) -> None:
                                       f"(puma_ftc.generic_scenarios): {', '.join(GENERIC)}")
     run.add_argument("--controller", default="pid",
                      help=f"one of: {', '.join(CONTROLLERS)} (default pid); on robots other "
-                     f"than the PUMA one of: {', '.join(RULED)}")
+                     f"than the PUMA one of: {', '.join(RULED)}; or one of your own, "
+                     "FILE.py:NAME (as compare --add)")
     run.add_argument("--out", default=None, help="directory for trace.npz and metrics.json, made if missing; "
                                                   "an earlier run's files there that this one "
                                                   "does not write (trace.csv, figures) are "

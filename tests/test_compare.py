@@ -464,3 +464,26 @@ def test_compare_cli_runs_controllers_of_ones_own_from_a_file(tmp_path, capsys):
         assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration",
                          "0.1", "--add", spec]) == 2
         assert message in capsys.readouterr().err, spec
+
+
+def test_run_cli_takes_a_controller_of_ones_own_from_a_file(tmp_path):
+    from puma_ftc.scenarios import checked_scenario
+    from puma_ftc.trace import Trace
+
+    own = tmp_path / "own.py"
+    own.write_text(OWN)
+    out = tmp_path / "run"
+    assert cli.main(["run", "test1-nofault", "--controller", f"{own}:GravityPD",
+                     "--duration", "0.3", "--out", str(out)]) == 0
+    meta = json.loads((out / "metrics.json").read_text())["meta"]
+    assert meta["controller"] == "gpd"
+    assert f"Controller of one's own: gpd (`{own}:GravityPD`)." in meta["conditions"]
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("own_gpd", own)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    expected = simulate(load_puma(), mod.GravityPD(load_puma()),
+                        checked_scenario("test1-nofault", 0.3, 1000.0), SimOptions(duration=0.3))
+    assert np.array_equal(Trace.load(out / "trace.npz").u_cmd, expected.u_cmd)
+    assert cli.main(["run", "ur5-3dof-nofault", "--controller", f"{own}:made",
+                     "--duration", "0.2"]) == 0  # another robot: its preset, payload-free
