@@ -6,8 +6,8 @@ and a payload picked up at 1 s and dropped at 6 s, on the PUMA of the paper.
 Run: python examples/custom_scenario.py [--duration 8] [--out DIR]
 (with --out: the report of `puma-ftc compare`, table.md, table.csv and figures; a scenario
 of one's own has no paper figure numbers: payload.png, tracking.png, errors.png, torques.png,
-adaptive_states.png (AFT2BC's ε̂ and |θ|; a proposed controller with other diagnostics gets
-diagnostics.png), and fig11_indices.png, the histogram of indices, as the paper's Figure 11).
+adaptive_states.png (AFT2BC's ε̂ and |θ|, AFT2BC being the proposed controller here), and
+fig11_indices.png, the histogram of indices, as the paper's Figure 11).
 """
 
 import argparse

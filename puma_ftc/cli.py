@@ -56,7 +56,7 @@ def _run(args) -> int:
         robot, scenario, nominal = _compare_setup(args)
         robot = load_puma() if robot is None else robot
         controller = load_controller(args.controller, nominal)
-        notes = [*_conditions(args, None),
+        notes = [*_conditions(args, [], own=[controller]),
                  f"Controller of one's own: {controller.name} (`{args.controller}`)."]
     elif args.scenario in generic_scenarios.REGISTRY:
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
@@ -133,9 +133,8 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 
 
 def _compare(args) -> int:
-    from .compare import (compare, load_gains, markdown, notes_text, report_names, table,
-                          write_report)
-    from .controllers import CONTROLLERS
+    from .compare import (check_trace_names, compare, default_controllers, load_gains,
+                          markdown, notes_text, report_names, table, write_report)
     from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
@@ -157,22 +156,24 @@ def _compare(args) -> int:
                          noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
     robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
-    own = [load_controller(spec, nominal) for spec in args.add or ()]
+    own = _own_controllers(args, nominal)
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     run = controllers if controllers is not None or robot is None else RULED  # names run
     if gains and run is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(run))
         gains = {k: v for k, v in gains.items() if k in run}
-    notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains))
+    notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains),
+                        own=own)
     if skipped:
         why = "not in --controllers" if controllers is not None else "no gain rule on this robot"
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used ({why}).")
     if own:
         notes.append("Controllers of one's own: " + ", ".join(
             f"{c.name} (`{spec}`)" for c, spec in zip(own, args.add)) + ".")
-        named = list(controllers if controllers is not None
-                     else (CONTROLLERS if robot is None else RULED))
+        named = default_controllers(robot is None) if controllers is None else controllers
         controllers = [*named, *own]
+        if args.traces:  # before the runs, not after them in write_report
+            check_trace_names([c if isinstance(c, str) else c.name for c in controllers])
     t0 = time.perf_counter()
     traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal,
                                robot=robot, proposed=args.proposed)
@@ -270,12 +271,32 @@ def _nominal(args):
     return with_model_error(robot, args.model_scale, args.armature_scale)
 
 
-def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = True) -> list[str]:
-    """What a run or comparison of ``controllers`` (names; None: all) ran under, where it is
-    not the default, one line each. ``gains_rule``: the gains come from the nominal robot
-    too (another robot's generic scenario), so a model error reaches every controller;
-    ``gains_used``: whether any table of ``--gains`` reached a controller run."""
-    from .controllers import CONTROLLERS, REGISTRY
+def _own_controllers(args, nominal) -> list:
+    """The controllers of ``--add`` (:func:`load_controller`, built with ``nominal``);
+    ValueError for one whose name is a registered controller's (its column would read as
+    the package's) or repeats another's."""
+    from .controllers import CONTROLLERS
+
+    own = [load_controller(spec, nominal) for spec in args.add or ()]
+    for c, spec in zip(own, args.add or ()):
+        if c.name in CONTROLLERS:
+            raise ValueError(f"--add {spec!r}: its name {c.name!r} is a built-in controller's; "
+                             "give it another (name = '...' in its class)")
+    names = [c.name for c in own]
+    if len(set(names)) < len(names):
+        raise ValueError(f"--add: controllers of one's own named alike ({', '.join(names)}): "
+                         "give each its own name (name = '...'; the base's is 'controller')")
+    return own
+
+
+def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = True,
+                own=()) -> list[str]:
+    """What a run or comparison of ``controllers`` (names; None: all) and of ``own`` (the
+    controllers of one's own) ran under, where it is not the default, one line each.
+    ``gains_rule``: the gains come from the nominal robot too (another robot's generic
+    scenario), so a model error reaches every controller; ``gains_used``: whether any
+    table of ``--gains`` reached a controller run."""
+    from .controllers import CONTROLLERS, REGISTRY, NominalModelController
 
     lines = []
     if gains_rule:
@@ -293,7 +314,9 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
             lines.append(f"Nominal model of the gains rule and of a model-based controller: "
                          f"{error}.")
         else:
-            used = any(REGISTRY[c][2] for c in controllers or CONTROLLERS if c in REGISTRY)
+            named = CONTROLLERS if controllers is None else controllers
+            used = any(REGISTRY[c][2] for c in named if c in REGISTRY) \
+                or any(isinstance(c, NominalModelController) for c in own)
             lines.append(f"Nominal model of the model-based controllers: {error}"
                          + ("." if used else " (no model-based controller ran)."))
     if args.rate != 1000.0 or getattr(args, "substeps", 1) != 1:

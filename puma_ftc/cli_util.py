@@ -115,15 +115,15 @@ def _port(text: str) -> int:
 
 
 def load_controller(spec: str, nominal):
-    """The controller ``FILE.py:NAME`` names (``--add`` of ``puma-ftc compare``): NAME in
-    the Python file FILE, imported as a module of its own, is a
-    :class:`~puma_ftc.controllers.Controller` instance (used as it is), a subclass of
-    :class:`~puma_ftc.controllers.NominalModelController` (built as ``NAME(nominal)``, with
-    the comparison's nominal robot), another Controller subclass (``NAME()``), or a
-    function of no arguments returning a Controller. ValueError, naming ``spec``, for a
-    missing file or name, a file that fails to import, or what is none of these."""
-    import importlib.util
-
+    """The controller ``FILE.py:NAME`` names (``--add`` of ``puma-ftc compare``,
+    ``--controller`` of ``run``): NAME in the Python file FILE, imported once per process as
+    a module of its own (with FILE's folder on ``sys.path`` while it runs, so that it can
+    import its neighbours), is a :class:`~puma_ftc.controllers.Controller` instance (used
+    as it is), a subclass of :class:`~puma_ftc.controllers.NominalModelController` (built
+    as ``NAME(nominal)``, with the comparison's nominal robot), another Controller
+    subclass (``NAME()``), or a function of no arguments returning a Controller.
+    ValueError, naming ``spec``, for a missing file or name, a file that fails to import,
+    a build that fails, or what is none of these."""
     from .controllers import Controller, NominalModelController
 
     path, sep, name = spec.rpartition(":")
@@ -133,31 +133,52 @@ def load_controller(spec: str, nominal):
     file = Path(path)
     if not file.is_file():
         raise ValueError(f"--add {spec!r}: no file {file}")
-    module_name = f"puma_ftc_own_{abs(hash(str(file.resolve())))}"
+    module = _own_module(spec, file)
+    if not hasattr(module, name):
+        found = sorted(k for k, v in vars(module).items() if isinstance(v, Controller) or (
+            isinstance(v, type) and issubclass(v, Controller) and v.__module__ == module.__name__))
+        raise ValueError(f"--add {spec!r}: {file} has no {name!r}; its controllers: "
+                         f"{', '.join(found) or 'none'}")
+    obj = getattr(module, name)
+    try:
+        if isinstance(obj, type) and issubclass(obj, NominalModelController):
+            obj = obj(nominal)
+        elif isinstance(obj, type) and issubclass(obj, Controller):
+            obj = obj()
+        elif callable(obj) and not isinstance(obj, (Controller, type)):
+            obj = obj()
+    except Exception as exc:
+        raise ValueError(f"--add {spec!r}: building {name} failed: {type(exc).__name__}: {exc} "
+                         "(a class takes no arguments, a NominalModelController class the "
+                         "nominal robot alone; else give a function of no arguments)") from exc
+    if not isinstance(obj, Controller):
+        raise ValueError(f"--add {spec!r}: {name} is not a Controller, a Controller class or a "
+                         f"function returning one (got {type(obj).__name__})")
+    return obj
+
+
+def _own_module(spec: str, file: Path):
+    """The Python file ``file`` as a module, run once per process (a second ``--add`` of it
+    gets the same module, so that its classes are one and picklable)."""
+    import hashlib
+    import importlib.util
+
+    where = str(file.resolve())
+    module_name = f"puma_ftc_own_{hashlib.sha1(where.encode()).hexdigest()[:12]}"
+    if module_name in sys.modules:
+        return sys.modules[module_name]
     loader = importlib.util.spec_from_file_location(module_name, file)
     if loader is None or loader.loader is None:
         raise ValueError(f"--add {spec!r}: {file} is not a Python file")
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # dataclasses and pickling look classes up there
+    sys.path.insert(0, str(file.resolve().parent))
     try:
         loader.loader.exec_module(module)
     except Exception as exc:
         sys.modules.pop(module_name, None)
         raise ValueError(f"--add {spec!r}: importing {file} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
-    if not hasattr(module, name):
-        found = sorted(k for k, v in vars(module).items() if isinstance(v, type)
-                       and issubclass(v, Controller) and v.__module__ == module_name)
-        raise ValueError(f"--add {spec!r}: {file} has no {name!r}; its controllers: "
-                         f"{', '.join(found) or 'none'}")
-    obj = getattr(module, name)
-    if isinstance(obj, type) and issubclass(obj, NominalModelController):
-        obj = obj(nominal)
-    elif isinstance(obj, type) and issubclass(obj, Controller):
-        obj = obj()
-    elif callable(obj) and not isinstance(obj, (Controller, type)):
-        obj = obj()
-    if not isinstance(obj, Controller):
-        raise ValueError(f"--add {spec!r}: {name} is not a Controller, a Controller class or a "
-                         f"function returning one (got {type(obj).__name__})")
-    return obj
+    finally:
+        sys.path.remove(str(file.resolve().parent))
+    return module

@@ -71,8 +71,10 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     named there (the default is those).
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
-    diverged. ValueError, before any run, for an unknown or empty list of controllers (one
-    name alone is a list of one), a repeated name, a ``proposed`` not among them, gains a
+    diverged. ValueError, before any run, for ``options`` that are not a
+    :class:`SimOptions`, a scenario whose fault or payload does not fit the run, an unknown
+    or empty list of controllers (one name alone is a list of one), an instance without a
+    string name, a repeated name, a ``proposed`` not among them, gains a
     controller refuses (of the wrong length, say), a controller without a gain rule named
     for another robot, a scenario for another robot than ``robot`` or for that robot loaded
     otherwise (or, without ``robot``, for a robot neither recorded nor a preset), a
@@ -92,7 +94,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
                          f"({', '.join(names)})")
     if nominal is not None:
         _check_nominal(nominal, scenario, PUMA_NAME if robot is None else robot.name)
-        own = [c.name for c in given if isinstance(c, NominalModelController)]
+        own = [c.name for c in given if isinstance(c, NominalModelController)
+               and not c.model == nominal.model]  # one built from this nominal: no news
         if own:
             warnings.warn(f"nominal reaches the named controllers only: {own} keep the model "
                           "they were built with (build them from the same nominal robot)",
@@ -124,6 +127,27 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
 _PUMA = (PUMA_NAME, "puma")  # the PUMA's names in a scenario's and a robot's meta
 
 
+def default_controllers(on_puma: bool = True) -> list[str]:
+    """The controllers :func:`compare` runs when given none: every registered one on the
+    PUMA (``on_puma``), those with a gain rule (:data:`puma_ftc.gains.RULED`) on another
+    robot, in the registry's order."""
+    return list(CONTROLLERS) if on_puma else [c for c in CONTROLLERS if c in RULED]
+
+
+def check_trace_names(names) -> None:
+    """ValueError unless every controller name of ``names`` can name a trace file
+    (``traces/<name>.npz``: letters, digits and _ . + -, not starting with a dot) and no
+    two differ only in case (one file on a case-insensitive file system)."""
+    bad = [n for n in names if not _FILE_NAME.fullmatch(n)]
+    if bad:
+        raise ValueError(f"controller name(s) {bad} cannot name a trace file (letters, "
+                         "digits and _ . + - only, not starting with a dot)")
+    folded = [n for n in names if [m.lower() for m in names].count(n.lower()) > 1]
+    if folded:
+        raise ValueError(f"controller names {folded} differ only in case: their trace "
+                         "files would overwrite each other")
+
+
 def _controllers_to_run(controllers, on_puma: bool, robot):
     """(the controllers of :func:`compare`, names and instances, as a list; their names):
     ``controllers`` as given (one name or instance alone is a list of one), by default
@@ -132,8 +156,7 @@ def _controllers_to_run(controllers, on_puma: bool, robot):
     rule on another robot, or a name given twice."""
     if isinstance(controllers, (str, Controller)):  # one: not its letters ('p', 'i', 'd')
         controllers = [controllers]
-    default = CONTROLLERS if on_puma else [c for c in CONTROLLERS if c in RULED]
-    given = list(default if controllers is None else controllers)
+    given = default_controllers(on_puma) if controllers is None else list(controllers)
     if not given:
         raise ValueError("no controller to compare (controllers is empty)")
     unknown = [c for c in given if not isinstance(c, Controller) and c not in CONTROLLERS]
@@ -167,10 +190,12 @@ def _builder(scenario, robot, on_puma: bool, nominal, gains: dict, rate: float):
         nominal = load_puma() if nominal is None else nominal
         return lambda c: make_controller(c, nominal, gains.get(c))
     nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
+    q_path = []  # the configurations once, and only if a named controller asks for them
 
-    def build(c):  # the configurations only if a named controller asks for them
-        return ruled_controller(c, nominal, q=reference_configurations(scenario), rate=rate,
-                                gains=gains.get(c))
+    def build(c):
+        if not q_path:
+            q_path.append(reference_configurations(scenario))
+        return ruled_controller(c, nominal, q=q_path[0], rate=rate, gains=gains.get(c))
     return build
 
 
@@ -367,7 +392,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
     ``table.md`` ends with :data:`metrics.LEGEND` (what the indices measure);
     ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
-    :func:`compare`; the single-run figures (payload, torques, adaptive states) show
+    :func:`compare`; the single-run figures (payload, torques, and the controller's adaptive
+    states or diagnostics, :func:`plots.controller_figure`) show
     ``proposed`` (a name among ``traces`` or ``failures``, default ``"aft2bc"``), or the
     first trace if it diverged or was not run; ``notes``: lines written under the title of
     ``table.md`` (the conditions of the comparison); ``band``: as for :func:`table`.
@@ -387,14 +413,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         raise ValueError(f"every controller diverged: {failures}")
     _check_proposed(proposed, [*traces, *failures])
     if save_traces:
-        bad = [n for n in traces if not _FILE_NAME.fullmatch(n)]
-        if bad:
-            raise ValueError(f"controller name(s) {bad} cannot name a trace file (letters, "
-                             "digits and _ . + - only, not starting with a dot)")
-        folded = [n for n in traces if [m.lower() for m in traces].count(n.lower()) > 1]
-        if folded:  # one file on a case-insensitive file system
-            raise ValueError(f"controller names {folded} differ only in case: their trace "
-                             "files would overwrite each other")
+        check_trace_names(list(traces))
     out.mkdir(parents=True, exist_ok=True)
     stale = report_files(out)
     tab = table(traces, band)

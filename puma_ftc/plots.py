@@ -173,11 +173,8 @@ def adaptive_states(trace, title="Adaptive states"):
     for j in range(trace.n):
         axes[0].plot(trace.t, d["eps_hat"][:, j], label=f"joint {j + 1}")
         axes[1].plot(trace.t, d["theta_norm"][:, j], label=f"joint {j + 1}")
-    onsets = sorted({float(x) for x in trace.meta.get("fault_onsets", []) if np.isfinite(x)})
     for ax in axes:
-        for k, onset in enumerate(onsets):
-            ax.axvline(onset, color="0.35", lw=0.9, ls=":", zorder=1,
-                       label="fault onset" if k == 0 else None)
+        _mark_onsets(ax, trace)
     axes[0].set_ylabel("eps_hat [N m]")
     axes[1].set_ylabel("|theta| [N m]")
     axes[1].set_xlabel("time [s]")
@@ -198,7 +195,7 @@ def plotted_diagnostics(trace) -> list[str]:
     rows = len(trace.t)
     names = [k for k, v in trace.diagnostics.items()
              if np.ndim(v) in (1, 2) and np.shape(v)[0] == rows
-             and (np.ndim(v) == 1 or np.shape(v)[1] <= MAX_COLUMNS)]
+             and (np.ndim(v) == 1 or 1 <= np.shape(v)[1] <= MAX_COLUMNS)]
     return names[:MAX_DIAGNOSTICS]
 
 
@@ -213,24 +210,37 @@ def diagnostics(trace, title="Controller diagnostics"):
         raise ValueError(f"trace of {trace.meta.get('controller')!r} has no diagnostics to "
                          f"draw (one value or row per sample; it has "
                          f"{ {k: np.shape(v) for k, v in trace.diagnostics.items()} })")
-    fig, axes = plt.subplots(len(names), 1, sharex=True, squeeze=False,
+    fig, axes = plt.subplots(len(names), 1, sharex=True, squeeze=False, layout="constrained",
                              figsize=(8.0, 1.2 + 1.7 * len(names)))
     fig.suptitle(title)
-    onsets = sorted({float(x) for x in trace.meta.get("fault_onsets", []) if np.isfinite(x)})
     for ax, name in zip(axes[:, 0], names):
         values = np.asarray(trace.diagnostics[name], float).reshape(len(trace.t), -1)
         for j in range(values.shape[1]):
             label = f"joint {j + 1}" if values.shape[1] == trace.n else f"[{j}]"
             ax.plot(trace.t, values[:, j], label=label if values.shape[1] > 1 else None)
-        for k, onset in enumerate(onsets):
-            ax.axvline(onset, color="0.35", lw=0.9, ls=":", zorder=1,
-                       label="fault onset" if k == 0 else None)
+        _mark_onsets(ax, trace)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
+    axes[-1, 0].set_xlim(trace.t[0], trace.t[-1])  # NaN rows before the first: still from 0
     axes[-1, 0].set_xlabel("time [s]")
+    left = [k for k in trace.diagnostics if k not in names]
+    if left:
+        axes[-1, 0].annotate(f"not drawn: {', '.join(left)} (matrices, over {MAX_COLUMNS} "
+                             f"columns or past the first {MAX_DIAGNOSTICS})", (0, 0),
+                             xycoords="figure fraction", xytext=(4, 4),
+                             textcoords="offset points", fontsize=7)
     return fig
+
+
+def _mark_onsets(ax, trace) -> None:
+    """The fault onsets of ``trace`` (its meta's ``fault_onsets``) as dotted lines on
+    ``ax``, the first labelled "fault onset"."""
+    onsets = sorted({float(x) for x in trace.meta.get("fault_onsets", []) if np.isfinite(x)})
+    for k, onset in enumerate(onsets):
+        ax.axvline(onset, color="0.35", lw=0.9, ls=":", zorder=1,
+                   label="fault onset" if k == 0 else None)
 
 
 def controller_figure(trace, title_suffix: str = "") -> tuple[str, object] | None:

@@ -487,3 +487,66 @@ def test_run_cli_takes_a_controller_of_ones_own_from_a_file(tmp_path):
     assert np.array_equal(Trace.load(out / "trace.npz").u_cmd, expected.u_cmd)
     assert cli.main(["run", "ur5-3dof-nofault", "--controller", f"{own}:made",
                      "--duration", "0.2"]) == 0  # another robot: its preset, payload-free
+
+
+MORE = '''
+import pickle
+import numpy as np
+from helper_gains import KP
+from puma_ftc.controllers import Controller
+
+class NeedsArgs(Controller):
+    name = "needs"
+    def __init__(self, kp):
+        self.kp = kp
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return self.kp * (qd - q)
+
+class Slash(Controller):
+    name = "PD w/ bias"
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return KP * (qd - q)
+
+class Clash(Slash):
+    name = "pid"
+
+class Sibling(Slash):
+    name = "sibling"
+'''
+
+
+def test_compare_cli_add_refuses_early_and_names_which(tmp_path, capsys):
+    import pickle
+    import warnings
+
+    from puma_ftc.cli_util import load_controller
+
+    (tmp_path / "helper_gains.py").write_text("KP = 500.0\n")  # a neighbour it imports
+    more, own = tmp_path / "more.py", tmp_path / "own.py"
+    more.write_text(MORE)
+    own.write_text(OWN)
+    short = ["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1"]
+    for extra, message in [
+            (["--add", f"{more}:NeedsArgs"], "building NeedsArgs failed: TypeError"),
+            (["--add", f"{more}:Clash"], "its name 'pid' is a built-in controller's"),
+            (["--add", f"{own}:GravityPD", "--add", f"{own}:GravityPD"], "named alike"),
+            (["--add", f"{more}:Slash", "--traces", "--out", str(tmp_path / "o")],
+             "['PD w/ bias'] cannot name a trace file")]:
+        assert cli.main(short + extra) == 2, extra
+        out, err = capsys.readouterr()
+        assert message in err and "| index |" not in out, (extra, err)  # before any run
+    assert load_controller(f"{more}:Sibling", None).name == "sibling"  # imported its neighbour
+    a, b = load_controller(f"{more}:Slash", None), load_controller(f"{more}:Sibling", None)
+    assert isinstance(b, type(a)) and pickle.loads(pickle.dumps(a)).name == a.name  # one module
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # it warned that gpd keeps another model: it does not
+        assert cli.main(short + ["--add", f"{own}:GravityPD", "--model-scale", "0.8",
+                                 "--out", str(tmp_path / "m")]) == 0
+    notes = (tmp_path / "m" / "table.md").read_text()
+    assert "×0.8, joint armature ×1." in notes and "no model-based controller ran" not in notes
+    capsys.readouterr()
+    assert cli.main(["compare", "ur5-3dof-nofault", "--duration", "0.2", "--add",
+                     f"{own}:made"]) == 0  # the built-ins in their usual order, then one's own
+    assert "| index | joint | aft2bc | aft1bc | pid | ctc | backstepping | pid2 |" in \
+        capsys.readouterr().out
+

@@ -160,3 +160,19 @@ def test_a_controller_without_adaptive_states_gets_its_diagnostics_drawn(traces,
     assert plots.controller_figure(traces["ctc"]) is None  # it has none
     with pytest.raises(ValueError, match="has no diagnostics to draw"):
         plots.diagnostics(traces["ctc"])
+
+
+def test_the_diagnostics_figure_shows_the_whole_run_and_says_what_it_leaves_out(traces):
+    from dataclasses import replace
+
+    pid = traces["pid"]
+    rows = len(pid.t)
+    late = np.full((rows, 3), np.nan)
+    late[50:] = 1.0  # diagnostics from the 51st sample on
+    odd = replace(pid, diagnostics={"late": late, "empty": np.zeros((rows, 0)),
+                                    "M": np.zeros((rows, 3, 3))})
+    assert plots.plotted_diagnostics(odd) == ["late"]
+    fig = plots.diagnostics(odd)
+    assert fig.axes[0].get_xlim() == (pid.t[0], pid.t[-1])
+    assert any("not drawn: empty, M" in t.get_text() for t in fig.texts + fig.axes[0].texts)
+    _close(fig)
