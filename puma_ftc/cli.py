@@ -55,7 +55,7 @@ def _run(args) -> int:
     if ":" in args.controller:  # FILE.py:NAME, a controller of one's own
         robot, scenario, nominal = _compare_setup(args)
         robot = load_puma() if robot is None else robot
-        controller = load_controller(args.controller, nominal)
+        controller = load_controller(args.controller, nominal, "--controller")
         notes = [*_conditions(args, [], own=[controller]),
                  f"Controller of one's own: {controller.name} (`{args.controller}`)."]
     elif args.scenario in generic_scenarios.REGISTRY:

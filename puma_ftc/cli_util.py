@@ -114,7 +114,7 @@ def _port(text: str) -> int:
     return value
 
 
-def load_controller(spec: str, nominal):
+def load_controller(spec: str, nominal, flag: str = "--add"):
     """The controller ``FILE.py:NAME`` names (``--add`` of ``puma-ftc compare``,
     ``--controller`` of ``run``): NAME in the Python file FILE, imported once per process as
     a module of its own (with FILE's folder on ``sys.path`` while it runs, so that it can
@@ -122,22 +122,23 @@ def load_controller(spec: str, nominal):
     as it is), a subclass of :class:`~puma_ftc.controllers.NominalModelController` (built
     as ``NAME(nominal)``, with the comparison's nominal robot), another Controller
     subclass (``NAME()``), or a function of no arguments returning a Controller.
-    ValueError, naming ``spec``, for a missing file or name, a file that fails to import,
-    a build that fails, or what is none of these."""
+    ValueError, naming ``flag`` (the command-line option it came from) and ``spec``, for a
+    missing file or name, a file that fails to import, a build that fails, or what is none
+    of these."""
     from .controllers import Controller, NominalModelController
 
     path, sep, name = spec.rpartition(":")
     if not sep or not path or not name:
-        raise ValueError(f"--add {spec!r}: give FILE.py:NAME, e.g. "
+        raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, e.g. "
                          "examples/custom_controller.py:PDPlusAdaptiveBias")
     file = Path(path)
     if not file.is_file():
-        raise ValueError(f"--add {spec!r}: no file {file}")
-    module = _own_module(spec, file)
+        raise ValueError(f"{flag} {spec!r}: no file {file}")
+    module = _own_module(f"{flag} {spec!r}", file)
     if not hasattr(module, name):
         found = sorted(k for k, v in vars(module).items() if isinstance(v, Controller) or (
             isinstance(v, type) and issubclass(v, Controller) and v.__module__ == module.__name__))
-        raise ValueError(f"--add {spec!r}: {file} has no {name!r}; its controllers: "
+        raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its controllers: "
                          f"{', '.join(found) or 'none'}")
     obj = getattr(module, name)
     try:
@@ -148,18 +149,19 @@ def load_controller(spec: str, nominal):
         elif callable(obj) and not isinstance(obj, (Controller, type)):
             obj = obj()
     except Exception as exc:
-        raise ValueError(f"--add {spec!r}: building {name} failed: {type(exc).__name__}: {exc} "
+        raise ValueError(f"{flag} {spec!r}: building {name} failed: {type(exc).__name__}: {exc} "
                          "(a class takes no arguments, a NominalModelController class the "
                          "nominal robot alone; else give a function of no arguments)") from exc
     if not isinstance(obj, Controller):
-        raise ValueError(f"--add {spec!r}: {name} is not a Controller, a Controller class or a "
+        raise ValueError(f"{flag} {spec!r}: {name} is not a Controller, a Controller class or a "
                          f"function returning one (got {type(obj).__name__})")
     return obj
 
 
-def _own_module(spec: str, file: Path):
+def _own_module(given: str, file: Path):
     """The Python file ``file`` as a module, run once per process (a second ``--add`` of it
-    gets the same module, so that its classes are one and picklable)."""
+    gets the same module, so that its classes are one and picklable); ``given`` (the option
+    and its value) starts an error's message."""
     import hashlib
     import importlib.util
 
@@ -169,7 +171,7 @@ def _own_module(spec: str, file: Path):
         return sys.modules[module_name]
     loader = importlib.util.spec_from_file_location(module_name, file)
     if loader is None or loader.loader is None:
-        raise ValueError(f"--add {spec!r}: {file} is not a Python file")
+        raise ValueError(f"{given}: {file} is not a Python file")
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # dataclasses and pickling look classes up there
     sys.path.insert(0, str(file.resolve().parent))
@@ -177,7 +179,7 @@ def _own_module(spec: str, file: Path):
         loader.loader.exec_module(module)
     except Exception as exc:
         sys.modules.pop(module_name, None)
-        raise ValueError(f"--add {spec!r}: importing {file} failed: "
+        raise ValueError(f"{given}: importing {file} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
     finally:
         sys.path.remove(str(file.resolve().parent))

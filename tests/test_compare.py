@@ -550,3 +550,9 @@ def test_compare_cli_add_refuses_early_and_names_which(tmp_path, capsys):
     assert "| index | joint | aft2bc | aft1bc | pid | ctc | backstepping | pid2 |" in \
         capsys.readouterr().out
 
+
+
+def test_run_cli_names_its_own_option_in_a_bad_controller_file(tmp_path, capsys):
+    assert cli.main(["run", "test1-nofault", "--duration", "0.1", "--controller",
+                     f"{tmp_path / 'none.py'}:X"]) == 2
+    assert f"--controller '{tmp_path / 'none.py'}:X': no file" in capsys.readouterr().err
