@@ -202,9 +202,10 @@ def plotted_diagnostics(trace) -> list[str]:
 def diagnostics(trace, title="Controller diagnostics"):
     """The diagnostics of the run ``trace`` of a controller of any kind (its sliding
     variables, adaptive gains, integrals, ...: :func:`plotted_diagnostics`), one panel each
-    against time, a line per joint (or per column), with the fault onsets, under ``title``. The units are the
-    controller's own, so each panel is labelled by its name only. ValueError if there is
-    none to draw."""
+    against time, a line per joint (or per column), with the fault onsets, under
+    ``title``; those left out are named under the panels. The units are the controller's
+    own, so each panel is labelled by its name only. ValueError if there is none to
+    draw."""
     names = plotted_diagnostics(trace)
     if not names:
         raise ValueError(f"trace of {trace.meta.get('controller')!r} has no diagnostics to "
