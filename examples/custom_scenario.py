@@ -7,7 +7,7 @@ Run: python examples/custom_scenario.py [--duration 8] [--out DIR]
 (with --out: the report of `puma-ftc compare`, table.md, table.csv and figures; a scenario
 of one's own has no paper figure numbers: payload.png, tracking.png, errors.png, torques.png,
 adaptive_states.png (AFT2BC's ε̂ and |θ|, AFT2BC being the proposed controller here), and
-fig11_indices.png, the histogram of indices, as the paper's Figure 11).
+indices.png, the histogram of indices, as the paper's Figure 11).
 """
 
 import argparse

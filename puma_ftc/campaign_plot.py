@@ -153,7 +153,8 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
     unit = UNITS.get(metric, "")
     fig.colorbar(im, ax=axes[0].tolist(),
                  label=f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)")
-    fig.suptitle(f"{name}: {metric} over the sweep")
+    split = any(robot is not None for _, robot in groups)  # two-line panel titles
+    fig.suptitle(f"{name}: {metric} over the sweep", y=1.06 if split else 0.98)
     return fig
 
 

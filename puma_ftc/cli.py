@@ -473,7 +473,9 @@ def _add_compare(sub) -> None:
     cmp_.add_argument("--proposed", default=None, metavar="NAME",
                       help="the controller run first and shown in the single-run figures "
                            "(torques, its adaptive states or diagnostics; default aft2bc if "
-                           "it runs, else the first)")
+                           "it runs, else the first), by the name its table column has (a "
+                           "controller of one's own: its name attribute, not the NAME of "
+                           "--add)")
     _noise_args(cmp_)
     _torque_limit_arg(cmp_)
     _model_error_args(cmp_, other_robots=True)

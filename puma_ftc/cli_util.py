@@ -137,7 +137,8 @@ def load_controller(spec: str, nominal, flag: str = "--add"):
     module = _own_module(f"{flag} {spec!r}", file)
     if not hasattr(module, name):
         found = sorted(k for k, v in vars(module).items() if isinstance(v, Controller) or (
-            isinstance(v, type) and issubclass(v, Controller) and v.__module__ == module.__name__))
+            callable(v) and getattr(v, "__module__", None) == module.__name__
+            and (not isinstance(v, type) or issubclass(v, Controller))))  # classes, factories
         raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its controllers: "
                          f"{', '.join(found) or 'none'}")
     obj = getattr(module, name)

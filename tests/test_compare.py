@@ -459,7 +459,7 @@ def test_compare_cli_runs_controllers_of_ones_own_from_a_file(tmp_path, capsys):
     capsys.readouterr()
     for spec, message in [("nofile.py:X", "no file nofile.py"),
                           (f"{own}", "give FILE.py:NAME"),
-                          (f"{own}:Missing", "has no 'Missing'; its controllers: GravityPD"),
+                          (f"{own}:Missing", "has no 'Missing'; its controllers: GravityPD, made"),
                           (f"{own}:NOT_ONE", "NOT_ONE is not a Controller")]:
         assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration",
                          "0.1", "--add", spec]) == 2
