@@ -380,7 +380,10 @@ def _check_torque(u, n, controller, t, q, v, ref):
         raise ValueError(f"controller {controller.name!r} returned None at t = {t:.4f} s "
                          f"(does its step end without 'return u'?), expected a torque of "
                          f"shape ({n},)")
-    u = real_array(u)
+    if type(u) is list and all(type(x) is float or type(x) is int for x in u):
+        u = np.array(u, dtype=float)  # a list of Python numbers: no per-item checks needed
+    else:
+        u = real_array(u)
     if u is None:  # strings numpy would read as numbers, bools, complex
         raise ValueError(f"controller {controller.name!r} returned {given!r} at t = {t:.4f} s:"
                          f" a torque is real numbers (not strings, bools or complex)")
