@@ -332,8 +332,13 @@ def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_er
 
 
 def _nominal(factory, robot):
-    if factory is not None:
-        return factory()
+    return factory() if factory is not None else fresh_robot(robot)
+
+
+def fresh_robot(robot: str):
+    """A fresh copy of preset ``robot`` for a plant or a nominal model: the PUMA as
+    ``robot.load_puma()`` gives it (the campaign's plant and model before other robots
+    came), another as :func:`load_robot`."""
     if robot != DEFAULT_ROBOT:
         return load_robot(robot)
     from .robot import load_puma

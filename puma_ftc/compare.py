@@ -9,6 +9,7 @@ such, not dropped.
 from __future__ import annotations
 
 import csv
+import functools
 import re
 import textwrap
 import warnings
@@ -190,13 +191,9 @@ def _builder(scenario, robot, on_puma: bool, nominal, gains: dict, rate: float):
         nominal = load_puma() if nominal is None else nominal
         return lambda c: make_controller(c, nominal, gains.get(c))
     nominal = with_model_error(robot) if nominal is None else nominal  # payload-free
-    q_path = []  # the configurations once, and only if a named controller asks for them
-
-    def build(c):
-        if not q_path:
-            q_path.append(reference_configurations(scenario))
-        return ruled_controller(c, nominal, q=q_path[0], rate=rate, gains=gains.get(c))
-    return build
+    # the configurations once, and only if a named controller asks for them
+    q_path = functools.cache(lambda: reference_configurations(scenario))
+    return lambda c: ruled_controller(c, nominal, q=q_path(), rate=rate, gains=gains.get(c))
 
 
 def _scenario_and_robot(scenario, robot):

@@ -21,8 +21,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from . import metrics
-from .campaign_build import (DEFAULT_ROBOT, build_controller, build_scenario, load_robot,
-                             robot_of, run_duration, sim_options)
+from .campaign_build import (build_controller, build_scenario, fresh_robot, robot_of,
+                             run_duration, sim_options)
 
 
 @dataclass(frozen=True)
@@ -69,16 +69,12 @@ def _run_batch(task, worker):
 
 def _run_single(key, params, task, worker):
     from .plant import ClosedFormPlant, PinocchioPlant
-    from .robot import load_puma
     from .simulate import SimulationDiverged, simulate
 
     t0 = time.perf_counter()
     scenario = build_scenario(params, run_duration(params, task.options))
-    if task.plant == "pinocchio":
-        robot = robot_of(params)
-        plant = PinocchioPlant(load_puma() if robot == DEFAULT_ROBOT else load_robot(robot))
-    else:
-        plant = ClosedFormPlant()
+    plant = (PinocchioPlant(fresh_robot(robot_of(params))) if task.plant == "pinocchio"
+             else ClosedFormPlant())
     controller = build_controller(params, rate=task.options.get("rate", 1000.0))
     try:
         trace = simulate(plant, controller, scenario, sim_options(params, task.options))
