@@ -27,6 +27,7 @@ from pathlib import Path
 
 from ._files import write_text_atomically
 from .campaign_build import DEFAULT_ROBOT, is_batched, robot_of, run_duration
+from .campaign_own import write_sources
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
@@ -82,7 +83,9 @@ def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]
             groups.setdefault(key, []).append(run)
         else:
             plant = "closed-form" if spec.plant == "closed-form" else "pinocchio"
-            tasks.append(Task("single", ((run.key, p),), spec.options, plant, SINGLE_STEP * steps))
+            own = tuple(o for name, o in spec.controllers.items() if name == p["controller"])
+            tasks.append(Task("single", ((run.key, p),), spec.options, plant, SINGLE_STEP * steps,
+                              own))
     cost = {k: k[2] * (BATCH_STEP + BATCH_RUN * len(m)) for k, m in groups.items()}
     share = (sum(cost.values()) + sum(t.cost for t in tasks)) / max(workers, 1)
     for key, members in groups.items():
@@ -188,6 +191,7 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     results = ResultsFile(out / RESULTS, columns(spec))  # then other columns, first
     write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
     write_text_atomically(out / "spec.toml", spec.source)
+    write_sources(spec.controllers, out)  # the code the rows of one's own controllers run
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]

@@ -284,7 +284,7 @@ def gains_of(params: dict) -> dict:
             for k, v in params.items() if k.startswith(prefix)}
 
 
-def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0):
+def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, own=None):
     """The controller of row ``params``.
 
     On the PUMA: ``make_controller``'s defaults for it (for ``aft1bc`` the twin's own, the
@@ -297,17 +297,24 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0):
     ``model.armature_scale`` if it has them (:func:`puma_ftc.robot.with_model_error`);
     model-based controllers get it as their model, and on another robot the gain rule
     sizes from it, as ``setup(..., model_error=)`` does for a designer who holds that
-    model. ValueError for a controller without a gain rule on another robot."""
+    model. ValueError for a controller without a gain rule on another robot.
+    ``own``: the spec's controllers of one's own ({name: :class:`campaign_own.OwnController`});
+    a row of one of them gets a fresh one (:func:`campaign_own.build_own`), given the
+    nominal model if it is a NominalModelController class, on any robot."""
     name = params["controller"]
     robot = robot_of(params)
     error = (params.get("model.scale", 1.0), params.get("model.armature_scale", 1.0))
     wrong = "model.scale" in params or "model.armature_scale" in params
+    mine = (own or {}).get(name)
     nominal = None
-    if REGISTRY[name][2]:  # model-based
+    if (mine.model_based if mine is not None else REGISTRY[name][2]):  # model-based
         nominal = _nominal(nominal_factory, robot)
         if wrong:
             from .robot import with_model_error
             nominal = with_model_error(nominal, *error)
+    if mine is not None:
+        from .campaign_own import build_own
+        return build_own(mine, nominal)
     if robot == DEFAULT_ROBOT:
         return make_controller(name, nominal, gains_of(params))
     base = rule_gains(robot, params.get("scenario", default_scenario(robot)), name, rate,

@@ -17,7 +17,7 @@ def _reset(ctrl, gains, rate, robot):
     ``robot`` and reset it for its joints at ``rate`` Hz: what every run will do first.
     On another robot the gain rule's gains it replaces are those of the robot's default
     scenario and exact model (the rows' own scenarios and models are checked with the
-    rows, ``campaign_spec._check_other_robots_controllers``)."""
+    rows, ``campaign_spec._check_built``)."""
     from .campaign_build import build_controller, n_joints
 
     row = {"controller": ctrl, **{f"gains.{ctrl}.{k}": v for k, v in gains.items()}}
@@ -35,13 +35,18 @@ def _nominal_puma():
     return load_puma()
 
 
-def gain_axes(table) -> dict:
+def gain_axes(table, own=()) -> dict:
     """{controller: {field: [values]}} of the spec's [gains], each value as written (not yet
-    checked); SpecError for what is not one table of a controller's gain fields each."""
+    checked); SpecError for what is not one table of a controller's gain fields each, or
+    a table of a controller of one's own (a name in ``own``: its gains are its file's)."""
     if not isinstance(table, dict):
         raise SpecError("[gains] must hold one table per controller, e.g. [gains.aft2bc]")
     out = {}
     for ctrl, axes in table.items():
+        if ctrl in own:
+            raise SpecError(f"[gains.{ctrl}]: {ctrl!r} is a controller of your own "
+                            "([controllers]); its gains are set in its file: give each gain "
+                            "set an entry of its own (e.g. a function per set)")
         if ctrl not in DEFAULT_GAINS:
             raise SpecError(f"[gains.{ctrl}]: no gains for {ctrl!r}; known: "
                             f"{', '.join(DEFAULT_GAINS)}")

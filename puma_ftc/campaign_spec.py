@@ -16,7 +16,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +26,14 @@ from .batch_metrics import FAULT_KEYS, INTEGRALS
 from .campaign_build import (DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ,
                              robot_of)
 from .campaign_gains import check_gains, gain_axes
+from .campaign_own import parse_controllers
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
 
 SPEC_VERSION = 1
 
 
-SECTIONS = ("campaign", "options", "fixed", "grid", "random", "gains", "plot")
+SECTIONS = ("campaign", "options", "controllers", "fixed", "grid", "random", "gains", "plot")
 CAMPAIGN_KEYS = {"name": str, "seed": int, "draws": int, "batch": int, "plant": str}
 OPTION_KEYS = {"rate": float, "substeps": int, "duration": float, "max_speed": float,
                "torque_limit": float}
@@ -66,7 +67,8 @@ class Spec:
     the TOML text (of a dict spec: the dict written as TOML), which a campaign copies to
     ``OUT/spec.toml``. ``n_joints``: the joints of every run (the robots of a spec have
     as many); ``robots``: the robot presets its rows run on (the PUMA unless the spec sets
-    ``robot``).
+    ``robot``); ``controllers``: the controllers of one's own of [controllers] ({name:
+    :class:`campaign_own.OwnController`}).
     """
 
     name: str
@@ -83,6 +85,7 @@ class Spec:
     source: str = ""
     n_joints: int = 3
     robots: tuple = (DEFAULT_ROBOT,)
+    controllers: dict = field(default_factory=dict)
     _runs: list = field(default=None, repr=False)
 
     def runs(self) -> list[Run]:
@@ -102,7 +105,7 @@ class Spec:
 
 def load_spec(path) -> Spec:
     """Read and check the TOML spec file ``path``; SpecError if it is not valid TOML or
-    fails a check."""
+    fails a check. The files of [controllers] are found from ``path``'s folder."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -112,12 +115,16 @@ def load_spec(path) -> Spec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: not valid TOML: {exc}") from None
-    return parse_spec(data, source=text)
+    return parse_spec(data, source=text, base=path.parent)
 
 
-def parse_spec(data: dict, source: str = "") -> Spec:
+def parse_spec(data: dict, source: str = "", base=None) -> Spec:
     """Check a spec given as a dict ``data`` (the parsed TOML); raise :class:`SpecError`.
-    ``source``: the TOML text, kept as ``Spec.source`` (default: ``data`` written as TOML)."""
+    ``source``: the TOML text, kept as ``Spec.source`` (default: ``data`` written as TOML);
+    ``base``: the folder the relative files of [controllers] are in (None: the current
+    one)."""
+    from .controllers import CONTROLLERS
+
     check_keys(data, SECTIONS, "the top level")
     camp = _typed(data.get("campaign", {}), CAMPAIGN_KEYS, "campaign")
     options = _typed(data.get("options", {}), OPTION_KEYS, "options")
@@ -131,6 +138,7 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     if camp.get("seed", 0) < 0:
         raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
+    own = parse_controllers(data.get("controllers", {}), Path(base or "."), CONTROLLERS)
     flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
     names = [k for table in flat.values() for k in table]
     twice = sorted({k for k in names if names.count(k) > 1})
@@ -141,11 +149,11 @@ def parse_spec(data: dict, source: str = "") -> Spec:
         raise SpecError(f"campaign.plant = 'closed-form' is the PUMA's; the spec runs on "
                         f"{', '.join(r for r in robots if r != DEFAULT_ROBOT)}: use 'auto' "
                         "or 'pinocchio'")
-    fixed = {k: canonical(k, v, "fixed", n=n) for k, v in flat["fixed"].items()}
-    grid = {k: [canonical(k, v, "grid", n=n) for v in axis_values(k, v, "grid")]
+    fixed = {k: canonical(k, v, "fixed", _param(k, own), n) for k, v in flat["fixed"].items()}
+    grid = {k: [canonical(k, v, "grid", _param(k, own), n) for v in axis_values(k, v, "grid")]
             for k, v in flat["grid"].items()}
-    random = {k: distribution(k, v, n) for k, v in flat["random"].items()}
-    given = gain_axes(data.get("gains", {}))
+    random = {k: distribution(k, v, n, _param(k, own)) for k, v in flat["random"].items()}
+    given = gain_axes(data.get("gains", {}), own)
     draws = camp.get("draws", 1)
     if random and "draws" not in camp:
         raise SpecError("[random] needs campaign.draws (the number of draws)")
@@ -160,13 +168,23 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     spec = Spec(name=camp.get("name", "campaign"), seed=camp.get("seed", 0), draws=draws,
                 batch=camp.get("batch", 500), plant=plant, options=options, fixed=fixed,
                 grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data),
-                n_joints=n, robots=robots)
+                n_joints=n, robots=robots, controllers=own)
     _check_runs(spec)
     _check_plot(spec)
     return spec
 
 
 METRICS = (*INTEGRALS, "max_abs_u", "chattering", *FAULT_KEYS)  # metrics.indices' keys
+
+
+def _param(name, own):
+    """The :class:`campaign_build.Param` of parameter ``name`` in a spec whose controllers
+    of one's own are ``own``: the controller's choices include them (None for a name
+    that is no parameter, for :func:`campaign_values.canonical` to report)."""
+    param = PARAMS.get(name)
+    if name == "controller" and own:
+        return replace(param, choices=(*param.choices, *own))
+    return param
 
 
 def _check_plot(spec: Spec) -> None:
@@ -279,7 +297,8 @@ def _robots(flat: dict) -> tuple[tuple, int]:
 
 def _expand(spec: Spec) -> list[Run]:
     rng = np.random.default_rng(spec.seed)
-    draws = [{d.name: canonical(d.name, d.draw(rng), "random", PARAMS[d.name], spec.n_joints)
+    draws = [{d.name: canonical(d.name, d.draw(rng), "random", _param(d.name, spec.controllers),
+                                spec.n_joints)
               for d in spec.random.values()} for _ in range(spec.draws)]
     axes = list(spec.grid.items())
     runs = []
@@ -291,13 +310,17 @@ def _expand(spec: Spec) -> list[Run]:
             own = list(spec.gains.get(base["controller"], {}).items())  # its gain axes
             for gains in itertools.product(*(v for _, v in own)):
                 params = {**base, **dict(zip((k for k, _ in own), gains))}
-                runs.append(Run(len(runs), run_key(params, spec.options, spec.plant), params))
+                key = run_key(params, spec.options, spec.plant,
+                              spec.controllers.get(params["controller"]))
+                runs.append(Run(len(runs), key, params))
     return runs
 
 
-def run_key(params: dict, options: dict, plant: str) -> str:
+def run_key(params: dict, options: dict, plant: str, own=None) -> str:
     """Stable hash (16 hex digits of SHA-256) of a row: its parameters ``params``, the
-    spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`. A row
+    spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`; a row
+    of a controller of one's own (``own``, a :class:`campaign_own.OwnController`) also
+    hashes its NAME and its file's SHA-256, not the file's path. A row
     with q̇ noise and no q noise also hashes the noise stream it draws (since 2026-12-17 q's
     draws are made whatever noise_q, which changed its q̇ noise): a table written before
     runs it once more, not resumed with the old stream's numbers. So does a row whose
@@ -305,6 +328,8 @@ def run_key(params: dict, options: dict, plant: str) -> str:
     2026-12-17 the default recovery band of each joint is of the second before the run's
     first onset, not the joint's own."""
     row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
+    if own is not None:
+        row["own"] = f"{own.attribute}:{own.digest}"
     if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
         row["noise_stream"] = 2
     robot = robot_of(params)
@@ -318,10 +343,10 @@ def run_key(params: dict, options: dict, plant: str) -> str:
 
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
-    from .campaign_build import base_scenario, build_scenario, run_duration
+    from .campaign_build import base_scenario, build_scenario, has_armature, run_duration
     from .simulate import sample_count
     runs = spec.runs()
-    _check_ruled(runs)
+    _check_ruled(runs, spec.controllers)
     used = set()
     for run in runs:
         p = run.params
@@ -330,8 +355,13 @@ def _check_runs(spec: Spec) -> None:
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
+        mine = spec.controllers.get(p["controller"])
         for name in p:
             param = PARAMS.get(name)
+            if mine is not None and name in ("model.scale", "model.armature_scale"):
+                if mine.model_based and (name == "model.scale" or has_armature(robot_of(p))):
+                    used.add(name)  # a NominalModelController class's model, and no gain rule
+                continue
             users = param.used_by if param else ()
             if param and param.used_if and not param.used_if(p):
                 continue
@@ -350,8 +380,12 @@ def _check_runs(spec: Spec) -> None:
             build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
-    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0))
     controllers = {r.params["controller"] for r in runs}
+    for name in spec.controllers:
+        if name not in controllers:
+            raise SpecError(f"[controllers] {name} is set but no run uses it (name it in "
+                            "controller, in [fixed], [grid] or [random])")
+    _check_built(runs, spec.options.get("rate", 1000.0), spec.controllers)
     for ctrl in spec.gains:
         if ctrl not in controllers:
             raise SpecError(f"[gains.{ctrl}] is set but no run uses controller {ctrl!r}")
@@ -369,13 +403,13 @@ def _check_runs(spec: Spec) -> None:
                             "a value")
 
 
-def _check_ruled(runs) -> None:
+def _check_ruled(runs, own) -> None:
     """SpecError naming at once every controller without a gain rule that the rows run on
     another robot than the PUMA, and those robots (the rivals' gains are tuned on the PUMA
-    alone)."""
+    alone); the controllers of one's own (names in ``own``) are their author's to size."""
     from .gains import RULED
     bad = [run for run in runs if robot_of(run.params) != DEFAULT_ROBOT
-           and run.params["controller"] not in RULED]
+           and run.params["controller"] not in RULED and run.params["controller"] not in own]
     if bad:
         controllers = dict.fromkeys(r.params["controller"] for r in bad)
         robots = dict.fromkeys(r.params["robot"] for r in bad)
@@ -386,16 +420,19 @@ def _check_ruled(runs) -> None:
                         "robot = \"puma\" in a campaign of their own")
 
 
-def _check_other_robots_controllers(runs, rate: float) -> None:
-    """Build and reset each distinct controller the rows on another robot than the PUMA
-    run (robot, base scenario, controller, model error, gains), as the runs will: its gain
-    rule's gains come from that scenario and model, which [gains]'s own check does not
-    see. SpecError naming the first row whose controller fails."""
+def _check_built(runs, rate: float, own) -> None:
+    """Build and reset each distinct controller (robot, base scenario, controller, model
+    error, gains) the rows on another robot than the PUMA run, and the rows of the
+    controllers of one's own (``own``: {name: OwnController}) everywhere, as the runs will:
+    a gain rule's gains come from that scenario and model, which [gains]'s own check does
+    not see, and a file of one's own may fail in any way. SpecError naming the first row
+    whose controller fails."""
     from .campaign_build import build_controller, n_joints
     seen = set()
     for run in runs:
         p = run.params
-        if robot_of(p) == DEFAULT_ROBOT:
+        mine = own.get(p["controller"])
+        if robot_of(p) == DEFAULT_ROBOT and mine is None:
             continue
         what = json.dumps({k: v for k, v in p.items() if k.startswith(("gains.", "model."))
                            or k in ("robot", "scenario", "controller")}, sort_keys=True)
@@ -403,9 +440,15 @@ def _check_other_robots_controllers(runs, rate: float) -> None:
             continue
         seen.add(what)
         try:
-            build_controller(p, rate=rate).reset(n_joints(p["robot"]), 1.0 / rate)
+            build_controller(p, rate=rate, own=own).reset(n_joints(robot_of(p)), 1.0 / rate)
         except (ValueError, TypeError) as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+        except Exception as exc:  # a controller of one's own: any failure is the spec's
+            if mine is None:
+                raise
+            raise SpecError(f"run {run.index} ({_short(p)}): [controllers] {mine.name} "
+                            f"({mine.source}) failed to build or reset: "
+                            f"{type(exc).__name__}: {exc}") from None
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

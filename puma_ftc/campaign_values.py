@@ -193,12 +193,13 @@ class Distribution:
         return np.asarray(x).tolist()
 
 
-def distribution(name, value, n: int = 3):
+def distribution(name, value, n: int = 3, param=None):
     """The checked :class:`Distribution` of ``[random] name = value``; ``value`` is a table
     with exactly one of :data:`DISTRIBUTIONS` (a list of arguments) and optionally
-    ``per_joint``; ``n``: the number of joints. The bounds of a scalar parameter's
-    non-normal draw must be valid values; SpecError otherwise."""
-    p = param_of(name, "random")
+    ``per_joint``; ``n``: the number of joints; ``param``: the parameter's
+    :class:`campaign_build.Param` (default: looked up by ``name``). The bounds of a scalar
+    parameter's non-normal draw must be valid values; SpecError otherwise."""
+    p = param or param_of(name, "random")
     where = f"[random] {name}"
     if not isinstance(value, dict):
         raise SpecError(f"{where} = {value!r}: must be a table such as {{uniform = [lo, hi]}}")

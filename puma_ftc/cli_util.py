@@ -125,7 +125,16 @@ def load_controller(spec: str, nominal, flag: str = "--add"):
     ValueError, naming ``flag`` (the command-line option it came from) and ``spec``, for a
     missing file or name, a file that fails to import, a build that fails, or what is none
     of these."""
-    from .controllers import Controller, NominalModelController
+    _, name, obj = own_attribute(spec, flag)
+    return build_attribute(f"{flag} {spec!r}", name, obj, nominal)
+
+
+def own_attribute(spec: str, flag: str = "--add"):
+    """(the module, NAME, the object) of ``FILE.py:NAME`` as :func:`load_controller` finds
+    them, not yet built; the module's ``__puma_ftc_sha256__`` is the SHA-256 of the bytes
+    it ran. ValueError naming ``flag`` and ``spec`` for a bad form, a missing file or name,
+    or a file that fails to import."""
+    from .controllers import Controller
 
     path, sep, name = spec.rpartition(":")
     if not sep or not path or not name:
@@ -141,7 +150,16 @@ def load_controller(spec: str, nominal, flag: str = "--add"):
             and (not isinstance(v, type) or issubclass(v, Controller))))  # classes, factories
         raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its controllers: "
                          f"{', '.join(found) or 'none'}")
-    obj = getattr(module, name)
+    return module, name, getattr(module, name)
+
+
+def build_attribute(given: str, name: str, obj, nominal):
+    """The Controller ``obj`` (attribute ``name`` of a file of one's own) gives: itself if it
+    is one, ``obj(nominal)`` for a NominalModelController class, ``obj()`` for another
+    Controller class or a function; ValueError starting with ``given`` (the option and its
+    value) if that fails or gives no Controller."""
+    from .controllers import Controller, NominalModelController
+
     try:
         if isinstance(obj, type) and issubclass(obj, NominalModelController):
             obj = obj(nominal)
@@ -150,34 +168,40 @@ def load_controller(spec: str, nominal, flag: str = "--add"):
         elif callable(obj) and not isinstance(obj, (Controller, type)):
             obj = obj()
     except Exception as exc:
-        raise ValueError(f"{flag} {spec!r}: building {name} failed: {type(exc).__name__}: {exc} "
+        raise ValueError(f"{given}: building {name} failed: {type(exc).__name__}: {exc} "
                          "(a class takes no arguments, a NominalModelController class the "
                          "nominal robot alone; else give a function of no arguments)") from exc
     if not isinstance(obj, Controller):
-        raise ValueError(f"{flag} {spec!r}: {name} is not a Controller, a Controller class or a "
+        raise ValueError(f"{given}: {name} is not a Controller, a Controller class or a "
                          f"function returning one (got {type(obj).__name__})")
     return obj
 
 
 def _own_module(given: str, file: Path):
-    """The Python file ``file`` as a module, run once per process (a second ``--add`` of it
-    gets the same module, so that its classes are one and picklable); ``given`` (the option
-    and its value) starts an error's message."""
+    """The Python file ``file`` as a module, run once per process while its bytes stay the
+    same (a second ``--add`` of it gets the same module, so that its classes are one and
+    picklable; a file edited since is run again). The module's ``__puma_ftc_sha256__`` and
+    ``__puma_ftc_source__`` are the SHA-256 and the bytes it ran. ``given`` (the option and
+    its value) starts an error's message."""
     import hashlib
     import importlib.util
 
     where = str(file.resolve())
     module_name = f"puma_ftc_own_{hashlib.sha1(where.encode()).hexdigest()[:12]}"
-    if module_name in sys.modules:
-        return sys.modules[module_name]
+    source = file.read_bytes()  # hashed and run alike: a campaign's keys name this text
+    digest = hashlib.sha256(source).hexdigest()
+    known = sys.modules.get(module_name)
+    if known is not None and known.__puma_ftc_sha256__ == digest:
+        return known
     loader = importlib.util.spec_from_file_location(module_name, file)
     if loader is None or loader.loader is None:
         raise ValueError(f"{given}: {file} is not a Python file")
     module = importlib.util.module_from_spec(loader)
+    module.__puma_ftc_sha256__, module.__puma_ftc_source__ = digest, source
     sys.modules[module_name] = module  # dataclasses and pickling look classes up there
     sys.path.insert(0, str(file.resolve().parent))
     try:
-        loader.loader.exec_module(module)
+        exec(compile(source, str(file), "exec"), module.__dict__)
     except Exception as exc:
         sys.modules.pop(module_name, None)
         raise ValueError(f"{given}: importing {file} failed: "

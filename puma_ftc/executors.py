@@ -29,13 +29,16 @@ from .campaign_build import (build_controller, build_scenario, fresh_robot, robo
 class Task:
     """``kind``: "batch" or "single"; ``runs``: ((key, params), ...); ``options``: the spec's
     [options]; ``plant``: "closed-form" or "pinocchio"; ``cost``: estimated run time [µs]
-    (the cost model of :func:`campaign.plan`, for order)."""
+    (the cost model of :func:`campaign.plan`, for order); ``own``: the controllers of one's
+    own its rows run (:class:`campaign_own.OwnController`, whose files each worker
+    imports)."""
 
     kind: str
     runs: tuple
     options: dict
     plant: str
     cost: float
+    own: tuple = ()
 
 
 def run_task(task: Task) -> list[dict]:
@@ -75,7 +78,8 @@ def _run_single(key, params, task, worker):
     scenario = build_scenario(params, run_duration(params, task.options))
     plant = (PinocchioPlant(fresh_robot(robot_of(params))) if task.plant == "pinocchio"
              else ClosedFormPlant())
-    controller = build_controller(params, rate=task.options.get("rate", 1000.0))
+    controller = build_controller(params, rate=task.options.get("rate", 1000.0),
+                                  own={o.name: o for o in task.own})
     try:
         trace = simulate(plant, controller, scenario, sim_options(params, task.options))
     except SimulationDiverged as exc:

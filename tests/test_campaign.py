@@ -507,6 +507,9 @@ def test_cli_checks_the_spec_and_reports(tmp_path, capsys):
     assert main([str(ROOT / "examples" / "campaign_robots.toml"), "--out", str(tmp_path),
                  "--dry-run"]) == 0
     assert "30 runs on ur5-3dof, panda-3dof" in capsys.readouterr().out
+    assert main([str(ROOT / "examples" / "campaign_own.toml"), "--out", str(tmp_path),
+                 "--dry-run"]) == 0  # its file found beside it, from any folder
+    assert "9 runs, parameters: scenario, controller, fault.scale" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
     bad.write_text('[grid]\n"fault.onset" = []\n')
     assert main([str(bad), "--out", str(tmp_path / "x")]) == 2

@@ -1,0 +1,234 @@
+"""Campaigns with controllers of one's own ([controllers] name = "FILE.py:NAME"): a row runs
+exactly what simulate() gives that controller, every row with a fresh one; keys follow the
+file's bytes, not its path; what cannot run is refused before anything runs, naming it."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from puma_ftc import metrics
+from puma_ftc.campaign import main, read_results, run_campaign
+from puma_ftc.campaign_build import build_scenario, sim_options
+from puma_ftc.campaign_spec import SpecError, load_spec, parse_spec
+from puma_ftc.executors import LocalExecutor, Task, run_task
+from puma_ftc.plant import PinocchioPlant
+from puma_ftc.robot import load_puma, with_model_error
+from puma_ftc.robots import load
+from puma_ftc.simulate import simulate
+
+MINE = '''
+import numpy as np
+from puma_ftc.controllers import Controller, NominalModelController
+
+
+class PD(Controller):
+    name = "pd"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return 3000.0 * (qd - q) + 300.0 * (dqd - dq)
+
+
+class Leaky(Controller):
+    """Its step count is set in __init__ alone: a second run would start where one ended."""
+    name = "leaky"
+
+    def __init__(self):
+        self.k = 0
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        self.k += 1
+        return 3000.0 * (qd - q) + 300.0 * (dqd - dq) + 0.05 * self.k
+
+
+LEAKY = Leaky()
+
+
+class GravityPD(NominalModelController):
+    name = "gpd"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        e, de = self._errors(q, dq, qd, dqd)
+        return 300.0 * e + 30.0 * de + self.inverse_dynamics(q, 0 * dq, 0 * dq)
+
+
+def make_pd():
+    return PD()
+
+
+def needs_an_argument(gain):
+    return PD()
+
+
+class BrokenReset(PD):
+    def reset(self, n, dt):
+        raise RuntimeError("this controller cannot start")
+'''
+OPTIONS = {"duration": 0.4}
+
+
+@pytest.fixture
+def mine(tmp_path):
+    """A folder holding mine.py (the controllers above)."""
+    (tmp_path / "mine.py").write_text(MINE)
+    return tmp_path
+
+
+def _module(path):
+    """``path`` run as a module apart from the campaign's import of it."""
+    import importlib.util
+    loader = importlib.util.spec_from_file_location("mine_in_test", path)
+    module = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(module)
+    return module
+
+
+def _spec(folder, controllers, **sections):
+    data = {"controllers": controllers, "options": OPTIONS,
+            "fixed": {"fault.kind": "none", **sections.pop("fixed", {})}, **sections}
+    return parse_spec(data, base=folder)
+
+
+def _run_rows(spec):
+    """{params: metrics} of each row of ``spec`` run one by one in this process."""
+    out = []
+    for run in spec.runs():
+        own = tuple(o for n, o in spec.controllers.items() if n == run.params["controller"])
+        (row,) = run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio",
+                               0.0, own))
+        assert row["status"] == "ok", row["message"]
+        out.append((run.params, row["metrics"]))
+    return out
+
+
+def _expected(controller, params, robot=None):
+    plant = PinocchioPlant(robot or load_puma())
+    trace = simulate(plant, controller, build_scenario(params, OPTIONS["duration"]),
+                     sim_options(params, OPTIONS))
+    return metrics.of_trace(trace)
+
+
+def _assert_equal(got, expected, what):
+    for key, value in expected.items():
+        np.testing.assert_array_equal(got[key], value, err_msg=f"{what} {key}")
+
+
+def test_a_row_equals_simulate_with_that_controller_on_the_puma_and_another_robot(mine):
+    module = _module(mine / "mine.py")
+    for robot, load_robot, scenario in ((None, load_puma, "test1"),
+                                        ("ur5-3dof", lambda: load("ur5-3dof"), "sinusoid")):
+        fixed = {"scenario": scenario, **({"robot": robot} if robot else {})}
+        spec = _spec(mine, {"pd": "mine.py:PD", "made": "mine.py:make_pd"},
+                     fixed=fixed, grid={"controller": ["pd", "made", "pid"]})
+        rows = _run_rows(spec)
+        assert [p["controller"] for p, _ in rows] == ["pd", "made", "pid"]
+        for params, got in rows[:2]:  # a class and a factory alike
+            _assert_equal(got, _expected(module.PD(), params, load_robot()), params)
+        assert not np.array_equal(rows[0][1]["IAE"], rows[2][1]["IAE"])  # not the PID's
+
+
+def test_a_nominal_model_controller_gets_the_rows_wrong_model(mine):
+    module = _module(mine / "mine.py")
+    spec = _spec(mine, {"gpd": "mine.py:GravityPD"},
+                 fixed={"controller": "gpd"}, grid={"model.scale": [1.0, 0.5]})
+    (exact, got_exact), (wrong, got_wrong) = _run_rows(spec)
+    _assert_equal(got_exact, _expected(module.GravityPD(load_puma()), exact), "exact")
+    _assert_equal(got_wrong, _expected(module.GravityPD(with_model_error(load_puma(), 0.5, 1.0)),
+                                       wrong), "wrong")
+    assert not np.array_equal(got_exact["IAE"], got_wrong["IAE"])
+    with pytest.raises(SpecError, match="model.scale is set but no run uses it"):
+        _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd", "model.scale": 0.5})
+
+
+def test_every_row_gets_a_fresh_controller_an_instance_in_the_file_too(mine, tmp_path):
+    """LEAKY's step count lives in __init__: reused, the second row would start from the
+    first's count (its bias 0.05 N m a step higher), and the rows would depend on the
+    order a worker runs them in."""
+    spec = _spec(mine, {"leaky": "mine.py:LEAKY"}, fixed={"controller": "leaky"},
+                 grid={"payload.profile": ["paper", "none"]})
+    res = run_campaign(spec, tmp_path / "out", LocalExecutor(1), progress=False, plot=False)
+    assert res.ran == 2 and not res.errors
+    rows = read_results(tmp_path / "out", spec)
+    module = _module(mine / "mine.py")
+    for run, row in zip(spec.runs(), rows):
+        expected = _expected(module.Leaky(), run.params)
+        np.testing.assert_array_equal([row[f"IAE_{j}"] for j in (1, 2, 3)], expected["IAE"])
+
+
+def test_keys_follow_the_files_bytes_and_name_not_its_path(mine, tmp_path):
+    grid = {"controller": ["pd", "pid"]}
+    first = {r.params["controller"]: r.key for r in _spec(mine, {"pd": "mine.py:PD"},
+                                                          grid=grid).runs()}
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    shutil.copy(mine / "mine.py", moved / "mine.py")
+    again = {r.params["controller"]: r.key for r in _spec(moved, {"pd": "mine.py:PD"},
+                                                          grid=grid).runs()}
+    assert again == first  # moved: resumes
+    other = {r.params["controller"]: r.key for r in _spec(mine, {"pd": "mine.py:make_pd"},
+                                                          grid=grid).runs()}
+    assert other["pd"] != first["pd"] and other["pid"] == first["pid"]
+    (mine / "mine.py").write_text(MINE + "\n# edited\n")
+    edited = {r.params["controller"]: r.key for r in _spec(mine, {"pd": "mine.py:PD"},
+                                                           grid=grid).runs()}
+    assert edited["pd"] != first["pd"] and edited["pid"] == first["pid"]
+
+
+def test_a_file_edited_after_the_spec_was_read_is_not_run_under_the_old_key(mine):
+    spec = _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd"})
+    (run,) = spec.runs()
+    (mine / "mine.py").write_text(MINE.replace("3000.0", "2000.0"))
+    with pytest.raises(RuntimeError, match="changed after the spec was read"):
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      tuple(spec.controllers.values())))
+
+
+def test_the_command_runs_it_on_two_workers_and_keeps_the_code_it_ran(mine, tmp_path, capsys):
+    spec_file = mine / "spec.toml"
+    spec_file.write_text('[controllers]\npd = "mine.py:PD"\n\n[options]\nduration = 0.4\n\n'
+                         '[fixed]\n"fault.kind" = "none"\n\n'
+                         '[grid]\ncontroller = ["pd", "aft2bc"]\n'
+                         '"payload.profile" = ["paper", "none"]\n')
+    out = tmp_path / "out"
+    assert main([str(spec_file), "--out", str(out), "--dry-run"]) == 0
+    assert "4 runs" in capsys.readouterr().out
+    assert main([str(spec_file), "--out", str(out), "--workers", "2", "--quiet",
+                 "--no-plot"]) == 0
+    rows = read_results(out, load_spec(spec_file))
+    assert sorted(r["controller"] for r in rows) == ["aft2bc", "aft2bc", "pd", "pd"]
+    assert all(r["status"] == "ok" for r in rows)
+    (copy,) = (out / "controllers").iterdir()
+    assert copy.name.startswith("pd-") and copy.read_bytes() == (mine / "mine.py").read_bytes()
+    assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert "0 now, 4 already done" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("controllers, sections, message", [
+    ({"pid": "mine.py:PD"}, {}, "'pid' is a built-in controller; give yours another name"),
+    ({"pd": 3}, {}, "[controllers] pd = 3: must be a string"),
+    ({"pd": "mine.py"}, {}, "give FILE.py:NAME"),
+    ({"pd": "nothere.py:PD"}, {}, "no file"),
+    ({"pd": "mine.py:Nope"}, {}, "has no 'Nope'; its controllers: BrokenReset, GravityPD, "
+                                 "LEAKY, Leaky, PD, make_pd, needs_an_argument"),
+    ({"pd": "mine.py:np"}, {"fixed": {"controller": "pd"}}, "np is not a Controller"),
+    ({"pd": "mine.py:needs_an_argument"}, {"fixed": {"controller": "pd"}},
+     "building needs_an_argument failed: TypeError"),
+    ({"pd": "mine.py:BrokenReset"}, {"fixed": {"controller": "pd"}},
+     "failed to build or reset: RuntimeError: this controller cannot start"),
+    ({"pd": "mine.py:PD"}, {"fixed": {"controller": "pid"}},
+     "[controllers] pd is set but no run uses it"),
+    ({"pd": "mine.py:PD"}, {"fixed": {"controller": "pd"}, "gains": {"pd": {"kp": 1.0}}},
+     "[gains.pd]: 'pd' is a controller of your own"),
+    ({}, {"fixed": {"controller": "pd"}}, "must be one of aft2bc"),
+])
+def test_what_cannot_run_is_refused_before_anything_runs(mine, controllers, sections, message):
+    with pytest.raises(SpecError) as info:
+        _spec(mine, controllers, **sections)
+    assert message in str(info.value)
+
+
+def test_an_import_error_names_the_entry(mine):
+    (mine / "bad.py").write_text("import not_a_module_anywhere\n")
+    with pytest.raises(SpecError, match=r"\[controllers\] pd .*importing .*bad.py failed: "
+                                        "ModuleNotFoundError"):
+        _spec(mine, {"pd": "bad.py:X"}, fixed={"controller": "pd"})
