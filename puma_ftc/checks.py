@@ -41,8 +41,9 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
     """Largest |Pinocchio − closed form| over ``n`` random states, per quantity.
 
     ``robot`` is the 3-DOF PUMA in Pinocchio (:func:`robot.load_puma`); the states are
-    :func:`random_states` with ``seed``; the payload torque of Eq. (2) is compared with
-    ``m0`` kg (default 5) at the tool; ``robot`` is left with the payload it had.
+    :func:`random_states` with ``seed``; the inverse dynamics with the payload of Eq. (2)
+    (``m0`` kg at the tool, default 5) is compared whole; ``robot`` is left with the payload
+    it had.
 
     Keys ``pin_vs_corrected:*`` compare with the corrected appendix; ``printed_vs_corrected:*``
     measure the typos of M11, M12 and G, each erratum flag switched off alone;
@@ -76,7 +77,7 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
         robot.set_payload(m0)
         for qi, dqi, ddqi in zip(q, dq, ddq):
             with_payload = robot.inverse_dynamics(qi, dqi, ddqi)
-            record(f"pin_vs_corrected:payload torque Eq.(2), m0={m0:g} kg",
+            record(f"pin_vs_corrected:inverse dynamics with payload Eq.(2), m0={m0:g} kg",
                    with_payload - cf.inverse_dynamics(qi, dqi, ddqi, m0))
     finally:
         robot.set_payload(payload_before)

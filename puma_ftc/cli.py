@@ -369,7 +369,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="pass/fail bound on the largest absolute difference, in each "
                          "quantity's SI unit (default 1e-10)")
     cd.add_argument("--urdf", default=None, help="URDF path (default: the package's PUMA URDF, "
-                                                  "urdf/puma560_3dof.urdf in the source tree)")
+                                                  "urdf/puma560_3dof.urdf in the source tree); "
+                                                  "its joints get the PUMA's identified "
+                                                  "armature, as load_puma gives them")
     cd.set_defaults(func=_check_dynamics)
 
     _add_run(sub)

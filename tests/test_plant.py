@@ -161,13 +161,19 @@ def test_payload_restores_model_exactly():
 
 
 def test_M_symmetric_positive_definite(robot, states):
+    """An identity of any valid model, and one number of this one: the links' M alone has
+    its smallest eigenvalue at 0.198 kg·m² on these states, and the diagonal armature
+    (0.31, 2.78, 0.83 kg·m²) adds at least its smallest entry (Weyl's inequality), so the
+    bound 0.3 fails if the armature is lost (the paper's M itself: the CRBA test)."""
     for qi in states[0]:
         M = pin.crba(robot.model, robot.data, qi)
         M = np.triu(M) + np.triu(M, 1).T
-        assert np.linalg.eigvalsh(M).min() > 0.1  # armature alone gives 0.31
+        assert np.linalg.eigvalsh(M).min() > 0.3
 
 
 def test_Mdot_minus_2C_skew(robot, states):
+    """Pinocchio's identity on the loaded model (it holds for any valid URDF: the paper's
+    Vm is checked against RNEA and the Christoffel vector elsewhere)."""
     q, dq, _ = states
     h = 1e-6
     for i in range(100):
@@ -195,7 +201,9 @@ def test_kinetic_energy(robot, states, cf):
 
 
 def test_energy_conserved_in_free_motion(robot):
-    """No torque, no gravity: RK4 at dt = 1e-4 over 5 s keeps ½ q̇ᵀMq̇ to < 1e-8."""
+    """No torque, no gravity: RK4 at dt = 1e-4 over 5 s keeps ½ q̇ᵀMq̇ to < 1e-8 (an
+    identity of any valid model: it checks ABA, with the armature, integrated as the plant
+    does, not the paper's numbers)."""
     model = robot.model.copy()
     model.gravity.linear[:] = 0.0
     data = model.createData()
