@@ -22,6 +22,7 @@ import json
 import math
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -191,7 +192,7 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     results = ResultsFile(out / RESULTS, columns(spec))  # then other columns, first
     write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
     write_text_atomically(out / "spec.toml", spec.source)
-    write_sources(spec.controllers, out)  # the code the rows of one's own controllers run
+    write_sources(spec.controllers, spec.runs(), out)  # the code their rows run
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]
@@ -306,8 +307,9 @@ def run_args(args) -> int:
         print(f"figures: {drawn or 'none'}" + ("" if any(p.name.startswith("sweep_") for p in
               res.figures) else " (no heat map: the grid sweeps no scalar parameter besides "
               "controller; [plot] x names one)"))
-    for msg in res.errors:
-        print(f"failed task (reruns next time): {msg}", file=sys.stderr)
+    for msg, count in Counter(res.errors).items():  # a file edited mid-run: one message
+        times = f" ({count} tasks)" if count > 1 else ""
+        print(f"failed task (reruns next time){times}: {msg}", file=sys.stderr)
     return 1 if res.errors else 0
 
 

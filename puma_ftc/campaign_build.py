@@ -45,7 +45,8 @@ class Param:
     the values a "str" may take; ``used_by``: the fault kinds / payload profiles that read
     it (empty: every run); ``allow_inf``: whether an infinite float is accepted;
     ``used_if``: a function of the row (its params) telling whether it reads the parameter
-    at all (None: always, within ``used_by``), and ``used_when`` says which rows those are."""
+    at all (None: always, within ``used_by``), and ``used_when`` says which rows those are;
+    ``hint``: added to the message for a "str" that is none of its choices."""
 
     kind: str
     doc: str
@@ -55,6 +56,7 @@ class Param:
     allow_inf: bool = False
     used_if: object = None
     used_when: str = ""
+    hint: str = ""
 
 
 def _ge0(x):
@@ -83,8 +85,9 @@ _FAULTED = tuple(k for k in FAULT_KINDS if k != "none")
 #: The controllers given a nominal model (on the PUMA, the only ones the model.* parameters
 #: reach).
 MODEL_BASED = tuple(name for name, (_, _, model_based) in REGISTRY.items() if model_based)
-_MODEL_ROWS = (f"the rows of {', '.join(MODEL_BASED)}, and on another robot than the PUMA "
-               "every row (the gain rule sizes the gains from the nominal model)")
+_MODEL_ROWS = (f"the rows of {', '.join(MODEL_BASED)}; on another robot than the PUMA, "
+               "those of every controller with a gain rule (it sizes the gains from the "
+               "nominal model); and those of a NominalModelController class of [controllers]")
 _ARMATURE_ROWS = (f"the rows that read the model (those of {', '.join(MODEL_BASED)}; on "
                   "another robot, every row) on a robot whose model has armature: the PUMA, "
                   "not the other presets")
@@ -110,7 +113,8 @@ def has_armature(robot: str) -> bool:
 PARAMS = {
     "robot": Param("str", "robot preset (robots.PRESETS)", choices=tuple(PRESETS)),
     "scenario": Param("str", "base scenario", choices=tuple(SCENARIO_BASES)),
-    "controller": Param("str", "controller name", choices=tuple(CONTROLLERS)),
+    "controller": Param("str", "controller name", choices=tuple(CONTROLLERS),
+                        hint=", or a controller of your own named in [controllers]"),
     "fault.kind": Param("str", "fault model", choices=FAULT_KINDS),
     "fault.scale": Param("float", "U0 = scale x the base scenario's U0", _ge0,
                          used_by=("additive", "intermittent")),

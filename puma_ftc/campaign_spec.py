@@ -383,9 +383,12 @@ def _check_runs(spec: Spec) -> None:
     controllers = {r.params["controller"] for r in runs}
     for name in spec.controllers:
         if name not in controllers:
-            raise SpecError(f"[controllers] {name} is set but no run uses it (name it in "
-                            "controller, in [fixed], [grid] or [random])")
-    _check_built(runs, spec.options.get("rate", 1000.0), spec.controllers)
+            drawn = "controller" in spec.random and name in spec.random["controller"].args
+            raise SpecError(f"[controllers] {name} is set but no run uses it " + (
+                f"(no draw of [random] controller picked it in {spec.draws}; more draws, or "
+                "put it in [grid])" if drawn else
+                "(name it in controller, in [fixed], [grid] or [random])"))
+    _check_built(runs, spec.options, spec.controllers)
     for ctrl in spec.gains:
         if ctrl not in controllers:
             raise SpecError(f"[gains.{ctrl}] is set but no run uses controller {ctrl!r}")
@@ -420,14 +423,17 @@ def _check_ruled(runs, own) -> None:
                         "robot = \"puma\" in a campaign of their own")
 
 
-def _check_built(runs, rate: float, own) -> None:
+def _check_built(runs, options: dict, own) -> None:
     """Build and reset each distinct controller (robot, base scenario, controller, model
     error, gains) the rows on another robot than the PUMA run, and the rows of the
-    controllers of one's own (``own``: {name: OwnController}) everywhere, as the runs will:
-    a gain rule's gains come from that scenario and model, which [gains]'s own check does
-    not see, and a file of one's own may fail in any way. SpecError naming the first row
-    whose controller fails."""
-    from .campaign_build import build_controller, n_joints
+    controllers of one's own (``own``: {name: OwnController}) everywhere, as the runs will,
+    at the rate of [options] ``options``: a gain rule's gains come from that scenario and
+    model, which [gains]'s own check does not see, and a file of one's own may fail in any
+    way (its controller also takes its first step, :func:`campaign_own.first_step`).
+    SpecError naming the first row whose controller fails."""
+    from .campaign_build import build_controller, build_scenario, n_joints, run_duration
+    from .campaign_own import first_step
+    rate = options.get("rate", 1000.0)
     seen = set()
     for run in runs:
         p = run.params
@@ -440,15 +446,18 @@ def _check_built(runs, rate: float, own) -> None:
             continue
         seen.add(what)
         try:
-            build_controller(p, rate=rate, own=own).reset(n_joints(robot_of(p)), 1.0 / rate)
-        except (ValueError, TypeError) as exc:
-            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+            controller = build_controller(p, rate=rate, own=own)
+            controller.reset(n_joints(robot_of(p)), 1.0 / rate)
+            if mine is not None:
+                first_step(controller, build_scenario(p, run_duration(p, options)))
         except Exception as exc:  # a controller of one's own: any failure is the spec's
-            if mine is None:
+            if mine is None and not isinstance(exc, (ValueError, TypeError)):
                 raise
-            raise SpecError(f"run {run.index} ({_short(p)}): [controllers] {mine.name} "
-                            f"({mine.source}) failed to build or reset: "
-                            f"{type(exc).__name__}: {exc}") from None
+            named = mine is None or str(exc).startswith(f"[controllers] {mine.name} ")
+            why = str(exc) if named else (f"[controllers] {mine.name} ({mine.source}) failed "
+                                          f"to build, reset or step: {type(exc).__name__}: "
+                                          f"{exc}")
+            raise SpecError(f"run {run.index} ({_short(p)}): {why}") from None
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

@@ -90,7 +90,7 @@ def canonical(name, value, where, param=None, n: int = 3):
         return value
     if p.kind == "str":
         if not isinstance(value, str) or value not in p.choices:
-            raise SpecError(f"{bad}: must be one of {', '.join(p.choices)}")
+            raise SpecError(f"{bad}: must be one of {', '.join(p.choices)}{p.hint}")
         return value
     if p.kind == "joints":
         joints = [value] if isinstance(value, int) else value

@@ -198,6 +198,7 @@ def _own_module(given: str, file: Path):
         raise ValueError(f"{given}: {file} is not a Python file")
     module = importlib.util.module_from_spec(loader)
     module.__puma_ftc_sha256__, module.__puma_ftc_source__ = digest, source
+    _forget_neighbours(file.resolve().parent)
     sys.modules[module_name] = module  # dataclasses and pickling look classes up there
     sys.path.insert(0, str(file.resolve().parent))
     try:
@@ -209,3 +210,24 @@ def _own_module(given: str, file: Path):
     finally:
         sys.path.remove(str(file.resolve().parent))
     return module
+
+
+def _forget_neighbours(folder: Path) -> None:
+    """Drop from ``sys.modules`` each module a file in ``folder`` would import from there
+    (a neighbour ``foo.py`` or package ``foo/``) that an earlier file of one's own imported
+    from its own folder (this one or another): so that a file runs with its own neighbours
+    as they are now, not with another folder's ``helpers.py`` of the same name, nor with
+    the one it imported before it was edited. The classes built before keep the modules
+    they were built with; installed packages and the standard library are never dropped."""
+    own = {name: m for name, m in sys.modules.items() if name.startswith("puma_ftc_own_")}
+    folders = {Path(m.__file__).resolve().parent for m in own.values()
+               if getattr(m, "__file__", None)} | {folder}
+    for name in [n for n in sys.modules if "." not in n]:
+        where = getattr(sys.modules[name], "__file__", None)
+        if not where or not ((folder / f"{name}.py").is_file()
+                             or (folder / name / "__init__.py").is_file()):
+            continue
+        where = Path(where).resolve()
+        if any(where in (d / f"{name}.py", d / name / "__init__.py") for d in folders):
+            for sub in [n for n in sys.modules if n == name or n.startswith(name + ".")]:
+                del sys.modules[sub]

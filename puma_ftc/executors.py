@@ -78,14 +78,37 @@ def _run_single(key, params, task, worker):
     scenario = build_scenario(params, run_duration(params, task.options))
     plant = (PinocchioPlant(fresh_robot(robot_of(params))) if task.plant == "pinocchio"
              else ClosedFormPlant())
-    controller = build_controller(params, rate=task.options.get("rate", 1000.0),
-                                  own={o.name: o for o in task.own})
+    own = {o.name: o for o in task.own}  # a build that fails names its entry itself
+    controller = build_controller(params, rate=task.options.get("rate", 1000.0), own=own)
     try:
         trace = simulate(plant, controller, scenario, sim_options(params, task.options))
     except SimulationDiverged as exc:
         return _row(key, "diverged", str(exc), plant.name, None, time.perf_counter() - t0, worker)
+    except Exception as exc:
+        mine = own.get(params["controller"])
+        if mine is None:
+            raise
+        # not chained: the user's exception may not pickle back from a worker process
+        raise RuntimeError(_own_failure(mine, params, exc)) from None
     return _row(key, "ok", "", plant.name, metrics.of_trace(trace), time.perf_counter() - t0,
                 worker)
+
+
+def _own_failure(own, params, exc) -> str:
+    """What a row of a controller of one's own (``own``, an OwnController) that raised
+    ``exc`` says: the entry, the row's parameters, the error, and the line of the file
+    where it was raised (the last frame in that file, else the last one)."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
+    at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
+        if in_file else ""
+    shown = ", ".join(f"{k}={v}" for k, v in params.items())
+    text = str(exc)
+    if not text.startswith(f"[controllers] {own.name} "):
+        text = f"[controllers] {own.name} ({own.source}): {type(exc).__name__}: {text}"
+    return f"{text}{at}; row {shown}"
 
 
 def _exit_with(parent: int) -> None:

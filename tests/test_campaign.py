@@ -307,8 +307,8 @@ BAD = [
                                                              "per_joint": True}}},
      "choice with per_joint picks one number per joint"),
     ({"fixed": {"model.scale": 0.8}}, "model.scale is set but no run uses it (it applies to "
-                                      "the rows of ctc, backstepping, smc, rfntsm, asofntsm, "
-                                      "and on another robot"),
+                                      "the rows of ctc, backstepping, smc, rfntsm, asofntsm; "
+                                      "on another robot"),
     ({"fixed": {"controller": "ctc", "model.scale": 0.0}}, "model.scale = 0.0"),
     ({"fixed": {"controller": "ctc", "model.armature_scale": -1.0}},
      "model.armature_scale = -1.0"),

@@ -2,6 +2,7 @@
 exactly what simulate() gives that controller, every row with a fresh one; keys follow the
 file's bytes, not its path; what cannot run is refused before anything runs, naming it."""
 
+import json
 import shutil
 
 import numpy as np
@@ -11,6 +12,7 @@ from puma_ftc import metrics
 from puma_ftc.campaign import main, read_results, run_campaign
 from puma_ftc.campaign_build import build_scenario, sim_options
 from puma_ftc.campaign_spec import SpecError, load_spec, parse_spec
+from puma_ftc.controllers import Controller
 from puma_ftc.executors import LocalExecutor, Task, run_task
 from puma_ftc.plant import PinocchioPlant
 from puma_ftc.robot import load_puma, with_model_error
@@ -42,6 +44,11 @@ class Leaky(Controller):
 
 
 LEAKY = Leaky()
+SHARED = Leaky()
+
+
+def shared():
+    return SHARED
 
 
 class GravityPD(NominalModelController):
@@ -63,8 +70,47 @@ def needs_an_argument(gain):
 class BrokenReset(PD):
     def reset(self, n, dt):
         raise RuntimeError("this controller cannot start")
+
+
+class BadResetValue(PD):
+    def reset(self, n, dt):
+        raise ValueError("bad reset value")
+
+
+class WrongShape(PD):
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return np.zeros(4)
+
+
+class NoReturn(PD):
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        pass
+
+
+class FailsLater(PD):
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        if t > 0.1:
+            raise ZeroDivisionError("boom in step")
+        return super().step(t, q, dq, qd, dqd, ddqd)
+
+
+class Locked(PD):
+    def __init__(self):
+        import threading
+        self.lock = threading.Lock()
+
+
+LOCKED = Locked()
 '''
 OPTIONS = {"duration": 0.4}
+
+
+class PDLike(Controller):
+    """kp (q_d - q) + 300 (q̇_d - q̇) with kp = ``gain``: the files' P, written here."""
+    gain = 0.0
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return self.gain * (qd - q) + 300.0 * (dqd - dq)
 
 
 @pytest.fixture
@@ -140,11 +186,13 @@ def test_a_nominal_model_controller_gets_the_rows_wrong_model(mine):
         _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd", "model.scale": 0.5})
 
 
-def test_every_row_gets_a_fresh_controller_an_instance_in_the_file_too(mine, tmp_path):
-    """LEAKY's step count lives in __init__: reused, the second row would start from the
+@pytest.mark.parametrize("attribute", ["LEAKY", "shared"])
+def test_every_row_gets_a_fresh_controller_an_instance_in_the_file_too(mine, tmp_path,
+                                                                      attribute):
+    """A Leaky's step count lives in __init__: reused, the second row would start from the
     first's count (its bias 0.05 N m a step higher), and the rows would depend on the
-    order a worker runs them in."""
-    spec = _spec(mine, {"leaky": "mine.py:LEAKY"}, fixed={"controller": "leaky"},
+    order a worker runs them in; so for an instance, and for a function returning one."""
+    spec = _spec(mine, {"leaky": f"mine.py:{attribute}"}, fixed={"controller": "leaky"},
                  grid={"payload.profile": ["paper", "none"]})
     res = run_campaign(spec, tmp_path / "out", LocalExecutor(1), progress=False, plot=False)
     assert res.ran == 2 and not res.errors
@@ -197,34 +245,103 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_code_it_ran(mine, tmp_
     rows = read_results(out, load_spec(spec_file))
     assert sorted(r["controller"] for r in rows) == ["aft2bc", "aft2bc", "pd", "pd"]
     assert all(r["status"] == "ok" for r in rows)
-    (copy,) = (out / "controllers").iterdir()
-    assert copy.name.startswith("pd-") and copy.read_bytes() == (mine / "mine.py").read_bytes()
+    copy = out / "controllers" / f"pd-{load_spec(spec_file).controllers['pd'].digest[:12]}.py"
+    assert copy.read_bytes() == (mine / "mine.py").read_bytes()
+    index = json.loads((out / "controllers" / "rows.json").read_text())
+    assert index == {r["key"]: copy.name for r in rows if r["controller"] == "pd"}
     assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
     assert "0 now, 4 already done" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("controllers, sections, message", [
-    ({"pid": "mine.py:PD"}, {}, "'pid' is a built-in controller; give yours another name"),
+    ({"pid": "mine.py:PD"}, {}, "'pid' is the built-in controller 'pid'; give yours another"),
+    ({"PID": "mine.py:PD"}, {}, "'PID' is the built-in controller 'pid'"),
+    ({"": "mine.py:PD"}, {}, "[controllers] '': a name is 1 to 64 letters"),
+    ({"../esc": "mine.py:PD"}, {}, "[controllers] '../esc': a name is"),
+    ({"pd/bias": "mine.py:PD"}, {}, "[controllers] 'pd/bias': a name is"),
     ({"pd": 3}, {}, "[controllers] pd = 3: must be a string"),
     ({"pd": "mine.py"}, {}, "give FILE.py:NAME"),
     ({"pd": "nothere.py:PD"}, {}, "no file"),
-    ({"pd": "mine.py:Nope"}, {}, "has no 'Nope'; its controllers: BrokenReset, GravityPD, "
-                                 "LEAKY, Leaky, PD, make_pd, needs_an_argument"),
+    ({"pd": "mine.py:Nope"}, {}, "has no 'Nope'; its controllers: BadResetValue, BrokenReset,"
+                                 " FailsLater, GravityPD, LEAKY, LOCKED, Leaky, Locked, NoReturn,"
+                                 " PD, SHARED, WrongShape, make_pd, needs_an_argument, shared"),
     ({"pd": "mine.py:np"}, {"fixed": {"controller": "pd"}}, "np is not a Controller"),
     ({"pd": "mine.py:needs_an_argument"}, {"fixed": {"controller": "pd"}},
      "building needs_an_argument failed: TypeError"),
     ({"pd": "mine.py:BrokenReset"}, {"fixed": {"controller": "pd"}},
-     "failed to build or reset: RuntimeError: this controller cannot start"),
+     "failed to build, reset or step: RuntimeError: this controller cannot start"),
+    ({"pd": "mine.py:BadResetValue"}, {"fixed": {"controller": "pd"}},
+     "[controllers] pd (" ),
+    ({"pd": "mine.py:WrongShape"}, {"fixed": {"controller": "pd"}},
+     "returned torque of shape (4,) at t = 0.0000 s, expected (3,)"),
+    ({"pd": "mine.py:NoReturn"}, {"fixed": {"controller": "pd"}}, "returned None at t = 0"),
+    ({"pd": "mine.py:LOCKED"}, {"fixed": {"controller": "pd"}},
+     "each row runs a copy of the controller an instance or a function gives, and copying "
+     "it failed: TypeError"),
+    ({"pd": "mine.py:PD"}, {"campaign": {"draws": 1, "seed": 0},
+                            "random": {"controller": {"choice": ["pd", "pid"]}}},
+     None),
     ({"pd": "mine.py:PD"}, {"fixed": {"controller": "pid"}},
      "[controllers] pd is set but no run uses it"),
     ({"pd": "mine.py:PD"}, {"fixed": {"controller": "pd"}, "gains": {"pd": {"kp": 1.0}}},
      "[gains.pd]: 'pd' is a controller of your own"),
-    ({}, {"fixed": {"controller": "pd"}}, "must be one of aft2bc"),
+    ({}, {"fixed": {"controller": "pd"}}, "asofntsm, or a controller of your own named in "
+                                          "[controllers]"),
 ])
 def test_what_cannot_run_is_refused_before_anything_runs(mine, controllers, sections, message):
+    if message is None:  # a [random] choice that no draw picked: found by a seed that does not
+        for seed in range(20):
+            sections["campaign"]["seed"] = seed
+            try:
+                _spec(mine, controllers, **sections)
+            except SpecError as exc:
+                assert "no draw of [random] controller picked it in 1" in str(exc)
+                return
+        pytest.fail("every seed drew pd")
     with pytest.raises(SpecError) as info:
         _spec(mine, controllers, **sections)
     assert message in str(info.value)
+    assert "[controllers]" in str(info.value)  # the entry named
+
+
+def test_a_step_that_fails_in_a_run_names_the_entry_the_line_and_the_row(mine):
+    spec = _spec(mine, {"late": "mine.py:FailsLater"}, fixed={"controller": "late"})
+    (run,) = spec.runs()
+    with pytest.raises(RuntimeError) as info:
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      tuple(spec.controllers.values())))
+    text = str(info.value)
+    assert text.startswith(f"[controllers] late ({mine / 'mine.py'}:FailsLater): "
+                           "ZeroDivisionError: boom in step (at ")
+    assert f"{mine / 'mine.py'}:" in text and "in step); row scenario=test1, controller=late" \
+        in text
+
+
+def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path):
+    """Two folders with a helpers.py of their own: each file imports its neighbour, not the
+    one another file imported first; and a file edited runs with its neighbour as edited."""
+    for folder, kp in (("a", 3000.0), ("b", 800.0)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "helpers.py").write_text(f"KP = {kp}\n")
+        (tmp_path / folder / "mine.py").write_text(
+            "import helpers\nfrom puma_ftc.controllers import Controller\n\n"
+            "class P(Controller):\n    def step(self, t, q, dq, qd, dqd, ddqd):\n"
+            "        return helpers.KP * (qd - q) + 300.0 * (dqd - dq)\n")
+    expected = {}
+    for kp in (3000.0, 800.0, 500.0):
+        class P(PDLike):
+            gain = kp
+        expected[kp] = P
+    spec = _spec(tmp_path, {"a": "a/mine.py:P", "b": "b/mine.py:P"},
+                 grid={"controller": ["a", "b"]})
+    (pa, got_a), (pb, got_b) = _run_rows(spec)
+    _assert_equal(got_a, _expected(expected[3000.0](), pa), "a")
+    _assert_equal(got_b, _expected(expected[800.0](), pb), "b")
+    (tmp_path / "b" / "helpers.py").write_text("KP = 500.0\n")
+    (tmp_path / "b" / "mine.py").write_text((tmp_path / "b" / "mine.py").read_text() + "# ed\n")
+    spec = _spec(tmp_path, {"b": "b/mine.py:P"}, fixed={"controller": "b"})
+    ((pb, got_b),) = _run_rows(spec)
+    _assert_equal(got_b, _expected(expected[500.0](), pb), "b edited")
 
 
 def test_an_import_error_names_the_entry(mine):

@@ -103,7 +103,8 @@ BAD = [
     ({"fixed": {"robot": "double_pendulum", "q0_offset_deg": [1.0, 2.0, 3.0]}},
      "a list of 2 of them"),
     ({"fixed": {"robot": "double_pendulum", "fault.joints": 3}}, "1 ... 2"),
-    ({"fixed": {"model.scale": 1.2}}, "on another robot than the PUMA every row"),
+    ({"fixed": {"model.scale": 1.2}}, "on another robot than the PUMA, those of every "
+                                      "controller with a gain rule"),
     ({"fixed": {"robot": "ur5-3dof", "model.armature_scale": 2.0}},  # its armature is 0
      "model.armature_scale is set but no run uses it (it applies to the rows that read the "
      "model (those of ctc"),
