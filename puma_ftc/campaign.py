@@ -286,6 +286,9 @@ def run_args(args) -> int:
         robots = list(dict.fromkeys(robot_of(r.params) for r in runs))  # those drawn
         on = "" if robots == [DEFAULT_ROBOT] else f" on {', '.join(robots)}"
         print(f"{args.spec}: {len(runs)} runs{on}, parameters: {', '.join(spec.params())}")
+        for own in spec.controllers.values():  # what the keys hash
+            print(f"  [controllers] {own.name} = {own.source} (sha256 {own.digest[:12]}"
+                  f"{', given the nominal model' if own.model_based else ''})")
         return 0
     executor = DaskExecutor(args.scheduler) if args.executor == "dask" else \
         LocalExecutor(args.workers)

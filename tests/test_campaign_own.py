@@ -239,7 +239,10 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_code_it_ran(mine, tmp_
                          '"payload.profile" = ["paper", "none"]\n')
     out = tmp_path / "out"
     assert main([str(spec_file), "--out", str(out), "--dry-run"]) == 0
-    assert "4 runs" in capsys.readouterr().out
+    digest = load_spec(spec_file).controllers["pd"].digest
+    first, *own = capsys.readouterr().out.splitlines()
+    assert "4 runs" in first
+    assert own == [f"  [controllers] pd = {mine / 'mine.py'}:PD (sha256 {digest[:12]})"]
     assert main([str(spec_file), "--out", str(out), "--workers", "2", "--quiet",
                  "--no-plot"]) == 0
     rows = read_results(out, load_spec(spec_file))
