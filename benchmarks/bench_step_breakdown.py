@@ -15,7 +15,7 @@ import pinocchio as pin
 from puma_ftc.controllers import make_controller
 from puma_ftc.robot import load_puma
 from puma_ftc.scenarios import get_scenario
-from puma_ftc.simulate import SimOptions, _check_torque, _rk4, simulate
+from puma_ftc.simulate import SimOptions, _rk4, check_torque, simulate
 
 
 def us(fn, n=20_000):
@@ -39,7 +39,7 @@ def main():
         "controller.step (computed torque: 1 rnea)": lambda: ctrl.step(1.0, q, v, *ref),
         "robot.set_payload (a new mass)": lambda: robot.set_payload(next(masses)),
         "fault.apply (additive)": lambda: sc.fault.apply(13.0, u),
-        "torque and speed checks": lambda: (_check_torque(u, 3, ctrl, 1.0, q, v, ref),
+        "torque and speed checks": lambda: (check_torque(u, 3, ctrl, 1.0, q, v, ref),
                                             v.dot(v) < 1e4),
         "input copies (q, dq, q_d, dq_d, ddq_d)": lambda: [x.copy() for x in (q, v, *ref)],
     }

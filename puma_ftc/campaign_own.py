@@ -49,6 +49,13 @@ class OwnController:
         """``FILE.py:NAME``, FILE absolute."""
         return f"{self.file}:{self.attribute}"
 
+    def reads(self, name: str, robot: str) -> bool:
+        """Whether its rows on preset ``robot`` read ``model.scale`` or
+        ``model.armature_scale`` (``name``): a NominalModelController class's do (no gain
+        rule sizes it, on any robot), the armature's where the robot's model has one."""
+        from .campaign_build import has_armature
+        return self.model_based and (name == "model.scale" or has_armature(robot))
+
 
 def parse_controllers(table, base: Path, builtin) -> dict:
     """{name: :class:`OwnController`} of a spec's [controllers] table ``table``; relative
@@ -57,7 +64,7 @@ def parse_controllers(table, base: Path, builtin) -> dict:
     SpecError naming the entry for a name :data:`NAME_PATTERN` does not match, a value that
     is not ``"FILE.py:NAME"``, a missing file or NAME, a file that fails to import, or a
     name taken."""
-    from .cli_util import own_attribute
+    from .own_files import own_attribute
     from .controllers import NominalModelController
 
     if not isinstance(table, dict):
@@ -69,18 +76,22 @@ def parse_controllers(table, base: Path, builtin) -> dict:
             raise SpecError(f"[controllers] {name!r}: a name is 1 to 64 letters, digits and "
                             "_ . + - (starting with a letter or digit): it names the table's "
                             "rows and a file in OUT/controllers/")
-        taken = [b for b in builtin if b.lower() == name.lower()]
+        taken = [b for b in (*builtin, *out) if b.lower() == name.lower()]
         if taken:
-            raise SpecError(f"{where}: {name!r} is the built-in controller {taken[0]!r}; "
-                            "give yours another name")
+            whose = "the built-in controller" if taken[0] in builtin else "the entry"
+            raise SpecError(f"{where}: {name!r} is {whose} {taken[0]!r} (names differ in more "
+                            "than case: they name files too); give yours another name")
+        if isinstance(value, dict):  # pd.bias = "..." is a table pd holding bias
+            raise SpecError(f"{where} is a table ({', '.join(value)} = ...): quote a name with "
+                            f"a dot in it, \"{name}.{next(iter(value), '')}\" = \"FILE.py:NAME\"")
         if not isinstance(value, str):
             raise SpecError(f"{where} = {value!r}: must be a string \"FILE.py:NAME\"")
         path, sep, attribute = value.rpartition(":")
         file = (base / path).resolve()
+        whole = sep and path and attribute
         try:  # a bad form is reported as written, a file also as found
-            module, attribute, obj = own_attribute(
-                f"{file}:{attribute}" if sep and path and attribute else value,
-                f"{where} = {value!r}, as")
+            module, attribute, obj = own_attribute(f"{file}:{attribute}" if whole else value,
+                                                   f"{where} = {value!r}, as" if whole else where)
         except ValueError as exc:
             raise SpecError(str(exc)) from None
         model_based = isinstance(obj, type) and issubclass(obj, NominalModelController)
@@ -93,8 +104,10 @@ def build_own(own: OwnController, nominal):
     """A fresh controller of ``own`` for one row, with the nominal robot ``nominal`` (used
     by a NominalModelController class only). The file is run once per process while its
     bytes stay the same; RuntimeError if they are not those the spec's keys hash (the file
-    was edited after the spec was read: its rows run again when the campaign is rerun)."""
-    from .cli_util import build_attribute
+    was edited after the spec was read: its rows run again when the campaign is rerun);
+    ValueError naming the entry if the build fails, or gives no Controller, or if the
+    copy of an instance (or of what a function returns) fails."""
+    from .own_files import build_attribute
 
     given = f"[controllers] {own.name} = {own.source!r}"
     _, attribute, obj = _attribute(own)
@@ -110,6 +123,66 @@ def build_own(own: OwnController, nominal):
                          "whose result copy.deepcopy can copy)") from exc
 
 
+def check_own(own: dict, runs, spec, short) -> None:
+    """The checks of ``spec``'s [controllers] ``own`` ({name: OwnController}) on its rows
+    ``runs``: each entry some row uses (SpecError, saying so when a [random] draw could
+    have picked it), and each distinct controller of theirs (robot, base scenario,
+    controller, model error) built, reset and taking its first step (:func:`first_step`)
+    as its runs will: SpecError naming the first row (as ``short(params)`` shows it) and
+    the entry. An error that is not the file's (raised outside it, and neither a
+    ValueError, a TypeError nor one naming the entry) is puma_ftc's and propagates."""
+    from .campaign_build import build_controller, build_scenario, n_joints, robot_of, run_duration
+
+    controllers = {r.params["controller"] for r in runs}
+    for name in own:
+        if name not in controllers:
+            drawn = "controller" in spec.random and name in spec.random["controller"].args
+            raise SpecError(f"[controllers] {name} is set but no run uses it " + (
+                f"(no draw of [random] controller picked it in {spec.draws}; more draws, or "
+                "put it in [grid])" if drawn else
+                "(name it in controller, in [fixed], [grid] or [random])"))
+    rate, seen = spec.options.get("rate", 1000.0), set()
+    for run in runs:
+        p, mine = run.params, own.get(run.params["controller"])
+        what = json.dumps({k: v for k, v in p.items() if k.startswith("model.")
+                           or k in ("robot", "scenario", "controller")}, sort_keys=True)
+        if mine is None or what in seen:
+            continue
+        seen.add(what)
+        scenario = build_scenario(p, run_duration(p, spec.options))  # checked before
+        try:
+            controller = build_controller(p, rate=rate, own=own)
+            controller.reset(n_joints(robot_of(p)), 1.0 / rate)
+            first_step(controller, scenario)
+        except Exception as exc:
+            if not _theirs(exc, mine):
+                raise
+            raise SpecError(f"run {run.index} ({short(p)}): {failure(mine, exc)} (in its "
+                            "build, reset or first step)") from exc
+
+
+def _theirs(exc, own: OwnController) -> bool:
+    """Whether ``exc`` is the file's of ``own`` to mend: raised in it, or about what it
+    gave (a ValueError or TypeError, or a message naming the entry)."""
+    import traceback
+
+    return (isinstance(exc, (ValueError, TypeError)) or str(exc).startswith(_named(own))
+            or any(f.filename == own.file for f in traceback.extract_tb(exc.__traceback__)))
+
+
+def _named(own: OwnController) -> str:
+    return f"[controllers] {own.name}"
+
+
+def failure(own: OwnController, exc) -> str:
+    """What the error ``exc`` of a controller of ``own`` says: its message, after the entry
+    and the error's type unless it names the entry itself."""
+    text = str(exc)
+    if text.startswith(_named(own)):
+        return text
+    return f"{_named(own)} ({own.source}): {type(exc).__name__}: {text}"
+
+
 def first_step(controller, scenario) -> None:
     """``controller`` (reset) takes its first step, at t = 0 from ``scenario``'s initial
     state, and its torque is checked as :func:`simulate.simulate` checks it: the errors a
@@ -117,13 +190,13 @@ def first_step(controller, scenario) -> None:
     before any run. A torque that is not finite is left to the run (a diverged row)."""
     import numpy as np
 
-    from .simulate import SimulationDiverged, _check_torque
+    from .simulate import SimulationDiverged, check_torque
 
     q0 = np.asarray(scenario.q0, float)
     dq0 = np.zeros_like(q0) if scenario.dq0 is None else np.asarray(scenario.dq0, float)
     ref = scenario.reference.sample(0.0)
     try:
-        _check_torque(controller.step(0.0, q0.copy(), dq0.copy(), *map(np.array, ref)),
+        check_torque(controller.step(0.0, q0.copy(), dq0.copy(), *map(np.array, ref)),
                       len(q0), controller, 0.0, q0, dq0, ref)
     except SimulationDiverged:
         pass
@@ -132,7 +205,7 @@ def first_step(controller, scenario) -> None:
 def _attribute(own: OwnController):
     """(module, NAME, object) of ``own``'s file as it is now; RuntimeError unless its bytes
     are those the spec's keys hash."""
-    from .cli_util import own_attribute
+    from .own_files import own_attribute
 
     module, attribute, obj = own_attribute(own.source, f"[controllers] {own.name}")
     if module.__puma_ftc_sha256__ != own.digest:

@@ -26,9 +26,10 @@ from .batch_metrics import FAULT_KEYS, INTEGRALS
 from .campaign_build import (DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ,
                              robot_of)
 from .campaign_gains import check_gains, gain_axes
-from .campaign_own import parse_controllers
+from .campaign_own import check_own, parse_controllers
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
+from .controllers import CONTROLLERS
 
 SPEC_VERSION = 1
 
@@ -123,8 +124,6 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
     ``source``: the TOML text, kept as ``Spec.source`` (default: ``data`` written as TOML);
     ``base``: the folder the relative files of [controllers] are in (None: the current
     one)."""
-    from .controllers import CONTROLLERS
-
     check_keys(data, SECTIONS, "the top level")
     camp = _typed(data.get("campaign", {}), CAMPAIGN_KEYS, "campaign")
     options = _typed(data.get("options", {}), OPTION_KEYS, "options")
@@ -343,7 +342,7 @@ def run_key(params: dict, options: dict, plant: str, own=None) -> str:
 
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
-    from .campaign_build import base_scenario, build_scenario, has_armature, run_duration
+    from .campaign_build import base_scenario, build_scenario, run_duration
     from .simulate import sample_count
     runs = spec.runs()
     _check_ruled(runs, spec.controllers)
@@ -358,9 +357,9 @@ def _check_runs(spec: Spec) -> None:
         mine = spec.controllers.get(p["controller"])
         for name in p:
             param = PARAMS.get(name)
-            if mine is not None and name in ("model.scale", "model.armature_scale"):
-                if mine.model_based and (name == "model.scale" or has_armature(robot_of(p))):
-                    used.add(name)  # a NominalModelController class's model, and no gain rule
+            if mine is not None and name.startswith("model."):  # no gain rule reads it
+                if mine.reads(name, robot_of(p)):
+                    used.add(name)
                 continue
             users = param.used_by if param else ()
             if param and param.used_if and not param.used_if(p):
@@ -380,15 +379,9 @@ def _check_runs(spec: Spec) -> None:
             build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+    check_own(spec.controllers, runs, spec, _short)
+    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0))
     controllers = {r.params["controller"] for r in runs}
-    for name in spec.controllers:
-        if name not in controllers:
-            drawn = "controller" in spec.random and name in spec.random["controller"].args
-            raise SpecError(f"[controllers] {name} is set but no run uses it " + (
-                f"(no draw of [random] controller picked it in {spec.draws}; more draws, or "
-                "put it in [grid])" if drawn else
-                "(name it in controller, in [fixed], [grid] or [random])"))
-    _check_built(runs, spec.options, spec.controllers)
     for ctrl in spec.gains:
         if ctrl not in controllers:
             raise SpecError(f"[gains.{ctrl}] is set but no run uses controller {ctrl!r}")
@@ -423,22 +416,16 @@ def _check_ruled(runs, own) -> None:
                         "robot = \"puma\" in a campaign of their own")
 
 
-def _check_built(runs, options: dict, own) -> None:
-    """Build and reset each distinct controller (robot, base scenario, controller, model
-    error, gains) the rows on another robot than the PUMA run, and the rows of the
-    controllers of one's own (``own``: {name: OwnController}) everywhere, as the runs will,
-    at the rate of [options] ``options``: a gain rule's gains come from that scenario and
-    model, which [gains]'s own check does not see, and a file of one's own may fail in any
-    way (its controller also takes its first step, :func:`campaign_own.first_step`).
-    SpecError naming the first row whose controller fails."""
-    from .campaign_build import build_controller, build_scenario, n_joints, run_duration
-    from .campaign_own import first_step
-    rate = options.get("rate", 1000.0)
+def _check_other_robots_controllers(runs, rate: float) -> None:
+    """Build and reset each distinct built-in controller the rows on another robot than
+    the PUMA run (robot, base scenario, controller, model error, gains), as the runs will:
+    its gain rule's gains come from that scenario and model, which [gains]'s own check
+    does not see. SpecError naming the first row whose controller fails."""
+    from .campaign_build import build_controller, n_joints
     seen = set()
     for run in runs:
         p = run.params
-        mine = own.get(p["controller"])
-        if robot_of(p) == DEFAULT_ROBOT and mine is None:
+        if robot_of(p) == DEFAULT_ROBOT or p["controller"] not in CONTROLLERS:
             continue
         what = json.dumps({k: v for k, v in p.items() if k.startswith(("gains.", "model."))
                            or k in ("robot", "scenario", "controller")}, sort_keys=True)
@@ -446,18 +433,9 @@ def _check_built(runs, options: dict, own) -> None:
             continue
         seen.add(what)
         try:
-            controller = build_controller(p, rate=rate, own=own)
-            controller.reset(n_joints(robot_of(p)), 1.0 / rate)
-            if mine is not None:
-                first_step(controller, build_scenario(p, run_duration(p, options)))
-        except Exception as exc:  # a controller of one's own: any failure is the spec's
-            if mine is None and not isinstance(exc, (ValueError, TypeError)):
-                raise
-            named = mine is None or str(exc).startswith(f"[controllers] {mine.name} ")
-            why = str(exc) if named else (f"[controllers] {mine.name} ({mine.source}) failed "
-                                          f"to build, reset or step: {type(exc).__name__}: "
-                                          f"{exc}")
-            raise SpecError(f"run {run.index} ({_short(p)}): {why}") from None
+            build_controller(p, rate=rate).reset(n_joints(p["robot"]), 1.0 / rate)
+        except (ValueError, TypeError) as exc:
+            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

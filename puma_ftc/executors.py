@@ -104,11 +104,10 @@ def _own_failure(own, params, exc) -> str:
     in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
+    from .campaign_own import failure
+
     shown = ", ".join(f"{k}={v}" for k, v in params.items())
-    text = str(exc)
-    if not text.startswith(f"[controllers] {own.name} "):
-        text = f"[controllers] {own.name} ({own.source}): {type(exc).__name__}: {text}"
-    return f"{text}{at}; row {shown}"
+    return f"{failure(own, exc)}{at}; row {shown}"
 
 
 def _exit_with(parent: int) -> None:

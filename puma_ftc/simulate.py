@@ -213,9 +213,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             qm = q.copy() if noise_q is None else q + noise_q[k]
             vm = v.copy() if noise_dq is None else v + noise_dq[k]
             qd, dqd, ddqd = ref  # np.array: copies, and arrays whatever sample returned
-            u = _check_torque(controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
-                                              np.array(ddqd, float)),
-                              n, controller, t, q, v, ref)
+            u = check_torque(controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
+                                             np.array(ddqd, float)),
+                             n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
             u_f = scenario.fault.apply(t, u_sat)
             if type(u_f) is not np.ndarray or u_f.shape != (n,) or u_f.dtype.kind != "f":
@@ -365,11 +365,12 @@ def _fault_torque(u_f, n, fault, t) -> np.ndarray:
     return a
 
 
-def _check_torque(u, n, controller, t, q, v, ref):
-    """``u`` as a float array, checked every sample: ValueError naming the controller
-    unless it has shape (n,); :class:`SimulationDiverged` saying the controller did it
-    (not the plant, as the NaN state it would cause says), or the reference ``ref`` if that
-    was not finite, if it is not finite."""
+def check_torque(u, n, controller, t, q, v, ref):
+    """``u``, the torque ``controller`` returned at time ``t`` [s] in state ``q``, ``v``
+    (true, not measured), as a float array, checked every sample: ValueError naming the
+    controller unless it has shape (n,); :class:`SimulationDiverged` saying the controller
+    did it (not the plant, as the NaN state it would cause says), or the reference ``ref``
+    if that was not finite, if it is not finite."""
     # The usual case in one product: u·u is not finite if any u_i is NaN or ±inf (and if
     # |u| > ~1e154, which the full checks below then pass).
     if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == (n,) and \

@@ -254,10 +254,19 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_code_it_ran(mine, tmp_
     assert index == {r["key"]: copy.name for r in rows if r["controller"] == "pd"}
     assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
     assert "0 now, 4 already done" in capsys.readouterr().out
+    (mine / "mine.py").write_text(MINE + "# edited\n")  # its rows again, a copy beside
+    assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert "2 now, 2 already done" in capsys.readouterr().out
+    edited = f"pd-{load_spec(spec_file).controllers['pd'].digest[:12]}.py"
+    assert sorted(p.name for p in (out / "controllers").glob("*.py")) == sorted([copy.name,
+                                                                                 edited])
+    again = json.loads((out / "controllers" / "rows.json").read_text())
+    assert {k: v for k, v in again.items() if k in index} == index  # the old rows' kept
+    assert sorted(again.values()).count(edited) == 2 and len(again) == 4
 
 
 @pytest.mark.parametrize("controllers, sections, message", [
-    ({"pid": "mine.py:PD"}, {}, "'pid' is the built-in controller 'pid'; give yours another"),
+    ({"pid": "mine.py:PD"}, {}, "'pid' is the built-in controller 'pid' (names differ"),
     ({"PID": "mine.py:PD"}, {}, "'PID' is the built-in controller 'pid'"),
     ({"": "mine.py:PD"}, {}, "[controllers] '': a name is 1 to 64 letters"),
     ({"../esc": "mine.py:PD"}, {}, "[controllers] '../esc': a name is"),
@@ -272,7 +281,12 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_code_it_ran(mine, tmp_
     ({"pd": "mine.py:needs_an_argument"}, {"fixed": {"controller": "pd"}},
      "building needs_an_argument failed: TypeError"),
     ({"pd": "mine.py:BrokenReset"}, {"fixed": {"controller": "pd"}},
-     "failed to build, reset or step: RuntimeError: this controller cannot start"),
+     "BrokenReset): RuntimeError: this controller cannot start (in its build, reset or "
+     "first step)"),
+    ({"pd": "mine.py:PD", "PD": "mine.py:PD"}, {"grid": {"controller": ["pd", "PD"]}},
+     "[controllers] PD: 'PD' is the entry 'pd' (names differ in more than case"),
+    ({"pd": {"bias": "mine.py:PD"}}, {}, 'quote a name with a dot in it, "pd.bias" = '),
+    ({"pd": "mine.py"}, {}, "[controllers] pd 'mine.py': give FILE.py:NAME"),
     ({"pd": "mine.py:BadResetValue"}, {"fixed": {"controller": "pd"}},
      "[controllers] pd (" ),
     ({"pd": "mine.py:WrongShape"}, {"fixed": {"controller": "pd"}},
@@ -320,12 +334,19 @@ def test_a_step_that_fails_in_a_run_names_the_entry_the_line_and_the_row(mine):
         in text
 
 
-def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path):
-    """Two folders with a helpers.py of their own: each file imports its neighbour, not the
-    one another file imported first; and a file edited runs with its neighbour as edited."""
+@pytest.mark.parametrize("linked", [False, True])
+def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path, linked):
+    """Two folders with a helpers.py of their own (a's a symlink, or not): each file imports
+    its neighbour, not the one another file imported first; and a file edited runs with its
+    neighbour as edited."""
+    (tmp_path / "c").mkdir()
     for folder, kp in (("a", 3000.0), ("b", 800.0)):
         (tmp_path / folder).mkdir()
-        (tmp_path / folder / "helpers.py").write_text(f"KP = {kp}\n")
+        if linked and folder == "a":
+            (tmp_path / "c" / "real.py").write_text(f"KP = {kp}\n")
+            (tmp_path / folder / "helpers.py").symlink_to(tmp_path / "c" / "real.py")
+        else:
+            (tmp_path / folder / "helpers.py").write_text(f"KP = {kp}\n")
         (tmp_path / folder / "mine.py").write_text(
             "import helpers\nfrom puma_ftc.controllers import Controller\n\n"
             "class P(Controller):\n    def step(self, t, q, dq, qd, dqd, ddqd):\n"
@@ -352,3 +373,67 @@ def test_an_import_error_names_the_entry(mine):
     with pytest.raises(SpecError, match=r"\[controllers\] pd .*importing .*bad.py failed: "
                                         "ModuleNotFoundError"):
         _spec(mine, {"pd": "bad.py:X"}, fixed={"controller": "pd"})
+
+
+def test_what_was_imported_before_from_the_files_folder_stays(tmp_path, monkeypatch):
+    """A package beside the file (the package's own source tree, a notebook's library),
+    imported before the file ran, is the one the file and everything else keep."""
+    import sys
+    (tmp_path / "fakepkg").mkdir()
+    (tmp_path / "fakepkg" / "__init__.py").write_text("KP = 3000.0\n")
+    (tmp_path / "mine.py").write_text(
+        "import fakepkg\nfrom puma_ftc.controllers import Controller\n\n"
+        "class P(Controller):\n    def step(self, t, q, dq, qd, dqd, ddqd):\n"
+        "        return fakepkg.KP * (qd - q) + 300.0 * (dqd - dq)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "fakepkg", raising=False)
+    import fakepkg
+    for edited in (False, True):  # and again once the file is edited
+        if edited:
+            (tmp_path / "mine.py").write_text((tmp_path / "mine.py").read_text() + "# ed\n")
+        spec = _spec(tmp_path, {"p": "mine.py:P"}, fixed={"controller": "p"})
+        assert sys.modules["fakepkg"] is fakepkg
+    ((params, got),) = _run_rows(spec)
+    class P(PDLike):
+        gain = 3000.0
+    _assert_equal(got, _expected(P(), params), "p")
+
+
+def test_the_first_step_starts_from_the_rows_initial_state(mine):
+    (mine / "moving.py").write_text(
+        "from puma_ftc.controllers import Controller\n\n"
+        "class AtRestOnly(Controller):\n    def step(self, t, q, dq, qd, dqd, ddqd):\n"
+        "        if t == 0 and dq.any():\n            raise ValueError('moving at t = 0')\n"
+        "        return 0 * q\n")
+    _spec(mine, {"r": "moving.py:AtRestOnly"}, fixed={"controller": "r"})
+    with pytest.raises(SpecError, match="moving at t = 0"):
+        _spec(mine, {"r": "moving.py:AtRestOnly"}, fixed={"controller": "r", "dq0": 0.1})
+
+
+def test_an_error_outside_the_file_is_puma_ftcs_not_the_entrys(mine):
+    """A bug of puma-ftc met while checking a row of one's own is not reported as the
+    file's failure (it propagates); one raised in the file, a ValueError or TypeError (what
+    the file gave is wrong), or an error naming the entry, is."""
+    from puma_ftc.campaign_own import _theirs
+    from puma_ftc.own_files import own_attribute
+    own = _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd"}).controllers["pd"]
+    try:
+        {}.missing  # noqa: B018  (an AttributeError raised here, not in mine.py)
+    except AttributeError as exc:
+        assert not _theirs(exc, own)
+    try:
+        own_attribute(f"{own.file}:BrokenReset")[2]().reset(3, 0.001)
+    except RuntimeError as exc:
+        assert _theirs(exc, own)  # raised in the file
+    assert _theirs(ValueError("bad"), own) and _theirs(TypeError("bad"), own)
+    assert _theirs(RuntimeError("[controllers] pd: changed"), own)
+
+
+def test_a_bug_of_puma_ftc_while_checking_propagates(mine, monkeypatch):
+    from puma_ftc import campaign_own
+
+    def broken(controller, scenario):  # as a mistake in first_step itself would
+        return scenario.reference.sampl(0.0)
+    monkeypatch.setattr(campaign_own, "first_step", broken)
+    with pytest.raises(AttributeError, match="sampl"):
+        _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd"})

@@ -1,0 +1,125 @@
+"""Python files of one's own, as modules: ``FILE.py:NAME`` found, imported and built into
+a controller, for ``puma-ftc compare --add`` and ``run --controller``
+(:func:`cli_util.load_controller`) and a campaign's [controllers]
+(:mod:`puma_ftc.campaign_own`).
+
+A file is run once per process while its bytes stay the same, from the bytes it is hashed
+by (a campaign's keys name them), with its folder on ``sys.path`` so that it can import
+its neighbours; each file gets its own neighbours.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def own_attribute(spec: str, flag: str = "--add"):
+    """(the module, NAME, the object) of ``FILE.py:NAME`` as :func:`cli_util.load_controller` finds
+    them, not yet built; the module's ``__puma_ftc_sha256__`` is the SHA-256 of the bytes
+    it ran. ValueError naming ``flag`` and ``spec`` for a bad form, a missing file or name,
+    or a file that fails to import."""
+    from .controllers import Controller
+
+    path, sep, name = spec.rpartition(":")
+    if not sep or not path or not name:
+        raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, e.g. "
+                         "examples/custom_controller.py:PDPlusAdaptiveBias")
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"{flag} {spec!r}: no file {file}")
+    module = _own_module(f"{flag} {spec!r}", file)
+    if not hasattr(module, name):
+        found = sorted(k for k, v in vars(module).items() if isinstance(v, Controller) or (
+            callable(v) and getattr(v, "__module__", None) == module.__name__
+            and (not isinstance(v, type) or issubclass(v, Controller))))  # classes, factories
+        raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its controllers: "
+                         f"{', '.join(found) or 'none'}")
+    return module, name, getattr(module, name)
+
+
+def build_attribute(given: str, name: str, obj, nominal):
+    """The Controller ``obj`` (attribute ``name`` of a file of one's own) gives: itself if it
+    is one, ``obj(nominal)`` for a NominalModelController class, ``obj()`` for another
+    Controller class or a function; ValueError starting with ``given`` (the option and its
+    value) if that fails or gives no Controller."""
+    from .controllers import Controller, NominalModelController
+
+    try:
+        if isinstance(obj, type) and issubclass(obj, NominalModelController):
+            obj = obj(nominal)
+        elif isinstance(obj, type) and issubclass(obj, Controller):
+            obj = obj()
+        elif callable(obj) and not isinstance(obj, (Controller, type)):
+            obj = obj()
+    except Exception as exc:
+        raise ValueError(f"{given}: building {name} failed: {type(exc).__name__}: {exc} "
+                         "(a class takes no arguments, a NominalModelController class the "
+                         "nominal robot alone; else give a function of no arguments)") from exc
+    if not isinstance(obj, Controller):
+        raise ValueError(f"{given}: {name} is not a Controller, a Controller class or a "
+                         f"function returning one (got {type(obj).__name__})")
+    return obj
+
+
+def _own_module(given: str, file: Path):
+    """The Python file ``file`` as a module, run once per process while its bytes stay the
+    same (a second ``--add`` of it gets the same module, so that its classes are one and
+    picklable; a file edited since is run again). The module's ``__puma_ftc_sha256__`` and
+    ``__puma_ftc_source__`` are the SHA-256 and the bytes it ran. ``given`` (the option and
+    its value) starts an error's message."""
+    import hashlib
+    import importlib.util
+
+    where = str(file.resolve())
+    module_name = f"puma_ftc_own_{hashlib.sha1(where.encode()).hexdigest()[:12]}"
+    source = file.read_bytes()  # hashed and run alike: a campaign's keys name this text
+    digest = hashlib.sha256(source).hexdigest()
+    known = sys.modules.get(module_name)
+    if known is not None and known.__puma_ftc_sha256__ == digest:
+        return known
+    loader = importlib.util.spec_from_file_location(module_name, file)
+    if loader is None or loader.loader is None:
+        raise ValueError(f"{given}: {file} is not a Python file")
+    module = importlib.util.module_from_spec(loader)
+    module.__puma_ftc_sha256__, module.__puma_ftc_source__ = digest, source
+    folder = file.resolve().parent
+    _forget_neighbours(folder)
+    before = set(sys.modules)
+    sys.modules[module_name] = module  # dataclasses and pickling look classes up there
+    sys.path.insert(0, str(folder))
+    try:
+        exec(compile(source, str(file), "exec"), module.__dict__)
+    except Exception as exc:
+        sys.modules.pop(module_name, None)
+        raise ValueError(f"{given}: importing {file} failed: "
+                         f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        sys.path.remove(str(folder))
+    module.__puma_ftc_neighbours__ = tuple(
+        name for name in sys.modules if name not in before and "." not in name
+        and _is_neighbour(sys.modules[name], name, folder))
+    return module
+
+
+def _is_neighbour(module, name: str, folder: Path) -> bool:
+    """Whether ``module`` (called ``name``) is ``folder``'s ``name.py`` or package
+    ``name/`` (its path as found on ``sys.path``, a symlinked file counting as where it
+    is linked)."""
+    where = getattr(module, "__file__", None)
+    return bool(where) and Path(where) in (folder / f"{name}.py", folder / name / "__init__.py")
+
+
+def _forget_neighbours(folder: Path) -> None:
+    """Drop from ``sys.modules`` each module that a file of one's own imported from its own
+    folder (``__puma_ftc_neighbours__``: a ``helpers.py`` beside it) and that a file in
+    ``folder`` would import from there too: so that a file runs with its own neighbours,
+    as they are now, not with another folder's ``helpers.py`` of the same name, nor with
+    the one it imported before it was edited. Nothing else is dropped (what was imported
+    before, by the package, a script or a notebook, stays); the classes built before keep
+    the modules they were built with."""
+    for own in [m for n, m in sys.modules.items() if n.startswith("puma_ftc_own_")]:
+        for name in getattr(own, "__puma_ftc_neighbours__", ()):
+            if (folder / f"{name}.py").is_file() or (folder / name / "__init__.py").is_file():
+                for sub in [n for n in sys.modules if n == name or n.startswith(name + ".")]:
+                    del sys.modules[sub]
