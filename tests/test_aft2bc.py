@@ -129,6 +129,7 @@ def test_reset_refuses_a_sample_time_at_which_the_leakage_step_flips_sign():
     assert c.theta is theta and c.dt == dt  # a refused reset leaves it as it was
     with pytest.raises(ValueError, match=r"dt·sigma1 <= 1 .*at dt = 0.51 s"):  # θ's leakage too
         AFT2BC(AFT2BCGains(sigma1=[1.0, 2.0, 1.0])).reset(3, 0.51)
+    AFT2BC(AFT2BCGains(sigma1=[1.0, 2.0, 1.0])).reset(3, 0.5)  # its boundary taken too
     with pytest.raises(ValueError, match="batch must be a positive integer"):
         c.reset(3, 0.1, batch=0)
     assert c.theta is theta and c.dt == dt

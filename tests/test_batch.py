@@ -425,3 +425,30 @@ def test_a_non_finite_torque_is_reported_as_simulate_does():
     assert "t = 0.5000 s (the reference returned a non-finite q_d" in res.messages[0]
     alone = simulate_batch([good], PID(), SimOptions(), traces=True)
     assert res.traces[1] == alone.traces[0]
+
+
+class _Wide(PID):
+    """A PID whose batched step returns one joint too many."""
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        u = super().step(t, q, dq, qd, dqd, ddqd)
+        return np.concatenate([u, np.zeros(u.shape[:-1] + (1,))], axis=-1)
+
+
+def test_a_batched_torque_of_the_wrong_shape_is_named():
+    s = test1(fault=False, duration=0.1)
+    with pytest.raises(ValueError, match=r"returned torque of shape \(2, 4\) in batch mode, "
+                                         r"expected \(2, 3\)"):
+        simulate_batch([s, s], _Wide())
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the overflow, on purpose
+def test_a_run_that_dies_is_put_at_rest_so_its_state_never_reaches_the_others():
+    """Its non-finite velocity would reach AFT2BC's basis, evaluated over the whole batch,
+    and turn every run's torque NaN (both runs diverged)."""
+    s = test1(fault=False, duration=1.0)
+    bad = s.replace(fault=F.Additive(1e300, onset=0.5, n=3))
+    b = simulate_batch([s, bad], AFT2BC())
+    assert b.status == ["ok", "diverged"]
+    alone = metrics.of_trace(simulate(ClosedFormPlant(), AFT2BC(), s))
+    assert _close(b.metrics[0]["IAE"], alone["IAE"])

@@ -354,3 +354,16 @@ def test_the_batch_and_simulate_agree_on_clearing_faults():
         k = int(np.flatnonzero(single.t == 0.3)[0])  # every one cleared on joint 1 by 0.3 s
         assert not single.fault_active[k:, 0].any() and single.fault_active[k - 110, 0]
         assert np.array_equal(single.u_applied[k:, 0], single.u_cmd[k:, 0])
+
+
+def test_an_onset_of_minus_infinity_is_refused_on_any_joint():
+    """It would make the fault act from the start and the first onset −inf."""
+    with pytest.raises(ValueError, match="onset must be a time"):
+        faults.Additive(1.0, onset=[-np.inf, 1.0, 1.0])
+
+
+def test_a_callable_payload_is_checked_at_the_runs_last_instant_too():
+    from puma_ftc.payloads import CallablePayload
+    with pytest.raises(ValueError):
+        CallablePayload(lambda t: 1.0 if t < 2 else -1.0).validate(2.0)
+    CallablePayload(lambda t: 1.0 if t <= 2 else -1.0).validate(2.0)

@@ -61,6 +61,27 @@ def test_km_and_ekm_equal_bruteforce_on_random_systems(kind):
             np.testing.assert_allclose(method(*rules), reference, rtol=0, atol=TOL)
 
 
+def test_ekm_reaches_the_switch_point_itself_before_km_certifies_it(monkeypatch):
+    """EKM's answer is certified by KM steps (``_km_from``), which would also repair a
+    wrong EKM update, so the equality with brute force above cannot see one: on
+    well-conditioned systems (firing strengths within one decade) the switch point EKM
+    hands over must already be KM's fixed point."""
+    handed, km_from = [], tr._km_from
+
+    def certify(c, f_lower, f_upper, k, log=False):
+        w = tr._switch_weights(f_lower, f_upper, k)
+        handed.append(tr._upper_count(c, np.exp(w) if log else w) == k)
+        return km_from(c, f_lower, f_upper, k, log)
+    monkeypatch.setattr(tr, "_km_from", certify)
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        n = int(rng.integers(2, 41))
+        upper = rng.uniform(0.1, 1.0, n)
+        rules = upper * rng.uniform(0.1, 1.0, n), upper, *np.sort(rng.normal(size=(2, n)), 0)
+        tr.centroid(*rules, method="ekm")
+    assert len(handed) == 600 and all(handed)
+
+
 def test_bruteforce_equals_enumeration_of_all_vertices():
     rng = np.random.default_rng(7)
     for trial in range(150):

@@ -245,3 +245,26 @@ def test_every_parameter_is_documented(fn):
     for name in inspect.signature(fn).parameters:
         documented = re.search(rf"^\*?(\w+, )*{name}(, \w+)* :", doc, re.MULTILINE)
         assert documented, f"{fn.__name__}: parameter {name!r} is not documented"
+
+
+def test_on_the_band_counts_as_inside_and_two_samples_have_a_tail():
+    """|e| = band is inside (|e| <= band): recovered at the sample after the last one
+    strictly outside; an onset with exactly two samples at or after it integrates them
+    (the trapezoid of |e| = 1 over 1 s, not 0)."""
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    assert metrics.recovery_time(t, np.array([0.0, 1.0, 0.5, 0.5]), 0.0, 0.5) == 2.0
+    m = metrics.indices(np.array([0.0, 1.0, 2.0]), np.ones((3, 1)), np.zeros((3, 1)),
+                        fault_onset=1.0)
+    assert m["IAE_after_fault"][0] == 1.0
+
+
+def test_chattering_and_post_fault_peak_of_hand_made_records():
+    """Against hand-counted values (the batch test compares two implementations that
+    could share a bug): u = 1, 0, 0, 0 varies by 1 in all; a pre-fault error larger than
+    the post-fault one is not the post-fault peak."""
+    t = np.arange(4.0)
+    u = np.array([[1.0], [0.0], [0.0], [0.0]])
+    assert metrics.indices(t, np.zeros((4, 1)), u)["chattering"][0] == 1.0
+    e = np.array([[0.9], [0.1], [0.3], [0.2]])
+    m = metrics.indices(t, e, np.zeros((4, 1)), fault_onset=1.0, band=0.25)
+    assert m["post_fault_peak"][0] == 0.3 and m["recovery_time"][0] == 2.0

@@ -405,3 +405,22 @@ def test_a_model_based_controller_keeps_its_own_copy_of_the_nominal_model():
     assert np.array_equal(c.inverse_dynamics(q, np.zeros(3), np.zeros(3)), before)
     assert np.allclose(before, load_puma().gravity(q), atol=1e-12)
     assert not np.allclose(r.gravity(q), before)
+
+
+def test_the_rfntsm_gain_stops_at_k_max_and_k0(nominal):
+    """K̂ is clipped to [k0, k_max] each step (the default runs never reach k_max, so the
+    bounds test above cannot see the upper clip): a large error drives it to k_max and it
+    stays; with no error the leakage (at dt·σ = 1.5 it overshoots) stops at k0."""
+    c = FastTerminalSMC(nominal, FastTerminalSMCGains(k0=300.0, k_max=310.0, gamma=1e6))
+    c.reset(3, 1e-3)
+    q, dq = np.zeros(3), np.zeros(3)
+    for _ in range(20):
+        c.step(0.0, q, dq, q + 0.2, dq, dq)
+    np.testing.assert_array_equal(c.k_hat, 310.0)
+    c = FastTerminalSMC(nominal, FastTerminalSMCGains(k0=300.0, k_max=310.0, gamma=1e6,
+                                                      sigma=1.5e3))
+    c.reset(3, 1e-3)
+    c.k_hat = np.full(3, 305.0)
+    for _ in range(20):
+        c.step(0.0, q, dq, q, dq, dq)
+    np.testing.assert_array_equal(c.k_hat, 300.0)
