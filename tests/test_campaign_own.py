@@ -437,3 +437,23 @@ def test_a_bug_of_puma_ftc_while_checking_propagates(mine, monkeypatch):
     monkeypatch.setattr(campaign_own, "first_step", broken)
     with pytest.raises(AttributeError, match="sampl"):
         _spec(mine, {"pd": "mine.py:PD"}, fixed={"controller": "pd"})
+
+
+def test_identical_task_failures_are_printed_once_with_their_count(mine, tmp_path, capsys,
+                                                                   monkeypatch):
+    """A file edited mid-run fails every remaining task with one message: one line."""
+    from puma_ftc import campaign
+    spec_file = mine / "spec.toml"
+    spec_file.write_text('[controllers]\npd = "mine.py:PD"\n[options]\nduration = 0.4\n'
+                         '[fixed]\n"fault.kind" = "none"\ncontroller = "pd"\n')
+    real = campaign.run_campaign
+
+    def failing(*args, **kwargs):
+        res = real(*args, **kwargs)
+        res.errors[:] = ["1 run(s) of pd: A", "1 run(s) of pd: B", "1 run(s) of pd: A"]
+        return res
+    monkeypatch.setattr(campaign, "run_campaign", failing)
+    assert main([str(spec_file), "--out", str(tmp_path / "o"), "--quiet", "--no-plot"]) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "failed task (reruns next time) (2 tasks): 1 run(s) of pd: A",
+        "failed task (reruns next time): 1 run(s) of pd: B"]
