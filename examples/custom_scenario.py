@@ -3,7 +3,9 @@
 A minimum-jerk move (rest to rest), a sinusoidal torque disturbance on joint 2 from 3 s,
 and a payload picked up at 1 s and dropped at 6 s, on the PUMA of the paper.
 
-Run: python examples/custom_scenario.py [--duration 8] [--out DIR]
+Run: python examples/custom_scenario.py [--duration 8] [--out DIR], or with every
+controller from the command line: puma-ftc compare examples/custom_scenario.py:scenario
+--out DIR (its --duration is passed to scenario(duration=...))
 (with --out: the report of `puma-ftc compare`, table.md, table.csv and figures; a scenario
 of one's own has no paper figure numbers: payload.png, tracking.png, errors.png, torques.png,
 adaptive_states.png (AFT2BC's ε̂ and |θ|, AFT2BC being the proposed controller here), and

@@ -36,7 +36,6 @@ def _run(args) -> int:
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
-    from .scenarios import checked_scenario
     from .simulate import SimOptions, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
@@ -57,7 +56,8 @@ def _run(args) -> int:
         robot = load_puma() if robot is None else robot
         controller = load_controller(args.controller, nominal, "--controller")
         notes = [*_conditions(args, [], own=[controller]),
-                 f"Controller of one's own: {controller.name} (`{args.controller}`)."]
+                 f"Controller of one's own: {controller.name} (`{args.controller}`).",
+                 *_own_scenario_note(args, scenario)]
     elif args.scenario in generic_scenarios.REGISTRY:
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
@@ -65,10 +65,10 @@ def _run(args) -> int:
             args.scenario, args.controller, rate=args.rate, model_error=error, **sized)
         notes = _conditions(args, [args.controller], gains_rule=True)
     else:
-        scenario = checked_scenario(args.scenario, args.duration, args.rate)
+        scenario = _puma_scenario(args)
         robot = load_puma()
         controller = make_controller(args.controller, nominal=_nominal(args))
-        notes = _conditions(args, [args.controller])
+        notes = _conditions(args, [args.controller]) + _own_scenario_note(args, scenario)
     plant = make_plant(args.plant, robot)
     server = serve(args.port) if args.meshcat else None  # a taken port before the run
     try:
@@ -163,7 +163,7 @@ def _compare(args) -> int:
         skipped = sorted(set(gains) - set(run))
         gains = {k: v for k, v in gains.items() if k in run}
     notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains),
-                        own=own)
+                        own=own) + _own_scenario_note(args, scenario)
     if skipped:
         why = "not in --controllers" if controllers is not None else "no gain rule on this robot"
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used ({why}).")
@@ -186,22 +186,44 @@ def _compare(args) -> int:
     print(markdown(table(traces), failures))
     print(textwrap.fill(LEGEND, 90) + "\n")
     if args.out:
-        written = write_report(args.out, args.scenario, traces, failures, notes=notes,
+        written = write_report(args.out, scenario.name if ":" in args.scenario else args.scenario,
+                               traces, failures, notes=notes,
                                save_traces=args.traces, proposed=args.proposed)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 
 
 def _check_scenario_name(name: str) -> str:
-    """``name``, if it is a PUMA scenario's or another robot's generic scenario's; else a
-    ValueError listing both."""
+    """``name``, if it is a PUMA scenario's, another robot's generic scenario's or a file's
+    of one's own (``FILE.py:NAME``, checked when it is loaded); else a ValueError listing
+    them."""
     from . import generic_scenarios
     from .scenarios import SCENARIOS
 
-    if name not in generic_scenarios.REGISTRY and name not in SCENARIOS:
+    if name not in generic_scenarios.REGISTRY and name not in SCENARIOS and ":" not in name:
         raise ValueError(f"unknown scenario {name!r}; known: the PUMA's {', '.join(SCENARIOS)}; "
-                         f"other robots' {', '.join(generic_scenarios.REGISTRY)}")
+                         f"other robots' {', '.join(generic_scenarios.REGISTRY)}; or one of "
+                         "your own, FILE.py:NAME")
     return name
+
+
+def _puma_scenario(args):
+    """The PUMA's scenario ``args.scenario`` names, sized to ``--duration`` and checked at
+    ``--rate``: a built-in (:func:`scenarios.checked_scenario`) or one of one's own
+    (:func:`own_files.own_scenario`)."""
+    from .own_files import own_scenario
+    from .scenarios import checked_scenario
+
+    if ":" in args.scenario:
+        return own_scenario(args.scenario, "scenario", args.duration, args.rate)
+    return checked_scenario(args.scenario, args.duration, args.rate)
+
+
+def _own_scenario_note(args, scenario) -> list[str]:
+    """The conditions line of a scenario of one's own (none for a built-in)."""
+    if ":" not in args.scenario:
+        return []
+    return [f"Scenario of one's own: {scenario.name} (`{args.scenario}`), {scenario.duration:g} s."]
 
 
 def _compare_setup(args):
@@ -212,11 +234,11 @@ def _compare_setup(args):
     from . import generic_scenarios
     from .robot import with_model_error
     from .robots import load
-    from .scenarios import SCENARIOS, checked_scenario
+    from .scenarios import SCENARIOS
 
     name = _check_scenario_name(args.scenario)
-    if name in SCENARIOS:
-        return None, checked_scenario(name, args.duration, args.rate), _nominal(args)
+    if name in SCENARIOS or ":" in name:
+        return None, _puma_scenario(args), _nominal(args)
     sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
     robot, scenario = generic_scenarios.get(name, **sized)
     nominal = load(generic_scenarios.REGISTRY[name][0])
@@ -402,7 +424,10 @@ def _add_run(sub) -> None:
 
     run = sub.add_parser("run", help="simulate one scenario with one controller")
     run.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}; on other robots "
-                                      f"(puma_ftc.generic_scenarios): {', '.join(GENERIC)}")
+                                      f"(puma_ftc.generic_scenarios): {', '.join(GENERIC)}; or "
+                                      "one of your own on the PUMA, FILE.py:NAME (a Scenario, "
+                                      "or a function returning one: "
+                                      "examples/custom_scenario.py:scenario)")
     run.add_argument("--controller", default="pid",
                      help=f"one of: {', '.join(CONTROLLERS)} (default pid); on robots other "
                      f"than the PUMA one of: {', '.join(RULED)}; or one of your own, "
@@ -447,7 +472,8 @@ def _add_compare(sub) -> None:
     cmp_.add_argument("scenario", help=f"one of: {', '.join(SCENARIOS)}; or another robot's "
                                        "(ur5-3dof, panda-3dof-cycloid, ...: "
                                        "puma_ftc.generic_scenarios), with the controllers "
-                                       "that have a gain rule")
+                                       "that have a gain rule; or one of your own on the "
+                                       "PUMA, FILE.py:NAME (as run)")
     cmp_.add_argument("--out", default=None, help="directory for table.md, table.csv and figures, made if "
                                                    "missing; an earlier report's files there "
                                                    "that this one does not write are removed, "

@@ -37,13 +37,26 @@ def check_writable(path, flag: str, directory: bool) -> None:
 
 
 def _write_json(path: Path, obj) -> None:
-    write_text_atomically(path, json.dumps(obj, indent=2, allow_nan=False,
+    """``obj`` as strict JSON at ``path``; a non-finite float anywhere in it (a meta's
+    fault onsets of inf on the joints without fault) is the string ``"inf"``, ``"-inf"``
+    or ``"nan"``, as :func:`metrics.to_jsonable` writes them."""
+    write_text_atomically(path, json.dumps(_finite(obj), indent=2, allow_nan=False,
                                            default=_json_default) + "\n")
+
+
+def _finite(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def _json_default(x):
     v = float(x)
-    return v if math.isfinite(v) else None
+    return v if math.isfinite(v) else str(v)
 
 
 class ProgressBar:

@@ -123,3 +123,49 @@ def _forget_neighbours(folder: Path) -> None:
             if (folder / f"{name}.py").is_file() or (folder / name / "__init__.py").is_file():
                 for sub in [n for n in sys.modules if n == name or n.startswith(name + ".")]:
                     del sys.modules[sub]
+
+
+def own_scenario(spec: str, flag: str, duration: float | None = None, rate: float = 1000.0):
+    """The Scenario ``FILE.py:NAME`` names (the scenario argument of ``puma-ftc run`` and
+    ``compare``): NAME is a :class:`~puma_ftc.scenarios.Scenario`, or a function returning
+    one, called as ``NAME(duration=duration)`` if ``duration`` is given and it takes a
+    ``duration`` (so the file decides what a longer run means, as ``test1(duration=)``
+    does), else as ``NAME()``; a ``duration`` it does not take replaces the scenario's.
+    Checked as the built-in scenarios are before anything runs: a whole number of samples
+    at ``rate`` Hz, the reference, fault and payload valid over the run, and 3 joints (the
+    command line runs it on the PUMA). ValueError naming ``flag`` and ``spec``."""
+    import inspect
+
+    from .scenarios import Scenario
+    from .simulate import sample_count
+
+    given = f"{flag} {spec!r}"
+    _, name, obj = own_attribute(spec, flag)
+    takes = callable(obj) and not isinstance(obj, Scenario) and _takes_duration(inspect, obj)
+    try:
+        scenario = obj if isinstance(obj, Scenario) else (
+            obj(duration=duration) if takes and duration is not None else obj())
+    except Exception as exc:
+        raise ValueError(f"{given}: {name}() failed: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"{given}: {name} is not a Scenario or a function returning one (got "
+                         f"{type(scenario).__name__}); see examples/custom_scenario.py")
+    if duration is not None and scenario.duration != duration:
+        scenario = scenario.replace(duration=duration)
+    if scenario.n != 3:
+        raise ValueError(f"{given}: the scenario has {scenario.n} joints; from the command "
+                         "line one's own scenario runs on the PUMA (3 joints): for another "
+                         "robot use simulate() or compare(..., robot=) from Python")
+    try:
+        sample_count(scenario.duration, rate)
+        scenario.validate(scenario.duration, rate)
+    except ValueError as exc:
+        raise ValueError(f"{given}: {exc}") from None
+    return scenario
+
+
+def _takes_duration(inspect, fn) -> bool:
+    try:
+        return "duration" in inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        return False

@@ -356,3 +356,105 @@ def test_a_controller_named_none_is_refused_by_compare():
     nameless.name = None
     with pytest.raises(ValueError, match=r"controller\(s\) of class \['_Returns'\] have no name"):
         compare(test1(fault=False, duration=0.01), [nameless, "pid"])
+
+
+# ---------------------------------------------------- a scenario of one's own, by command line
+
+OWN_SCENARIOS = '''
+import numpy as np
+from puma_ftc import faults
+from puma_ftc.reference import Sinusoid
+from puma_ftc.scenarios import Scenario, test1
+
+STILL = test1(fault=False, duration=1.0).replace(name="still")
+
+
+def no_duration():
+    return STILL.replace(name="fixed")
+
+
+def two_joints():
+    return Scenario(name="two", reference=Sinusoid([0.0, 0.0], [0.1, 0.1], [1.0, 1.0],
+                                                   [0.0, 0.0]),
+                    payload=faults.ConstantPayload(0.0), fault=faults.NoFault(),
+                    q0=np.zeros(2), duration=1.0)
+
+
+def late_fault(duration=2.0):
+    fault = faults.Additive(100.0, onset=3.0, n=3)
+    return test1(duration=duration).replace(name="late", fault=fault)
+
+
+def broken():
+    raise RuntimeError("no scenario today")
+
+
+def not_one():
+    return 3
+'''
+
+
+def _cli_metrics(out):
+    import json
+    return {k: np.array(v, dtype=float) for k, v in json.loads((out / "metrics.json").read_text())
+            ["metrics"].items()}
+
+
+def test_run_and_compare_take_a_scenario_of_ones_own_from_a_file(tmp_path):
+    """``FILE.py:NAME`` as the scenario: a function taking ``duration`` sizes it (the
+    example's minimum-jerk move), the numbers are simulate()'s and compare()'s."""
+    import runpy
+    from pathlib import Path
+
+    from puma_ftc import cli, metrics
+    from puma_ftc.compare import table
+    from puma_ftc.robot import load_puma
+    example = Path(__file__).resolve().parent.parent / "examples" / "custom_scenario.py"
+    made = runpy.run_path(str(example), run_name="example")["scenario"](4.0)
+    assert cli.main(["run", f"{example}:scenario", "--controller", "pid", "--duration", "4",
+                     "--out", str(tmp_path / "run")]) == 0
+    expected = metrics.of_trace(simulate(load_puma(), PID(), made))
+    for key, value in expected.items():
+        np.testing.assert_array_equal(_cli_metrics(tmp_path / "run")[key], value, err_msg=key)
+    assert cli.main(["compare", f"{example}:scenario", "--controllers", "pid,aft2bc",
+                     "--duration", "4", "--out", str(tmp_path / "cmp")]) == 0
+    assert "Scenario of one's own: min-jerk" in (tmp_path / "cmp" / "table.md").read_text()
+    got = _table_iae(tmp_path / "cmp" / "table.csv")
+    ref = table(compare(made, ["pid", "aft2bc"])[0])
+    for name in ("pid", "aft2bc"):
+        np.testing.assert_array_equal(got[name], ref[name]["IAE"], err_msg=name)
+    assert (tmp_path / "cmp" / "indices.png").is_file()  # no paper figure numbers
+
+
+def _table_iae(path):
+    """{controller: IAE per joint} of a compare table.csv."""
+    import csv
+    out = {}
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            if r["index"] == "IAE":
+                out.setdefault(r["controller"], []).append(float(r["value"]))
+    return {name: np.array(v) for name, v in out.items()}
+
+
+def test_a_scenario_of_ones_own_is_sized_and_checked_before_it_runs(tmp_path):
+    from puma_ftc.own_files import own_scenario
+    (tmp_path / "mine.py").write_text(OWN_SCENARIOS)
+    f = f"{tmp_path / 'mine.py'}"
+    assert own_scenario(f"{f}:STILL", "scenario").duration == 1.0
+    assert own_scenario(f"{f}:STILL", "scenario", duration=0.5).duration == 0.5  # replaced
+    fixed = own_scenario(f"{f}:no_duration", "scenario", duration=0.5)
+    assert fixed.name == "fixed" and fixed.duration == 0.5
+    sized = own_scenario(f"{f}:late_fault", "scenario", duration=4.0)  # the file sizes it:
+    assert sized.duration == 4.0 and sized.payload.t_end == 4.0  # the ramp spans the run
+    for name, duration, message in (
+            ("two_joints", None, "the scenario has 2 joints; from the command line"),
+            ("late_fault", None, "lie outside the run"),
+            ("broken", None, "broken() failed: RuntimeError: no scenario today"),
+            ("not_one", None, "not_one is not a Scenario or a function returning one (got int)"),
+            ("STILL", 0.0004, "shorter than one sample at 1000 Hz"),
+            ("nothing", None, "has no 'nothing'")):
+        with pytest.raises(ValueError) as info:
+            own_scenario(f"{f}:{name}", "scenario", duration=duration)
+        assert message in str(info.value) and f"scenario '{f}:{name}'" in str(info.value), \
+            (name, str(info.value))
