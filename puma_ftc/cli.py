@@ -186,8 +186,10 @@ def _compare(args) -> int:
     print(markdown(table(traces), failures))
     print(textwrap.fill(LEGEND, 90) + "\n")
     if args.out:
-        written = write_report(args.out, scenario.name if ":" in args.scenario else args.scenario,
+        own_scenario = ":" in args.scenario  # no paper figure numbers, whatever its name
+        written = write_report(args.out, scenario.name if own_scenario else args.scenario,
                                traces, failures, notes=notes,
+                               paper_figures=False if own_scenario else None,
                                save_traces=args.traces, proposed=args.proposed)
         print(f"wrote {len(written)} files to {args.out}")
     return 0

@@ -383,10 +383,12 @@ def report_files(out: str | Path) -> list[Path]:
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
                  proposed: str | None = None, notes=(), save_traces: bool = False,
-                 band=None) -> list[Path]:
+                 band=None, paper_figures: bool | None = None) -> list[Path]:
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
 
-    ``scenario_name`` titles the table and figures and picks the paper's figure numbers;
+    ``scenario_name`` titles the table and figures and picks the paper's figure numbers
+    (``test1``, ``test2`` and their variants; ``paper_figures=False``: none, for a scenario
+    of one's own whatever its name; True: the name must be one of those);
     ``table.md`` ends with :data:`metrics.LEGEND` (what the indices measure);
     ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
     :func:`compare`; the single-run figures (payload, torques, and the controller's adaptive
@@ -423,6 +425,11 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
                     for name, tr in traces.items()]
     base = scenario_name.split("-")[0]
+    if paper_figures and base not in FIGURES:
+        raise ValueError(f"paper_figures=True: {scenario_name!r} is none of the paper's tests "
+                         f"({', '.join(FIGURES)})")
+    if paper_figures is False:
+        base = None
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
     main = traces.get("aft2bc" if proposed is None else proposed, next(iter(traces.values())))
     figs = {

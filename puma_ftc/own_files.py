@@ -14,26 +14,29 @@ import sys
 from pathlib import Path
 
 
-def own_attribute(spec: str, flag: str = "--add"):
-    """(the module, NAME, the object) of ``FILE.py:NAME`` as :func:`cli_util.load_controller` finds
-    them, not yet built; the module's ``__puma_ftc_sha256__`` is the SHA-256 of the bytes
-    it ran. ValueError naming ``flag`` and ``spec`` for a bad form, a missing file or name,
-    or a file that fails to import."""
+def own_attribute(spec: str, flag: str = "--add", kind: str = "controller"):
+    """(the module, NAME, the object) of ``FILE.py:NAME`` as :func:`cli_util.load_controller`
+    (``kind`` "controller") or :func:`own_scenario` (``kind`` "scenario") finds them, not
+    yet built; the module's ``__puma_ftc_sha256__`` is the SHA-256 of the bytes it ran.
+    ValueError naming ``flag`` and ``spec`` for a bad form, a missing file or name (listing
+    the file's controllers, or scenarios, and functions), or a file that fails to import."""
     from .controllers import Controller
+    from .scenarios import Scenario
 
+    made, example = {"controller": (Controller, "custom_controller.py:PDPlusAdaptiveBias"),
+                     "scenario": (Scenario, "custom_scenario.py:scenario")}[kind]
     path, sep, name = spec.rpartition(":")
     if not sep or not path or not name:
-        raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, e.g. "
-                         "examples/custom_controller.py:PDPlusAdaptiveBias")
+        raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, e.g. examples/{example}")
     file = Path(path)
     if not file.is_file():
         raise ValueError(f"{flag} {spec!r}: no file {file}")
     module = _own_module(f"{flag} {spec!r}", file)
     if not hasattr(module, name):
-        found = sorted(k for k, v in vars(module).items() if isinstance(v, Controller) or (
+        found = sorted(k for k, v in vars(module).items() if isinstance(v, made) or (
             callable(v) and getattr(v, "__module__", None) == module.__name__
-            and (not isinstance(v, type) or issubclass(v, Controller))))  # classes, factories
-        raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its controllers: "
+            and (not isinstance(v, type) or issubclass(v, made))))  # classes, functions
+        raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its {kind}s: "
                          f"{', '.join(found) or 'none'}")
     return module, name, getattr(module, name)
 
@@ -132,16 +135,22 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
     ``duration`` (so the file decides what a longer run means, as ``test1(duration=)``
     does), else as ``NAME()``; a ``duration`` it does not take replaces the scenario's.
     Checked as the built-in scenarios are before anything runs: a whole number of samples
-    at ``rate`` Hz, the reference, fault and payload valid over the run, and 3 joints (the
-    command line runs it on the PUMA). ValueError naming ``flag`` and ``spec``."""
+    at ``rate`` Hz, the fault and payload valid over the run, the reference's first sample,
+    3 joints and no other robot named in its meta (the command line runs it on the PUMA).
+    ValueError naming ``flag`` and ``spec``."""
     import inspect
 
-    from .scenarios import Scenario
+    from .scenarios import PUMA_NAME, Scenario
+    from .reference import checked_sample
     from .simulate import sample_count
 
     given = f"{flag} {spec!r}"
-    _, name, obj = own_attribute(spec, flag)
-    takes = callable(obj) and not isinstance(obj, Scenario) and _takes_duration(inspect, obj)
+    _, name, obj = own_attribute(spec, flag, "scenario")
+    if not isinstance(obj, Scenario) and (not callable(obj) or isinstance(obj, type)):
+        what = "a class" if isinstance(obj, type) else f"of type {type(obj).__name__}"
+        raise ValueError(f"{given}: {name} is {what}, not a Scenario or a function "
+                         "returning one; see examples/custom_scenario.py")
+    takes = not isinstance(obj, Scenario) and _takes_duration(inspect, obj)
     try:
         scenario = obj if isinstance(obj, Scenario) else (
             obj(duration=duration) if takes and duration is not None else obj())
@@ -150,22 +159,29 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
     if not isinstance(scenario, Scenario):
         raise ValueError(f"{given}: {name} is not a Scenario or a function returning one (got "
                          f"{type(scenario).__name__}); see examples/custom_scenario.py")
-    if duration is not None and scenario.duration != duration:
-        scenario = scenario.replace(duration=duration)
-    if scenario.n != 3:
-        raise ValueError(f"{given}: the scenario has {scenario.n} joints; from the command "
-                         "line one's own scenario runs on the PUMA (3 joints): for another "
-                         "robot use simulate() or compare(..., robot=) from Python")
+    if duration is not None and not takes and scenario.duration != duration:
+        scenario = scenario.replace(duration=duration)  # a function given it decides
+    robot = scenario.meta.get("robot", PUMA_NAME)
+    if scenario.n != 3 or robot != PUMA_NAME:
+        what = (f"the scenario has {scenario.n} joints" if scenario.n != 3 else
+                f"its meta names robot {robot!r}")
+        raise ValueError(f"{given}: {what}; from the command line one's own scenario runs on "
+                         "the PUMA (3 joints): for another robot use simulate() or "
+                         "compare(..., robot=) from Python")
     try:
         sample_count(scenario.duration, rate)
         scenario.validate(scenario.duration, rate)
+        checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
     except ValueError as exc:
         raise ValueError(f"{given}: {exc}") from None
     return scenario
 
 
 def _takes_duration(inspect, fn) -> bool:
+    """Whether ``fn`` takes a keyword ``duration`` (by name, or through ``**kwargs``)."""
     try:
-        return "duration" in inspect.signature(fn).parameters
+        params = inspect.signature(fn).parameters.values()
     except (TypeError, ValueError):  # a builtin without a signature
         return False
+    return any(p.name == "duration" and p.kind != p.POSITIONAL_ONLY
+               or p.kind == p.VAR_KEYWORD for p in params)

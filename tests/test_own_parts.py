@@ -391,6 +391,32 @@ def broken():
 
 def not_one():
     return 3
+
+
+def sized(**options):
+    return STILL.replace(name="kw", duration=options.get("duration", 1.0) * 2)
+
+
+def from_ur5():
+    return STILL.replace(meta={"robot": "ur5-3dof"})
+
+
+class Wrong:
+    n = 3
+
+    def sample(self, t):
+        return np.zeros(2), np.zeros(2), np.zeros(2)
+
+
+def bad_reference():
+    return STILL.replace(reference=Wrong())
+
+
+def named_test2():
+    return test1(fault=False, duration=1.0).replace(name="test2")
+
+
+NUMBER = 42
 '''
 
 
@@ -424,6 +450,13 @@ def test_run_and_compare_take_a_scenario_of_ones_own_from_a_file(tmp_path):
     for name in ("pid", "aft2bc"):
         np.testing.assert_array_equal(got[name], ref[name]["IAE"], err_msg=name)
     assert (tmp_path / "cmp" / "indices.png").is_file()  # no paper figure numbers
+    (tmp_path / "mine.py").write_text(OWN_SCENARIOS)  # nor for one of one's own called test2
+    assert cli.main(["compare", f"{tmp_path / 'mine.py'}:named_test2", "--controllers", "pid",
+                     "--duration", "0.3", "--out", str(tmp_path / "t2")]) == 0
+    assert not list((tmp_path / "t2").glob("fig*")) and (tmp_path / "t2" / "errors.png").is_file()
+    with pytest.raises(ValueError, match="paper_figures=True: 'min-jerk' is none of the paper"):
+        write_report(tmp_path / "x", "min-jerk",
+                     *compare(test1(fault=False, duration=0.2), ["pid"]), paper_figures=True)
 
 
 def _table_iae(path):
@@ -445,6 +478,7 @@ def test_a_scenario_of_ones_own_is_sized_and_checked_before_it_runs(tmp_path):
     assert own_scenario(f"{f}:STILL", "scenario", duration=0.5).duration == 0.5  # replaced
     fixed = own_scenario(f"{f}:no_duration", "scenario", duration=0.5)
     assert fixed.name == "fixed" and fixed.duration == 0.5
+    assert own_scenario(f"{f}:sized", "scenario", duration=0.25).duration == 0.5  # **kwargs
     sized = own_scenario(f"{f}:late_fault", "scenario", duration=4.0)  # the file sizes it:
     assert sized.duration == 4.0 and sized.payload.t_end == 4.0  # the ramp spans the run
     for name, duration, message in (
@@ -453,7 +487,13 @@ def test_a_scenario_of_ones_own_is_sized_and_checked_before_it_runs(tmp_path):
             ("broken", None, "broken() failed: RuntimeError: no scenario today"),
             ("not_one", None, "not_one is not a Scenario or a function returning one (got int)"),
             ("STILL", 0.0004, "shorter than one sample at 1000 Hz"),
-            ("nothing", None, "has no 'nothing'")):
+            ("NUMBER", None, "NUMBER is of type int, not a Scenario or a function"),
+            ("Wrong", None, "Wrong is a class, not a Scenario"),
+            ("from_ur5", None, "its meta names robot 'ur5-3dof'; from the command line"),
+            ("bad_reference", None, "Wrong.sample(t) must return (q_d, dq_d, ddq_d), three "
+                                    "arrays of shape (3,); got [(2,), (2,), (2,)] at t = 0"),
+            ("nothing", None, "has no 'nothing'; its scenarios: STILL, bad_reference, broken,"),
+            ("", None, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario")):
         with pytest.raises(ValueError) as info:
             own_scenario(f"{f}:{name}", "scenario", duration=duration)
         assert message in str(info.value) and f"scenario '{f}:{name}'" in str(info.value), \
