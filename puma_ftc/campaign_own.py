@@ -31,6 +31,7 @@ from .campaign_values import SpecError
 #: OUT/controllers/, so no path separators, nothing empty or hidden.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
 
+
 @dataclass(frozen=True)
 class OwnController:
     """One entry of [controllers]: the rows' controller ``name``, ``file`` (absolute) and
@@ -64,8 +65,8 @@ def parse_controllers(table, base: Path, builtin) -> dict:
     SpecError naming the entry for a name :data:`NAME_PATTERN` does not match, a value that
     is not ``"FILE.py:NAME"``, a missing file or NAME, a file that fails to import, or a
     name taken."""
-    from .own_files import own_attribute
     from .controllers import NominalModelController
+    from .own_files import own_attribute
 
     if not isinstance(table, dict):
         raise SpecError("[controllers] must be a table of name = \"FILE.py:NAME\"")
@@ -197,7 +198,7 @@ def first_step(controller, scenario) -> None:
     ref = scenario.reference.sample(0.0)
     try:
         check_torque(controller.step(0.0, q0.copy(), dq0.copy(), *map(np.array, ref)),
-                      len(q0), controller, 0.0, q0, dq0, ref)
+                     len(q0), controller, 0.0, q0, dq0, ref)
     except SimulationDiverged:
         pass
 
@@ -216,7 +217,7 @@ def _attribute(own: OwnController):
     return module, attribute, obj
 
 
-ROWS = "rows.json"  # in OUT/controllers/: which copy each row of one's own ran
+ROWS = "rows.json"  # in OUT/controllers/: the copy each own row's key stands for
 
 
 def write_sources(own: dict, runs, out: Path) -> list:

@@ -225,14 +225,16 @@ def _own_scenario_note(args, scenario) -> list[str]:
     """The conditions line of a scenario of one's own (none for a built-in)."""
     if ":" not in args.scenario:
         return []
-    return [f"Scenario of one's own: {scenario.name} (`{args.scenario}`), {scenario.duration:g} s."]
+    return [f"Scenario of one's own: {scenario.name} (`{args.scenario}`), "
+            f"{scenario.duration:g} s."]
 
 
 def _compare_setup(args):
-    """``compare``'s (robot, scenario, nominal robot): for the PUMA's scenarios (None, the
-    scenario, :func:`_nominal`); for another robot's generic scenario its preset, the
-    scenario (sized to ``--duration``), and a payload-free copy of the preset, wrong as
-    the model-error options say (the gains rule's model too)."""
+    """``compare``'s (robot, scenario, nominal robot): for the PUMA's scenarios, built-in or
+    one's own (:func:`_puma_scenario`), (None, the scenario, :func:`_nominal`); for another
+    robot's generic scenario its preset, the scenario (sized to ``--duration``), and a
+    payload-free copy of the preset, wrong as the model-error options say (the gains
+    rule's model too)."""
     from . import generic_scenarios
     from .robot import with_model_error
     from .robots import load

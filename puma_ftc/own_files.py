@@ -107,8 +107,8 @@ def _own_module(given: str, file: Path):
 
 def _is_neighbour(module, name: str, folder: Path) -> bool:
     """Whether ``module`` (called ``name``) is ``folder``'s ``name.py`` or package
-    ``name/`` (its path as found on ``sys.path``, a symlinked file counting as where it
-    is linked)."""
+    ``name/``, by its path as found on ``sys.path`` (a symlink counts where the link is,
+    not where it points)."""
     where = getattr(module, "__file__", None)
     return bool(where) and Path(where) in (folder / f"{name}.py", folder / name / "__init__.py")
 
@@ -140,8 +140,8 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
     ValueError naming ``flag`` and ``spec``."""
     import inspect
 
-    from .scenarios import PUMA_NAME, Scenario
     from .reference import checked_sample
+    from .scenarios import PUMA_NAME, Scenario
     from .simulate import sample_count
 
     given = f"{flag} {spec!r}"
