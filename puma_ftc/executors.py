@@ -100,12 +100,12 @@ def _own_failure(own, params, exc) -> str:
     where it was raised (the last frame in that file, else the last one)."""
     import traceback
 
+    from .campaign_own import failure
+
     frames = traceback.extract_tb(exc.__traceback__)
     in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
-    from .campaign_own import failure
-
     shown = ", ".join(f"{k}={v}" for k, v in params.items())
     return f"{failure(own, exc)}{at}; row {shown}"
 
