@@ -193,8 +193,7 @@ def first_step(controller, scenario) -> None:
 
     from .simulate import SimulationDiverged, check_torque
 
-    q0 = np.asarray(scenario.q0, float)
-    dq0 = np.zeros_like(q0) if scenario.dq0 is None else np.asarray(scenario.dq0, float)
+    q0, dq0 = scenario.q0, scenario.dq0  # float arrays, dq0 zeros if not given (Scenario)
     ref = scenario.reference.sample(0.0)
     try:
         check_torque(controller.step(0.0, q0.copy(), dq0.copy(), *map(np.array, ref)),
