@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import DEFAULT_ROBOT, is_batched, robot_of, run_duration
+from .campaign_build import DEFAULT_ROBOT, build_scenario, is_batched, robot_of, run_duration
 from .campaign_own import write_sources
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
@@ -51,13 +51,28 @@ BATCH_MIN = math.ceil(BATCH_STEP / (SINGLE_STEP - BATCH_RUN))
 
 def _group(params, spec):
     """The lock-step group of a row of ``spec`` (controller, gains, steps), or None if its
-    controller has no batch mode, its robot is not the PUMA or the spec's plant is
-    "pinocchio"."""
+    controller has no batch mode, its robot is not the PUMA, the spec's plant is
+    "pinocchio", or its scenario is one's own whose fault has no batched form
+    (:func:`batch_inputs.fault_stages`: a CallableFault)."""
     if not is_batched(params["controller"], robot_of(params)) or spec.plant == "pinocchio":
         return None
+    if params["scenario"] in spec.scenarios and not _batchable(params, spec):
+        return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))
-    steps = run_duration(params, spec.options) * spec.options.get("rate", 1000.0)
+    steps = run_duration(params, spec.options, spec.scenarios) * spec.options.get("rate", 1000.0)
     return params["controller"], gains, steps
+
+
+def _batchable(params, spec) -> bool:
+    """Whether the fault of row ``params`` of ``spec`` has a batched form."""
+    from .batch_inputs import fault_stages
+
+    duration = run_duration(params, spec.options, spec.scenarios)
+    try:
+        fault_stages(build_scenario(params, duration, spec.scenarios).fault)
+    except ValueError:
+        return False
+    return True
 
 
 def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]:
@@ -79,14 +94,14 @@ def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]
     groups, tasks = {}, []
     for run in runs:
         p, key = run.params, _group(run.params, spec)
-        steps = run_duration(p, spec.options) * spec.options.get("rate", 1000.0)
+        steps = run_duration(p, spec.options, spec.scenarios) * spec.options.get("rate", 1000.0)
         if key is not None and size_in_spec.get(key, math.inf) >= max(workers, 1) * BATCH_MIN:
             groups.setdefault(key, []).append(run)
         else:
             plant = "closed-form" if spec.plant == "closed-form" else "pinocchio"
             own = tuple(o for name, o in spec.controllers.items() if name == p["controller"])
             tasks.append(Task("single", ((run.key, p),), spec.options, plant, SINGLE_STEP * steps,
-                              own))
+                              own, _scenarios([run], spec)))
     cost = {k: k[2] * (BATCH_STEP + BATCH_RUN * len(m)) for k, m in groups.items()}
     share = (sum(cost.values()) + sum(t.cost for t in tasks)) / max(workers, 1)
     for key, members in groups.items():
@@ -98,8 +113,15 @@ def plan(runs, spec: Spec, workers: int, batch: int | None = None) -> list[Task]
         for i in range(0, len(members), size):
             part = members[i:i + size]
             tasks.append(Task("batch", tuple((r.key, r.params) for r in part), spec.options,
-                              "closed-form", key[2] * (BATCH_STEP + BATCH_RUN * len(part))))
+                              "closed-form", key[2] * (BATCH_STEP + BATCH_RUN * len(part)),
+                              scenarios=_scenarios(part, spec)))
     return sorted(tasks, key=lambda t: -t.cost)
+
+
+def _scenarios(runs, spec) -> tuple:
+    """The entries of ``spec``'s [scenarios] that ``runs`` run."""
+    names = {r.params["scenario"] for r in runs}
+    return tuple(o for name, o in spec.scenarios.items() if name in names)
 
 
 @dataclass
@@ -193,6 +215,7 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
     write_text_atomically(out / "spec.toml", spec.source)
     write_sources(spec.controllers, spec.runs(), out)  # the code their rows run
+    write_sources(spec.scenarios, spec.runs(), out)
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]
@@ -289,6 +312,8 @@ def run_args(args) -> int:
         for own in spec.controllers.values():  # what the keys hash
             print(f"  [controllers] {own.name} = {own.source} (sha256 {own.digest[:12]}"
                   f"{', given the nominal model' if own.model_based else ''})")
+        for own in spec.scenarios.values():
+            print(f"  [scenarios] {own.name} = {own.source} (sha256 {own.digest[:12]})")
         return 0
     executor = DaskExecutor(args.scheduler) if args.executor == "dask" else \
         LocalExecutor(args.workers)

@@ -112,7 +112,8 @@ def has_armature(robot: str) -> bool:
 
 PARAMS = {
     "robot": Param("str", "robot preset (robots.PRESETS)", choices=tuple(PRESETS)),
-    "scenario": Param("str", "base scenario", choices=tuple(SCENARIO_BASES)),
+    "scenario": Param("str", "base scenario", choices=tuple(SCENARIO_BASES),
+                      hint=", or a scenario of your own named in [scenarios]"),
     "controller": Param("str", "controller name", choices=tuple(CONTROLLERS),
                         hint=", or a controller of your own named in [controllers]"),
     "fault.kind": Param("str", "fault model", choices=FAULT_KINDS),
@@ -174,18 +175,31 @@ def default_scenario(robot: str) -> str:
     return PUMA_BASES[0] if robot == DEFAULT_ROBOT else "sinusoid"
 
 
-def base_scenario(params: dict) -> Scenario:
+def scenario_of(params: dict, scenarios=None):
+    """The base scenario row ``params`` names: a built-in's name, or the entry of
+    ``scenarios`` (the spec's [scenarios], {name: :class:`campaign_own.OwnScenario`}) of
+    that name."""
+    name = params.get("scenario", default_scenario(robot_of(params)))
+    return (scenarios or {}).get(name, name)
+
+
+def base_scenario(params: dict, scenarios=None) -> Scenario:
     """The base scenario of row ``params``: the PUMA's ``test1``/``test2``
     (:func:`scenarios.get_scenario`), or the ``sinusoid``/``cycloid`` of
     :func:`generic_scenarios.scenario_for` on the row's robot with its defaults (10 s, the
     fault and the payload ramp sized to the robot), as ``generic_scenarios.get`` builds
-    them. ValueError for test1/test2 on another robot."""
-    robot = robot_of(params)
-    return _base(robot, params.get("scenario", default_scenario(robot)))
+    them, or a scenario of one's own of ``scenarios`` (:func:`campaign_own.own_base`; not
+    a copy: :func:`build_scenario` copies it). ValueError for test1/test2 on another
+    robot, and for a scenario of one's own with another number of joints than the robot,
+    or whose meta names another robot."""
+    return _base(robot_of(params), scenario_of(params, scenarios))
 
 
 @functools.lru_cache(maxsize=64)
-def _base(robot: str, name: str) -> Scenario:
+def _base(robot: str, name) -> Scenario:
+    if not isinstance(name, str):  # an entry of [scenarios]
+        from .campaign_own import own_base
+        return _fits(own_base(name), name, robot)
     if name in PUMA_BASES:
         if robot != DEFAULT_ROBOT:
             raise ValueError(f"scenario {name!r} is the PUMA's; on {robot} use "
@@ -196,10 +210,26 @@ def _base(robot: str, name: str) -> Scenario:
     return scenario_for(load_robot(robot), name, name=f"{robot}-{name}")
 
 
-def run_duration(params: dict, options: dict) -> float:
+def _fits(scenario: Scenario, own, robot: str) -> Scenario:
+    """``scenario`` (of the [scenarios] entry ``own``) if it fits preset ``robot``: as many
+    joints, and no other robot in its meta; else ValueError naming the entry."""
+    from .scenarios import PUMA_NAME
+
+    named = scenario.meta.get("robot")
+    robot_name = PUMA_NAME if robot == DEFAULT_ROBOT else _robot(robot).name
+    if scenario.n != n_joints(robot):
+        raise ValueError(f"[scenarios] {own.name} ({own.source}) has {scenario.n} joints; "
+                         f"robot {robot} has {n_joints(robot)}")
+    if named is not None and named != robot_name:
+        raise ValueError(f"[scenarios] {own.name} ({own.source}): its meta names robot "
+                         f"{named!r}, and the row runs on {robot} ({robot_name!r})")
+    return scenario
+
+
+def run_duration(params: dict, options: dict, scenarios=None) -> float:
     """The run length [s] of row ``params``: ``options["duration"]`` (the spec's
-    [options]), else the base scenario's."""
-    return options.get("duration") or base_scenario(params).duration
+    [options]), else the base scenario's (``scenarios``: the spec's [scenarios])."""
+    return options.get("duration") or base_scenario(params, scenarios).duration
 
 
 def sim_options(params: dict, options: dict) -> SimOptions:
@@ -209,17 +239,27 @@ def sim_options(params: dict, options: dict) -> SimOptions:
                       noise_dq=params.get("noise.dq", 0.0), seed=params.get("seed", 0))
 
 
-def build_scenario(params: dict, duration: float) -> Scenario:
-    """The scenario of row ``params``: the base (:func:`base_scenario`) with its fault,
-    payload and initial state replaced as the parameters say (absent parameters keep the
-    base's; the defaults of a drift and of a constant or ramp payload are the PUMA's on
-    the PUMA, sized to the robot on another);
-    ``duration`` [s]: the run length, over which the "ramp" payload profile runs."""
-    base = base_scenario(params)
+def build_scenario(params: dict, duration: float, scenarios=None) -> Scenario:
+    """The scenario of row ``params``: the base (:func:`base_scenario`, ``scenarios``: the
+    spec's [scenarios]) with its fault, payload and initial state replaced as the
+    parameters say (absent parameters keep the base's; the defaults of a drift and of a
+    constant or ramp payload are the PUMA's on the PUMA, sized to the robot on another);
+    ``duration`` [s]: the run length, over which the "ramp" payload profile runs.
+
+    A scenario of one's own is deep-copied for each row (its fault and payload may hold
+    state). Its fault is kept as it is unless the row sets a ``fault.*`` parameter; then
+    the fault is built as for a built-in base, from the base fault's onsets, end and (for
+    the kinds that scale it) U0, and a ValueError says what the base fault lacks."""
+    base = base_scenario(params, scenarios)
+    own = not isinstance(scenario_of(params, scenarios), str)
+    if own:
+        import copy
+        base = copy.deepcopy(base)
     q0 = base.q0 + np.radians(params.get("q0_offset_deg", 0.0))
     dq0 = base.dq0 + np.asarray(params.get("dq0", 0.0), float)
-    return base.replace(fault=_fault(params, base), q0=q0, dq0=dq0,
-                        payload=_payload(params, base, duration))
+    keep = own and not any(k.startswith("fault.") for k in params)
+    return base.replace(fault=base.fault if keep else _fault(params, base, own), q0=q0,
+                        dq0=dq0, payload=_payload(params, base, duration, own))
 
 
 @functools.lru_cache(maxsize=4096)
@@ -239,18 +279,31 @@ def onsets_differ(scenario: str, kind: str, onset, joints, robot: str = DEFAULT_
     return finite.size > 1 and finite.min() != finite.max()
 
 
-def _fault(p, base):
+def _fault(p, base, own=False):
+    """The fault of row ``p`` from base scenario ``base`` (``own``: one of [scenarios], whose
+    fault may lack what a kind needs: ValueError saying what)."""
     kind = p.get("fault.kind", "additive")
     if kind == "none":
         return F.NoFault()
+    if own and "fault.onset" not in p and not np.isfinite(base.fault.onsets).any():
+        raise ValueError(f"fault.kind = {kind!r} takes its onset from the base scenario's "
+                         f"fault, and its {type(base.fault).__name__} has none: set fault.onset")
     onset = p.get("fault.onset", base.fault.onsets)
     joints = p.get("fault.joints")
     kw = {"n": base.n}
     if joints is not None:
         kw["joints"] = tuple(int(j) - 1 for j in joints.split(","))
-    u0_base = np.asarray(base.fault.U0)
-    u0 = p.get("fault.scale", 1.0) * u0_base
-    end = p.get("fault.end", np.inf)
+    end = p.get("fault.end", getattr(base.fault, "end", np.inf) if own else np.inf)
+
+    def u0_base(needs):
+        if not hasattr(base.fault, "U0"):  # only a scenario of one's own can lack one
+            raise ValueError(f"{needs} the base scenario's U0, and its fault "
+                             f"{type(base.fault).__name__} has none (an Additive or "
+                             "Intermittent fault has one)")
+        return np.asarray(base.fault.U0)
+
+    if kind in ("additive", "intermittent"):
+        u0 = p.get("fault.scale", 1.0) * u0_base(f"fault.kind = {kind!r} scales")
     if kind == "additive":
         return F.Additive(U0=u0, onset=onset, end=end, **kw)
     if kind == "intermittent":
@@ -260,20 +313,29 @@ def _fault(p, base):
         return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, end=end, **kw)
     if kind == "drift":
         # elsewhere than on the PUMA, generic_scenarios' drift: to the base U0 in 1 s, held
-        rate, limit = (100.0, np.inf) if robot_of(p) == DEFAULT_ROBOT else (u0_base, u0_base)
+        if robot_of(p) == DEFAULT_ROBOT:
+            rate, limit = 100.0, np.inf
+        elif "fault.rate" in p and "fault.limit" in p:
+            rate = limit = None
+        else:
+            rate = limit = u0_base("fault.kind = 'drift' without fault.rate and fault.limit "
+                                   "takes them on this robot from")
         return F.Drift(rate=p.get("fault.rate", rate), onset=onset,
                        limit=p.get("fault.limit", limit), end=end, **kw)
     return F.Stuck(onset=onset, end=end, **kw)
 
 
-def _payload(p, base, duration):
+def _payload(p, base, duration, own=False):
     profile = p.get("payload.profile", "paper")
     if profile == "paper":
         return base.payload
     if profile == "none":
         return F.ConstantPayload(0.0)
-    # the paper's 10 kg, or the same share of another robot's moving mass (its base ramp's)
-    m_hi = 10.0 if robot_of(p) == DEFAULT_ROBOT else base.meta["payload_max"]
+    # the paper's 10 kg, or the same share of another robot's moving mass (its base ramp's;
+    # under a scenario of one's own, that of the robot's sinusoid)
+    robot = robot_of(p)
+    m_hi = 10.0 if robot == DEFAULT_ROBOT else (
+        _base(robot, GENERIC_BASES[0]) if own else base).meta["payload_max"]
     if profile == "constant":
         return F.ConstantPayload(p.get("payload.mass", m_hi / 2))
     return F.RampPayload(p.get("payload.start", m_hi), p.get("payload.end", m_hi / 5), 0.0,
@@ -288,7 +350,8 @@ def gains_of(params: dict) -> dict:
             for k, v in params.items() if k.startswith(prefix)}
 
 
-def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, own=None):
+def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, own=None,
+                     scenarios=None):
     """The controller of row ``params``.
 
     On the PUMA: ``make_controller``'s defaults for it (for ``aft1bc`` the twin's own, the
@@ -304,7 +367,8 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, o
     model. ValueError for a controller without a gain rule on another robot.
     ``own``: the spec's controllers of one's own ({name: :class:`campaign_own.OwnController`});
     a row of one of them gets a fresh one (:func:`campaign_own.build_own`), given the
-    nominal model if it is a NominalModelController class, on any robot."""
+    nominal model if it is a NominalModelController class, on any robot. ``scenarios``: the
+    spec's [scenarios] (a gain rule sizes over the reference of the row's)."""
     name = params["controller"]
     robot = robot_of(params)
     error = (params.get("model.scale", 1.0), params.get("model.armature_scale", 1.0))
@@ -321,7 +385,7 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, o
         return build_own(mine, nominal)
     if robot == DEFAULT_ROBOT:
         return make_controller(name, nominal, gains_of(params))
-    base = rule_gains(robot, params.get("scenario", default_scenario(robot)), name, rate,
+    base = rule_gains(robot, scenario_of(params, scenarios), name, rate,
                       error if wrong else None)
     return REGISTRY[name][0](nominal, controller_gains(name, gains_of(params), base=base))
 
@@ -329,7 +393,8 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, o
 @functools.lru_cache(maxsize=256)
 def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_error=None):
     """:func:`gains.suggested_gains` of ``controller`` for preset ``robot`` over 51
-    configurations of base ``scenario``'s reference at ``rate`` Hz, sized from the robot
+    configurations of base ``scenario``'s reference (a built-in's name or an entry of
+    [scenarios]) at ``rate`` Hz, sized from the robot
     or, with ``model_error`` = (scale, armature_scale), from the wrong model
     :func:`robot.with_model_error` makes of it; ValueError for a controller with no rule
     (not in :data:`gains.RULED`)."""

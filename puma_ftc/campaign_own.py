@@ -1,4 +1,5 @@
-"""A campaign spec's [controllers]: controllers of one's own, from Python files, by name.
+"""A campaign spec's [controllers] and [scenarios]: controllers and scenarios of one's own,
+from Python files, by name.
 
     [controllers]
     pd_bias = "my_controllers.py:PDPlusAdaptiveBias"   # FILE.py:NAME
@@ -15,11 +16,25 @@ relative FILE is found from the spec file's folder. Every row builds its own con
 do not depend on the rows a worker ran before it. A row's key hashes NAME and the file's
 bytes (not its path): moving the file resumes the table, editing it runs its rows again.
 The modules the file imports are not hashed.
+
+    [scenarios]
+    wobble = "my_scenarios.py:scenario"                 # FILE.py:NAME
+
+    [grid]
+    scenario = ["test1", "wobble"]
+
+NAME is what ``puma-ftc run FILE.py:NAME`` takes (:func:`own_files.own_scenario`): a
+:class:`~puma_ftc.scenarios.Scenario`, or a function of no arguments returning one,
+called once per process; each row runs a copy (:func:`campaign_build.build_scenario`),
+with the row's parameters applied as to a built-in base. It runs on any robot preset of as
+many joints whose name its meta does not contradict. Keys, copies in ``OUT/scenarios/`` and
+files as for [controllers].
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import re
 from dataclasses import dataclass
@@ -58,28 +73,49 @@ class OwnController:
         return self.model_based and (name == "model.scale" or has_armature(robot))
 
 
-def parse_controllers(table, base: Path, builtin) -> dict:
-    """{name: :class:`OwnController`} of a spec's [controllers] table ``table``; relative
-    files from folder ``base``; ``builtin``: the registered controller names, which a
-    name of one's own may not take (in any case: ``PID`` beside ``pid`` would read as one).
+@dataclass(frozen=True)
+class OwnScenario:
+    """One entry of [scenarios]: the rows' scenario ``name``, ``file`` (absolute),
+    ``attribute`` (NAME in it) and ``digest`` (SHA-256 of the file's bytes when the spec
+    was read)."""
+
+    name: str
+    file: str
+    attribute: str
+    digest: str
+
+    @property
+    def source(self) -> str:
+        """``FILE.py:NAME``, FILE absolute."""
+        return f"{self.file}:{self.attribute}"
+
+
+#: The section of each kind of entry, and the folder of OUT its files are copied to.
+SECTION = {OwnController: "controllers", OwnScenario: "scenarios"}
+
+
+def _entries(table, section: str, base: Path, builtin):
+    """(name, file, NAME, module, object) of each entry of the spec's table ``[section]``
+    (``table``), files relative to folder ``base``; ``builtin``: the built-in names, which
+    an entry may not take (in any case: ``PID`` beside ``pid`` would read as one).
     SpecError naming the entry for a name :data:`NAME_PATTERN` does not match, a value that
     is not ``"FILE.py:NAME"``, a missing file or NAME, a file that fails to import, or a
     name taken."""
-    from .controllers import NominalModelController
     from .own_files import own_attribute
 
+    kind = section[:-1]
     if not isinstance(table, dict):
-        raise SpecError("[controllers] must be a table of name = \"FILE.py:NAME\"")
-    out = {}
+        raise SpecError(f"[{section}] must be a table of name = \"FILE.py:NAME\"")
+    names = []
     for name, value in table.items():
-        where = f"[controllers] {name}"
+        where = f"[{section}] {name}"
         if not NAME_PATTERN.fullmatch(name):
-            raise SpecError(f"[controllers] {name!r}: a name is 1 to 64 letters, digits and "
+            raise SpecError(f"[{section}] {name!r}: a name is 1 to 64 letters, digits and "
                             "_ . + - (starting with a letter or digit): it names the table's "
-                            "rows and a file in OUT/controllers/")
-        taken = [b for b in (*builtin, *out) if b.lower() == name.lower()]
+                            f"rows and a file in OUT/{section}/")
+        taken = [b for b in (*builtin, *names) if b.lower() == name.lower()]
         if taken:
-            whose = "the built-in controller" if taken[0] in builtin else "the entry"
+            whose = f"the built-in {kind}" if taken[0] in builtin else "the entry"
             raise SpecError(f"{where}: {name!r} is {whose} {taken[0]!r} (names differ in more "
                             "than case: they name files too); give yours another name")
         if isinstance(value, dict):  # pd.bias = "..." is a table pd holding bias
@@ -91,14 +127,69 @@ def parse_controllers(table, base: Path, builtin) -> dict:
         file = (base / path).resolve()
         whole = sep and path and attribute
         try:  # a bad form is reported as written, a file also as found
-            module, attribute, obj = own_attribute(f"{file}:{attribute}" if whole else value,
-                                                   f"{where} = {value!r}, as" if whole else where)
+            module, attribute, obj = own_attribute(
+                f"{file}:{attribute}" if whole else value,
+                f"{where} = {value!r}, as" if whole else where, kind)
         except ValueError as exc:
             raise SpecError(str(exc)) from None
+        names.append(name)
+        yield name, str(file), attribute, module, obj
+
+
+def parse_controllers(table, base: Path, builtin) -> dict:
+    """{name: :class:`OwnController`} of a spec's [controllers] table ``table``; relative
+    files from folder ``base``; ``builtin``: the registered controller names. SpecError
+    naming the entry as :func:`_entries` says."""
+    from .controllers import NominalModelController
+
+    out = {}
+    for name, file, attribute, module, obj in _entries(table, "controllers", base, builtin):
         model_based = isinstance(obj, type) and issubclass(obj, NominalModelController)
-        out[name] = OwnController(name, str(file), attribute, module.__puma_ftc_sha256__,
+        out[name] = OwnController(name, file, attribute, module.__puma_ftc_sha256__,
                                   model_based)
     return out
+
+
+def parse_scenarios(table, base: Path, builtin) -> dict:
+    """{name: :class:`OwnScenario`} of a spec's [scenarios] table ``table``; relative files
+    from folder ``base``; ``builtin``: the built-in base scenarios' names. Each is built
+    (:func:`own_base`) and its reference's first sample checked. SpecError naming the
+    entry as :func:`_entries` says, or if NAME gives no Scenario."""
+    from .reference import checked_sample
+
+    out = {}
+    for name, file, attribute, module, _ in _entries(table, "scenarios", base, builtin):
+        entry = OwnScenario(name, file, attribute, module.__puma_ftc_sha256__)
+        try:
+            scenario = own_base(entry)
+            checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
+        except Exception as exc:
+            if not _theirs(exc, entry):
+                raise
+            raise SpecError(failure(entry, exc)) from exc
+        out[name] = entry
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def own_base(own: OwnScenario):
+    """The Scenario of ``own``: NAME itself, or what NAME() returns, built once per process
+    (:func:`campaign_build.build_scenario` copies it for each row); RuntimeError if the
+    file's bytes are not those the spec's keys hash, ValueError naming the entry if NAME
+    is neither a Scenario nor a function returning one, or if it raises."""
+    from .scenarios import Scenario
+
+    given = f"{_named(own)} = {own.source!r}"
+    _, attribute, obj = _attribute(own)
+    if not isinstance(obj, Scenario) and (not callable(obj) or isinstance(obj, type)):
+        what = "a class" if isinstance(obj, type) else f"of type {type(obj).__name__}"
+        raise ValueError(f"{given}: {attribute} is {what}, not a Scenario or a function "
+                         "of no arguments returning one; see examples/custom_scenario.py")
+    scenario = obj if isinstance(obj, Scenario) else obj()
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"{given}: {attribute}() returned {type(scenario).__name__}, not a "
+                         "Scenario; see examples/custom_scenario.py")
+    return scenario
 
 
 def build_own(own: OwnController, nominal):
@@ -134,14 +225,7 @@ def check_own(own: dict, runs, spec, short) -> None:
     ValueError, a TypeError nor one naming the entry) is puma_ftc's and propagates."""
     from .campaign_build import build_controller, build_scenario, n_joints, robot_of, run_duration
 
-    controllers = {r.params["controller"] for r in runs}
-    for name in own:
-        if name not in controllers:
-            drawn = "controller" in spec.random and name in spec.random["controller"].args
-            raise SpecError(f"[controllers] {name} is set but no run uses it " + (
-                f"(no draw of [random] controller picked it in {spec.draws}; more draws, or "
-                "put it in [grid])" if drawn else
-                "(name it in controller, in [fixed], [grid] or [random])"))
+    check_used(own, runs, spec)
     rate, seen = spec.options.get("rate", 1000.0), set()
     for run in runs:
         p, mine = run.params, own.get(run.params["controller"])
@@ -150,9 +234,10 @@ def check_own(own: dict, runs, spec, short) -> None:
         if mine is None or what in seen:
             continue
         seen.add(what)
-        scenario = build_scenario(p, run_duration(p, spec.options))  # checked before
+        scenario = build_scenario(p, run_duration(p, spec.options, spec.scenarios),
+                                  spec.scenarios)  # checked before
         try:
-            controller = build_controller(p, rate=rate, own=own)
+            controller = build_controller(p, rate=rate, own=own, scenarios=spec.scenarios)
             controller.reset(n_joints(robot_of(p)), 1.0 / rate)
             first_step(controller, scenario)
         except Exception as exc:
@@ -162,22 +247,36 @@ def check_own(own: dict, runs, spec, short) -> None:
                             "build, reset or first step)") from exc
 
 
-def _theirs(exc, own: OwnController) -> bool:
-    """Whether ``exc`` is the file's of ``own`` to mend: raised in it, or about what it
-    gave (a ValueError or TypeError, or a message naming the entry)."""
+def check_used(own: dict, runs, spec) -> None:
+    """SpecError for an entry of ``own`` (the spec's [controllers] or [scenarios]) that no
+    row of ``runs`` uses, saying so when a [random] draw could have picked it."""
+    for name, entry in own.items():
+        column = SECTION[type(entry)][:-1]
+        if all(r.params[column] != name for r in runs):
+            drawn = column in spec.random and name in spec.random[column].args
+            raise SpecError(f"{_named(entry)} is set but no run uses it " + (
+                f"(no draw of [random] {column} picked it in {spec.draws}; more draws, or "
+                "put it in [grid])" if drawn else
+                f"(name it in {column}, in [fixed], [grid] or [random])"))
+
+
+def _theirs(exc, own) -> bool:
+    """Whether ``exc`` is the file's of ``own`` (an OwnController or OwnScenario) to mend:
+    raised in it, or about what it gave (a ValueError or TypeError, or a message naming
+    the entry)."""
     import traceback
 
     return (isinstance(exc, (ValueError, TypeError)) or str(exc).startswith(_named(own))
             or any(f.filename == own.file for f in traceback.extract_tb(exc.__traceback__)))
 
 
-def _named(own: OwnController) -> str:
-    return f"[controllers] {own.name}"
+def _named(own) -> str:
+    return f"[{SECTION[type(own)]}] {own.name}"
 
 
-def failure(own: OwnController, exc) -> str:
-    """What the error ``exc`` of a controller of ``own`` says: its message, after the entry
-    and the error's type unless it names the entry itself."""
+def failure(own, exc) -> str:
+    """What the error ``exc`` of a controller or scenario of ``own`` says: its message,
+    after the entry and the error's type unless it names the entry itself."""
     text = str(exc)
     if text.startswith(_named(own)):
         return text
@@ -202,42 +301,44 @@ def first_step(controller, scenario) -> None:
         pass
 
 
-def _attribute(own: OwnController):
-    """(module, NAME, object) of ``own``'s file as it is now; RuntimeError unless its bytes
-    are those the spec's keys hash."""
+def _attribute(own):
+    """(module, NAME, object) of ``own``'s file (an OwnController's or OwnScenario's) as it
+    is now; RuntimeError unless its bytes are those the spec's keys hash."""
     from .own_files import own_attribute
 
-    module, attribute, obj = own_attribute(own.source, f"[controllers] {own.name}")
+    module, attribute, obj = own_attribute(own.source, _named(own), SECTION[type(own)][:-1])
     if module.__puma_ftc_sha256__ != own.digest:
-        raise RuntimeError(f"[controllers] {own.name}: {own.file} is not the file the spec's "
+        raise RuntimeError(f"{_named(own)}: {own.file} is not the file the spec's "
                            "keys hash (it changed after the spec was read); read the spec "
                            "again and rerun (puma-ftc campaign does; from Python, load_spec) "
                            "to run its rows with the file as it is now")
     return module, attribute, obj
 
 
-ROWS = "rows.json"  # in OUT/controllers/: the copy each own row's key stands for
+ROWS = "rows.json"  # in OUT/controllers/ (OUT/scenarios/): the copy each row's key stands for
 
 
 def write_sources(own: dict, runs, out: Path) -> list:
-    """Copy the file of each controller of ``own`` ({name: OwnController}), as its rows
-    run it, to ``out/controllers/<name>-<first 12 digits of its SHA-256>.py`` (an edited
-    file gets a copy of its own beside the old one), and add to ``out/controllers/rows.json``
+    """Copy the file of each controller (or each scenario) of ``own`` ({name:
+    OwnController}, or {name: OwnScenario}), as its rows run it, to
+    ``out/controllers/<name>-<first 12 digits of its SHA-256>.py`` (``out/scenarios/``; an
+    edited file gets a copy of its own beside the old one), and add to ``rows.json`` there
     ({row key: that copy's name}) the rows of ``runs`` (:class:`campaign_spec.Run`) that run
     one; the paths written. RuntimeError if a file changed after the spec was read."""
     from ._files import write_atomically, write_text_atomically
 
     if not own:
         return []
+    section = SECTION[type(next(iter(own.values())))]
+    column = section[:-1]  # the table's column: controller, scenario
     paths, copies = [], {}
     for entry in own.values():
         source = _attribute(entry)[0].__puma_ftc_source__
-        path = out / "controllers" / f"{entry.name}-{entry.digest[:12]}.py"
+        path = out / section / f"{entry.name}-{entry.digest[:12]}.py"
         paths.append(write_atomically(path, lambda f: f.write(source), binary=True))
         copies[entry.name] = path.name
-    index = out / "controllers" / ROWS
+    index = out / section / ROWS
     rows = json.loads(index.read_text()) if index.exists() else {}
-    rows.update({r.key: copies[r.params["controller"]] for r in runs
-                 if r.params["controller"] in copies})
+    rows.update({r.key: copies[r.params[column]] for r in runs if r.params[column] in copies})
     paths.append(write_text_atomically(index, json.dumps(rows, indent=1, sort_keys=True) + "\n"))
     return paths

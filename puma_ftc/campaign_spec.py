@@ -23,10 +23,10 @@ import numpy as np
 
 from ._toml import dumps, tomllib
 from .batch_metrics import FAULT_KEYS, INTEGRALS
-from .campaign_build import (DEFAULT_ROBOT, PARAMS, default_scenario, n_joints, onsets_differ,
-                             robot_of)
+from .campaign_build import (DEFAULT_ROBOT, PARAMS, SCENARIO_BASES, default_scenario, n_joints,
+                             onsets_differ, robot_of)
 from .campaign_gains import check_gains, gain_axes
-from .campaign_own import check_own, parse_controllers
+from .campaign_own import check_own, check_used, parse_controllers, parse_scenarios
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
 from .controllers import CONTROLLERS
@@ -34,7 +34,7 @@ from .controllers import CONTROLLERS
 SPEC_VERSION = 1
 
 
-SECTIONS = ("campaign", "options", "controllers", "fixed", "grid", "random", "gains", "plot")
+SECTIONS = ("campaign", "options", "controllers", "scenarios", "fixed", "grid", "random", "gains", "plot")
 CAMPAIGN_KEYS = {"name": str, "seed": int, "draws": int, "batch": int, "plant": str}
 OPTION_KEYS = {"rate": float, "substeps": int, "duration": float, "max_speed": float,
                "torque_limit": float}
@@ -69,7 +69,8 @@ class Spec:
     ``OUT/spec.toml``. ``n_joints``: the joints of every run (the robots of a spec have
     as many); ``robots``: the robot presets its rows run on (the PUMA unless the spec sets
     ``robot``); ``controllers``: the controllers of one's own of [controllers] ({name:
-    :class:`campaign_own.OwnController`}).
+    :class:`campaign_own.OwnController`}); ``scenarios``: the scenarios of one's own of
+    [scenarios] ({name: :class:`campaign_own.OwnScenario`}).
     """
 
     name: str
@@ -87,6 +88,7 @@ class Spec:
     n_joints: int = 3
     robots: tuple = (DEFAULT_ROBOT,)
     controllers: dict = field(default_factory=dict)
+    scenarios: dict = field(default_factory=dict)
     _runs: list = field(default=None, repr=False)
 
     def runs(self) -> list[Run]:
@@ -106,7 +108,8 @@ class Spec:
 
 def load_spec(path) -> Spec:
     """Read and check the TOML spec file ``path``; SpecError if it is not valid TOML or
-    fails a check. The files of [controllers] are found from ``path``'s folder."""
+    fails a check. The files of [controllers] and [scenarios] are found from ``path``'s
+    folder."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -122,8 +125,8 @@ def load_spec(path) -> Spec:
 def parse_spec(data: dict, source: str = "", base=None) -> Spec:
     """Check a spec given as a dict ``data`` (the parsed TOML); raise :class:`SpecError`.
     ``source``: the TOML text, kept as ``Spec.source`` (default: ``data`` written as TOML);
-    ``base``: the folder the relative files of [controllers] are in (None: the current
-    one)."""
+    ``base``: the folder the relative files of [controllers] and [scenarios] are in (None:
+    the current one)."""
     check_keys(data, SECTIONS, "the top level")
     camp = _typed(data.get("campaign", {}), CAMPAIGN_KEYS, "campaign")
     options = _typed(data.get("options", {}), OPTION_KEYS, "options")
@@ -138,6 +141,8 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
         raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
     own = parse_controllers(data.get("controllers", {}), Path(base or "."), CONTROLLERS)
+    scenarios = parse_scenarios(data.get("scenarios", {}), Path(base or "."), SCENARIO_BASES)
+    mine = {"controller": own, "scenario": scenarios}
     flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
     names = [k for table in flat.values() for k in table]
     twice = sorted({k for k in names if names.count(k) > 1})
@@ -148,10 +153,10 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
         raise SpecError(f"campaign.plant = 'closed-form' is the PUMA's; the spec runs on "
                         f"{', '.join(r for r in robots if r != DEFAULT_ROBOT)}: use 'auto' "
                         "or 'pinocchio'")
-    fixed = {k: canonical(k, v, "fixed", _param(k, own), n) for k, v in flat["fixed"].items()}
-    grid = {k: [canonical(k, v, "grid", _param(k, own), n) for v in axis_values(k, v, "grid")]
+    fixed = {k: canonical(k, v, "fixed", _param(k, mine), n) for k, v in flat["fixed"].items()}
+    grid = {k: [canonical(k, v, "grid", _param(k, mine), n) for v in axis_values(k, v, "grid")]
             for k, v in flat["grid"].items()}
-    random = {k: distribution(k, v, n, _param(k, own)) for k, v in flat["random"].items()}
+    random = {k: distribution(k, v, n, _param(k, mine)) for k, v in flat["random"].items()}
     given = gain_axes(data.get("gains", {}), own)
     draws = camp.get("draws", 1)
     if random and "draws" not in camp:
@@ -167,7 +172,7 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
     spec = Spec(name=camp.get("name", "campaign"), seed=camp.get("seed", 0), draws=draws,
                 batch=camp.get("batch", 500), plant=plant, options=options, fixed=fixed,
                 grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data),
-                n_joints=n, robots=robots, controllers=own)
+                n_joints=n, robots=robots, controllers=own, scenarios=scenarios)
     _check_runs(spec)
     _check_plot(spec)
     return spec
@@ -178,11 +183,12 @@ METRICS = (*INTEGRALS, "max_abs_u", "chattering", *FAULT_KEYS)  # metrics.indice
 
 def _param(name, own):
     """The :class:`campaign_build.Param` of parameter ``name`` in a spec whose controllers
-    of one's own are ``own``: the controller's choices include them (None for a name
-    that is no parameter, for :func:`campaign_values.canonical` to report)."""
+    and scenarios of one's own are ``own`` ({"controller": names, "scenario": names}): the
+    choices of controller and scenario include them (None for a name that is no
+    parameter, for :func:`campaign_values.canonical` to report)."""
     param = PARAMS.get(name)
-    if name == "controller" and own:
-        return replace(param, choices=(*param.choices, *own))
+    if own.get(name):
+        return replace(param, choices=(*param.choices, *own[name]))
     return param
 
 
@@ -296,7 +302,8 @@ def _robots(flat: dict) -> tuple[tuple, int]:
 
 def _expand(spec: Spec) -> list[Run]:
     rng = np.random.default_rng(spec.seed)
-    draws = [{d.name: canonical(d.name, d.draw(rng), "random", _param(d.name, spec.controllers),
+    draws = [{d.name: canonical(d.name, d.draw(rng), "random", _param(d.name, {
+                                "controller": spec.controllers, "scenario": spec.scenarios}),
                                 spec.n_joints)
               for d in spec.random.values()} for _ in range(spec.draws)]
     axes = list(spec.grid.items())
@@ -310,16 +317,18 @@ def _expand(spec: Spec) -> list[Run]:
             for gains in itertools.product(*(v for _, v in own)):
                 params = {**base, **dict(zip((k for k, _ in own), gains))}
                 key = run_key(params, spec.options, spec.plant,
-                              spec.controllers.get(params["controller"]))
+                              spec.controllers.get(params["controller"]),
+                              spec.scenarios.get(params["scenario"]))
                 runs.append(Run(len(runs), key, params))
     return runs
 
 
-def run_key(params: dict, options: dict, plant: str, own=None) -> str:
+def run_key(params: dict, options: dict, plant: str, own=None, scenario=None) -> str:
     """Stable hash (16 hex digits of SHA-256) of a row: its parameters ``params``, the
     spec's [options] ``options`` and the ``plant`` choice, with :data:`SPEC_VERSION`; a row
     of a controller of one's own (``own``, a :class:`campaign_own.OwnController`) also
-    hashes its NAME and its file's SHA-256, not the file's path. A row
+    hashes its NAME and its file's SHA-256, not the file's path; so does a row of a
+    scenario of one's own (``scenario``, a :class:`campaign_own.OwnScenario`). A row
     with q̇ noise and no q noise also hashes the noise stream it draws (since 2026-12-17 q's
     draws are made whatever noise_q, which changed its q̇ noise): a table written before
     runs it once more, not resumed with the old stream's numbers. So does a row whose
@@ -329,10 +338,12 @@ def run_key(params: dict, options: dict, plant: str, own=None) -> str:
     row = {"v": SPEC_VERSION, "params": params, "options": options, "plant": plant}
     if own is not None:
         row["own"] = f"{own.attribute}:{own.digest}"
+    if scenario is not None:
+        row["own_scenario"] = f"{scenario.attribute}:{scenario.digest}"
     if params.get("noise.dq", 0.0) > 0 and not params.get("noise.q", 0.0) > 0:
         row["noise_stream"] = 2
     robot = robot_of(params)
-    if onsets_differ(params.get("scenario", default_scenario(robot)),
+    if scenario is None and onsets_differ(params.get("scenario", default_scenario(robot)),
                      params.get("fault.kind", "additive"), params.get("fault.onset"),
                      params.get("fault.joints"), robot):
         row["band_window"] = 2  # the default band's window moved for these on 2026-12-17
@@ -349,8 +360,8 @@ def _check_runs(spec: Spec) -> None:
     used = set()
     for run in runs:
         p = run.params
-        try:  # the PUMA's scenarios are the PUMA's alone
-            base_scenario(p)
+        try:  # the PUMA's scenarios are the PUMA's alone; one's own fits the robot
+            base_scenario(p, spec.scenarios)
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
@@ -366,7 +377,7 @@ def _check_runs(spec: Spec) -> None:
                 continue
             if not users or kind in users or profile in users or p["controller"] in users:
                 used.add(name)
-        duration = run_duration(p, spec.options)
+        duration = run_duration(p, spec.options, spec.scenarios)
         try:  # a whole number of samples: the scenario's own duration too
             sample_count(duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
@@ -376,11 +387,13 @@ def _check_runs(spec: Spec) -> None:
             raise SpecError(f"run {run.index} ({_short(p)}): fault.onset = {onset} s lies "
                             f"outside the run (duration {duration} s)")
         try:
-            build_scenario(p, duration).validate(duration, spec.options.get("rate", 1000.0))
+            build_scenario(p, duration, spec.scenarios).validate(
+                duration, spec.options.get("rate", 1000.0))
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+    check_used(spec.scenarios, runs, spec)
     check_own(spec.controllers, runs, spec, _short)
-    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0))
+    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0), spec.scenarios)
     controllers = {r.params["controller"] for r in runs}
     for ctrl in spec.gains:
         if ctrl not in controllers:
@@ -416,11 +429,12 @@ def _check_ruled(runs, own) -> None:
                         "robot = \"puma\" in a campaign of their own")
 
 
-def _check_other_robots_controllers(runs, rate: float) -> None:
+def _check_other_robots_controllers(runs, rate: float, scenarios) -> None:
     """Build and reset each distinct built-in controller the rows on another robot than
     the PUMA run (robot, base scenario, controller, model error, gains), as the runs will:
     its gain rule's gains come from that scenario and model, which [gains]'s own check
-    does not see. SpecError naming the first row whose controller fails."""
+    does not see (``scenarios``: the spec's [scenarios]). SpecError naming the first row
+    whose controller fails."""
     from .campaign_build import build_controller, n_joints
     seen = set()
     for run in runs:
@@ -433,7 +447,8 @@ def _check_other_robots_controllers(runs, rate: float) -> None:
             continue
         seen.add(what)
         try:
-            build_controller(p, rate=rate).reset(n_joints(p["robot"]), 1.0 / rate)
+            build_controller(p, rate=rate, scenarios=scenarios).reset(n_joints(p["robot"]),
+                                                                      1.0 / rate)
         except (ValueError, TypeError) as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
 

@@ -31,7 +31,8 @@ class Task:
     [options]; ``plant``: "closed-form" or "pinocchio"; ``cost``: estimated run time [µs]
     (the cost model of :func:`campaign.plan`, for order); ``own``: the controllers of one's
     own its rows run (:class:`campaign_own.OwnController`, whose files each worker
-    imports)."""
+    imports); ``scenarios``: the scenarios of one's own they run
+    (:class:`campaign_own.OwnScenario`)."""
 
     kind: str
     runs: tuple
@@ -39,6 +40,7 @@ class Task:
     plant: str
     cost: float
     own: tuple = ()
+    scenarios: tuple = ()
 
 
 def run_task(task: Task) -> list[dict]:
@@ -60,10 +62,17 @@ def _run_batch(task, worker):
     from .batch import simulate_batch
 
     params = [p for _, p in task.runs]
-    duration = run_duration(params[0], task.options)
-    scenarios = [build_scenario(p, duration) for p in params]
+    mine = {o.name: o for o in task.scenarios}
+    duration = run_duration(params[0], task.options, mine)
+    scenarios = [build_scenario(p, duration, mine) for p in params]
     options = [sim_options(p, task.options) for p in params]
-    result = simulate_batch(scenarios, build_controller(params[0]), options)  # the PUMA's
+    try:
+        result = simulate_batch(scenarios, build_controller(params[0]), options)  # the PUMA's
+    except Exception as exc:
+        entry = _whose(exc, list(mine.values()))
+        if entry is None:
+            raise
+        raise RuntimeError(_own_failure(entry, None, exc, len(params))) from None
     wall = result.wall / len(params)
     return [_row(key, status, msg, "closed-form", m, wall, worker)
             for (key, _), status, msg, m in zip(task.runs, result.status, result.messages,
@@ -75,17 +84,19 @@ def _run_single(key, params, task, worker):
     from .simulate import SimulationDiverged, simulate
 
     t0 = time.perf_counter()
-    scenario = build_scenario(params, run_duration(params, task.options))
+    scenarios = {o.name: o for o in task.scenarios}
+    scenario = build_scenario(params, run_duration(params, task.options, scenarios), scenarios)
     plant = (PinocchioPlant(fresh_robot(robot_of(params))) if task.plant == "pinocchio"
              else ClosedFormPlant())
     own = {o.name: o for o in task.own}  # a build that fails names its entry itself
-    controller = build_controller(params, rate=task.options.get("rate", 1000.0), own=own)
+    controller = build_controller(params, rate=task.options.get("rate", 1000.0), own=own,
+                                  scenarios=scenarios)
     try:
         trace = simulate(plant, controller, scenario, sim_options(params, task.options))
     except SimulationDiverged as exc:
         return _row(key, "diverged", str(exc), plant.name, None, time.perf_counter() - t0, worker)
     except Exception as exc:
-        mine = own.get(params["controller"])
+        mine = _whose(exc, [scenarios.get(params["scenario"])], own.get(params["controller"]))
         if mine is None:
             raise
         # not chained: the user's exception may not pickle back from a worker process
@@ -94,10 +105,25 @@ def _run_single(key, params, task, worker):
                 worker)
 
 
-def _own_failure(own, params, exc) -> str:
-    """What a row of a controller of one's own (``own``, an OwnController) that raised
-    ``exc`` says: the entry, the row's parameters, the error, and the line of the file
-    where it was raised (the last frame in that file, else the last one)."""
+def _whose(exc, scenarios, controller=None):
+    """The entry whose file ``exc`` was raised in (the last such frame) among the rows'
+    scenarios of one's own ``scenarios`` (OwnScenario or None) and their controller of
+    one's own ``controller`` (an OwnController or None); else ``controller``."""
+    import traceback
+
+    mine = [e for e in (controller, *scenarios) if e is not None]
+    for frame in reversed(traceback.extract_tb(exc.__traceback__)):
+        for entry in mine:
+            if frame.filename == entry.file:
+                return entry
+    return controller
+
+
+def _own_failure(own, params, exc, batch: int = 0) -> str:
+    """What a row of a controller or scenario of one's own (``own``, an OwnController or
+    OwnScenario) that raised ``exc`` says: the entry, the row's parameters, the error, and
+    the line of the file where it was raised (the last frame in that file, else the last
+    one); ``params`` None: a lock-step batch of ``batch`` rows."""
     import traceback
 
     from .campaign_own import failure
@@ -106,6 +132,8 @@ def _own_failure(own, params, exc) -> str:
     in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
+    if params is None:
+        return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} rows"
     shown = ", ".join(f"{k}={v}" for k, v in params.items())
     return f"{failure(own, exc)}{at}; row {shown}"
 

@@ -1,0 +1,385 @@
+"""Campaigns with scenarios of one's own ([scenarios] name = "FILE.py:NAME"): a row runs
+exactly what simulate() gives that scenario with the row's parameters applied, each row on
+a fresh copy; keys follow the file's bytes, not its path; what cannot run is refused
+before anything runs, naming the entry."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from puma_ftc import campaign, faults, metrics
+from puma_ftc.batch import simulate_batch
+from puma_ftc.campaign import main, read_results
+from puma_ftc.campaign_build import _base, build_controller, build_scenario, sim_options
+from puma_ftc.campaign_own import own_base
+from puma_ftc.campaign_spec import SpecError, load_spec, parse_spec
+from puma_ftc.controllers import controller_gains, make_controller
+from puma_ftc.executors import Task, run_task
+from puma_ftc.gains import reference_configurations, suggested_gains
+from puma_ftc.plant import PinocchioPlant
+from puma_ftc.robot import load_puma
+from puma_ftc.robots import load
+from puma_ftc.simulate import SimOptions, simulate
+
+MINE = '''
+from dataclasses import dataclass
+
+import numpy as np
+from puma_ftc import faults
+from puma_ftc.scenarios import Scenario
+
+
+@dataclass(frozen=True)
+class Swing:
+    """q_d = amp sin(w t) on every joint; sample only (no evaluate)."""
+    amp: float = 0.2
+    w: float = 3.0
+    n: int = 3
+    late: float = np.inf  # sample raises after this time
+    short: bool = False  # sample gives one joint too few
+
+    def sample(self, t):
+        if t > self.late:
+            raise ZeroDivisionError("the reference gave up")
+        s, c = np.sin(self.w * t), np.cos(self.w * t)
+        one = np.ones(self.n - self.short)
+        return (self.amp * s * one, self.amp * self.w * c * one,
+                -self.amp * self.w ** 2 * s * one)
+
+
+class Counting:
+    """Adds 0.5 N m per call made so far to joint 1's torque from 0.1 s: its count lives
+    in __init__ (reset does not clear it), so a reused object would carry it on."""
+    n = 3
+    onsets = np.array([0.1, np.inf, np.inf])
+
+    def __init__(self):
+        self.calls = 0
+
+    def apply(self, t, u):
+        self.calls += 1
+        u = np.array(u, float)
+        u[0] += 0.5 * self.calls * (t >= 0.1)
+        return u
+
+    def active(self, t):
+        return np.array([t >= 0.1, False, False])
+
+    def reset(self):
+        pass
+
+    def validate(self, n, duration):
+        pass
+
+
+def _scenario(fault, payload=None, n=3, meta=None, ref=None):
+    ref = ref or Swing(n=n)
+    return Scenario(name="swing", reference=ref, fault=fault,
+                    payload=payload or faults.ConstantPayload(1.5),
+                    q0=np.full(n, 0.01), duration=0.4, meta=meta or {})
+
+
+def additive():
+    return _scenario(faults.Additive(U0=[40.0, -30.0, 20.0], onset=0.15, end=0.3,
+                                     joints=(0, 2)))
+
+
+def wobble():
+    return _scenario(faults.CallableFault(lambda t, u: u + 30.0 * np.sin(20.0 * t),
+                                          onset=0.1, n=3))
+
+
+def calm():
+    return _scenario(faults.NoFault())
+
+
+COUNTING = _scenario(Counting())
+
+
+def two_joints():
+    return _scenario(faults.NoFault(), n=2)
+
+
+def ur5_named():
+    return _scenario(faults.NoFault(), meta={"robot": "ur5-3dof"})
+
+
+def gives_up():
+    return _scenario(faults.NoFault(), ref=Swing(late=0.1))
+
+
+def bad_first_sample():
+    return _scenario(faults.NoFault(), ref=Swing(short=True))
+
+
+def raises():
+    raise KeyError("no such trajectory")
+
+
+def not_a_scenario():
+    return 3
+
+
+class Klass:
+    pass
+'''
+OPTIONS = {"duration": 0.4}
+LONG = {"duration": 14.0}  # Test 1's fault inside the run (at 12 s)
+
+
+@pytest.fixture
+def mine(tmp_path):
+    """A folder holding scen.py (the scenarios above)."""
+    (tmp_path / "scen.py").write_text(MINE)
+    return tmp_path
+
+
+@pytest.fixture(autouse=True)
+def _fresh_caches():
+    """Each test builds its files' scenarios anew (as a fresh worker would)."""
+    own_base.cache_clear()
+    _base.cache_clear()
+    yield
+    own_base.cache_clear()
+    _base.cache_clear()
+
+
+def _module(path):
+    """``path`` run as a module apart from the campaign's import of it."""
+    import importlib.util
+    loader = importlib.util.spec_from_file_location("scen_in_test", path)
+    module = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(module)
+    return module
+
+
+def _spec(folder, scenarios, **sections):
+    data = {"scenarios": scenarios, "options": sections.pop("options", OPTIONS), **sections}
+    return parse_spec(data, base=folder)
+
+
+def _run_rows(spec, plant="pinocchio"):
+    """[(params, metrics)] of each row of ``spec`` run one by one in this process."""
+    out = []
+    for run in spec.runs():
+        (row,) = run_task(Task("single", ((run.key, run.params),), spec.options, plant, 0.0,
+                               scenarios=tuple(spec.scenarios.values())))
+        assert row["status"] == "ok", row["message"]
+        out.append((run.params, row["metrics"]))
+    return out
+
+
+def _expected(scenario, controller, params, robot=None):
+    trace = simulate(PinocchioPlant(robot or load_puma()), controller, scenario,
+                     sim_options(params, OPTIONS))
+    return metrics.of_trace(trace)
+
+
+def _assert_equal(got, expected, what):
+    for key, value in expected.items():
+        np.testing.assert_array_equal(got[key], value, err_msg=f"{what} {key}")
+
+
+def test_a_row_equals_simulate_with_that_scenario_and_the_rows_parameters(mine):
+    module = _module(mine / "scen.py")
+    spec = _spec(mine, {"add": "scen.py:additive"},
+                 fixed={"scenario": "add"}, grid={"controller": ["pid", "aft2bc"],
+                                                  "payload.profile": ["paper", "none"],
+                                                  "q0_offset_deg": [0.0, [1.0, 0.0, -2.0]]})
+    rows = _run_rows(spec)
+    assert len(rows) == 8
+    for params, got in rows:
+        base = module.additive()
+        q0 = base.q0 + np.radians(params["q0_offset_deg"])
+        payload = base.payload if params["payload.profile"] == "paper" else \
+            faults.ConstantPayload(0.0)
+        scenario = base.replace(q0=q0, payload=payload)  # its own fault, as it is
+        _assert_equal(got, _expected(scenario, make_controller(params["controller"]), params),
+                      params)
+    assert len({tuple(g["IAE"]) for _, g in rows}) == 8  # every parameter reaches the run
+
+
+def test_fault_parameters_rebuild_its_fault_from_its_onsets_end_and_u0(mine):
+    spec = _spec(mine, {"add": "scen.py:additive", "calm": "scen.py:calm",
+                        "wob": "scen.py:wobble"},
+                 grid={"scenario": ["add", "calm", "wob"], "controller": ["pid"]})
+    own = spec.scenarios
+    kept = build_scenario({"scenario": "add"}, 0.4, own).fault
+    scaled = build_scenario({"scenario": "add", "fault.scale": 2.0}, 0.4, own).fault
+    assert type(kept) is type(scaled) is faults.Additive
+    np.testing.assert_array_equal(scaled.U0, 2 * kept.U0)
+    np.testing.assert_array_equal(scaled.onsets, kept.onsets)  # joints 1 and 3 at 0.15 s
+    np.testing.assert_array_equal(scaled.onsets, [0.15, np.inf, 0.15])
+    np.testing.assert_array_equal(scaled.end, kept.end)
+    loe = build_scenario({"scenario": "add", "fault.kind": "loe", "fault.end": 0.35}, 0.4,
+                         own).fault
+    assert type(loe) is faults.LossOfEffectiveness
+    np.testing.assert_array_equal(loe.onsets, kept.onsets)
+    np.testing.assert_array_equal(loe.end, [0.35] * 3)
+    stuck = build_scenario({"scenario": "calm", "fault.kind": "stuck", "fault.onset": 0.2},
+                           0.4, own).fault
+    np.testing.assert_array_equal(stuck.onsets, [0.2] * 3)
+    assert type(build_scenario({"scenario": "wob"}, 0.4, own).fault) is faults.CallableFault
+    with pytest.raises(ValueError, match="fault.kind = 'additive' scales the base scenario's "
+                                         "U0, and its fault CallableFault has none"):
+        build_scenario({"scenario": "wob", "fault.scale": 2.0}, 0.4, own)
+    with pytest.raises(ValueError, match="its NoFault has none: set fault.onset"):
+        build_scenario({"scenario": "calm", "fault.kind": "loe"}, 0.4, own)
+    ramp = build_scenario({"scenario": "calm", "payload.profile": "ramp"}, 0.4, own).payload
+    assert (ramp.m_start, ramp.m_end, ramp.t_end) == (10.0, 2.0, 0.4)  # the PUMA's defaults
+
+
+def test_each_row_runs_a_copy_so_a_worker_carries_no_state_between_rows(mine):
+    """Counting's count is never reset: run twice on one object, the second run would add
+    more torque; each row runs a copy of the file's scenario instance."""
+    spec = _spec(mine, {"count": "scen.py:COUNTING"},
+                 fixed={"scenario": "count", "controller": "pid"})
+    first, again = _run_rows(spec) + _run_rows(spec)
+    _assert_equal(again[1], first[1], "the same row again")
+    module = _module(mine / "scen.py")
+    _assert_equal(first[1], _expected(module.COUNTING, make_controller("pid"), first[0]),
+                  "a fresh Counting")
+
+
+def test_a_fault_with_a_batched_form_runs_in_the_lock_step_batch(mine):
+    spec = _spec(mine, {"add": "scen.py:additive", "wob": "scen.py:wobble",
+                        "calm": "scen.py:calm"}, campaign={"plant": "closed-form"},
+                 grid={"scenario": ["add", "wob", "calm"], "controller": ["pid"]})
+    tasks = campaign.plan(spec.runs(), spec, workers=1)
+    kinds = sorted((t.kind, tuple(p["scenario"] for _, p in t.runs)) for t in tasks)
+    assert kinds == [("batch", ("add", "calm")), ("single", ("wob",))]
+    batch = next(t for t in tasks if t.kind == "batch")
+    assert [o.name for o in batch.scenarios] == ["add", "calm"]
+    module = _module(mine / "scen.py")
+    rows = run_task(batch)
+    params = batch.runs[0][1]
+    expected = simulate_batch([module.additive()], make_controller("pid"),
+                              [SimOptions(duration=0.4)]).metrics[0]
+    for key, value in expected.items():
+        np.testing.assert_allclose(rows[0]["metrics"][key], value, rtol=1e-12, atol=1e-15,
+                                   err_msg=f"{params} {key}")
+
+
+def test_on_another_robot_the_gain_rule_sizes_over_its_reference(mine):
+    spec = _spec(mine, {"add": "scen.py:additive"},
+                 fixed={"robot": "ur5-3dof", "scenario": "add", "controller": "aft2bc"})
+    (run,) = spec.runs()
+    module = _module(mine / "scen.py")
+    robot = load("ur5-3dof")
+    rule = suggested_gains(robot, "aft2bc", q=reference_configurations(module.additive()),
+                           rate=1000.0)
+    built = build_controller(run.params, scenarios=spec.scenarios)
+    assert built.gains == controller_gains("aft2bc", {}, base=rule)
+    ((params, got),) = _run_rows(spec)
+    from puma_ftc.controllers import REGISTRY
+    expected = _expected(module.additive(), REGISTRY["aft2bc"][0](None, built.gains), params,
+                         robot)
+    _assert_equal(got, expected, "ur5")
+
+
+def test_keys_follow_the_files_bytes_and_name_not_its_path(mine, tmp_path):
+    grid = {"scenario": ["add", "test1"], "controller": ["pid"]}
+
+    def keys(folder, entry="scen.py:additive"):
+        return {r.params["scenario"]: r.key for r in _spec(folder, {"add": entry}, grid=grid,
+                                                           options=LONG).runs()}
+    first = keys(mine)
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    shutil.copy(mine / "scen.py", moved / "scen.py")
+    assert keys(moved) == first  # moved: resumes
+    other = keys(mine, "scen.py:calm")
+    assert other["add"] != first["add"] and other["test1"] == first["test1"]
+    (mine / "scen.py").write_text(MINE + "\n# edited\n")
+    edited = keys(mine)
+    assert edited["add"] != first["add"] and edited["test1"] == first["test1"]
+
+
+def test_a_file_edited_after_the_spec_was_read_is_not_run_under_the_old_key(mine):
+    spec = _spec(mine, {"add": "scen.py:additive"},
+                 fixed={"scenario": "add", "controller": "pid"})
+    (run,) = spec.runs()
+    (mine / "scen.py").write_text(MINE.replace("40.0, -30.0", "80.0, -30.0"))
+    own_base.cache_clear()  # a fresh worker
+    _base.cache_clear()
+    with pytest.raises(RuntimeError, match="changed after the spec was read"):
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      scenarios=tuple(spec.scenarios.values())))
+
+
+def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_path, capsys):
+    spec_file = mine / "spec.toml"
+    spec_file.write_text('[scenarios]\nadd = "scen.py:additive"\nwob = "scen.py:wobble"\n\n'
+                         '[options]\nduration = 0.4\n\n'
+                         '[grid]\nscenario = ["add", "wob"]\ncontroller = ["pid", "smc"]\n')
+    out = tmp_path / "out"
+    assert main([str(spec_file), "--out", str(out), "--dry-run"]) == 0
+    spec = load_spec(spec_file)
+    first, *own = capsys.readouterr().out.splitlines()
+    assert "4 runs" in first
+    assert own == [f"  [scenarios] {n} = {mine / 'scen.py'}:{a} (sha256 "
+                   f"{spec.scenarios[n].digest[:12]})" for n, a in (("add", "additive"),
+                                                                   ("wob", "wobble"))]
+    assert main([str(spec_file), "--out", str(out), "--workers", "2", "--quiet",
+                 "--no-plot"]) == 0
+    rows = read_results(out, spec)
+    assert sorted((r["scenario"], r["controller"]) for r in rows) == [
+        ("add", "pid"), ("add", "smc"), ("wob", "pid"), ("wob", "smc")]
+    assert all(r["status"] == "ok" for r in rows)
+    digest = spec.scenarios["add"].digest[:12]
+    copy = out / "scenarios" / f"add-{digest}.py"
+    assert copy.read_bytes() == (mine / "scen.py").read_bytes()
+    index = json.loads((out / "scenarios" / "rows.json").read_text())
+    assert index == {r["key"]: f"{r['scenario']}-{digest}.py" for r in rows}
+    assert not (out / "controllers").exists()
+    assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert "0 now, 4 already done" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("scenarios, sections, message", [
+    ({"test1": "scen.py:additive"}, {}, "'test1' is the built-in scenario 'test1'"),
+    ({"Sinusoid": "scen.py:additive"}, {}, "'Sinusoid' is the built-in scenario 'sinusoid'"),
+    ({"a/b": "scen.py:additive"}, {}, "[scenarios] 'a/b': a name is 1 to 64 letters"),
+    ({"add": 3}, {}, "[scenarios] add = 3: must be a string"),
+    ({"add": "scen.py"}, {}, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario"),
+    ({"add": "nothere.py:additive"}, {}, "no file"),
+    ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _scenario, additive, bad_first_sample, calm, "
+                                  "gives_up, not_a_scenario, raises, two_joints, ur5_named, "
+                                  "wobble"),
+    ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
+    ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
+    ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario() returned int, not a Scenario"),
+    ({"add": "scen.py:raises"}, {}, "[scenarios] add ({file}:raises): KeyError: 'no such "
+                                    "trajectory'"),
+    ({"add": "scen.py:bad_first_sample"}, {}, "[scenarios] add ({file}:bad_first_sample): "
+                                              "ValueError: reference"),
+    ({"add": "scen.py:two_joints"}, {"fixed": {"scenario": "add"}},
+     "has 2 joints; robot puma has 3"),
+    ({"add": "scen.py:ur5_named"}, {"fixed": {"scenario": "add"}},
+     "its meta names robot 'ur5-3dof', and the row runs on puma ('puma560_3dof')"),
+    ({"add": "scen.py:additive"}, {"fixed": {"scenario": "test1"}, "options": LONG},
+     "[scenarios] add is set but no run uses it (name it in scenario"),
+    ({"wob": "scen.py:wobble"}, {"fixed": {"scenario": "wob", "fault.scale": 2.0}},
+     "its fault CallableFault has none"),
+    ({}, {"fixed": {"scenario": "add"}}, "cycloid, or a scenario of your own named in "
+                                         "[scenarios]"),
+])
+def test_what_cannot_run_is_refused_before_anything_runs(mine, scenarios, sections, message):
+    with pytest.raises(SpecError) as info:
+        _spec(mine, scenarios, **sections)
+    assert message.replace("{file}", str(mine / "scen.py")) in str(info.value)
+
+
+def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(mine):
+    spec = _spec(mine, {"late": "scen.py:gives_up"},
+                 fixed={"scenario": "late", "controller": "pid"})
+    (run,) = spec.runs()
+    with pytest.raises(RuntimeError) as info:
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      scenarios=tuple(spec.scenarios.values())))
+    text = str(info.value)
+    assert text.startswith(f"[scenarios] late ({mine / 'scen.py'}:gives_up): "
+                           "ZeroDivisionError: the reference gave up (at ")
+    assert "in sample); row scenario=late, controller=pid" in text
