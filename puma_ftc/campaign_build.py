@@ -318,8 +318,9 @@ def _fault(p, base, own=False):
         elif "fault.rate" in p and "fault.limit" in p:
             rate = limit = None
         else:
-            rate = limit = u0_base("fault.kind = 'drift' without fault.rate and fault.limit "
-                                   "takes them on this robot from")
+            rate = u0_base("fault.kind = 'drift' without fault.rate and fault.limit takes "
+                           "them on this robot from")
+            limit = np.abs(rate)  # a cap on |bias| (a base of one's own may have U0 < 0)
         return F.Drift(rate=p.get("fault.rate", rate), onset=onset,
                        limit=p.get("fault.limit", limit), end=end, **kw)
     return F.Stuck(onset=onset, end=end, **kw)

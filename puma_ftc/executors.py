@@ -133,7 +133,7 @@ def _own_failure(own, params, exc, batch: int = 0) -> str:
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
     if params is None:
-        return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} rows"
+        return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} row(s)"
     shown = ", ".join(f"{k}={v}" for k, v in params.items())
     return f"{failure(own, exc)}{at}; row {shown}"
 

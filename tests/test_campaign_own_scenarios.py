@@ -279,6 +279,30 @@ def test_on_another_robot_the_gain_rule_sizes_over_its_reference(mine):
     _assert_equal(got, expected, "ur5")
 
 
+def test_on_another_robot_a_drift_and_a_payload_default_to_the_robots_sizes(mine):
+    """As under a built-in base: a drift to the base's U0 in 1 s, held; a constant payload
+    of half the robot's sinusoid's ramp start (a scenario of one's own has no ramp of the
+    robot's)."""
+    spec = _spec(mine, {"add": "scen.py:additive", "wob": "scen.py:wobble"},
+                 fixed={"robot": "ur5-3dof", "controller": "pid"},
+                 grid={"scenario": ["add", "wob"]})
+    own, row = spec.scenarios, {"robot": "ur5-3dof", "scenario": "add"}
+    from puma_ftc.generic_scenarios import scenario_for
+    m_hi = scenario_for(load("ur5-3dof"), "sinusoid").meta["payload_max"]
+    payload = build_scenario({**row, "payload.profile": "constant"}, 0.4, own).payload
+    assert payload.mass == m_hi / 2
+    drift = build_scenario({**row, "fault.kind": "drift"}, 0.4, own).fault
+    np.testing.assert_array_equal(drift.rate, [40.0, -30.0, 20.0])
+    np.testing.assert_array_equal(drift.limit, [40.0, 30.0, 20.0])  # |U0|
+    np.testing.assert_array_equal(drift.onsets, [0.15, np.inf, 0.15])
+    wob = {**row, "scenario": "wob", "fault.kind": "drift"}
+    with pytest.raises(ValueError, match="without fault.rate and fault.limit takes them on "
+                                         "this robot from the base scenario's U0"):
+        build_scenario(wob, 0.4, own)
+    given = build_scenario({**wob, "fault.rate": 5.0, "fault.limit": 9.0}, 0.4, own).fault
+    np.testing.assert_array_equal(given.limit, [9.0] * 3)
+
+
 def test_keys_follow_the_files_bytes_and_name_not_its_path(mine, tmp_path):
     grid = {"scenario": ["add", "test1"], "controller": ["pid"]}
 
@@ -383,3 +407,10 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
     assert text.startswith(f"[scenarios] late ({mine / 'scen.py'}:gives_up): "
                            "ZeroDivisionError: the reference gave up (at ")
     assert "in sample); row scenario=late, controller=pid" in text
+    batch = Task("batch", ((run.key, run.params),) * 2, spec.options, "closed-form", 0.0,
+                 scenarios=tuple(spec.scenarios.values()))
+    with pytest.raises(RuntimeError) as info:  # the batch's own error, named too
+        run_task(batch)
+    assert str(info.value).startswith(f"[scenarios] late ({mine / 'scen.py'}:gives_up): "
+                                      "ZeroDivisionError: the reference gave up (at ")
+    assert str(info.value).endswith("in sample); in a lock-step batch of 2 row(s)")
