@@ -414,3 +414,26 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
     assert str(info.value).startswith(f"[scenarios] late ({mine / 'scen.py'}:gives_up): "
                                       "ZeroDivisionError: the reference gave up (at ")
     assert str(info.value).endswith("in sample); in a lock-step batch of 2 row(s)")
+
+
+def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
+    """examples/campaign_own_scenario.toml: its rows with the scenario's own payload are
+    compare() of examples/custom_scenario.py's scenario() on the same controllers."""
+    from pathlib import Path
+
+    from puma_ftc.campaign import LocalExecutor, run_campaign
+    from puma_ftc.compare import compare, table
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    spec = load_spec(examples / "campaign_own_scenario.toml")
+    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    assert res.ran == 6 and not res.errors
+    rows = [r for r in read_results(tmp_path, spec) if r["payload.profile"] == "paper"]
+    scenario = _module(examples / "custom_scenario.py").scenario()
+    traces, failures = compare(scenario, [r["controller"] for r in rows], SimOptions())
+    assert not failures
+    expected = table(traces)
+    for row in rows:
+        for key in ("IAE", "ISV", "post_fault_peak"):
+            np.testing.assert_array_equal([row[f"{key}_{j}"] for j in (1, 2, 3)],
+                                          expected[row["controller"]][key], err_msg=key)
