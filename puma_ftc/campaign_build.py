@@ -279,12 +279,39 @@ def onsets_differ(scenario: str, kind: str, onset, joints, robot: str = DEFAULT_
     return finite.size > 1 and finite.min() != finite.max()
 
 
+#: The fault kind of each built-in fault class (a base of one's own keeps its kind).
+KIND_OF = {F.NoFault: "none", F.Additive: "additive", F.Intermittent: "intermittent",
+           F.LossOfEffectiveness: "loe", F.Drift: "drift", F.Stuck: "stuck"}
+
+
+def fault_kind(params: dict, scenarios=None):
+    """The fault kind of row ``params``: its ``fault.kind``; else, under a scenario of one's
+    own of ``scenarios``, the kind of that scenario's fault (:data:`KIND_OF`; None for a
+    fault of none of those classes: a CallableFault, a Compose, one's own), else
+    "additive" (a built-in base's Eq. (5) fault)."""
+    if "fault.kind" in params or isinstance(scenario_of(params, scenarios), str):
+        return params.get("fault.kind", "additive")
+    return KIND_OF.get(type(base_scenario(params, scenarios).fault))
+
+
 def _fault(p, base, own=False):
-    """The fault of row ``p`` from base scenario ``base`` (``own``: one of [scenarios], whose
-    fault may lack what a kind needs: ValueError saying what)."""
-    kind = p.get("fault.kind", "additive")
+    """The fault of row ``p`` from base scenario ``base`` (``own``: one of [scenarios]: the
+    kind defaults to its fault's, and so do that kind's parameters; its fault may lack what
+    a kind needs: ValueError saying what)."""
+    kind = p.get("fault.kind", KIND_OF.get(type(base.fault)) if own else "additive")
+    if kind is None:
+        given = ", ".join(k for k in p if k.startswith("fault."))
+        raise ValueError(f"{given} rebuild the base scenario's fault as a fault of fault.kind, "
+                         f"by default of its own kind, and its {type(base.fault).__name__} is "
+                         f"none of the kinds {', '.join(KIND_OF.values())}: set fault.kind "
+                         "(loe and stuck take its onsets)")
     if kind == "none":
         return F.NoFault()
+    same = own and KIND_OF.get(type(base.fault)) == kind
+
+    def default(name, value):  # the base fault's own value of a parameter of its kind
+        return getattr(base.fault, name) if same else value
+
     if own and "fault.onset" not in p and not np.isfinite(base.fault.onsets).any():
         raise ValueError(f"fault.kind = {kind!r} takes its onset from the base scenario's "
                          f"fault, and its {type(base.fault).__name__} has none: set fault.onset")
@@ -307,13 +334,17 @@ def _fault(p, base, own=False):
     if kind == "additive":
         return F.Additive(U0=u0, onset=onset, end=end, **kw)
     if kind == "intermittent":
-        return F.Intermittent(U0=u0, onset=onset, period=p.get("fault.period", 1.0),
-                              duty=p.get("fault.duty", 0.5), end=end, **kw)
+        return F.Intermittent(U0=u0, onset=onset, period=p.get("fault.period",
+                                                                default("period", 1.0)),
+                              duty=p.get("fault.duty", default("duty", 0.5)), end=end, **kw)
     if kind == "loe":
-        return F.LossOfEffectiveness(kappa=p.get("fault.kappa", 0.5), onset=onset, end=end, **kw)
+        return F.LossOfEffectiveness(kappa=p.get("fault.kappa", default("kappa", 0.5)),
+                                     onset=onset, end=end, **kw)
     if kind == "drift":
         # elsewhere than on the PUMA, generic_scenarios' drift: to the base U0 in 1 s, held
-        if robot_of(p) == DEFAULT_ROBOT:
+        if same:
+            rate, limit = base.fault.rate, base.fault.limit
+        elif robot_of(p) == DEFAULT_ROBOT:
             rate, limit = 100.0, np.inf
         elif "fault.rate" in p and "fault.limit" in p:
             rate = limit = None

@@ -353,7 +353,7 @@ def run_key(params: dict, options: dict, plant: str, own=None, scenario=None) ->
 
 def _check_runs(spec: Spec) -> None:
     """Cross-checks on the expanded rows: onsets inside the run, used parameters, unique rows."""
-    from .campaign_build import base_scenario, build_scenario, run_duration
+    from .campaign_build import base_scenario, build_scenario, fault_kind, run_duration
     from .simulate import sample_count
     runs = spec.runs()
     _check_ruled(runs, spec.controllers)
@@ -364,7 +364,7 @@ def _check_runs(spec: Spec) -> None:
             base_scenario(p, spec.scenarios)
         except ValueError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
-        kind, profile = p.get("fault.kind", "additive"), p.get("payload.profile", "paper")
+        kind, profile = fault_kind(p, spec.scenarios), p.get("payload.profile", "paper")
         mine = spec.controllers.get(p["controller"])
         for name in p:
             param = PARAMS.get(name)

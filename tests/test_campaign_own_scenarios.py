@@ -95,6 +95,19 @@ def calm():
     return _scenario(faults.NoFault())
 
 
+def pulses():
+    return _scenario(faults.Intermittent(U0=[10.0, 0.0, -10.0], onset=0.1, period=0.05,
+                                         duty=0.3))
+
+
+def creep():
+    return _scenario(faults.Drift(rate=20.0, limit=5.0, onset=0.1, n=3))
+
+
+def weak():
+    return _scenario(faults.LossOfEffectiveness(kappa=0.3, onset=0.2, joints=(1,), n=3))
+
+
 COUNTING = _scenario(Counting())
 
 
@@ -224,11 +237,51 @@ def test_fault_parameters_rebuild_its_fault_from_its_onsets_end_and_u0(mine):
     assert type(build_scenario({"scenario": "wob"}, 0.4, own).fault) is faults.CallableFault
     with pytest.raises(ValueError, match="fault.kind = 'additive' scales the base scenario's "
                                          "U0, and its fault CallableFault has none"):
+        build_scenario({"scenario": "wob", "fault.kind": "additive"}, 0.4, own)
+    with pytest.raises(ValueError, match="fault.scale rebuild the base scenario's fault as a "
+                                         "fault of fault.kind, by default of its own kind, and "
+                                         "its CallableFault is none of the kinds"):
         build_scenario({"scenario": "wob", "fault.scale": 2.0}, 0.4, own)
     with pytest.raises(ValueError, match="its NoFault has none: set fault.onset"):
         build_scenario({"scenario": "calm", "fault.kind": "loe"}, 0.4, own)
     ramp = build_scenario({"scenario": "calm", "payload.profile": "ramp"}, 0.4, own).payload
     assert (ramp.m_start, ramp.m_end, ramp.t_end) == (10.0, 2.0, 0.4)  # the PUMA's defaults
+
+
+def test_a_rebuilt_fault_keeps_its_kind_and_that_kinds_parameters(mine):
+    """Under a scenario of one's own, fault.kind defaults to its fault's kind, and the
+    parameters of that kind not set to its fault's: an Intermittent scaled stays one, with
+    its period and duty; a LossOfEffectiveness's kappa set is used (not refused as a
+    parameter of loe rows only); a NoFault has no parameters to use."""
+    spec = _spec(mine, {"pul": "scen.py:pulses", "weak": "scen.py:weak"},
+                 fixed={"controller": "pid"}, grid={"scenario": ["pul", "weak"]})
+    own = spec.scenarios
+    pul = build_scenario({"scenario": "pul", "fault.scale": 2.0}, 0.4, own).fault
+    assert type(pul) is faults.Intermittent
+    np.testing.assert_array_equal(pul.U0, [20.0, 0.0, -20.0])
+    np.testing.assert_array_equal(pul.period, [0.05] * 3)
+    np.testing.assert_array_equal(pul.duty, [0.3] * 3)
+    other = build_scenario({"scenario": "pul", "fault.kind": "intermittent"}, 0.4, own).fault
+    np.testing.assert_array_equal(other.period, [0.05] * 3)  # its kind: its values too
+    spec = _spec(mine, {"weak": "scen.py:weak"},
+                 fixed={"scenario": "weak", "controller": "pid"}, grid={"fault.kappa": [0.6]})
+    (run,) = spec.runs()
+    loe = build_scenario(run.params, 0.4, spec.scenarios).fault
+    assert type(loe) is faults.LossOfEffectiveness
+    np.testing.assert_array_equal(loe.kappa, [0.6] * 3)
+    np.testing.assert_array_equal(loe.onsets, [np.inf, 0.2, np.inf])
+    moved = build_scenario({"scenario": "weak", "fault.onset": 0.1}, 0.4, spec.scenarios).fault
+    np.testing.assert_array_equal(moved.kappa, [0.3] * 3)
+    spec = _spec(mine, {"creep": "scen.py:creep"}, fixed={"scenario": "creep",
+                                                          "controller": "pid"})
+    drift = build_scenario({"scenario": "creep", "fault.onset": 0.2}, 0.4, spec.scenarios).fault
+    assert type(drift) is faults.Drift  # its rate and cap, not the PUMA's 100 N m/s, none
+    np.testing.assert_array_equal(drift.rate, [20.0] * 3)
+    np.testing.assert_array_equal(drift.limit, [5.0] * 3)
+    np.testing.assert_array_equal(drift.onsets, [0.2] * 3)
+    with pytest.raises(SpecError, match="fault.scale is set but no run uses it"):
+        _spec(mine, {"calm": "scen.py:calm"},
+              fixed={"scenario": "calm", "controller": "pid", "fault.scale": 2.0})
 
 
 def test_each_row_runs_a_copy_so_a_worker_carries_no_state_between_rows(mine):
@@ -370,8 +423,9 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": "scen.py"}, {}, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario"),
     ({"add": "nothere.py:additive"}, {}, "no file"),
     ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _scenario, additive, bad_first_sample, calm, "
-                                  "gives_up, not_a_scenario, raises, two_joints, ur5_named, "
-                                  "wobble"),
+                                  "creep, "
+                                  "gives_up, not_a_scenario, pulses, raises, two_joints, "
+                                  "ur5_named, weak, wobble"),
     ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
     ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
     ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario() returned int, not a Scenario"),
@@ -386,6 +440,9 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": "scen.py:additive"}, {"fixed": {"scenario": "test1"}, "options": LONG},
      "[scenarios] add is set but no run uses it (name it in scenario"),
     ({"wob": "scen.py:wobble"}, {"fixed": {"scenario": "wob", "fault.scale": 2.0}},
+     "its CallableFault is none of the kinds none, additive, intermittent, loe, drift, "
+     "stuck: set fault.kind"),
+    ({"wob": "scen.py:wobble"}, {"fixed": {"scenario": "wob", "fault.kind": "intermittent"}},
      "its fault CallableFault has none"),
     ({}, {"fixed": {"scenario": "add"}}, "cycloid, or a scenario of your own named in "
                                          "[scenarios]"),
