@@ -50,17 +50,19 @@ BATCH_MIN = math.ceil(BATCH_STEP / (SINGLE_STEP - BATCH_RUN))
 
 
 def _group(params, spec):
-    """The lock-step group of a row of ``spec`` (controller, gains, steps), or None if its
+    """The lock-step group of a row of ``spec`` (controller, gains, steps, and the name of
+    its scenario of one's own or None), or None if its
     controller has no batch mode, its robot is not the PUMA, the spec's plant is
     "pinocchio", or its scenario is one's own whose fault has no batched form
     (:func:`batch_inputs.fault_stages`: a CallableFault)."""
     if not is_batched(params["controller"], robot_of(params)) or spec.plant == "pinocchio":
         return None
-    if params["scenario"] in spec.scenarios and not _batchable(params, spec):
+    own = params["scenario"] if params["scenario"] in spec.scenarios else None
+    if own is not None and not _batchable(params, spec):
         return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))
     steps = run_duration(params, spec.options, spec.scenarios) * spec.options.get("rate", 1000.0)
-    return params["controller"], gains, steps
+    return params["controller"], gains, steps, own  # a failing file fails its own rows only
 
 
 def _batchable(params, spec) -> bool:

@@ -220,7 +220,7 @@ def _fits(scenario: Scenario, own, robot: str) -> Scenario:
     if scenario.n != n_joints(robot):
         raise ValueError(f"[scenarios] {own.name} ({own.source}) has {scenario.n} joints; "
                          f"robot {robot} has {n_joints(robot)}")
-    if named is not None and named != robot_name:
+    if named is not None and named not in (robot_name, robot):  # its name or the preset's
         raise ValueError(f"[scenarios] {own.name} ({own.source}): its meta names robot "
                          f"{named!r}, and the row runs on {robot} ({robot_name!r})")
     return scenario
@@ -297,7 +297,22 @@ def fault_kind(params: dict, scenarios=None):
 def _fault(p, base, own=False):
     """The fault of row ``p`` from base scenario ``base`` (``own``: one of [scenarios]: the
     kind defaults to its fault's, and so do that kind's parameters; its fault may lack what
-    a kind needs: ValueError saying what)."""
+    a kind needs, or ``fault.joints`` pick none of the joints it faults: ValueError saying
+    what)."""
+    fault = _rebuilt(p, base, own)
+    joints = p.get("fault.joints")
+    if own and joints is not None and "fault.onset" not in p \
+            and not isinstance(fault, F.NoFault):
+        chosen = [int(j) for j in joints.split(",")]
+        onsets = np.asarray(base.fault.onsets, dtype=float)
+        if onsets.size != base.n or not all(np.isfinite(onsets[j - 1]) for j in chosen):
+            raise ValueError(f"fault.joints = {joints}: the base scenario's fault has onsets "
+                             f"{base.fault.onsets} s (inf: a joint it never faults), so a "
+                             "chosen joint would have no onset: set fault.onset too")
+    return fault
+
+
+def _rebuilt(p, base, own):
     kind = p.get("fault.kind", KIND_OF.get(type(base.fault)) if own else "additive")
     if kind is None:
         given = ", ".join(k for k in p if k.startswith("fault."))
@@ -317,10 +332,16 @@ def _fault(p, base, own=False):
                          f"fault, and its {type(base.fault).__name__} has none: set fault.onset")
     onset = p.get("fault.onset", base.fault.onsets)
     joints = p.get("fault.joints")
+    faulty = np.isfinite(base.fault.onsets)
+    if own and "fault.onset" in p and joints is None and faulty.any():
+        onset = np.where(faulty, onset, np.inf)  # on the joints its fault faults
     kw = {"n": base.n}
     if joints is not None:
         kw["joints"] = tuple(int(j) - 1 for j in joints.split(","))
-    end = p.get("fault.end", getattr(base.fault, "end", np.inf) if own else np.inf)
+    # a base of one's own keeps its end while its onsets stay (a moved onset: never, as a
+    # built-in base's)
+    kept = own and "fault.onset" not in p
+    end = p.get("fault.end", getattr(base.fault, "end", np.inf) if kept else np.inf)
 
     def u0_base(needs):
         if not hasattr(base.fault, "U0"):  # only a scenario of one's own can lack one
@@ -431,7 +452,11 @@ def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_er
     :func:`robot.with_model_error` makes of it; ValueError for a controller with no rule
     (not in :data:`gains.RULED`)."""
     from .gains import reference_configurations, suggested_gains
-    q_path = reference_configurations(_base(robot, scenario))
+    base = _base(robot, scenario)
+    if not isinstance(scenario, str):  # one's own: on a copy, as its rows run
+        import copy
+        base = copy.deepcopy(base)
+    q_path = reference_configurations(base)
     model = _robot(robot)
     if model_error is not None:
         from .robot import with_model_error

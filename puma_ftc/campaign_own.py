@@ -92,18 +92,21 @@ class OwnScenario:
 
 #: The section of each kind of entry, and the folder of OUT its files are copied to.
 SECTION = {OwnController: "controllers", OwnScenario: "scenarios"}
+#: The table's column that names an entry of each kind.
+COLUMN = {OwnController: "controller", OwnScenario: "scenario"}
 
 
-def _entries(table, section: str, base: Path, builtin):
-    """(name, file, NAME, module, object) of each entry of the spec's table ``[section]``
-    (``table``), files relative to folder ``base``; ``builtin``: the built-in names, which
+def _entries(table, entry_class, base: Path, builtin):
+    """(name, file, NAME, module, object) of each entry of the spec's table of
+    ``entry_class``'s entries (:data:`SECTION`: [controllers] of :class:`OwnController`,
+    [scenarios] of :class:`OwnScenario`), ``table``, files relative to folder ``base``; ``builtin``: the built-in names, which
     an entry may not take (in any case: ``PID`` beside ``pid`` would read as one).
     SpecError naming the entry for a name :data:`NAME_PATTERN` does not match, a value that
     is not ``"FILE.py:NAME"``, a missing file or NAME, a file that fails to import, or a
     name taken."""
     from .own_files import own_attribute
 
-    kind = section[:-1]
+    section, kind = SECTION[entry_class], COLUMN[entry_class]
     if not isinstance(table, dict):
         raise SpecError(f"[{section}] must be a table of name = \"FILE.py:NAME\"")
     names = []
@@ -143,7 +146,7 @@ def parse_controllers(table, base: Path, builtin) -> dict:
     from .controllers import NominalModelController
 
     out = {}
-    for name, file, attribute, module, obj in _entries(table, "controllers", base, builtin):
+    for name, file, attribute, module, obj in _entries(table, OwnController, base, builtin):
         model_based = isinstance(obj, type) and issubclass(obj, NominalModelController)
         out[name] = OwnController(name, file, attribute, module.__puma_ftc_sha256__,
                                   model_based)
@@ -153,16 +156,28 @@ def parse_controllers(table, base: Path, builtin) -> dict:
 def parse_scenarios(table, base: Path, builtin) -> dict:
     """{name: :class:`OwnScenario`} of a spec's [scenarios] table ``table``; relative files
     from folder ``base``; ``builtin``: the built-in base scenarios' names. Each is built
-    (:func:`own_base`) and its reference's first sample checked. SpecError naming the
-    entry as :func:`_entries` says, or if NAME gives no Scenario."""
-    from .reference import checked_sample
+    (:func:`own_base`), copied as each row will be, and the copy's reference's first sample
+    checked, and its ``evaluate`` (if it has one) against ``sample`` at 17 times. SpecError naming the entry as :func:`_entries` says, or if NAME gives no
+    Scenario, or one that copy.deepcopy cannot copy."""
+    import numpy as np
+
+    from .reference import check_evaluate, checked_sample
 
     out = {}
-    for name, file, attribute, module, _ in _entries(table, "scenarios", base, builtin):
+    for name, file, attribute, module, _ in _entries(table, OwnScenario, base, builtin):
         entry = OwnScenario(name, file, attribute, module.__puma_ftc_sha256__)
         try:
             scenario = own_base(entry)
+            try:
+                scenario = copy.deepcopy(scenario)
+            except Exception as exc:
+                raise ValueError(f"{_named(entry)} ({entry.source}): each row runs a copy of "
+                                 f"the scenario, and copying it failed: {type(exc).__name__}: "
+                                 f"{exc} (copy.deepcopy must copy its reference, fault and "
+                                 "payload: keep a generator or an open file out of them)") from exc
             checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
+            # the batched loop runs evaluate, simulate sample: at 17 times of its run
+            check_evaluate(scenario.reference, np.linspace(0.0, scenario.duration, 17))
         except Exception as exc:
             if not _theirs(exc, entry):
                 raise
@@ -174,22 +189,15 @@ def parse_scenarios(table, base: Path, builtin) -> dict:
 @functools.lru_cache(maxsize=64)
 def own_base(own: OwnScenario):
     """The Scenario of ``own``: NAME itself, or what NAME() returns, built once per process
-    (:func:`campaign_build.build_scenario` copies it for each row); RuntimeError if the
-    file's bytes are not those the spec's keys hash, ValueError naming the entry if NAME
-    is neither a Scenario nor a function returning one, or if it raises."""
-    from .scenarios import Scenario
+    (:func:`campaign_build.build_scenario` copies it for each row, and the checks of a
+    spec run on copies, so this one is never run); RuntimeError if the file's bytes are
+    not those the spec's keys hash, ValueError naming the entry if NAME is neither a
+    Scenario nor a function returning one, or if it raises
+    (:func:`own_files.build_scenario_attribute`)."""
+    from .own_files import build_scenario_attribute
 
-    given = f"{_named(own)} = {own.source!r}"
     _, attribute, obj = _attribute(own)
-    if not isinstance(obj, Scenario) and (not callable(obj) or isinstance(obj, type)):
-        what = "a class" if isinstance(obj, type) else f"of type {type(obj).__name__}"
-        raise ValueError(f"{given}: {attribute} is {what}, not a Scenario or a function "
-                         "of no arguments returning one; see examples/custom_scenario.py")
-    scenario = obj if isinstance(obj, Scenario) else obj()
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"{given}: {attribute}() returned {type(scenario).__name__}, not a "
-                         "Scenario; see examples/custom_scenario.py")
-    return scenario
+    return build_scenario_attribute(f"{_named(own)} = {own.source!r}", attribute, obj)
 
 
 def build_own(own: OwnController, nominal):
@@ -251,11 +259,11 @@ def check_used(own: dict, runs, spec) -> None:
     """SpecError for an entry of ``own`` (the spec's [controllers] or [scenarios]) that no
     row of ``runs`` uses, saying so when a [random] draw could have picked it."""
     for name, entry in own.items():
-        column = SECTION[type(entry)][:-1]
+        column = COLUMN[type(entry)]
         if all(r.params[column] != name for r in runs):
             drawn = column in spec.random and name in spec.random[column].args
             raise SpecError(f"{_named(entry)} is set but no run uses it " + (
-                f"(no draw of [random] {column} picked it in {spec.draws}; more draws, or "
+                f"(no draw of [random] {column} picked it in {spec.draws} draw(s); more draws, or "
                 "put it in [grid])" if drawn else
                 f"(name it in {column}, in [fixed], [grid] or [random])"))
 
@@ -306,7 +314,7 @@ def _attribute(own):
     is now; RuntimeError unless its bytes are those the spec's keys hash."""
     from .own_files import own_attribute
 
-    module, attribute, obj = own_attribute(own.source, _named(own), SECTION[type(own)][:-1])
+    module, attribute, obj = own_attribute(own.source, _named(own), COLUMN[type(own)])
     if module.__puma_ftc_sha256__ != own.digest:
         raise RuntimeError(f"{_named(own)}: {own.file} is not the file the spec's "
                            "keys hash (it changed after the spec was read); read the spec "
@@ -329,8 +337,8 @@ def write_sources(own: dict, runs, out: Path) -> list:
 
     if not own:
         return []
-    section = SECTION[type(next(iter(own.values())))]
-    column = section[:-1]  # the table's column: controller, scenario
+    kind = type(next(iter(own.values())))
+    section, column = SECTION[kind], COLUMN[kind]
     paths, copies = [], {}
     for entry in own.values():
         source = _attribute(entry)[0].__puma_ftc_source__

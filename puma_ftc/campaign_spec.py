@@ -389,11 +389,11 @@ def _check_runs(spec: Spec) -> None:
         try:
             build_scenario(p, duration, spec.scenarios).validate(
                 duration, spec.options.get("rate", 1000.0))
-        except ValueError as exc:
-            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+        except Exception as exc:
+            _refuse(run, exc, spec)
     check_used(spec.scenarios, runs, spec)
     check_own(spec.controllers, runs, spec, _short)
-    _check_other_robots_controllers(runs, spec.options.get("rate", 1000.0), spec.scenarios)
+    _check_other_robots_controllers(runs, spec)
     controllers = {r.params["controller"] for r in runs}
     for ctrl in spec.gains:
         if ctrl not in controllers:
@@ -410,6 +410,21 @@ def _check_runs(spec: Spec) -> None:
             raise SpecError(f"runs {other.index} and {run.index} have the same parameters "
                             f"({_short(run.params)}): a grid axis or a [random] draw repeats "
                             "a value")
+
+
+def _refuse(run, exc, spec) -> None:
+    """SpecError for row ``run`` of ``spec`` whose check raised ``exc``: a ValueError with its
+    message; another error raised in the file of the row's scenario of one's own (its
+    payload's validate, its reference sampled by a gain rule) naming that entry; any other
+    error propagates (puma_ftc's own)."""
+    from .campaign_own import _theirs, failure
+
+    if isinstance(exc, ValueError):
+        raise SpecError(f"run {run.index} ({_short(run.params)}): {exc}") from None
+    mine = spec.scenarios.get(run.params["scenario"])
+    if mine is not None and _theirs(exc, mine):
+        raise SpecError(f"run {run.index} ({_short(run.params)}): {failure(mine, exc)}") from exc
+    raise exc
 
 
 def _check_ruled(runs, own) -> None:
@@ -429,14 +444,15 @@ def _check_ruled(runs, own) -> None:
                         "robot = \"puma\" in a campaign of their own")
 
 
-def _check_other_robots_controllers(runs, rate: float, scenarios) -> None:
+def _check_other_robots_controllers(runs, spec) -> None:
     """Build and reset each distinct built-in controller the rows on another robot than
     the PUMA run (robot, base scenario, controller, model error, gains), as the runs will:
     its gain rule's gains come from that scenario and model, which [gains]'s own check
-    does not see (``scenarios``: the spec's [scenarios]). SpecError naming the first row
-    whose controller fails."""
+    does not see (``spec``: the spec whose rows they are). SpecError naming the first row
+    whose controller fails (and the entry of its scenario of one's own, if the failure is
+    in that file)."""
     from .campaign_build import build_controller, n_joints
-    seen = set()
+    rate, seen = spec.options.get("rate", 1000.0), set()
     for run in runs:
         p = run.params
         if robot_of(p) == DEFAULT_ROBOT or p["controller"] not in CONTROLLERS:
@@ -447,10 +463,12 @@ def _check_other_robots_controllers(runs, rate: float, scenarios) -> None:
             continue
         seen.add(what)
         try:
-            build_controller(p, rate=rate, scenarios=scenarios).reset(n_joints(p["robot"]),
-                                                                      1.0 / rate)
-        except (ValueError, TypeError) as exc:
+            build_controller(p, rate=rate, scenarios=spec.scenarios).reset(
+                n_joints(p["robot"]), 1.0 / rate)
+        except TypeError as exc:
             raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
+        except Exception as exc:
+            _refuse(run, exc, spec)
 
 
 def _check_run_count(grid, fixed, random, draws, gains) -> None:

@@ -69,10 +69,10 @@ def _run_batch(task, worker):
     try:
         result = simulate_batch(scenarios, build_controller(params[0]), options)  # the PUMA's
     except Exception as exc:
-        entry = _whose(exc, list(mine.values()))
-        if entry is None:
+        entries = _whose(exc, list(mine.values()))
+        if not entries:
             raise
-        raise RuntimeError(_own_failure(entry, None, exc, len(params))) from None
+        raise RuntimeError(_own_failure(entries, None, exc, len(params))) from None
     wall = result.wall / len(params)
     return [_row(key, status, msg, "closed-form", m, wall, worker)
             for (key, _), status, msg, m in zip(task.runs, result.status, result.messages,
@@ -97,7 +97,7 @@ def _run_single(key, params, task, worker):
         return _row(key, "diverged", str(exc), plant.name, None, time.perf_counter() - t0, worker)
     except Exception as exc:
         mine = _whose(exc, [scenarios.get(params["scenario"])], own.get(params["controller"]))
-        if mine is None:
+        if not mine:
             raise
         # not chained: the user's exception may not pickle back from a worker process
         raise RuntimeError(_own_failure(mine, params, exc)) from None
@@ -105,33 +105,40 @@ def _run_single(key, params, task, worker):
                 worker)
 
 
-def _whose(exc, scenarios, controller=None):
-    """The entry whose file ``exc`` was raised in (the last such frame) among the rows'
+def _whose(exc, scenarios, controller=None) -> list:
+    """The entries whose file ``exc`` was raised in (the last such frame) among the rows'
     scenarios of one's own ``scenarios`` (OwnScenario or None) and their controller of
-    one's own ``controller`` (an OwnController or None); else ``controller``."""
+    one's own ``controller`` (an OwnController or None): more than one if they share that
+    file (the frame does not tell whose code it is); else ``[controller]``, or [] if it
+    is None."""
     import traceback
 
     mine = [e for e in (controller, *scenarios) if e is not None]
     for frame in reversed(traceback.extract_tb(exc.__traceback__)):
-        for entry in mine:
-            if frame.filename == entry.file:
-                return entry
-    return controller
+        found = [e for e in mine if frame.filename == e.file]
+        if found:
+            return found
+    return [controller] if controller is not None else []
 
 
-def _own_failure(own, params, exc, batch: int = 0) -> str:
-    """What a row of a controller or scenario of one's own (``own``, an OwnController or
-    OwnScenario) that raised ``exc`` says: the entry, the row's parameters, the error, and
-    the line of the file where it was raised (the last frame in that file, else the last
-    one); ``params`` None: a lock-step batch of ``batch`` rows."""
+def _own_failure(entries, params, exc, batch: int = 0) -> str:
+    """What a row of a controller or scenario of one's own (``entries``: the OwnController
+    or OwnScenario whose file ``exc`` was raised in, or those sharing that file) says: the
+    entry, the row's parameters, the error, and the line of the file where it was raised
+    (the last frame in that file, else the last one); ``params`` None: a lock-step batch of
+    ``batch`` rows."""
     import traceback
 
-    from .campaign_own import failure
+    from .campaign_own import _named, failure
 
+    own, *others = entries
     frames = traceback.extract_tb(exc.__traceback__)
     in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
+    if others:
+        at += (f" (the file is also {', '.join(_named(o) for o in others)}'s: the error is "
+               "in the code of one of them)")
     if params is None:
         return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} row(s)"
     shown = ", ".join(f"{k}={v}" for k, v in params.items())

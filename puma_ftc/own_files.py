@@ -146,19 +146,9 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
 
     given = f"{flag} {spec!r}"
     _, name, obj = own_attribute(spec, flag, "scenario")
-    if not isinstance(obj, Scenario) and (not callable(obj) or isinstance(obj, type)):
-        what = "a class" if isinstance(obj, type) else f"of type {type(obj).__name__}"
-        raise ValueError(f"{given}: {name} is {what}, not a Scenario or a function "
-                         "returning one; see examples/custom_scenario.py")
-    takes = not isinstance(obj, Scenario) and _takes_duration(inspect, obj)
-    try:
-        scenario = obj if isinstance(obj, Scenario) else (
-            obj(duration=duration) if takes and duration is not None else obj())
-    except Exception as exc:
-        raise ValueError(f"{given}: {name}() failed: {type(exc).__name__}: {exc}") from exc
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"{given}: {name} is not a Scenario or a function returning one (got "
-                         f"{type(scenario).__name__}); see examples/custom_scenario.py")
+    takes = not isinstance(obj, Scenario) and callable(obj) and _takes_duration(inspect, obj)
+    scenario = build_scenario_attribute(given, name, obj, {"duration": duration}
+                                        if takes and duration is not None else None)
     if duration is not None and not takes and scenario.duration != duration:
         scenario = scenario.replace(duration=duration)  # a function given it decides
     robot = scenario.meta.get("robot", PUMA_NAME)
@@ -174,6 +164,29 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
         checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
     except ValueError as exc:
         raise ValueError(f"{given}: {exc}") from None
+    return scenario
+
+
+def build_scenario_attribute(given: str, name: str, obj, kwargs=None):
+    """The Scenario ``obj`` (attribute ``name`` of a file of one's own) gives: itself if it
+    is one, else ``obj(**kwargs)`` for a function (``kwargs`` None: no arguments); ValueError starting with ``given`` (the
+    option, or the entry, and its value) for a class or another object, a call that raises,
+    or a result that is no Scenario."""
+    from .scenarios import Scenario
+
+    if isinstance(obj, Scenario):
+        return obj
+    if not callable(obj) or isinstance(obj, type):
+        what = "a class" if isinstance(obj, type) else f"of type {type(obj).__name__}"
+        raise ValueError(f"{given}: {name} is {what}, not a Scenario or a function "
+                         "returning one; see examples/custom_scenario.py")
+    try:
+        scenario = obj(**(kwargs or {}))
+    except Exception as exc:
+        raise ValueError(f"{given}: {name}() failed: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"{given}: {name} is not a Scenario or a function returning one (got "
+                         f"{type(scenario).__name__}); see examples/custom_scenario.py")
     return scenario
 
 

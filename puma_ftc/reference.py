@@ -377,10 +377,19 @@ def check(reference, duration: float, points: int = 101, h: float = 1e-5,
                                  f"{np.round(got, 6)} against {np.round((ahead - behind) / (2 * h), 6)} "
                                  "by central differences")
             worst = max(worst, err / scale)
-    if hasattr(reference, "evaluate"):
-        batch = reference.evaluate(times)
-        for name, col, i in zip(("q_d", "dq_d", "ddq_d"), batch, range(3)):
-            loop = np.array([sample[i] for sample in samples], dtype=float)
-            if np.shape(col) != loop.shape or not np.allclose(col, loop, rtol=1e-12, atol=1e-12):
-                raise ValueError(f"evaluate(t) gives other {name} than sample(t)")
+    check_evaluate(reference, times, samples)
     return worst
+
+
+def check_evaluate(reference, times, samples=None) -> None:
+    """ValueError unless ``reference.evaluate(times)`` (if it has one) gives the numbers of
+    ``sample(t)`` at each of ``times`` (``samples``: those, if taken already), to 1e-12:
+    the batched loop runs ``evaluate``, ``simulate`` runs ``sample``."""
+    if not hasattr(reference, "evaluate"):
+        return
+    samples = samples or [reference.sample(t) for t in times]
+    batch = reference.evaluate(np.asarray(times, dtype=float))
+    for name, col, i in zip(("q_d", "dq_d", "ddq_d"), batch, range(3)):
+        loop = np.array([sample[i] for sample in samples], dtype=float)
+        if np.shape(col) != loop.shape or not np.allclose(col, loop, rtol=1e-12, atol=1e-12):
+            raise ValueError(f"evaluate(t) gives other {name} than sample(t)")

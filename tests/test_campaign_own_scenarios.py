@@ -28,7 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from puma_ftc import faults
+from puma_ftc.controllers import Controller
 from puma_ftc.scenarios import Scenario
+
+CALLS = []  # counted()'s calls
 
 
 @dataclass(frozen=True)
@@ -125,6 +128,50 @@ def gives_up():
 
 def bad_first_sample():
     return _scenario(faults.NoFault(), ref=Swing(short=True))
+
+
+def counted():
+    CALLS.append(1)
+    return additive()
+
+
+def puma_named():
+    return _scenario(faults.NoFault(), meta={"robot": "puma"})
+
+
+def uncopyable():
+    return _scenario(faults.NoFault(), meta={"draws": (i for i in range(3))})
+
+
+class PD(Controller):
+    name = "pd"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return 3000.0 * (qd - q) + 300.0 * (dqd - dq)
+
+
+def _offline(t):
+    if t > 0.2:
+        raise OSError("payload sensor offline")
+    return 1.0
+
+
+def payload_fails():
+    return _scenario(faults.NoFault(), payload=faults.CallablePayload(_offline))
+
+
+@dataclass(frozen=True)
+class Uneven(Swing):
+    """Its evaluate forgets the amplitude after 0.2 s."""
+    def evaluate(self, t):
+        t = np.atleast_1d(t)
+        rows = [self.sample(x) if x <= 0.2 else tuple(0 * a for a in self.sample(x))
+                for x in t]
+        return tuple(np.array(col) for col in zip(*rows))
+
+
+def uneven():
+    return _scenario(faults.NoFault(), ref=Uneven())
 
 
 def raises():
@@ -302,17 +349,19 @@ def test_a_fault_with_a_batched_form_runs_in_the_lock_step_batch(mine):
                  grid={"scenario": ["add", "wob", "calm"], "controller": ["pid"]})
     tasks = campaign.plan(spec.runs(), spec, workers=1)
     kinds = sorted((t.kind, tuple(p["scenario"] for _, p in t.runs)) for t in tasks)
-    assert kinds == [("batch", ("add", "calm")), ("single", ("wob",))]
-    batch = next(t for t in tasks if t.kind == "batch")
-    assert [o.name for o in batch.scenarios] == ["add", "calm"]
+    assert kinds == [("batch", ("add",)), ("batch", ("calm",)), ("single", ("wob",))]
+    batches = [t for t in tasks if t.kind == "batch"]
+    assert sorted(o.name for t in batches for o in t.scenarios) == ["add", "calm"]
     module = _module(mine / "scen.py")
-    rows = run_task(batch)
-    params = batch.runs[0][1]
-    expected = simulate_batch([module.additive()], make_controller("pid"),
-                              [SimOptions(duration=0.4)]).metrics[0]
-    for key, value in expected.items():
-        np.testing.assert_allclose(rows[0]["metrics"][key], value, rtol=1e-12, atol=1e-15,
-                                   err_msg=f"{params} {key}")
+    rows = [row for t in batches for row in run_task(t)]
+    for (_, params), row in zip([r for t in batches for r in t.runs], rows):
+        base = getattr(module, {"add": "additive", "calm": "calm"}[params["scenario"]])()
+        expected = simulate_batch([base], make_controller("pid"),
+                                  [SimOptions(duration=0.4)]).metrics[0]
+        for key, value in expected.items():
+            np.testing.assert_allclose(row["metrics"][key], value, rtol=1e-12, atol=1e-15,
+                                       err_msg=f"{params} {key}")
+    assert not np.array_equal(rows[0]["metrics"]["IAE"], rows[1]["metrics"]["IAE"])
 
 
 def test_on_another_robot_the_gain_rule_sizes_over_its_reference(mine):
@@ -422,15 +471,31 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": 3}, {}, "[scenarios] add = 3: must be a string"),
     ({"add": "scen.py"}, {}, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario"),
     ({"add": "nothere.py:additive"}, {}, "no file"),
-    ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _scenario, additive, bad_first_sample, calm, "
-                                  "creep, "
-                                  "gives_up, not_a_scenario, pulses, raises, two_joints, "
+    ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _offline, _scenario, additive, bad_first_sample, calm, "
+                                  "counted, creep, gives_up, not_a_scenario, payload_fails, "
+                                  "pulses, puma_named, raises, two_joints, uncopyable, uneven, "
                                   "ur5_named, weak, wobble"),
     ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
     ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
-    ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario() returned int, not a Scenario"),
-    ({"add": "scen.py:raises"}, {}, "[scenarios] add ({file}:raises): KeyError: 'no such "
-                                    "trajectory'"),
+    ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario is not a Scenario or a function "
+                                            "returning one (got int)"),
+    ({"add": "scen.py:raises"}, {}, "[scenarios] add = '{file}:raises': raises() failed: "
+                                    "KeyError: 'no such trajectory'"),
+    ({"add": "scen.py:uncopyable"}, {}, "[scenarios] add ({file}:uncopyable): each row runs a "
+                                        "copy of the scenario, and copying it failed: "
+                                        "TypeError: cannot pickle 'generator' object"),
+    ({"add": "scen.py:ur5_named"}, {"fixed": {"scenario": "add", "robot": "panda-3dof",
+                                              "controller": "pid"}},
+     "its meta names robot 'ur5-3dof', and the row runs on panda-3dof ('panda-3dof')"),
+    ({"add": "scen.py:additive"}, {"fixed": {"scenario": "add", "fault.joints": [1, 2]}},
+     "fault.joints = 1,2: the base scenario's fault has onsets [0.15  inf 0.15] s (inf: a "
+     "joint it never faults), so a chosen joint would have no onset: set fault.onset too"),
+    ({"late": "scen.py:payload_fails"}, {"fixed": {"scenario": "late"}},
+     "(scenario=late, controller=aft2bc): [scenarios] late ({file}:payload_fails): "
+     "OSError: payload sensor offline"),
+    ({"even": "scen.py:uneven"}, {"fixed": {"scenario": "even", "controller": "pid"}},
+     "[scenarios] even ({file}:uneven): ValueError: evaluate(t) gives other q_d than "
+     "sample(t)"),
     ({"add": "scen.py:bad_first_sample"}, {}, "[scenarios] add ({file}:bad_first_sample): "
                                               "ValueError: reference"),
     ({"add": "scen.py:two_joints"}, {"fixed": {"scenario": "add"}},
@@ -453,6 +518,43 @@ def test_what_cannot_run_is_refused_before_anything_runs(mine, scenarios, sectio
     assert message.replace("{file}", str(mine / "scen.py")) in str(info.value)
 
 
+def test_a_moved_onset_drops_its_faults_end_and_a_meta_may_name_the_preset(mine):
+    spec = _spec(mine, {"add": "scen.py:additive", "puma": "scen.py:puma_named"},
+                 fixed={"controller": "pid"}, grid={"scenario": ["add", "puma"]})
+    own = spec.scenarios
+    moved = build_scenario({"scenario": "add", "fault.onset": 0.35}, 0.4, own).fault
+    np.testing.assert_array_equal(moved.onsets, [0.35, np.inf, 0.35])
+    np.testing.assert_array_equal(moved.end, [np.inf] * 3)  # not its 0.3 s, before 0.35 s
+    spec = _spec(mine, {"add": "scen.py:ur5_named"},
+                 fixed={"scenario": "add", "robot": "ur5-3dof", "controller": "pid"})
+    assert len(spec.runs()) == 1
+
+
+def test_the_function_runs_once_per_process(mine):
+    from puma_ftc.own_files import own_attribute
+
+    spec = _spec(mine, {"c": "scen.py:counted"}, fixed={"scenario": "c"},
+                 grid={"controller": ["pid", "smc"]})
+    _run_rows(spec)
+    module = own_attribute(spec.scenarios["c"].source, "test", "scenario")[0]
+    assert module.CALLS == [1]
+
+
+def test_a_batch_holds_the_rows_of_one_scenario_of_ones_own_so_one_file_fails_alone(mine,
+                                                                                   tmp_path):
+    from puma_ftc.campaign import LocalExecutor, run_campaign
+
+    spec = _spec(mine, {"late": "scen.py:gives_up"}, campaign={"plant": "closed-form"},
+                 fixed={"fault.kind": "none", "controller": "pid"},
+                 grid={"scenario": ["test2", "late"]})
+    tasks = campaign.plan(spec.runs(), spec, workers=1)
+    assert sorted((t.kind, tuple(p["scenario"] for _, p in t.runs)) for t in tasks) == [
+        ("batch", ("late",)), ("batch", ("test2",))]
+    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    assert res.ran == 1 and len(res.errors) == 1 and "[scenarios] late" in res.errors[0]
+    assert [r["scenario"] for r in read_results(tmp_path, spec)] == ["test2"]
+
+
 def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(mine):
     spec = _spec(mine, {"late": "scen.py:gives_up"},
                  fixed={"scenario": "late", "controller": "pid"})
@@ -471,6 +573,16 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
     assert str(info.value).startswith(f"[scenarios] late ({mine / 'scen.py'}:gives_up): "
                                       "ZeroDivisionError: the reference gave up (at ")
     assert str(info.value).endswith("in sample); in a lock-step batch of 2 row(s)")
+    spec = parse_spec({"scenarios": {"late": "scen.py:gives_up"}, "options": OPTIONS,
+                       "controllers": {"pd": "scen.py:PD"},
+                       "fixed": {"scenario": "late", "controller": "pd"}}, base=mine)
+    (run,) = spec.runs()
+    with pytest.raises(RuntimeError) as info:  # one file, two entries: both named
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      tuple(spec.controllers.values()), tuple(spec.scenarios.values())))
+    assert str(info.value).startswith("[controllers] pd (")
+    assert "in sample) (the file is also [scenarios] late's: the error is in the code of one " \
+        "of them); row scenario=late, controller=pd" in str(info.value)
 
 
 def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
