@@ -8,6 +8,7 @@ in tests that check a row against ``simulate``; the meaning of each parameter is
 from __future__ import annotations
 
 import functools
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,6 +184,15 @@ def scenario_of(params: dict, scenarios=None):
     return (scenarios or {}).get(name, name)
 
 
+def args_of(params: dict) -> str:
+    """The keyword arguments row ``params`` gives its scenario of one's own (its
+    ``args.<scenario>.<name>`` parameters, from the spec's [args.<scenario>]), as JSON with
+    sorted keys ("{}": none)."""
+    prefix = f"args.{params.get('scenario')}."
+    return json.dumps({k[len(prefix):]: v for k, v in params.items() if k.startswith(prefix)},
+                      sort_keys=True)
+
+
 def base_scenario(params: dict, scenarios=None) -> Scenario:
     """The base scenario of row ``params``: the PUMA's ``test1``/``test2``
     (:func:`scenarios.get_scenario`), or the ``sinusoid``/``cycloid`` of
@@ -192,14 +202,14 @@ def base_scenario(params: dict, scenarios=None) -> Scenario:
     a copy: :func:`build_scenario` copies it). ValueError for test1/test2 on another
     robot, and for a scenario of one's own with another number of joints than the robot,
     or whose meta names another robot."""
-    return _base(robot_of(params), scenario_of(params, scenarios))
+    return _base(robot_of(params), scenario_of(params, scenarios), args_of(params))
 
 
-@functools.lru_cache(maxsize=64)
-def _base(robot: str, name) -> Scenario:
-    if not isinstance(name, str):  # an entry of [scenarios]
+@functools.lru_cache(maxsize=256)
+def _base(robot: str, name, args: str = "{}") -> Scenario:
+    if not isinstance(name, str):  # an entry of [scenarios], called with ``args``
         from .campaign_own import own_base
-        return _fits(own_base(name), name, robot)
+        return _fits(own_base(name, args), name, robot)
     if name in PUMA_BASES:
         if robot != DEFAULT_ROBOT:
             raise ValueError(f"scenario {name!r} is the PUMA's; on {robot} use "
@@ -439,20 +449,22 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, o
     if robot == DEFAULT_ROBOT:
         return make_controller(name, nominal, gains_of(params))
     base = rule_gains(robot, scenario_of(params, scenarios), name, rate,
-                      error if wrong else None)
+                      error if wrong else None, args_of(params))
     return REGISTRY[name][0](nominal, controller_gains(name, gains_of(params), base=base))
 
 
 @functools.lru_cache(maxsize=256)
-def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_error=None):
+def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_error=None,
+               args: str = "{}"):
     """:func:`gains.suggested_gains` of ``controller`` for preset ``robot`` over 51
     configurations of base ``scenario``'s reference (a built-in's name or an entry of
-    [scenarios]) at ``rate`` Hz, sized from the robot
+    [scenarios], called with the keyword arguments ``args``, JSON) at ``rate`` Hz, sized
+    from the robot
     or, with ``model_error`` = (scale, armature_scale), from the wrong model
     :func:`robot.with_model_error` makes of it; ValueError for a controller with no rule
     (not in :data:`gains.RULED`)."""
     from .gains import reference_configurations, suggested_gains
-    base = _base(robot, scenario)
+    base = _base(robot, scenario, args)
     if not isinstance(scenario, str):  # one's own: on a copy, as its rows run
         import copy
         base = copy.deepcopy(base)

@@ -34,7 +34,8 @@ from .controllers import CONTROLLERS
 SPEC_VERSION = 1
 
 
-SECTIONS = ("campaign", "options", "controllers", "scenarios", "fixed", "grid", "random", "gains", "plot")
+SECTIONS = ("campaign", "options", "controllers", "scenarios", "args", "fixed", "grid",
+            "random", "gains", "plot")
 CAMPAIGN_KEYS = {"name": str, "seed": int, "draws": int, "batch": int, "plant": str}
 OPTION_KEYS = {"rate": float, "substeps": int, "duration": float, "max_speed": float,
                "torque_limit": float}
@@ -70,7 +71,8 @@ class Spec:
     as many); ``robots``: the robot presets its rows run on (the PUMA unless the spec sets
     ``robot``); ``controllers``: the controllers of one's own of [controllers] ({name:
     :class:`campaign_own.OwnController`}); ``scenarios``: the scenarios of one's own of
-    [scenarios] ({name: :class:`campaign_own.OwnScenario`}).
+    [scenarios] ({name: :class:`campaign_own.OwnScenario`}); ``args``: the keyword
+    arguments of their functions, {name: {"args.<name>.<argument>": [values]}} ([args]).
     """
 
     name: str
@@ -89,11 +91,12 @@ class Spec:
     robots: tuple = (DEFAULT_ROBOT,)
     controllers: dict = field(default_factory=dict)
     scenarios: dict = field(default_factory=dict)
+    args: dict = field(default_factory=dict)
     _runs: list = field(default=None, repr=False)
 
     def runs(self) -> list[Run]:
         """The rows, expanded once: for each grid point (product of the axes), each draw,
-        each combination of its controller's gains."""
+        each combination of its controller's gains and of its scenario's arguments."""
         if self._runs is None:
             self._runs = _expand(self)
         return self._runs
@@ -141,7 +144,8 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
         raise SpecError(f"campaign.seed = {camp['seed']}: must be >= 0")
     _check_options(options)
     own = parse_controllers(data.get("controllers", {}), Path(base or "."), CONTROLLERS)
-    scenarios = parse_scenarios(data.get("scenarios", {}), Path(base or "."), SCENARIO_BASES)
+    scenarios, args = parse_scenarios(data.get("scenarios", {}), Path(base or "."),
+                                      SCENARIO_BASES, data.get("args", {}))
     mine = {"controller": own, "scenario": scenarios}
     flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
     names = [k for table in flat.values() for k in table]
@@ -167,12 +171,12 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
         raise SpecError(f"campaign.seed = {camp['seed']} seeds the [random] draws, and there are "
                         "none (the measurement-noise seed is the parameter seed, e.g. [fixed] "
                         "seed = 1)")
-    _check_run_count(grid, fixed, random, draws, given)  # before the gains are built
+    _check_run_count(grid, fixed, random, draws, given, args)  # before the gains are built
     gains = check_gains(given, rate=options.get("rate", 1000.0), robots=robots)
     spec = Spec(name=camp.get("name", "campaign"), seed=camp.get("seed", 0), draws=draws,
                 batch=camp.get("batch", 500), plant=plant, options=options, fixed=fixed,
                 grid=grid, random=random, gains=gains, plot=plot, source=source or dumps(data),
-                n_joints=n, robots=robots, controllers=own, scenarios=scenarios)
+                n_joints=n, robots=robots, controllers=own, scenarios=scenarios, args=args)
     _check_runs(spec)
     _check_plot(spec)
     return spec
@@ -195,8 +199,8 @@ def _param(name, own):
 def _check_plot(spec: Spec) -> None:
     if spec.plot.get("metric", "IAE") not in METRICS:
         raise SpecError(f"plot.metric = {spec.plot['metric']!r}: must be one of {', '.join(METRICS)}")
-    list_gains = {k for axes in spec.gains.values() for k, values in axes.items()
-                  if any(isinstance(v, list) for v in values)}
+    list_gains = {k for axes in (*spec.gains.values(), *spec.args.values())
+                  for k, values in axes.items() if any(isinstance(v, list) for v in values)}
     scalars = [k for k in spec.params() if k not in list_gains and k not in spec.random
                and (k not in PARAMS or PARAMS[k].kind != "vector")]
     for axis in ("x", "y"):
@@ -205,7 +209,7 @@ def _check_plot(spec: Spec) -> None:
             continue
         if name not in scalars:
             raise SpecError(f"plot.{axis} = {name!r}: must be a scalar parameter the runs set "
-                            f"in [fixed], [grid] or [gains] ({', '.join(scalars)}; a "
+                            f"in [fixed], [grid], [gains] or [args] ({', '.join(scalars)}; a "
                             "[random] one takes a new value in every draw)")
     x, y = plot_axes(spec.grid, spec.plot)
     if y is not None and x is None:
@@ -313,7 +317,8 @@ def _expand(spec: Spec) -> list[Run]:
             base = {**DEFAULTS, **spec.fixed, **dict(zip((k for k, _ in axes), point)), **drawn}
             if "scenario" not in {*spec.fixed, *spec.grid, *drawn}:  # the robot's own default
                 base["scenario"] = default_scenario(robot_of(base))
-            own = list(spec.gains.get(base["controller"], {}).items())  # its gain axes
+            own = [*spec.gains.get(base["controller"], {}).items(),  # its gain axes, and
+                   *spec.args.get(base["scenario"], {}).items()]  # its scenario's arguments
             for gains in itertools.product(*(v for _, v in own)):
                 params = {**base, **dict(zip((k for k, _ in own), gains))}
                 key = run_key(params, spec.options, spec.plant,
@@ -457,7 +462,7 @@ def _check_other_robots_controllers(runs, spec) -> None:
         p = run.params
         if robot_of(p) == DEFAULT_ROBOT or p["controller"] not in CONTROLLERS:
             continue
-        what = json.dumps({k: v for k, v in p.items() if k.startswith(("gains.", "model."))
+        what = json.dumps({k: v for k, v in p.items() if k.startswith(("gains.", "model.", "args."))
                            or k in ("robot", "scenario", "controller")}, sort_keys=True)
         if what in seen:
             continue
@@ -471,11 +476,12 @@ def _check_other_robots_controllers(runs, spec) -> None:
             _refuse(run, exc, spec)
 
 
-def _check_run_count(grid, fixed, random, draws, gains) -> None:
+def _check_run_count(grid, fixed, random, draws, gains, args=None) -> None:
     """SpecError if the spec asks for more than :data:`MAX_RUNS` runs, counted before they
     are expanded: for each controller its grid points × draws × its own gain combinations
     (``gains``: {controller: {field: values}}); a controller drawn at random counts as the
-    one with the most."""
+    one with the most; each row counts the most combinations of a scenario's arguments
+    (``args``: {scenario: {argument: values}}) as an upper bound."""
     points = draws * math.prod(len(v) for k, v in grid.items() if k != "controller")
     combos = {c: math.prod(map(len, axes.values())) for c, axes in gains.items()}
     if "controller" in random:
@@ -483,6 +489,8 @@ def _check_run_count(grid, fixed, random, draws, gains) -> None:
     else:
         controllers = grid.get("controller") or [fixed.get("controller", DEFAULTS["controller"])]
         count = points * sum(combos.get(c, 1) for c in controllers)
+    count *= max((math.prod(map(len, axes.values())) for axes in (args or {}).values()),
+                 default=1)
     if count > MAX_RUNS:
         sizes = [f"{k}: {len(v)} values" for k, v in grid.items()] + [f"draws: {draws}"]
         sizes += [f"{c}'s gains: {n} combinations" for c, n in combos.items() if n > 1]

@@ -174,6 +174,19 @@ def uneven():
     return _scenario(faults.NoFault(), ref=Uneven())
 
 
+def swing(amplitude=0.2, steps=1, **more):
+    """Its arguments, from [args.<name>]: the reference's amplitude [rad] and a fault of
+    steps x 10 N m on joint 1 from 0.2 s."""
+    if amplitude < 0:
+        raise ValueError(f"amplitude must be >= 0, got {amplitude}")
+    return _scenario(faults.Additive(U0=[10.0 * steps, 0.0, 0.0], onset=0.2, n=3),
+                     ref=Swing(amp=amplitude, w=more.get("w", 3.0)))
+
+
+def fixed_swing(amplitude=0.2):
+    return swing(amplitude)
+
+
 def raises():
     raise KeyError("no such trajectory")
 
@@ -472,9 +485,10 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": "scen.py"}, {}, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario"),
     ({"add": "nothere.py:additive"}, {}, "no file"),
     ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _offline, _scenario, additive, bad_first_sample, calm, "
-                                  "counted, creep, gives_up, not_a_scenario, payload_fails, "
-                                  "pulses, puma_named, raises, two_joints, uncopyable, uneven, "
-                                  "ur5_named, weak, wobble"),
+                                  "counted, creep, fixed_swing, gives_up, not_a_scenario, "
+                                  "payload_fails, "
+                                  "pulses, puma_named, raises, swing, two_joints, uncopyable, "
+                                  "uneven, ur5_named, weak, wobble"),
     ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
     ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
     ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario is not a Scenario or a function "
@@ -606,3 +620,50 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
         for key in ("IAE", "ISV", "post_fault_peak"):
             np.testing.assert_array_equal([row[f"{key}_{j}"] for j in (1, 2, 3)],
                                           expected[row["controller"]][key], err_msg=key)
+
+
+def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(mine):
+    """[args.<name>]: keyword arguments of the scenario's function, an axis crossed with
+    that scenario's rows only; a row equals simulate() of what the function returns."""
+    module = _module(mine / "scen.py")
+    entries = {"sw": "scen.py:swing", "calm": "scen.py:calm"}
+    spec = _spec(mine, entries, args={"sw": {"amplitude": [0.1, 0.3], "steps": 2.0, "w": 4}},
+                 fixed={"controller": "pid"}, grid={"scenario": ["sw", "calm"]})
+    params = [r.params for r in spec.runs()]
+    assert params == [
+        {"scenario": "sw", "controller": "pid", "args.sw.amplitude": 0.1,
+         "args.sw.steps": 2, "args.sw.w": 4.0},  # steps an int, as its default
+        {"scenario": "sw", "controller": "pid", "args.sw.amplitude": 0.3,
+         "args.sw.steps": 2, "args.sw.w": 4.0},
+        {"scenario": "calm", "controller": "pid"}]  # another scenario's rows: none
+    assert type(params[0]["args.sw.steps"]) is int and type(params[0]["args.sw.w"]) is float
+    for p, got in _run_rows(spec)[:2]:
+        expected = module.swing(amplitude=p["args.sw.amplitude"], steps=2, w=4.0)
+        _assert_equal(got, _expected(expected, make_controller("pid"), p), p)
+    assert len({r.key for r in spec.runs()}) == 3
+    again = _spec(mine, entries, args={"sw": {"amplitude": [0.1, 0.3], "steps": 2, "w": 4.0}},
+                  fixed={"controller": "pid"}, grid={"scenario": ["sw", "calm"]})
+    assert [r.key for r in again.runs()] == [r.key for r in spec.runs()]  # 2 = 2.0
+
+
+@pytest.mark.parametrize("args, message", [
+    ({"test1": {"T": 1.0}}, "[args.test1]: 'test1' is not a scenario of [scenarios] (known: "
+                            "sw, inst); the built-in scenarios take no arguments"),
+    ({"inst": {"T": 1.0}}, "[args.inst]: COUNTING is not a function, so it takes no arguments"),
+    ({"sw": {"amplitude": "big"}}, "[args.sw] amplitude = 'big': an argument is a number, a "
+                                   "boolean or a list of numbers"),
+    ({"sw": {"amplitude": [0.1, 0.1]}}, "[args.sw] amplitude lists 0.1 twice"),
+    ({"sw": {"steps": 1.5}}, "[args.sw] steps = 1.5: must be a whole number (its default is 1)"),
+    ({"sw": {"amplitude": -1.0}}, "[scenarios] sw = '{file}:swing' with {\"amplitude\": -1.0}: "
+                                  "swing() failed: ValueError: amplitude must be >= 0, got -1.0"),
+    ({"sw": 3}, "[args] must hold one table per scenario of [scenarios]"),
+])
+def test_bad_args_are_refused_naming_the_table(mine, args, message):
+    with pytest.raises(SpecError) as info:
+        _spec(mine, {"sw": "scen.py:swing", "inst": "scen.py:COUNTING"}, args=args,
+              grid={"scenario": ["sw", "inst"]}, fixed={"controller": "pid"})
+    assert message.replace("{file}", str(mine / "scen.py")) in str(info.value)
+    with pytest.raises(SpecError, match=r"\[args.sw\] T: fixed_swing\(\) takes no argument 'T' "
+                                        r"\(it takes amplitude\)"):
+        _spec(mine, {"sw": "scen.py:fixed_swing"}, args={"sw": {"T": 1.0}},
+              fixed={"scenario": "sw", "controller": "pid"})
