@@ -50,18 +50,19 @@ class MinimumJerk:
         return tuple(np.array(col) for col in zip(*rows))
 
 
-def scenario(duration=8.0):
-    """The move (30-40 deg per joint in 4 s), the disturbance and the payload, as a Scenario
-    of ``duration`` s."""
+def scenario(duration=8.0, wobble=150.0):
+    """The move (30-40 deg per joint in 4 s), the disturbance (``wobble`` N m, a campaign's
+    [args] may sweep it) and the payload, as a Scenario of ``duration`` s."""
     move = MinimumJerk(q0=np.radians([0.0, -20.0, 30.0]), qf=np.radians([40.0, 10.0, -10.0]),
                        T=4.0)
     reference.check(move, duration)  # derivatives and shapes, before anything runs
-    wobble = faults.CallableFault(lambda t, u: u + 150.0 * np.sin(2 * np.pi * 0.5 * t),
-                                  onset=3.0, joints=(1,), n=3)
+    disturbance = faults.CallableFault(
+        lambda t, u: u + wobble * np.sin(2 * np.pi * 0.5 * t), onset=3.0, joints=(1,), n=3)
     carried = faults.CallablePayload(lambda t: 5.0 if 1.0 <= t < 6.0 else 0.0)
-    return Scenario(name="min-jerk", reference=move, payload=carried, fault=wobble,
+    return Scenario(name="min-jerk", reference=move, payload=carried, fault=disturbance,
                     q0=move.q0, duration=duration,
-                    description="minimum-jerk move, 150 N m wobble on joint 2, 5 kg carried")
+                    description=f"minimum-jerk move, {wobble:g} N m wobble on joint 2, 5 kg "
+                                "carried")
 
 
 def main(argv=None):

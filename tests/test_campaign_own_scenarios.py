@@ -601,7 +601,8 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
 
 def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     """examples/campaign_own_scenario.toml: its rows with the scenario's own payload are
-    compare() of examples/custom_scenario.py's scenario() on the same controllers."""
+    compare() of examples/custom_scenario.py's scenario(wobble=...) on the same
+    controllers."""
     from pathlib import Path
 
     from puma_ftc.campaign import LocalExecutor, run_campaign
@@ -610,16 +611,19 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     examples = Path(__file__).resolve().parents[1] / "examples"
     spec = load_spec(examples / "campaign_own_scenario.toml")
     res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
-    assert res.ran == 6 and not res.errors
-    rows = [r for r in read_results(tmp_path, spec) if r["payload.profile"] == "paper"]
-    scenario = _module(examples / "custom_scenario.py").scenario()
-    traces, failures = compare(scenario, [r["controller"] for r in rows], SimOptions())
-    assert not failures
-    expected = table(traces)
-    for row in rows:
-        for key in ("IAE", "ISV", "post_fault_peak"):
-            np.testing.assert_array_equal([row[f"{key}_{j}"] for j in (1, 2, 3)],
-                                          expected[row["controller"]][key], err_msg=key)
+    assert res.ran == 12 and not res.errors
+    module = _module(examples / "custom_scenario.py")
+    for wobble in (75.0, 150.0):
+        rows = [r for r in read_results(tmp_path, spec) if r["payload.profile"] == "paper"
+                and r["args.min-jerk.wobble"] == wobble]
+        traces, failures = compare(module.scenario(wobble=wobble),
+                                   [r["controller"] for r in rows], SimOptions())
+        assert not failures and len(rows) == 3
+        expected = table(traces)
+        for row in rows:
+            for key in ("IAE", "ISV", "post_fault_peak"):
+                np.testing.assert_array_equal([row[f"{key}_{j}"] for j in (1, 2, 3)],
+                                              expected[row["controller"]][key], err_msg=key)
 
 
 def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(mine):
