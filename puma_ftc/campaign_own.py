@@ -154,12 +154,14 @@ def parse_controllers(table, base: Path, builtin) -> dict:
     return out
 
 
-def parse_scenarios(table, base: Path, builtin, args=None) -> tuple[dict, dict]:
+def parse_scenarios(table, base: Path, builtin, args=None,
+                    duration=None) -> tuple[dict, dict]:
     """({name: :class:`OwnScenario`}, {name: {"args.<name>.<argument>": [values]}}) of a
     spec's [scenarios] table ``table`` and [args] table ``args`` (:func:`parse_args`);
     relative files from folder ``base``; ``builtin``: the built-in base scenarios' names.
     Each is built (:func:`own_base`) with each combination of its arguments and checked
-    (:func:`_check_scenario`). SpecError naming the entry as :func:`_entries` says, or as
+    (:func:`_check_scenario`, over its run: its own duration, or ``duration`` if longer,
+    the spec's [options] duration). SpecError naming the entry as :func:`_entries` says, or as
     those checks do."""
     out = {}
     for name, file, attribute, module, _ in _entries(table, OwnScenario, base, builtin):
@@ -169,14 +171,15 @@ def parse_scenarios(table, base: Path, builtin, args=None) -> tuple[dict, dict]:
         given = axes.get(name, {})
         for combo in itertools.product(*given.values()):
             _check_scenario(entry, json.dumps({k.split(".", 2)[2]: v for k, v in
-                                               zip(given, combo)}, sort_keys=True))
+                                               zip(given, combo)}, sort_keys=True), duration)
     return out, axes
 
 
-def _check_scenario(entry: OwnScenario, args: str) -> None:
+def _check_scenario(entry: OwnScenario, args: str, duration=None) -> None:
     """``entry``'s scenario called with ``args`` (JSON) built (:func:`own_base`), copied as
     each row will be, and the copy's reference's first sample checked, and its
-    ``evaluate`` (if it has one) against ``sample`` at 17 times; SpecError naming the entry
+    ``evaluate`` (if it has one) against ``sample`` at 17 times over its duration (or
+    ``duration`` [s] if that is longer: the runs' [options] duration); SpecError naming the entry
     (and ``args``) if NAME gives no Scenario, one that copy.deepcopy cannot copy, or one
     that fails a check."""
     import numpy as np
@@ -194,7 +197,8 @@ def _check_scenario(entry: OwnScenario, args: str) -> None:
                              "payload: keep a generator or an open file out of them)") from exc
         checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
         # the batched loop runs evaluate, simulate sample: at 17 times of its run
-        check_evaluate(scenario.reference, np.linspace(0.0, scenario.duration, 17))
+        span = max(scenario.duration, duration or 0.0)
+        check_evaluate(scenario.reference, np.linspace(0.0, span, 17))
     except Exception as exc:
         if not _theirs(exc, entry):
             raise
@@ -371,12 +375,31 @@ def check_used(own: dict, runs, spec) -> None:
 
 def _theirs(exc, own) -> bool:
     """Whether ``exc`` is the file's of ``own`` (an OwnController or OwnScenario) to mend:
-    raised in it, or about what it gave (a ValueError or TypeError, or a message naming
-    the entry)."""
+    raised in its code (:func:`raised_in`), or about what it gave (a ValueError or
+    TypeError, or a message naming the entry)."""
+    return (isinstance(exc, (ValueError, TypeError)) or str(exc).startswith(_named(own))
+            or raised_in(exc, own))
+
+
+def in_code_of(filename: str, own) -> bool:
+    """Whether ``filename`` (a frame's) is the code of ``own`` (an OwnController or
+    OwnScenario): its file, or a module in its file's folder or below (the neighbours it
+    imports), but not puma_ftc's own (a file of one's own at the root of a source
+    checkout has the package below it)."""
+    if filename == own.file:
+        return True
+    where, folder = Path(filename), Path(own.file).parent
+    return where.is_relative_to(folder) and not where.is_relative_to(_PACKAGE)
+
+
+def raised_in(exc, own) -> bool:
+    """Whether a frame of ``exc``'s traceback is in the code of ``own`` (:func:`in_code_of`)."""
     import traceback
 
-    return (isinstance(exc, (ValueError, TypeError)) or str(exc).startswith(_named(own))
-            or any(f.filename == own.file for f in traceback.extract_tb(exc.__traceback__)))
+    return any(in_code_of(f.filename, own) for f in traceback.extract_tb(exc.__traceback__))
+
+
+_PACKAGE = Path(__file__).resolve().parent  # puma_ftc itself
 
 
 def _named(own) -> str:

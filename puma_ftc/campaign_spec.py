@@ -145,7 +145,8 @@ def parse_spec(data: dict, source: str = "", base=None) -> Spec:
     _check_options(options)
     own = parse_controllers(data.get("controllers", {}), Path(base or "."), CONTROLLERS)
     scenarios, args = parse_scenarios(data.get("scenarios", {}), Path(base or "."),
-                                      SCENARIO_BASES, data.get("args", {}))
+                                      SCENARIO_BASES, data.get("args", {}),
+                                      options.get("duration"))
     mine = {"controller": own, "scenario": scenarios}
     flat = {s: _flat(data.get(s, {}), s) for s in ("fixed", "grid", "random")}
     names = [k for table in flat.values() for k in table]
@@ -418,17 +419,19 @@ def _check_runs(spec: Spec) -> None:
 
 
 def _refuse(run, exc, spec) -> None:
-    """SpecError for row ``run`` of ``spec`` whose check raised ``exc``: a ValueError with its
-    message; another error raised in the file of the row's scenario of one's own (its
-    payload's validate, its reference sampled by a gain rule) naming that entry; any other
-    error propagates (puma_ftc's own)."""
-    from .campaign_own import _theirs, failure
+    """SpecError for row ``run`` of ``spec`` whose check raised ``exc``: an error raised in
+    the code of the row's scenario of one's own (its payload's validate, its reference
+    sampled by a gain rule; :func:`campaign_own.raised_in`) naming that entry and the
+    error's type; else a ValueError or TypeError with its message; any other error
+    propagates (puma_ftc's own)."""
+    from .campaign_own import failure, raised_in
 
-    if isinstance(exc, ValueError):
-        raise SpecError(f"run {run.index} ({_short(run.params)}): {exc}") from None
+    where = f"run {run.index} ({_short(run.params)})"
     mine = spec.scenarios.get(run.params["scenario"])
-    if mine is not None and _theirs(exc, mine):
-        raise SpecError(f"run {run.index} ({_short(run.params)}): {failure(mine, exc)}") from exc
+    if mine is not None and raised_in(exc, mine):
+        raise SpecError(f"{where}: {failure(mine, exc)}") from exc
+    if isinstance(exc, (ValueError, TypeError)):
+        raise SpecError(f"{where}: {exc}") from None
     raise exc
 
 
@@ -470,8 +473,6 @@ def _check_other_robots_controllers(runs, spec) -> None:
         try:
             build_controller(p, rate=rate, scenarios=spec.scenarios).reset(
                 n_joints(p["robot"]), 1.0 / rate)
-        except TypeError as exc:
-            raise SpecError(f"run {run.index} ({_short(p)}): {exc}") from None
         except Exception as exc:
             _refuse(run, exc, spec)
 

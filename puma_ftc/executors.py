@@ -105,19 +105,36 @@ def _run_single(key, params, task, worker):
                 worker)
 
 
+#: puma_ftc's modules that check or evaluate a scenario's parts (reference, payload,
+#: fault): an error raised there, outside any file of one's own, is the scenario's.
+SCENARIO_PARTS = ("reference.py", "payloads.py", "faults.py", "_fault_base.py",
+                  "batch_inputs.py", "scenarios.py")
+
+
 def _whose(exc, scenarios, controller=None) -> list:
-    """The entries whose file ``exc`` was raised in (the last such frame) among the rows'
+    """The entries in whose code ``exc`` was raised (the last such frame;
+    :func:`campaign_own.in_code_of`: the file or its folder's modules) among the rows'
     scenarios of one's own ``scenarios`` (OwnScenario or None) and their controller of
     one's own ``controller`` (an OwnController or None): more than one if they share that
-    file (the frame does not tell whose code it is); else ``[controller]``, or [] if it
-    is None."""
+    code (the frame does not tell whose it is). Else, for an error raised in puma_ftc's
+    checks of a scenario's parts (:data:`SCENARIO_PARTS`: a reference's sample of the
+    wrong shape), the scenarios; else ``[controller]``; [] if there is none."""
     import traceback
+    from pathlib import Path
 
+    from .campaign_own import in_code_of
+
+    frames = traceback.extract_tb(exc.__traceback__)
     mine = [e for e in (controller, *scenarios) if e is not None]
-    for frame in reversed(traceback.extract_tb(exc.__traceback__)):
-        found = [e for e in mine if frame.filename == e.file]
+    for frame in reversed(frames):
+        found = [e for e in mine if in_code_of(frame.filename, e)]
         if found:
             return found
+    package = Path(__file__).resolve().parent
+    parts = [e for e in scenarios if e is not None]
+    if parts and any(Path(f.filename).parent == package and Path(f.filename).name in
+                     SCENARIO_PARTS for f in frames[-1:]):
+        return parts
     return [controller] if controller is not None else []
 
 
@@ -129,11 +146,11 @@ def _own_failure(entries, params, exc, batch: int = 0) -> str:
     ``batch`` rows."""
     import traceback
 
-    from .campaign_own import _named, failure
+    from .campaign_own import _named, failure, in_code_of
 
     own, *others = entries
     frames = traceback.extract_tb(exc.__traceback__)
-    in_file = [f for f in frames if f.filename == own.file] or frames[-1:]
+    in_file = [f for f in frames if in_code_of(f.filename, own)] or frames[-1:]
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
     if others:

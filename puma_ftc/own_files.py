@@ -91,6 +91,11 @@ def _own_module(given: str, file: Path):
     before = set(sys.modules)
     sys.modules[module_name] = module  # dataclasses and pickling look classes up there
     sys.path.insert(0, str(folder))
+    # its neighbours from their sources as they are now: no directory listing cached
+    # before, and no bytecode written (a neighbour rewritten within the same second to the
+    # same size would pass a .pyc's mtime-and-size check and run as it was)
+    importlib.invalidate_caches()
+    writes, sys.dont_write_bytecode = sys.dont_write_bytecode, True
     try:
         exec(compile(source, str(file), "exec"), module.__dict__)
     except Exception as exc:
@@ -98,6 +103,7 @@ def _own_module(given: str, file: Path):
         raise ValueError(f"{given}: importing {file} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
     finally:
+        sys.dont_write_bytecode = writes
         sys.path.remove(str(folder))
     module.__puma_ftc_neighbours__ = tuple(
         name for name in sys.modules if name not in before and "." not in name

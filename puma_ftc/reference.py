@@ -388,7 +388,10 @@ def check_evaluate(reference, times, samples=None) -> None:
     if not hasattr(reference, "evaluate"):
         return
     samples = samples or [reference.sample(t) for t in times]
-    batch = reference.evaluate(np.asarray(times, dtype=float))
+    batch = tuple(reference.evaluate(np.asarray(times, dtype=float)))
+    if len(batch) != 3:
+        raise ValueError(f"evaluate(t) must return three arrays (q_d, dq_d, ddq_d), got "
+                         f"{len(batch)}")
     for name, col, i in zip(("q_d", "dq_d", "ddq_d"), batch, range(3)):
         loop = np.array([sample[i] for sample in samples], dtype=float)
         if np.shape(col) != loop.shape or not np.allclose(col, loop, rtol=1e-12, atol=1e-12):

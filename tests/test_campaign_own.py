@@ -335,10 +335,15 @@ def test_a_step_that_fails_in_a_run_names_the_entry_the_line_and_the_row(mine):
 
 
 @pytest.mark.parametrize("linked", [False, True])
-def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path, linked):
+def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path, linked,
+                                                                monkeypatch):
     """Two folders with a helpers.py of their own (a's a symlink, or not): each file imports
     its neighbour, not the one another file imported first; and a file edited runs with its
-    neighbour as edited."""
+    neighbour as edited, even rewritten within the second to the same size, where Python
+    writes bytecode (as it does unless PYTHONDONTWRITEBYTECODE is set) and its .pyc of the
+    old text would pass the mtime-and-size check."""
+    import sys
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)
     (tmp_path / "c").mkdir()
     for folder, kp in (("a", 3000.0), ("b", 800.0)):
         (tmp_path / folder).mkdir()

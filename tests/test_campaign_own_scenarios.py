@@ -174,6 +174,55 @@ def uneven():
     return _scenario(faults.NoFault(), ref=Uneven())
 
 
+@dataclass(frozen=True)
+class TwoColumns(Swing):
+    def evaluate(self, t):
+        return tuple(np.array(c) for c in zip(*[self.sample(x)[:2] for x in np.atleast_1d(t)]))
+
+
+def two_columns():
+    return _scenario(faults.NoFault(), ref=TwoColumns())
+
+
+@dataclass(frozen=True)
+class LateUneven(Swing):
+    """Its evaluate forgets the amplitude after 0.5 s, past the scenario's 0.4 s."""
+    def evaluate(self, t):
+        rows = [self.sample(x) if x <= 0.5 else tuple(0 * a for a in self.sample(x))
+                for x in np.atleast_1d(t)]
+        return tuple(np.array(col) for col in zip(*rows))
+
+
+def late_uneven():
+    return _scenario(faults.NoFault(), ref=LateUneven())
+
+
+class Tally:
+    """A reference that counts its samples in a field."""
+    n = 3
+
+    def __init__(self):
+        self.calls = 0
+
+    def sample(self, t):
+        self.calls += 1
+        return Swing().sample(t)
+
+
+TALLY = _scenario(faults.Additive(U0=[10.0, 0.0, 0.0], onset=0.2, n=3), ref=Tally())
+
+
+@dataclass(frozen=True)
+class ShortLate(Swing):
+    def sample(self, t):
+        q, dq, ddq = super().sample(t)
+        return (q[:2], dq[:2], ddq[:2]) if t > 0.1 else (q, dq, ddq)
+
+
+def short_late():
+    return _scenario(faults.NoFault(), ref=ShortLate())
+
+
 def swing(amplitude=0.2, steps=1, **more):
     """Its arguments, from [args.<name>]: the reference's amplitude [rad] and a fault of
     steps x 10 N m on joint 1 from 0.2 s."""
@@ -484,11 +533,11 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": 3}, {}, "[scenarios] add = 3: must be a string"),
     ({"add": "scen.py"}, {}, "give FILE.py:NAME, e.g. examples/custom_scenario.py:scenario"),
     ({"add": "nothere.py:additive"}, {}, "no file"),
-    ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, _offline, _scenario, additive, bad_first_sample, calm, "
-                                  "counted, creep, fixed_swing, gives_up, not_a_scenario, "
+    ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, TALLY, _offline, _scenario, additive, bad_first_sample, calm, "
+                                  "counted, creep, fixed_swing, gives_up, late_uneven, not_a_scenario, "
                                   "payload_fails, "
-                                  "pulses, puma_named, raises, swing, two_joints, uncopyable, "
-                                  "uneven, ur5_named, weak, wobble"),
+                                  "pulses, puma_named, raises, short_late, swing, two_columns, "
+                                  "two_joints, uncopyable, uneven, ur5_named, weak, wobble"),
     ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
     ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
     ({"add": "scen.py:not_a_scenario"}, {}, "not_a_scenario is not a Scenario or a function "
@@ -671,3 +720,68 @@ def test_bad_args_are_refused_naming_the_table(mine, args, message):
                                         r"\(it takes amplitude\)"):
         _spec(mine, {"sw": "scen.py:fixed_swing"}, args={"sw": {"T": 1.0}},
               fixed={"scenario": "sw", "controller": "pid"})
+
+
+def test_errors_in_the_code_it_imports_and_in_its_parts_checks_name_the_entry(mine):
+    """A neighbour module's error is the entry's too (when the spec is read, and in a run);
+    a reference sample of the wrong shape, found by puma_ftc's check mid-run, is the
+    scenario's, not the row's controller of one's own."""
+    (mine / "traj.py").write_text(
+        "import numpy as np\n"
+        "class Broken:\n"
+        "    def __init__(self):\n"
+        "        pass\n"
+        "    def __call__(self, t):\n"
+        "        return 1.0\n"
+        "    def validate(self, duration):\n"
+        "        raise KeyError('no calibration table')\n")
+    (mine / "uses.py").write_text(
+        "from scen import _scenario\nfrom puma_ftc import faults\nfrom traj import Broken\n"
+        "def broken():\n    return _scenario(faults.NoFault(), payload=Broken())\n")
+    with pytest.raises(SpecError) as info:
+        _spec(mine, {"b": "uses.py:broken"}, fixed={"scenario": "b", "controller": "pid"})
+    assert f"[scenarios] b ({mine / 'uses.py'}:broken): KeyError: 'no calibration table'" \
+        in str(info.value)
+    spec = parse_spec({"scenarios": {"late": "scen.py:short_late"}, "options": OPTIONS,
+                       "controllers": {"pd": "other.py:PD"},
+                       "fixed": {"scenario": "late", "controller": "pd"}},
+                      base=_other_pd(mine))
+    (run,) = spec.runs()
+    with pytest.raises(RuntimeError) as info:
+        run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
+                      tuple(spec.controllers.values()), tuple(spec.scenarios.values())))
+    assert str(info.value).startswith("[scenarios] late (")
+
+
+def _other_pd(mine):
+    """``mine`` with other.py beside scen.py: a controller of one's own in another file."""
+    (mine / "other.py").write_text("from scen import PD\n")
+    return mine
+
+
+def test_evaluate_is_checked_for_three_arrays_and_over_the_runs_duration(mine):
+    with pytest.raises(SpecError, match="evaluate\\(t\\) must return three arrays"):
+        _spec(mine, {"two": "scen.py:two_columns"}, fixed={"scenario": "two",
+                                                            "controller": "pid"})
+    _spec(mine, {"lu": "scen.py:late_uneven"}, fixed={"scenario": "lu", "controller": "pid"})
+    with pytest.raises(SpecError, match="evaluate\\(t\\) gives other q_d than sample"):
+        _spec(mine, {"lu": "scen.py:late_uneven"}, options={"duration": 0.8},
+              fixed={"scenario": "lu", "controller": "pid"})
+
+
+def test_fault_joints_with_an_onset_fault_the_joints_chosen(mine):
+    spec = _spec(mine, {"add": "scen.py:additive"}, fixed={"scenario": "add",
+                                                           "controller": "pid"})
+    fault = build_scenario({"scenario": "add", "fault.joints": "2", "fault.onset": 0.1}, 0.4,
+                           spec.scenarios).fault
+    np.testing.assert_array_equal(fault.onsets, [np.inf, 0.1, np.inf])
+
+
+def test_the_checks_and_the_gain_rule_leave_the_built_scenario_as_it_was(mine):
+    """They run on copies: a reference keeping state in a field is not advanced by them."""
+    spec = _spec(mine, {"t": "scen.py:TALLY"},
+                 fixed={"robot": "ur5-3dof", "scenario": "t", "controller": "pid"})
+    assert own_base(spec.scenarios["t"]).reference.calls == 0
+    (run,) = spec.runs()
+    build_controller(run.params, scenarios=spec.scenarios)  # a gain rule samples it 51 times
+    assert own_base(spec.scenarios["t"]).reference.calls == 0
