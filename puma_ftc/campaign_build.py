@@ -198,7 +198,7 @@ def base_scenario(params: dict, scenarios=None) -> Scenario:
     (:func:`scenarios.get_scenario`), or the ``sinusoid``/``cycloid`` of
     :func:`generic_scenarios.scenario_for` on the row's robot with its defaults (10 s, the
     fault and the payload ramp sized to the robot), as ``generic_scenarios.get`` builds
-    them, or a scenario of one's own of ``scenarios`` (:func:`campaign_own.own_base`; not
+    them, or a scenario of one's own of ``scenarios`` (:func:`campaign_own_scenarios.own_base`; not
     a copy: :func:`build_scenario` copies it). ValueError for test1/test2 on another
     robot, and for a scenario of one's own with another number of joints than the robot,
     or whose meta names another robot."""
@@ -208,7 +208,7 @@ def base_scenario(params: dict, scenarios=None) -> Scenario:
 @functools.lru_cache(maxsize=256)
 def _base(robot: str, name, args: str = "{}") -> Scenario:
     if not isinstance(name, str):  # an entry of [scenarios], called with ``args``
-        from .campaign_own import own_base
+        from .campaign_own_scenarios import own_base
         return _fits(own_base(name, args), name, robot)
     if name in PUMA_BASES:
         if robot != DEFAULT_ROBOT:

@@ -1,5 +1,6 @@
-"""A campaign spec's [controllers] and [scenarios]: controllers and scenarios of one's own,
-from Python files, by name.
+"""A campaign spec's [controllers]: controllers of one's own, from Python files, by name;
+and what they share with the scenarios of one's own of [scenarios]
+(:mod:`puma_ftc.campaign_own_scenarios`): entries, names, errors, copies in OUT.
 
     [controllers]
     pd_bias = "my_controllers.py:PDPlusAdaptiveBias"   # FILE.py:NAME
@@ -16,26 +17,11 @@ relative FILE is found from the spec file's folder. Every row builds its own con
 do not depend on the rows a worker ran before it. A row's key hashes NAME and the file's
 bytes (not its path): moving the file resumes the table, editing it runs its rows again.
 The modules the file imports are not hashed.
-
-    [scenarios]
-    wobble = "my_scenarios.py:scenario"                 # FILE.py:NAME
-
-    [grid]
-    scenario = ["test1", "wobble"]
-
-NAME is what ``puma-ftc run FILE.py:NAME`` takes (:func:`own_files.own_scenario`): a
-:class:`~puma_ftc.scenarios.Scenario`, or a function of no arguments returning one,
-called once per process; each row runs a copy (:func:`campaign_build.build_scenario`),
-with the row's parameters applied as to a built-in base. It runs on any robot preset of as
-many joints whose name its meta does not contradict. Keys, copies in ``OUT/scenarios/`` and
-files as for [controllers].
 """
 
 from __future__ import annotations
 
 import copy
-import functools
-import itertools
 import json
 import re
 from dataclasses import dataclass
@@ -152,157 +138,6 @@ def parse_controllers(table, base: Path, builtin) -> dict:
         out[name] = OwnController(name, file, attribute, module.__puma_ftc_sha256__,
                                   model_based)
     return out
-
-
-def parse_scenarios(table, base: Path, builtin, args=None,
-                    duration=None) -> tuple[dict, dict]:
-    """({name: :class:`OwnScenario`}, {name: {"args.<name>.<argument>": [values]}}) of a
-    spec's [scenarios] table ``table`` and [args] table ``args`` (:func:`parse_args`);
-    relative files from folder ``base``; ``builtin``: the built-in base scenarios' names.
-    Each is built (:func:`own_base`) with each combination of its arguments and checked
-    (:func:`_check_scenario`, over its run: its own duration, or ``duration`` if longer,
-    the spec's [options] duration). SpecError naming the entry as :func:`_entries` says, or as
-    those checks do."""
-    out = {}
-    for name, file, attribute, module, _ in _entries(table, OwnScenario, base, builtin):
-        out[name] = OwnScenario(name, file, attribute, module.__puma_ftc_sha256__)
-    axes = parse_args(args or {}, out)
-    for name, entry in out.items():
-        given = axes.get(name, {})
-        for combo in itertools.product(*given.values()):
-            _check_scenario(entry, json.dumps({k.split(".", 2)[2]: v for k, v in
-                                               zip(given, combo)}, sort_keys=True), duration)
-    return out, axes
-
-
-def _check_scenario(entry: OwnScenario, args: str, duration=None) -> None:
-    """``entry``'s scenario called with ``args`` (JSON) built (:func:`own_base`), copied as
-    each row will be, and the copy's reference's first sample checked, and its
-    ``evaluate`` (if it has one) against ``sample`` at 17 times over its duration (or
-    ``duration`` [s] if that is longer: the runs' [options] duration); SpecError naming the entry
-    (and ``args``) if NAME gives no Scenario, one that copy.deepcopy cannot copy, or one
-    that fails a check."""
-    import numpy as np
-
-    from .reference import check_evaluate, checked_sample
-
-    try:
-        scenario = own_base(entry, args)
-        try:
-            scenario = copy.deepcopy(scenario)
-        except Exception as exc:
-            raise ValueError(f"{_named(entry)} ({entry.source}): each row runs a copy of "
-                             f"the scenario, and copying it failed: {type(exc).__name__}: "
-                             f"{exc} (copy.deepcopy must copy its reference, fault and "
-                             "payload: keep a generator or an open file out of them)") from exc
-        checked_sample(scenario.reference, scenario.reference.sample(0.0), scenario.n, 0.0)
-        # the batched loop runs evaluate, simulate sample: at 17 times of its run
-        span = max(scenario.duration, duration or 0.0)
-        check_evaluate(scenario.reference, np.linspace(0.0, span, 17))
-    except Exception as exc:
-        if not _theirs(exc, entry):
-            raise
-        raise SpecError(failure(entry, exc) + (f" (with [args.{entry.name}] {args})"
-                                               if args != "{}" else "")) from exc
-
-
-@functools.lru_cache(maxsize=256)
-def own_base(own: OwnScenario, args: str = "{}"):
-    """The Scenario of ``own``: NAME itself, or what NAME(**args) returns (``args``: the
-    keyword arguments of a row, JSON, from the spec's [args.<name>]), built once per process
-    (:func:`campaign_build.build_scenario` copies it for each row, and the checks of a
-    spec run on copies, so this one is never run); RuntimeError if the file's bytes are
-    not those the spec's keys hash, ValueError naming the entry if NAME is neither a
-    Scenario nor a function returning one, or if it raises
-    (:func:`own_files.build_scenario_attribute`)."""
-    from .own_files import build_scenario_attribute
-
-    _, attribute, obj = _attribute(own)
-    kwargs = json.loads(args)
-    given = f"{_named(own)} = {own.source!r}" + (f" with {args}" if kwargs else "")
-    return build_scenario_attribute(given, attribute, obj, kwargs or None)
-
-
-def parse_args(table, scenarios: dict) -> dict:
-    """{name: {"args.<name>.<argument>": [canonical values]}} of a spec's [args] table
-    ``table``: for an entry of ``scenarios`` whose NAME is a function, the keyword
-    arguments its rows call it with, each a value or a list of them (an axis crossed with
-    that scenario's rows only, as [gains.<controller>] with a controller's). Values are
-    numbers, booleans or lists of numbers (a list value is a nested list); a number is an
-    int where the function's default for it is one, else a float. SpecError naming the
-    table for anything else, an argument the function does not take, or a value listed
-    twice."""
-    import inspect
-
-    from .campaign_values import MAX_RUNS, axis_values
-
-    if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
-        raise SpecError("[args] must hold one table per scenario of [scenarios], e.g. "
-                        "[args.mine] with T = [2.0, 4.0]")
-    out = {}
-    for name, given in table.items():
-        where = f"[args.{name}]"
-        if name not in scenarios:
-            raise SpecError(f"{where}: {name!r} is not a scenario of [scenarios] (known: "
-                            f"{', '.join(scenarios) or 'none'}); the built-in scenarios take "
-                            "no arguments")
-        _, attribute, obj = _attribute(scenarios[name])
-        if not callable(obj) or isinstance(obj, type):
-            raise SpecError(f"{where}: {attribute} is not a function, so it takes no arguments")
-        try:
-            accepted = inspect.signature(obj).parameters
-        except (TypeError, ValueError):
-            accepted = {}
-        anything = any(p.kind == p.VAR_KEYWORD for p in accepted.values())
-        axes = {}
-        for arg, value in given.items():
-            param = accepted.get(arg)
-            if not anything and (param is None or param.kind in (param.POSITIONAL_ONLY,
-                                                                param.VAR_POSITIONAL)):
-                takes = [k for k, p in accepted.items() if p.kind in (
-                    p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-                raise SpecError(f"{where} {arg}: {attribute}() takes no argument {arg!r} "
-                                f"(it takes {', '.join(takes) or 'none by name'})")
-            default = None if param is None else param.default
-            values = axis_values(f"args.{name}.{arg}", value, "args") \
-                if isinstance(value, (list, dict)) else [value]
-            values = [_canonical_arg(v, default, f"{where} {arg}") for v in values]
-            repeated = [v for i, v in enumerate(values) if v in values[:i]]
-            if repeated:
-                raise SpecError(f"{where} {arg} lists {repeated[0]!r} twice (a list value is a "
-                                f"nested list: {arg} = [[1.0, 2.0, 3.0]])")
-            axes[f"args.{name}.{arg}"] = values
-        combos = 1
-        for values in axes.values():
-            combos *= len(values)
-        if combos > MAX_RUNS:
-            raise SpecError(f"{where}: {combos:.3g} combinations of arguments, more than "
-                            f"{MAX_RUNS:,} runs")
-        out[name] = axes
-    return out
-
-
-def _canonical_arg(value, default, where):
-    """An argument as a row holds it (one value, one key): bools as they are, numbers as
-    ints where ``default`` is an int, else floats, lists element by element; SpecError
-    for a string, a table or a number that is not finite."""
-    import math
-
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, list):
-        return [_canonical_arg(v, None, where) for v in value]
-    if not isinstance(value, (int, float)):
-        raise SpecError(f"{where} = {value!r}: an argument is a number, a boolean or a list of "
-                        "numbers (for another value, give each its own entry or function)")
-    if not math.isfinite(float(value)):
-        raise SpecError(f"{where} = {value!r}: must be finite")
-    if isinstance(default, int) and not isinstance(default, bool):
-        if float(value) != int(value):
-            raise SpecError(f"{where} = {value!r}: must be a whole number (its default is "
-                            f"{default})")
-        return int(value)
-    return float(value)
 
 
 def build_own(own: OwnController, nominal):

@@ -26,7 +26,8 @@ from .batch_metrics import FAULT_KEYS, INTEGRALS
 from .campaign_build import (DEFAULT_ROBOT, PARAMS, SCENARIO_BASES, default_scenario, n_joints,
                              onsets_differ, robot_of)
 from .campaign_gains import check_gains, gain_axes
-from .campaign_own import check_own, check_used, parse_controllers, parse_scenarios
+from .campaign_own import check_own, check_used, parse_controllers
+from .campaign_own_scenarios import parse_scenarios
 from .campaign_values import (DISTRIBUTIONS, MAX_RUNS, SpecError, axis_values, canonical,
                               check_keys, distribution)
 from .controllers import CONTROLLERS
