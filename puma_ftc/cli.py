@@ -371,7 +371,7 @@ def _model_error_args(p, other_robots: bool = False):
 
 
 def _torque_limit_arg(p):
-    p.add_argument("--torque-limit", type=float, default=None,
+    p.add_argument("--torque-limit", type=_positive_float, default=None,
                    help="actuator saturation: the commanded torque clipped to +-this, N m, "
                         "before the fault (default: none)")
 
@@ -379,8 +379,10 @@ def _torque_limit_arg(p):
 def _noise_args(p):
     p.add_argument("--seed", type=_nonnegative_int, default=None,
                    help="measurement-noise seed, with --noise-q or --noise-dq (default 0)")
-    p.add_argument("--noise-q", type=float, default=0.0, help="std of q measurement noise, rad (default 0: none)")
-    p.add_argument("--noise-dq", type=float, default=0.0, help="std of dq measurement noise, rad/s (default 0: none)")
+    p.add_argument("--noise-q", type=_nonnegative_float, default=0.0,
+                   help="std of q measurement noise, rad (default 0: none)")
+    p.add_argument("--noise-dq", type=_nonnegative_float, default=0.0,
+                   help="std of dq measurement noise, rad/s (default 0: none)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -443,9 +445,10 @@ def _add_run(sub) -> None:
                                                   "the table is printed)")
     run.add_argument("--plant", default="pinocchio", choices=["pinocchio", "closed-form"],
                      help="plant backend (default pinocchio)")
-    run.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
+    run.add_argument("--rate", type=_positive_float, default=1000.0,
+                     help="controller rate, Hz (default 1000)")
     run.add_argument("--substeps", type=_positive_int, default=1, help="RK4 steps per sample (default 1)")
-    run.add_argument("--duration", type=float, default=None,
+    run.add_argument("--duration", type=_positive_float, default=None,
                      help="seconds (default: the scenario's; the payload ramp spans the run; "
                           "on the PUMA fault onsets must lie inside it, so for short trials "
                           "use a -nofault scenario; another robot's scenario is rescaled to "
@@ -489,8 +492,9 @@ def _add_compare(sub) -> None:
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
                            f"all; on other robots {', '.join(RULED)})")
-    cmp_.add_argument("--rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
-    cmp_.add_argument("--duration", type=float, default=None,
+    cmp_.add_argument("--rate", type=_positive_float, default=1000.0,
+                      help="controller rate, Hz (default 1000)")
+    cmp_.add_argument("--duration", type=_positive_float, default=None,
                       help="seconds (default: the scenario's; on the PUMA fault onsets must "
                            "lie inside it, other robots' scenarios are sized to it)")
     cmp_.add_argument("--gains", default=None, metavar="FILE",

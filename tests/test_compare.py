@@ -288,15 +288,21 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     row = table({"ctc": noisy})["ctc"]["IAE"]
     assert all(f"{x:.4g}" in text for x in row)  # the CLI ran exactly this comparison
     capsys.readouterr()
-    assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.1",
-                     "--noise-q", "-1"]) == 2
-    assert "noise_q" in capsys.readouterr().err
     for flags, message in [(["--model-scale", "0"], "argument --model-scale: must be a positive"),
                            (["--armature-scale", "-1"], "argument --armature-scale: must be a "
-                                                        "non-negative")]:
-        with pytest.raises(SystemExit):  # argparse: usage and the flag, exit status 2
-            cli.main(["compare", "test1-nofault", "--controllers", "ctc", *flags])
-        assert re.search(message, capsys.readouterr().err), flags
+                                                        "non-negative"),
+                           (["--noise-q", "-1"], "argument --noise-q: must be a non-negative "
+                                                 "number, got -1"),
+                           (["--noise-dq", "nan"], "argument --noise-dq: must be a non-negative"),
+                           (["--duration", "0"], "argument --duration: must be a positive "
+                                                 "number, got 0"),
+                           (["--rate", "-5"], "argument --rate: must be a positive number"),
+                           (["--torque-limit", "0"], "argument --torque-limit: must be a "
+                                                     "positive number")]:
+        for command in ("compare", "run"):  # argparse: usage and the flag, exit status 2
+            with pytest.raises(SystemExit):
+                cli.main([command, "test1-nofault", *flags])
+            assert re.search(message, capsys.readouterr().err), (command, flags)
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--armature-scale", "0"]) == 0
     assert "(no model-based controller ran)" in capsys.readouterr().out
