@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import DEFAULT_ROBOT, build_scenario, is_batched, robot_of, run_duration
+from .campaign_build import (DEFAULT_ROBOT, args_of, build_scenario, is_batched, robot_of,
+                             run_duration)
 from .campaign_own import write_sources
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
@@ -50,14 +51,15 @@ BATCH_MIN = math.ceil(BATCH_STEP / (SINGLE_STEP - BATCH_RUN))
 
 
 def _group(params, spec):
-    """The lock-step group of a row of ``spec`` (controller, gains, steps, and the name of
-    its scenario of one's own or None), or None if its
+    """The lock-step group of a row of ``spec`` (controller, gains, steps, and the name and
+    arguments of its scenario of one's own or None), or None if its
     controller has no batch mode, its robot is not the PUMA, the spec's plant is
     "pinocchio", or its scenario is one's own whose fault has no batched form
     (:func:`batch_inputs.fault_stages`: a CallableFault)."""
     if not is_batched(params["controller"], robot_of(params)) or spec.plant == "pinocchio":
         return None
-    own = params["scenario"] if params["scenario"] in spec.scenarios else None
+    own = (params["scenario"], args_of(params)) if params["scenario"] in spec.scenarios \
+        else None  # with its arguments: a combination that fails fails its own rows only
     if own is not None and not _batchable(params, spec):
         return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))

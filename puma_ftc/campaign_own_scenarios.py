@@ -42,8 +42,9 @@ def parse_scenarios(table, base: Path, builtin, args=None,
     axes = parse_args(args or {}, out)
     for name, entry in out.items():
         given = axes.get(name, {})
+        prefix = f"args.{name}."  # a name may hold dots itself
         for combo in itertools.product(*given.values()):
-            _check_scenario(entry, json.dumps({k.split(".", 2)[2]: v for k, v in
+            _check_scenario(entry, json.dumps({k[len(prefix):]: v for k, v in
                                                zip(given, combo)}, sort_keys=True), duration)
     return out, axes
 
@@ -75,8 +76,9 @@ def _check_scenario(entry: OwnScenario, args: str, duration=None) -> None:
     except Exception as exc:
         if not _theirs(exc, entry):
             raise
-        raise SpecError(failure(entry, exc) + (f" (with [args.{entry.name}] {args})"
-                                               if args != "{}" else "")) from exc
+        text = failure(entry, exc)  # a build names its arguments itself
+        raise SpecError(text + (f" (with [args.{entry.name}] {args})" if args != "{}"
+                                and args not in text else "")) from exc
 
 
 @functools.lru_cache(maxsize=256)
@@ -101,10 +103,10 @@ def parse_args(table, scenarios: dict) -> dict:
     ``table``: for an entry of ``scenarios`` whose NAME is a function, the keyword
     arguments its rows call it with, each a value or a list of them (an axis crossed with
     that scenario's rows only, as [gains.<controller>] with a controller's). Values are
-    numbers, booleans or lists of numbers (a list value is a nested list); a number is an
-    int where the function's default for it is one, else a float. SpecError naming the
-    table for anything else, an argument the function does not take, or a value listed
-    twice."""
+    numbers, booleans or lists of numbers (a list value is a nested list), one kind per
+    argument (:func:`_canonical_arg`). SpecError naming the table for anything else, an
+    argument the function does not take, a flat list for an argument whose default is a
+    list or tuple, or a value listed twice."""
     import inspect
 
     from .campaign_values import MAX_RUNS, axis_values
@@ -136,11 +138,21 @@ def parse_args(table, scenarios: dict) -> dict:
                     p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
                 raise SpecError(f"{where} {arg}: {attribute}() takes no argument {arg!r} "
                                 f"(it takes {', '.join(takes) or 'none by name'})")
-            default = None if param is None else param.default
-            values = axis_values(f"args.{name}.{arg}", value, "args") \
+            default = None if param is None or param.default is param.empty else param.default
+            if isinstance(default, (list, tuple)) and isinstance(value, list) and value \
+                    and not any(isinstance(v, list) for v in value):
+                raise SpecError(f"{where} {arg} = {value!r}: its default is a sequence "
+                                f"({default!r}), so a list value is a nested list: {arg} = "
+                                f"[{value!r}] (a flat list is an axis of single numbers)")
+            values = axis_values(arg, value, f"args.{name}") \
                 if isinstance(value, (list, dict)) else [value]
             values = [_canonical_arg(v, default, f"{where} {arg}") for v in values]
-            repeated = [v for i, v in enumerate(values) if v in values[:i]]
+            kinds = {_kind(v) for v in values}
+            if len(kinds) > 1:
+                raise SpecError(f"{where} {arg} = {value!r}: mixes {' and '.join(sorted(kinds))}"
+                                " (a table column holds one kind)")
+            repeated = [v for i, v in enumerate(values)
+                        if any(json.dumps(v) == json.dumps(w) for w in values[:i])]
             if repeated:
                 raise SpecError(f"{where} {arg} lists {repeated[0]!r} twice (a list value is a "
                                 f"nested list: {arg} = [[1.0, 2.0, 3.0]])")
@@ -149,22 +161,38 @@ def parse_args(table, scenarios: dict) -> dict:
         for values in axes.values():
             combos *= len(values)
         if combos > MAX_RUNS:
-            raise SpecError(f"{where}: {combos:.3g} combinations of arguments, more than "
-                            f"{MAX_RUNS:,} runs")
+            raise SpecError(f"{where}: {combos:,} combinations of arguments, more than the "
+                            f"{MAX_RUNS:,} runs a spec may ask for")
         out[name] = axes
     return out
 
 
+def _kind(value) -> str:
+    """The kind of a canonical argument: "booleans", "numbers" or "lists"."""
+    return "lists" if isinstance(value, list) else (
+        "booleans" if isinstance(value, bool) else "numbers")
+
+
 def _canonical_arg(value, default, where):
-    """An argument as a row holds it (one value, one key): bools as they are, numbers as
-    ints where ``default`` is an int, else floats, lists element by element; SpecError
-    for a string, a table or a number that is not finite."""
+    """An argument as a row holds it (one value, one key): a boolean as it is (where the
+    function's ``default`` is one, or there is none); a number as an int where ``default``
+    is an int, else a float; a list of numbers element by element, as ints if every one
+    is written as one (joint numbers), else as floats. SpecError for a string, a table, a
+    number that is not finite, a boolean for a number or a number for a boolean, a list
+    holding a boolean or another list."""
     import math
 
-    if isinstance(value, bool):
+    if isinstance(value, bool) or isinstance(default, bool):
+        if not (isinstance(value, bool) and (default is None or isinstance(default, bool))):
+            raise SpecError(f"{where} = {value!r}: its default is {default!r}, so it must be "
+                            f"{'a boolean' if isinstance(default, bool) else 'a number'}")
         return value
     if isinstance(value, list):
-        return [_canonical_arg(v, None, where) for v in value]
+        if any(isinstance(v, (bool, list)) for v in value):
+            raise SpecError(f"{where} = {value!r}: a list value holds numbers only")
+        whole = all(isinstance(v, int) for v in value)
+        return [_canonical_arg(v, 0 if whole else None, f"{where}[{i}]")
+                for i, v in enumerate(value)]
     if not isinstance(value, (int, float)):
         raise SpecError(f"{where} = {value!r}: an argument is a number, a boolean or a list of "
                         "numbers (for another value, give each its own entry or function)")

@@ -482,20 +482,28 @@ def _check_run_count(grid, fixed, random, draws, gains, args=None) -> None:
     """SpecError if the spec asks for more than :data:`MAX_RUNS` runs, counted before they
     are expanded: for each controller its grid points × draws × its own gain combinations
     (``gains``: {controller: {field: values}}); a controller drawn at random counts as the
-    one with the most; each row counts the most combinations of a scenario's arguments
-    (``args``: {scenario: {argument: values}}) as an upper bound."""
-    points = draws * math.prod(len(v) for k, v in grid.items() if k != "controller")
+    one with the most; and for each scenario the combinations of its arguments (``args``:
+    {scenario: {argument: values}}), a scenario drawn at random counting as the one with
+    the most."""
+    args = {s: math.prod(map(len, axes.values())) for s, axes in (args or {}).items()}
+    if "scenario" in grid:
+        scenario = sum(args.get(s, 1) for s in grid["scenario"])
+    elif "scenario" in random:
+        scenario = max(args.get(s, 1) for s in random["scenario"].args)
+    else:
+        scenario = args.get(fixed.get("scenario"), 1)
+    points = draws * scenario * math.prod(len(v) for k, v in grid.items()
+                                          if k not in ("controller", "scenario"))
     combos = {c: math.prod(map(len, axes.values())) for c, axes in gains.items()}
     if "controller" in random:
         count = points * max(combos.get(c, 1) for c in random["controller"].args)
     else:
         controllers = grid.get("controller") or [fixed.get("controller", DEFAULTS["controller"])]
         count = points * sum(combos.get(c, 1) for c in controllers)
-    count *= max((math.prod(map(len, axes.values())) for axes in (args or {}).values()),
-                 default=1)
     if count > MAX_RUNS:
         sizes = [f"{k}: {len(v)} values" for k, v in grid.items()] + [f"draws: {draws}"]
         sizes += [f"{c}'s gains: {n} combinations" for c, n in combos.items() if n > 1]
+        sizes += [f"{s}'s args: {n} combinations" for s, n in args.items() if n > 1]
         raise SpecError(f"the spec asks for {count:.3g} runs, more than {MAX_RUNS:,} "
                         f"({', '.join(sizes)})")
 

@@ -21,8 +21,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from . import metrics
-from .campaign_build import (build_controller, build_scenario, fresh_robot, robot_of,
-                             run_duration, sim_options)
+from .campaign_build import (args_of, build_controller, build_scenario, fresh_robot,
+                             robot_of, run_duration, sim_options)
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,8 @@ def _run_batch(task, worker):
         entries = _whose(exc, list(mine.values()))
         if not entries:
             raise
-        raise RuntimeError(_own_failure(entries, None, exc, len(params))) from None
+        raise RuntimeError(_own_failure(entries, None, exc, len(params),
+                                        args_of(params[0]))) from None
     wall = result.wall / len(params)
     return [_row(key, status, msg, "closed-form", m, wall, worker)
             for (key, _), status, msg, m in zip(task.runs, result.status, result.messages,
@@ -138,12 +139,13 @@ def _whose(exc, scenarios, controller=None) -> list:
     return [controller] if controller is not None else []
 
 
-def _own_failure(entries, params, exc, batch: int = 0) -> str:
+def _own_failure(entries, params, exc, batch: int = 0, args: str = "{}") -> str:
     """What a row of a controller or scenario of one's own (``entries``: the OwnController
     or OwnScenario whose file ``exc`` was raised in, or those sharing that file) says: the
     entry, the row's parameters, the error, and the line of the file where it was raised
     (the last frame in that file, else the last one); ``params`` None: a lock-step batch of
-    ``batch`` rows."""
+    ``batch`` rows, whose scenario's arguments are ``args`` (JSON; a batch holds one
+    combination)."""
     import traceback
 
     from .campaign_own import _named, failure, in_code_of
@@ -157,7 +159,8 @@ def _own_failure(entries, params, exc, batch: int = 0) -> str:
         at += (f" (the file is also {', '.join(_named(o) for o in others)}'s: the error is "
                "in the code of one of them)")
     if params is None:
-        return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} row(s)"
+        called = f" with [args] {args}" if args != "{}" else ""
+        return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} row(s){called}"
     shown = ", ".join(f"{k}={v}" for k, v in params.items())
     return f"{failure(own, exc)}{at}; row {shown}"
 

@@ -236,6 +236,14 @@ def fixed_swing(amplitude=0.2):
     return swing(amplitude)
 
 
+def picked(joints=(0,), flag=False, size=10.0, late=np.inf):
+    """An Additive of size N m on ``joints`` (0-based) from 0.2 s; its reference raises
+    after ``late`` s."""
+    assert all(isinstance(j, int) for j in joints), joints
+    return _scenario(faults.Additive(U0=size, onset=0.2, joints=tuple(joints), n=3),
+                     ref=Swing(late=late))
+
+
 def raises():
     raise KeyError("no such trajectory")
 
@@ -536,7 +544,7 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": "scen.py:nope"}, {}, "has no 'nope'; its scenarios: COUNTING, TALLY, _offline, _scenario, additive, bad_first_sample, calm, "
                                   "counted, creep, fixed_swing, gives_up, late_uneven, not_a_scenario, "
                                   "payload_fails, "
-                                  "pulses, puma_named, raises, short_late, swing, two_columns, "
+                                  "picked, pulses, puma_named, raises, short_late, swing, two_columns, "
                                   "two_joints, uncopyable, uneven, ur5_named, weak, wobble"),
     ({"add": "scen.py:Klass"}, {}, "Klass is a class, not a Scenario"),
     ({"add": "scen.py:np"}, {}, "np is of type module, not a Scenario"),
@@ -785,3 +793,59 @@ def test_the_checks_and_the_gain_rule_leave_the_built_scenario_as_it_was(mine):
     (run,) = spec.runs()
     build_controller(run.params, scenarios=spec.scenarios)  # a gain rule samples it 51 times
     assert own_base(spec.scenarios["t"]).reference.calls == 0
+
+
+def test_arguments_keep_one_kind_whole_lists_stay_ints_and_a_dotted_name_works(mine):
+    spec = _spec(mine, {"p.q": "scen.py:picked"},
+                 args={"p.q": {"joints": [[0], [0, 2]], "flag": [True, False]}},
+                 fixed={"scenario": "p.q", "controller": "pid"})
+    joints = [r.params["args.p.q.joints"] for r in spec.runs()]
+    assert joints == [[0], [0], [0, 2], [0, 2]] and all(type(j) is int for j in joints[2])
+    fault = build_scenario(spec.runs()[2].params, 0.4, spec.scenarios).fault
+    np.testing.assert_array_equal(fault.onsets, [0.2, np.inf, 0.2])
+    for given, message in [
+            ({"flag": [True, 1]}, "[args.p.q] flag = 1: its default is False, so it must be "
+                                  "a boolean"),
+            ({"size": [1.0, False]}, "its default is 10.0, so it must be a number"),
+            ({"flag": 1}, "its default is False, so it must be a boolean"),
+            ({"joints": [0, 2]}, "its default is a sequence ((0,)), so a list value is a "
+                                 "nested list: joints = [[0, 2]]"),
+            ({"joints": [[0, True]]}, "a list value holds numbers only"),
+            ({"size": {"range": [1.0, 1.0, 1.0]}}, "[args.p.q] size: empty range")]:
+        with pytest.raises(SpecError) as info:
+            _spec(mine, {"p.q": "scen.py:picked"}, args={"p.q": given},
+                  fixed={"scenario": "p.q", "controller": "pid"})
+        assert message in str(info.value), given
+    with pytest.raises(SpecError, match=r"\[args.sw\] w = \[True, 2.0\]: mixes booleans and "
+                                        "numbers"):  # no default (**more): one kind still
+        _spec(mine, {"sw": "scen.py:swing"}, args={"sw": {"w": [True, 2.0]}},
+              fixed={"scenario": "sw", "controller": "pid"})
+
+
+def test_a_batch_holds_one_combination_of_arguments_so_a_bad_one_fails_alone(mine, tmp_path):
+    from puma_ftc.campaign import LocalExecutor, run_campaign
+
+    spec = _spec(mine, {"p": "scen.py:picked"}, campaign={"plant": "closed-form"},
+                 args={"p": {"late": [1e9, 0.1]}}, fixed={"scenario": "p", "controller": "pid"},
+                 grid={"payload.profile": ["paper", "none"]})
+    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    assert res.ran == 2 and len(res.errors) == 1
+    assert 'in a lock-step batch of 2 row(s) with [args] {"late": 0.1}' in res.errors[0]
+    assert {r["args.p.late"] for r in read_results(tmp_path, spec)} == {1e9}
+
+
+def test_the_run_count_counts_each_scenarios_arguments(mine):
+    from puma_ftc.campaign_spec import _check_run_count
+    from puma_ftc.campaign_values import Distribution
+
+    args = {"w": {"args.w.a": list(range(700))}}
+    grid = {"scenario": ["w", "test1", "test2"], "fault.scale": list(range(500))}
+    _check_run_count(grid, {}, {}, 1, {}, args)  # 500 x 700 + 500 + 500 = 351,000 runs
+    with pytest.raises(SpecError, match=r"asks for 1\.4e\+06 runs.*w's args: 700 "
+                                        "combinations"):
+        _check_run_count({**grid, "payload.profile": [1, 2, 3, 4]}, {}, {}, 1, {}, args)
+    _check_run_count({"fault.scale": list(range(1400))}, {"scenario": "w"}, {}, 1, {}, args)
+    with pytest.raises(SpecError):  # 1500 x 700
+        _check_run_count({"fault.scale": list(range(1500))}, {"scenario": "w"}, {}, 1, {},
+                         args)
+    assert Distribution  # the random scenario case counts the most, as a controller's
