@@ -849,3 +849,43 @@ def test_the_run_count_counts_each_scenarios_arguments(mine):
         _check_run_count({"fault.scale": list(range(1500))}, {"scenario": "w"}, {}, 1, {},
                          args)
     assert Distribution  # the random scenario case counts the most, as a controller's
+
+
+def test_evaluate_must_equal_sample_to_1e_12():
+    from puma_ftc.reference import check_evaluate
+
+    class Off:
+        n = 3
+
+        def __init__(self, off):
+            self.off = off
+
+        def sample(self, t):
+            return (0.2 * np.sin(3 * t) * np.ones(3), 0.6 * np.cos(3 * t) * np.ones(3),
+                    -1.8 * np.sin(3 * t) * np.ones(3))
+
+        def evaluate(self, t):
+            q, dq, ddq = zip(*[self.sample(x) for x in np.atleast_1d(t)])
+            return np.array(q) + self.off, np.array(dq), np.array(ddq)
+
+    times = np.linspace(0.0, 0.4, 17)
+    check_evaluate(Off(1e-14), times)
+    with pytest.raises(ValueError, match="evaluate\\(t\\) gives other q_d than sample\\(t\\)"):
+        check_evaluate(Off(1e-10), times)
+
+
+def test_puma_ftcs_own_errors_while_checking_propagate(mine, monkeypatch):
+    """A bug of puma_ftc met while reading the spec is not put on the entry."""
+    import puma_ftc.campaign_build as build
+    import puma_ftc.reference as reference
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug of puma_ftc")
+
+    monkeypatch.setattr(reference, "checked_sample", broken)
+    with pytest.raises(RuntimeError, match="a bug of puma_ftc"):
+        _spec(mine, {"add": "scen.py:additive"}, fixed={"scenario": "add", "controller": "pid"})
+    monkeypatch.undo()
+    monkeypatch.setattr(build, "build_scenario", broken)
+    with pytest.raises(RuntimeError, match="a bug of puma_ftc"):
+        _spec(mine, {"add": "scen.py:additive"}, fixed={"scenario": "add", "controller": "pid"})
