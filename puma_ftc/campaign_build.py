@@ -198,10 +198,10 @@ def base_scenario(params: dict, scenarios=None) -> Scenario:
     (:func:`scenarios.get_scenario`), or the ``sinusoid``/``cycloid`` of
     :func:`generic_scenarios.scenario_for` on the row's robot with its defaults (10 s, the
     fault and the payload ramp sized to the robot), as ``generic_scenarios.get`` builds
-    them, or a scenario of one's own of ``scenarios`` (:func:`campaign_own_scenarios.own_base`; not
-    a copy: :func:`build_scenario` copies it). ValueError for test1/test2 on another
-    robot, and for a scenario of one's own with another number of joints than the robot,
-    or whose meta names another robot."""
+    them, or a scenario of one's own of ``scenarios`` called with the row's [args]
+    (:func:`campaign_own_scenarios.own_base`; not a copy: :func:`build_scenario` copies
+    it). ValueError for test1/test2 on another robot, and for a scenario of one's own with
+    another number of joints than the robot, or whose meta names another robot."""
     return _base(robot_of(params), scenario_of(params, scenarios), args_of(params))
 
 
@@ -454,7 +454,7 @@ def build_controller(params: dict, nominal_factory=None, rate: float = 1000.0, o
 
 
 @functools.lru_cache(maxsize=256)
-def rule_gains(robot: str, scenario: str, controller: str, rate: float, model_error=None,
+def rule_gains(robot: str, scenario, controller: str, rate: float, model_error=None,
                args: str = "{}"):
     """:func:`gains.suggested_gains` of ``controller`` for preset ``robot`` over 51
     configurations of base ``scenario``'s reference (a built-in's name or an entry of

@@ -86,11 +86,11 @@ COLUMN = {OwnController: "controller", OwnScenario: "scenario"}
 def _entries(table, entry_class, base: Path, builtin):
     """(name, file, NAME, module, object) of each entry of the spec's table of
     ``entry_class``'s entries (:data:`SECTION`: [controllers] of :class:`OwnController`,
-    [scenarios] of :class:`OwnScenario`), ``table``, files relative to folder ``base``; ``builtin``: the built-in names, which
-    an entry may not take (in any case: ``PID`` beside ``pid`` would read as one).
-    SpecError naming the entry for a name :data:`NAME_PATTERN` does not match, a value that
-    is not ``"FILE.py:NAME"``, a missing file or NAME, a file that fails to import, or a
-    name taken."""
+    [scenarios] of :class:`OwnScenario`), ``table``, files relative to folder ``base``;
+    ``builtin``: the built-in names, which an entry may not take (in any case: ``PID``
+    beside ``pid`` would read as one). SpecError naming the entry for a name
+    :data:`NAME_PATTERN` does not match, a value that is not ``"FILE.py:NAME"``, a missing
+    file or NAME, a file that fails to import, or a name taken."""
     from .own_files import own_attribute
 
     section, kind = SECTION[entry_class], COLUMN[entry_class]

@@ -33,8 +33,8 @@ def parse_scenarios(table, base: Path, builtin, args=None,
     spec's [scenarios] table ``table`` and [args] table ``args`` (:func:`parse_args`);
     relative files from folder ``base``; ``builtin``: the built-in base scenarios' names.
     Each is built (:func:`own_base`) with each combination of its arguments and checked
-    (:func:`_check_scenario`, over its run: its own duration, or ``duration`` if longer,
-    the spec's [options] duration). SpecError naming the entry as :func:`_entries` says, or as
+    (:func:`_check_scenario`, over its run: its own duration, or ``duration`` if longer, the
+    spec's [options] duration). SpecError naming the entry as :func:`_entries` says, or as
     those checks do."""
     out = {}
     for name, file, attribute, module, _ in _entries(table, OwnScenario, base, builtin):
@@ -51,11 +51,11 @@ def parse_scenarios(table, base: Path, builtin, args=None,
 
 def _check_scenario(entry: OwnScenario, args: str, duration=None) -> None:
     """``entry``'s scenario called with ``args`` (JSON) built (:func:`own_base`), copied as
-    each row will be, and the copy's reference's first sample checked, and its
-    ``evaluate`` (if it has one) against ``sample`` at 17 times over its duration (or
-    ``duration`` [s] if that is longer: the runs' [options] duration); SpecError naming the entry
-    (and ``args``) if NAME gives no Scenario, one that copy.deepcopy cannot copy, or one
-    that fails a check."""
+    each row will be, and the copy's reference's first sample checked, and its ``evaluate``
+    (if it has one) against ``sample`` at 17 times over its duration (or ``duration`` [s] if
+    that is longer: the runs' [options] duration); SpecError naming the entry (and ``args``)
+    if NAME gives no Scenario, one that copy.deepcopy cannot copy, or one that fails a
+    check."""
     import numpy as np
 
     from .reference import check_evaluate, checked_sample

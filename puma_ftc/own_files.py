@@ -175,9 +175,9 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
 
 def build_scenario_attribute(given: str, name: str, obj, kwargs=None):
     """The Scenario ``obj`` (attribute ``name`` of a file of one's own) gives: itself if it
-    is one, else ``obj(**kwargs)`` for a function (``kwargs`` None: no arguments); ValueError starting with ``given`` (the
-    option, or the entry, and its value) for a class or another object, a call that raises,
-    or a result that is no Scenario."""
+    is one, else ``obj(**kwargs)`` for a function (``kwargs`` None: no arguments);
+    ValueError starting with ``given`` (the option, or the entry, and its value) for a class
+    or another object, a call that raises, or a result that is no Scenario."""
     from .scenarios import Scenario
 
     if isinstance(obj, Scenario):
