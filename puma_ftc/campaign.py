@@ -64,7 +64,7 @@ def _group(params, spec):
         return None
     gains = tuple((k, json.dumps(v)) for k, v in params.items() if k.startswith("gains."))
     steps = run_duration(params, spec.options, spec.scenarios) * spec.options.get("rate", 1000.0)
-    return params["controller"], gains, steps, own  # a failing file fails its own rows only
+    return params["controller"], gains, steps, own
 
 
 def _batchable(params, spec) -> bool:

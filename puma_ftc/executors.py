@@ -156,8 +156,8 @@ def _own_failure(entries, params, exc, batch: int = 0, args: str = "{}") -> str:
     at = f" (at {in_file[-1].filename}:{in_file[-1].lineno}, in {in_file[-1].name})" \
         if in_file else ""
     if others:
-        at += (f" (the file is also {', '.join(_named(o) for o in others)}'s: the error is "
-               "in the code of one of them)")
+        at += (f" (that code is also {', '.join(_named(o) for o in others)}'s, from the same "
+               "folder: the error is in the code of one of them)")
     if params is None:
         called = f" with [args] {args}" if args != "{}" else ""
         return f"{failure(own, exc)}{at}; in a lock-step batch of {batch} row(s){called}"

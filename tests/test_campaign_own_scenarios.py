@@ -652,8 +652,8 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
         run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio", 0.0,
                       tuple(spec.controllers.values()), tuple(spec.scenarios.values())))
     assert str(info.value).startswith("[controllers] pd (")
-    assert "in sample) (the file is also [scenarios] late's: the error is in the code of one " \
-        "of them); row scenario=late, controller=pd" in str(info.value)
+    assert "in sample) (that code is also [scenarios] late's, from the same folder: the error " \
+        "is in the code of one of them); row scenario=late, controller=pd" in str(info.value)
 
 
 def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
