@@ -19,6 +19,8 @@ from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.robots import load
 from puma_ftc.simulate import simulate
 
+from own_files_helpers import assert_metrics_equal, run_as_module, run_rows
+
 MINE = '''
 import numpy as np
 from puma_ftc.controllers import Controller, NominalModelController
@@ -120,31 +122,10 @@ def mine(tmp_path):
     return tmp_path
 
 
-def _module(path):
-    """``path`` run as a module apart from the campaign's import of it."""
-    import importlib.util
-    loader = importlib.util.spec_from_file_location("mine_in_test", path)
-    module = importlib.util.module_from_spec(loader)
-    loader.loader.exec_module(module)
-    return module
-
-
 def _spec(folder, controllers, **sections):
     data = {"controllers": controllers, "options": OPTIONS,
             "fixed": {"fault.kind": "none", **sections.pop("fixed", {})}, **sections}
     return parse_spec(data, base=folder)
-
-
-def _run_rows(spec):
-    """{params: metrics} of each row of ``spec`` run one by one in this process."""
-    out = []
-    for run in spec.runs():
-        own = tuple(o for n, o in spec.controllers.items() if n == run.params["controller"])
-        (row,) = run_task(Task("single", ((run.key, run.params),), spec.options, "pinocchio",
-                               0.0, own))
-        assert row["status"] == "ok", row["message"]
-        out.append((run.params, row["metrics"]))
-    return out
 
 
 def _expected(controller, params, robot=None):
@@ -154,32 +135,27 @@ def _expected(controller, params, robot=None):
     return metrics.of_trace(trace)
 
 
-def _assert_equal(got, expected, what):
-    for key, value in expected.items():
-        np.testing.assert_array_equal(got[key], value, err_msg=f"{what} {key}")
-
-
 def test_a_row_equals_simulate_with_that_controller_on_the_puma_and_another_robot(mine):
-    module = _module(mine / "mine.py")
+    module = run_as_module(mine / "mine.py", "mine_in_test")
     for robot, load_robot, scenario in ((None, load_puma, "test1"),
                                         ("ur5-3dof", lambda: load("ur5-3dof"), "sinusoid")):
         fixed = {"scenario": scenario, **({"robot": robot} if robot else {})}
         spec = _spec(mine, {"pd": "mine.py:PD", "made": "mine.py:make_pd"},
                      fixed=fixed, grid={"controller": ["pd", "made", "pid"]})
-        rows = _run_rows(spec)
+        rows = run_rows(spec)
         assert [p["controller"] for p, _ in rows] == ["pd", "made", "pid"]
         for params, got in rows[:2]:  # a class and a factory alike
-            _assert_equal(got, _expected(module.PD(), params, load_robot()), params)
+            assert_metrics_equal(got, _expected(module.PD(), params, load_robot()), params)
         assert not np.array_equal(rows[0][1]["IAE"], rows[2][1]["IAE"])  # not the PID's
 
 
 def test_a_nominal_model_controller_gets_the_rows_wrong_model(mine):
-    module = _module(mine / "mine.py")
+    module = run_as_module(mine / "mine.py", "mine_in_test")
     spec = _spec(mine, {"gpd": "mine.py:GravityPD"},
                  fixed={"controller": "gpd"}, grid={"model.scale": [1.0, 0.5]})
-    (exact, got_exact), (wrong, got_wrong) = _run_rows(spec)
-    _assert_equal(got_exact, _expected(module.GravityPD(load_puma()), exact), "exact")
-    _assert_equal(got_wrong, _expected(module.GravityPD(with_model_error(load_puma(), 0.5, 1.0)),
+    (exact, got_exact), (wrong, got_wrong) = run_rows(spec)
+    assert_metrics_equal(got_exact, _expected(module.GravityPD(load_puma()), exact), "exact")
+    assert_metrics_equal(got_wrong, _expected(module.GravityPD(with_model_error(load_puma(), 0.5, 1.0)),
                                        wrong), "wrong")
     assert not np.array_equal(got_exact["IAE"], got_wrong["IAE"])
     with pytest.raises(SpecError, match="model.scale is set but no run uses it"):
@@ -197,7 +173,7 @@ def test_every_row_gets_a_fresh_controller_an_instance_in_the_file_too(mine, tmp
     res = run_campaign(spec, tmp_path / "out", LocalExecutor(1), progress=False, plot=False)
     assert res.ran == 2 and not res.errors
     rows = read_results(tmp_path / "out", spec)
-    module = _module(mine / "mine.py")
+    module = run_as_module(mine / "mine.py", "mine_in_test")
     for run, row in zip(spec.runs(), rows):
         expected = _expected(module.Leaky(), run.params)
         np.testing.assert_array_equal([row[f"IAE_{j}"] for j in (1, 2, 3)], expected["IAE"])
@@ -363,14 +339,14 @@ def test_each_file_runs_with_its_own_neighbours_as_they_are_now(tmp_path, linked
         expected[kp] = P
     spec = _spec(tmp_path, {"a": "a/mine.py:P", "b": "b/mine.py:P"},
                  grid={"controller": ["a", "b"]})
-    (pa, got_a), (pb, got_b) = _run_rows(spec)
-    _assert_equal(got_a, _expected(expected[3000.0](), pa), "a")
-    _assert_equal(got_b, _expected(expected[800.0](), pb), "b")
+    (pa, got_a), (pb, got_b) = run_rows(spec)
+    assert_metrics_equal(got_a, _expected(expected[3000.0](), pa), "a")
+    assert_metrics_equal(got_b, _expected(expected[800.0](), pb), "b")
     (tmp_path / "b" / "helpers.py").write_text("KP = 500.0\n")
     (tmp_path / "b" / "mine.py").write_text((tmp_path / "b" / "mine.py").read_text() + "# ed\n")
     spec = _spec(tmp_path, {"b": "b/mine.py:P"}, fixed={"controller": "b"})
-    ((pb, got_b),) = _run_rows(spec)
-    _assert_equal(got_b, _expected(expected[500.0](), pb), "b edited")
+    ((pb, got_b),) = run_rows(spec)
+    assert_metrics_equal(got_b, _expected(expected[500.0](), pb), "b edited")
 
 
 def test_an_import_error_names_the_entry(mine):
@@ -398,10 +374,10 @@ def test_what_was_imported_before_from_the_files_folder_stays(tmp_path, monkeypa
             (tmp_path / "mine.py").write_text((tmp_path / "mine.py").read_text() + "# ed\n")
         spec = _spec(tmp_path, {"p": "mine.py:P"}, fixed={"controller": "p"})
         assert sys.modules["fakepkg"] is fakepkg
-    ((params, got),) = _run_rows(spec)
+    ((params, got),) = run_rows(spec)
     class P(PDLike):
         gain = 3000.0
-    _assert_equal(got, _expected(P(), params), "p")
+    assert_metrics_equal(got, _expected(P(), params), "p")
 
 
 def test_the_first_step_starts_from_the_rows_initial_state(mine):

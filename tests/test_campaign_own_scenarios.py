@@ -23,6 +23,8 @@ from puma_ftc.robot import load_puma
 from puma_ftc.robots import load
 from puma_ftc.simulate import SimOptions, simulate
 
+from own_files_helpers import assert_metrics_equal, run_as_module, run_rows
+
 MINE = '''
 from dataclasses import dataclass
 
@@ -276,29 +278,9 @@ def _fresh_caches():
     _base.cache_clear()
 
 
-def _module(path):
-    """``path`` run as a module apart from the campaign's import of it."""
-    import importlib.util
-    loader = importlib.util.spec_from_file_location("scen_in_test", path)
-    module = importlib.util.module_from_spec(loader)
-    loader.loader.exec_module(module)
-    return module
-
-
 def _spec(folder, scenarios, **sections):
     data = {"scenarios": scenarios, "options": sections.pop("options", OPTIONS), **sections}
     return parse_spec(data, base=folder)
-
-
-def _run_rows(spec, plant="pinocchio"):
-    """[(params, metrics)] of each row of ``spec`` run one by one in this process."""
-    out = []
-    for run in spec.runs():
-        (row,) = run_task(Task("single", ((run.key, run.params),), spec.options, plant, 0.0,
-                               scenarios=tuple(spec.scenarios.values())))
-        assert row["status"] == "ok", row["message"]
-        out.append((run.params, row["metrics"]))
-    return out
 
 
 def _expected(scenario, controller, params, robot=None):
@@ -307,18 +289,13 @@ def _expected(scenario, controller, params, robot=None):
     return metrics.of_trace(trace)
 
 
-def _assert_equal(got, expected, what):
-    for key, value in expected.items():
-        np.testing.assert_array_equal(got[key], value, err_msg=f"{what} {key}")
-
-
 def test_a_row_equals_simulate_with_that_scenario_and_the_rows_parameters(mine):
-    module = _module(mine / "scen.py")
+    module = run_as_module(mine / "scen.py", "scen_in_test")
     spec = _spec(mine, {"add": "scen.py:additive"},
                  fixed={"scenario": "add"}, grid={"controller": ["pid", "aft2bc"],
                                                   "payload.profile": ["paper", "none"],
                                                   "q0_offset_deg": [0.0, [1.0, 0.0, -2.0]]})
-    rows = _run_rows(spec)
+    rows = run_rows(spec)
     assert len(rows) == 8
     for params, got in rows:
         base = module.additive()
@@ -326,7 +303,7 @@ def test_a_row_equals_simulate_with_that_scenario_and_the_rows_parameters(mine):
         payload = base.payload if params["payload.profile"] == "paper" else \
             faults.ConstantPayload(0.0)
         scenario = base.replace(q0=q0, payload=payload)  # its own fault, as it is
-        _assert_equal(got, _expected(scenario, make_controller(params["controller"]), params),
+        assert_metrics_equal(got, _expected(scenario, make_controller(params["controller"]), params),
                       params)
     assert len({tuple(g["IAE"]) for _, g in rows}) == 8  # every parameter reaches the run
 
@@ -406,10 +383,10 @@ def test_each_row_runs_a_copy_so_a_worker_carries_no_state_between_rows(mine):
     more torque; each row runs a copy of the file's scenario instance."""
     spec = _spec(mine, {"count": "scen.py:COUNTING"},
                  fixed={"scenario": "count", "controller": "pid"})
-    first, again = _run_rows(spec) + _run_rows(spec)
-    _assert_equal(again[1], first[1], "the same row again")
-    module = _module(mine / "scen.py")
-    _assert_equal(first[1], _expected(module.COUNTING, make_controller("pid"), first[0]),
+    first, again = run_rows(spec) + run_rows(spec)
+    assert_metrics_equal(again[1], first[1], "the same row again")
+    module = run_as_module(mine / "scen.py", "scen_in_test")
+    assert_metrics_equal(first[1], _expected(module.COUNTING, make_controller("pid"), first[0]),
                   "a fresh Counting")
 
 
@@ -422,7 +399,7 @@ def test_a_fault_with_a_batched_form_runs_in_the_lock_step_batch(mine):
     assert kinds == [("batch", ("add",)), ("batch", ("calm",)), ("single", ("wob",))]
     batches = [t for t in tasks if t.kind == "batch"]
     assert sorted(o.name for t in batches for o in t.scenarios) == ["add", "calm"]
-    module = _module(mine / "scen.py")
+    module = run_as_module(mine / "scen.py", "scen_in_test")
     rows = [row for t in batches for row in run_task(t)]
     for (_, params), row in zip([r for t in batches for r in t.runs], rows):
         base = getattr(module, {"add": "additive", "calm": "calm"}[params["scenario"]])()
@@ -438,17 +415,17 @@ def test_on_another_robot_the_gain_rule_sizes_over_its_reference(mine):
     spec = _spec(mine, {"add": "scen.py:additive"},
                  fixed={"robot": "ur5-3dof", "scenario": "add", "controller": "aft2bc"})
     (run,) = spec.runs()
-    module = _module(mine / "scen.py")
+    module = run_as_module(mine / "scen.py", "scen_in_test")
     robot = load("ur5-3dof")
     rule = suggested_gains(robot, "aft2bc", q=reference_configurations(module.additive()),
                            rate=1000.0)
     built = build_controller(run.params, scenarios=spec.scenarios)
     assert built.gains == controller_gains("aft2bc", {}, base=rule)
-    ((params, got),) = _run_rows(spec)
+    ((params, got),) = run_rows(spec)
     from puma_ftc.controllers import REGISTRY
     expected = _expected(module.additive(), REGISTRY["aft2bc"][0](None, built.gains), params,
                          robot)
-    _assert_equal(got, expected, "ur5")
+    assert_metrics_equal(got, expected, "ur5")
 
 
 def test_on_another_robot_a_drift_and_a_payload_default_to_the_robots_sizes(mine):
@@ -606,7 +583,7 @@ def test_the_function_runs_once_per_process(mine):
 
     spec = _spec(mine, {"c": "scen.py:counted"}, fixed={"scenario": "c"},
                  grid={"controller": ["pid", "smc"]})
-    _run_rows(spec)
+    run_rows(spec)
     module = own_attribute(spec.scenarios["c"].source, "test", "scenario")[0]
     assert module.CALLS == [1]
 
@@ -669,7 +646,7 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     spec = load_spec(examples / "campaign_own_scenario.toml")
     res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
     assert res.ran == 12 and not res.errors
-    module = _module(examples / "custom_scenario.py")
+    module = run_as_module(examples / "custom_scenario.py", "scen_in_test")
     for wobble in (75.0, 150.0):
         rows = [r for r in read_results(tmp_path, spec) if r["payload.profile"] == "paper"
                 and r["args.min-jerk.wobble"] == wobble]
@@ -686,7 +663,7 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
 def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(mine):
     """[args.<name>]: keyword arguments of the scenario's function, an axis crossed with
     that scenario's rows only; a row equals simulate() of what the function returns."""
-    module = _module(mine / "scen.py")
+    module = run_as_module(mine / "scen.py", "scen_in_test")
     entries = {"sw": "scen.py:swing", "calm": "scen.py:calm"}
     spec = _spec(mine, entries, args={"sw": {"amplitude": [0.1, 0.3], "steps": 2.0, "w": 4}},
                  fixed={"controller": "pid"}, grid={"scenario": ["sw", "calm"]})
@@ -698,9 +675,9 @@ def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(m
          "args.sw.steps": 2, "args.sw.w": 4.0},
         {"scenario": "calm", "controller": "pid"}]  # another scenario's rows: none
     assert type(params[0]["args.sw.steps"]) is int and type(params[0]["args.sw.w"]) is float
-    for p, got in _run_rows(spec)[:2]:
+    for p, got in run_rows(spec)[:2]:
         expected = module.swing(amplitude=p["args.sw.amplitude"], steps=2, w=4.0)
-        _assert_equal(got, _expected(expected, make_controller("pid"), p), p)
+        assert_metrics_equal(got, _expected(expected, make_controller("pid"), p), p)
     assert len({r.key for r in spec.runs()}) == 3
     again = _spec(mine, entries, args={"sw": {"amplitude": [0.1, 0.3], "steps": 2, "w": 4.0}},
                   fixed={"controller": "pid"}, grid={"scenario": ["sw", "calm"]})
