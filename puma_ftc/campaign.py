@@ -27,8 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import (DEFAULT_ROBOT, args_of, build_scenario, is_batched, robot_of,
-                             run_duration)
+from .campaign_build import DEFAULT_ROBOT, args_of, is_batched, robot_of, row_fault, run_duration
 from .campaign_own import write_sources
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
@@ -71,9 +70,8 @@ def _batchable(params, spec) -> bool:
     """Whether the fault of row ``params`` of ``spec`` has a batched form."""
     from .batch_inputs import fault_stages
 
-    duration = run_duration(params, spec.options, spec.scenarios)
     try:
-        fault_stages(build_scenario(params, duration, spec.scenarios).fault)
+        fault_stages(row_fault(params, spec.scenarios))
     except ValueError:
         return False
     return True

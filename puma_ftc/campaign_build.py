@@ -267,9 +267,24 @@ def build_scenario(params: dict, duration: float, scenarios=None) -> Scenario:
         base = copy.deepcopy(base)
     q0 = base.q0 + np.radians(params.get("q0_offset_deg", 0.0))
     dq0 = base.dq0 + np.asarray(params.get("dq0", 0.0), float)
-    keep = own and not any(k.startswith("fault.") for k in params)
-    return base.replace(fault=base.fault if keep else _fault(params, base, own), q0=q0,
-                        dq0=dq0, payload=_payload(params, base, duration, own))
+    return base.replace(fault=_row_fault(params, base, own), q0=q0, dq0=dq0,
+                        payload=_payload(params, base, duration, own))
+
+
+def row_fault(params: dict, scenarios=None):
+    """The fault of row ``params`` (``scenarios``: the spec's [scenarios]) as
+    :func:`build_scenario` builds it, without copying the base scenario (not to be run: a
+    scenario of one's own gives its own fault object here, for planning to read its
+    kind)."""
+    own = not isinstance(scenario_of(params, scenarios), str)
+    return _row_fault(params, base_scenario(params, scenarios), own)
+
+
+def _row_fault(params, base, own):
+    """``base``'s fault kept (one's own, no ``fault.*`` parameter), else :func:`_fault`."""
+    if own and not any(k.startswith("fault.") for k in params):
+        return base.fault
+    return _fault(params, base, own)
 
 
 @functools.lru_cache(maxsize=4096)

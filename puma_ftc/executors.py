@@ -131,10 +131,10 @@ def _whose(exc, scenarios, controller=None) -> list:
         found = [e for e in mine if in_code_of(frame.filename, e)]
         if found:
             return found
-    package = Path(__file__).resolve().parent
     parts = [e for e in scenarios if e is not None]
-    if parts and any(Path(f.filename).parent == package and Path(f.filename).name in
-                     SCENARIO_PARTS for f in frames[-1:]):
+    last = Path(frames[-1].filename) if frames else None
+    if parts and last is not None and last.parent == Path(__file__).resolve().parent \
+            and last.name in SCENARIO_PARTS:
         return parts
     return [controller] if controller is not None else []
 
