@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_ftc import cli, cli_playback, metrics
+from puma_ftc import cli, cli_playback, cli_util, metrics
 from puma_ftc.controllers import PID, ComputedTorque, ComputedTorqueGains, Controller, PIDGains, make_controller
 from puma_ftc.faults import Additive, NoFault
 from puma_ftc.payloads import CallablePayload, ConstantPayload
@@ -665,7 +665,7 @@ def test_closed_form_plant_checks_its_arguments():
 def test_progress_bar_of_an_empty_run_does_not_divide_by_zero():
     import io
     out = io.StringIO()
-    cli.ProgressBar(delay=0.0, stream=out)(0, 0)
+    cli_util.ProgressBar(delay=0.0, stream=out)(0, 0)
     assert "100.0 %" in out.getvalue() and out.getvalue().endswith("\n")
 
 
