@@ -13,8 +13,8 @@ runs the package's ``__init__``, which loads Pinocchio):
   W(x) = (f_lower/sum f_lower + f_upper/sum f_upper) / 2, precomputed for the controller;
   defined in :mod:`puma_ftc.fuzzy_basis`, re-exported here.
 * :class:`IT2System`, :func:`set_centroid` -- a rule grid with interval consequents,
-  type-reduced by KM, EKM or Nie-Tan; defined in :mod:`puma_ftc.type_reduction` with
-  the algorithms, re-exported here.
+  type-reduced by KM, EKM or Nie-Tan (the algorithms: :mod:`puma_ftc.type_reduction`);
+  defined in :mod:`puma_ftc.fuzzy_system`, re-exported here.
 
 Rules are numbered in C order over the inputs (the first input varies slowest), so for
 two inputs rule r = i*K2 + j pairs set i of input 1 with set j of input 2 and
@@ -37,7 +37,7 @@ from puma_ftc._numbers import is_finite, number_array, real_array, whole_number
 # Re-exported, so that every class of the toolkit is reachable from this module; the
 # type-reduction functions (centroid, nie_tan, defuzzify, ...) are in type_reduction.
 from puma_ftc.fuzzy_basis import OVERFLOW, Basis  # noqa: F401
-from puma_ftc.type_reduction import IT2System, set_centroid  # noqa: F401
+from puma_ftc.fuzzy_system import IT2System, set_centroid  # noqa: F401
 
 __all__ = ["IT2Gaussian", "IT2Partition", "RuleGrid", "Basis", "IT2System", "set_centroid",
            "UPPER_SIGMA_PER_SPACING", "LOWER_TO_UPPER_SIGMA", "FAR", "SIGMA_RANGE"]
