@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .campaign_build import DEFAULT_ROBOT, args_of, is_batched, robot_of, row_fault, run_duration
+from .campaign_build import DEFAULT_ROBOT, args_of, robot_of, row_fault, run_duration
+from .campaign_controllers import is_batched
 from .campaign_own import write_sources
 from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)

@@ -18,7 +18,8 @@ def _reset(ctrl, gains, rate, robot):
     On another robot the gain rule's gains it replaces are those of the robot's default
     scenario and exact model (the rows' own scenarios and models are checked with the
     rows, ``campaign_spec._check_other_robots_controllers``)."""
-    from .campaign_build import build_controller, n_joints
+    from .campaign_build import n_joints
+    from .campaign_controllers import build_controller
 
     row = {"controller": ctrl, **{f"gains.{ctrl}.{k}": v for k, v in gains.items()}}
     if robot == DEFAULT_ROBOT:  # the PUMA's defaults, its nominal model loaded once

@@ -171,7 +171,8 @@ def check_own(own: dict, runs, spec, short) -> None:
     as its runs will: SpecError naming the first row (as ``short(params)`` shows it) and
     the entry. An error that is not the file's (raised outside it, and neither a
     ValueError, a TypeError nor one naming the entry) is puma_ftc's and propagates."""
-    from .campaign_build import build_controller, build_scenario, n_joints, robot_of, run_duration
+    from .campaign_build import build_scenario, n_joints, robot_of, run_duration
+    from .campaign_controllers import build_controller
 
     check_used(own, runs, spec)
     rate, seen = spec.options.get("rate", 1000.0), set()

@@ -460,7 +460,8 @@ def _check_other_robots_controllers(runs, spec) -> None:
     does not see (``spec``: the spec whose rows they are). SpecError naming the first row
     whose controller fails (and the entry of its scenario of one's own, if the failure is
     in that file)."""
-    from .campaign_build import build_controller, n_joints
+    from .campaign_build import n_joints
+    from .campaign_controllers import build_controller
     rate, seen = spec.options.get("rate", 1000.0), set()
     for run in runs:
         p = run.params

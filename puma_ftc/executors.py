@@ -21,8 +21,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from . import metrics
-from .campaign_build import (args_of, build_controller, build_scenario, fresh_robot,
-                             robot_of, run_duration, sim_options)
+from .campaign_build import args_of, build_scenario, robot_of, run_duration, sim_options
+from .campaign_controllers import build_controller, fresh_robot
 
 
 @dataclass(frozen=True)

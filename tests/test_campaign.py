@@ -17,7 +17,8 @@ import pytest
 from puma_ftc import campaign, metrics
 from puma_ftc._toml import tomllib
 from puma_ftc.campaign import RESULTS, main, read_results, run_campaign
-from puma_ftc.campaign_build import build_controller, build_scenario, sim_options
+from puma_ftc.campaign_build import build_scenario, sim_options
+from puma_ftc.campaign_controllers import build_controller
 from puma_ftc.campaign_spec import SpecError, load_spec, parse_spec
 from puma_ftc.executors import LocalExecutor
 from puma_ftc.plant import ClosedFormPlant, PinocchioPlant

@@ -12,7 +12,8 @@ import pytest
 from puma_ftc import campaign, faults, metrics
 from puma_ftc.batch import simulate_batch
 from puma_ftc.campaign import main, read_results
-from puma_ftc.campaign_build import _base, build_controller, build_scenario, sim_options
+from puma_ftc.campaign_build import _base, build_scenario, sim_options
+from puma_ftc.campaign_controllers import build_controller
 from puma_ftc.campaign_own_scenarios import own_base
 from puma_ftc.campaign_spec import SpecError, load_spec, parse_spec
 from puma_ftc.controllers import controller_gains, make_controller

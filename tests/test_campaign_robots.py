@@ -7,7 +7,7 @@ import pytest
 
 from puma_ftc import campaign, metrics
 from puma_ftc.campaign import read_results, run_campaign
-from puma_ftc.campaign_build import build_controller, rule_gains
+from puma_ftc.campaign_controllers import build_controller, rule_gains
 from puma_ftc.campaign_spec import SpecError, parse_spec
 from puma_ftc.executors import LocalExecutor, Task, run_task
 from puma_ftc.generic_scenarios import setup
