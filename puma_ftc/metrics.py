@@ -198,8 +198,10 @@ UNITS = {"IAE": "rad·s", "IAE_after_fault": "rad·s", "ISE": "rad²·s", "IATE"
 """The unit of each index of :func:`indices`."""
 
 LEGEND = ("ISV, max_abs_u and chattering are of the commanded torque (the controller's "
-          "output, before saturation and the fault). recovery_time: from the fault's onset "
-          "until |e| stays inside band for good (inf: not by the end); band: twice the largest "
+          "output, before saturation and the fault); chattering is its total variation, "
+          "the sum of |u(k+1) - u(k)| over the samples. recovery_time: from the fault's onset "
+          "until |e| stays inside band for good (inf: not by the end; 0: it never left the "
+          "band); band: twice the largest "
           "|e| over the last second before the run's first fault onset, at least 1 mrad, "
           "unless given (a fault within a second of the start has the start-up transient in "
           "that window).")
