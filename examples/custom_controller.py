@@ -19,6 +19,7 @@ class PDPlusAdaptiveBias(Controller):
     """u = Kp e + Kd ė + b̂, with b̂̇ = γ (ė + λ e): a PD with an adaptive bias per joint."""
 
     name = "pd+bias"
+    diagnostic_units = {"bias": "N·m"}  # optional: the diagnostics figure's axis labels
 
     def __init__(self, kp=3000.0, kd=300.0, gamma=20000.0, lam=10.0):
         self.kp, self.kd, self.gamma, self.lam = kp, kd, gamma, lam

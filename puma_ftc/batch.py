@@ -32,7 +32,7 @@ from .batch_metrics import StreamingIndices
 from .closed_form import ClosedForm, _trig
 from .plant import ClosedFormPlant, PinocchioPlant
 from .robot import Robot
-from .run_record import DiagnosticsRecord, run_meta
+from .run_record import DiagnosticsRecord, diagnostic_units, run_meta
 from .scenarios import Scenario
 from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
                        nonfinite_torque_reason, sample_count, sample_times)
@@ -103,6 +103,7 @@ def _batched(controller, n, dt, B):
     if not supports_batch(controller):
         raise ValueError(f"controller {controller.name!r} has no batch mode (its reset() takes no "
                          "batch=); run it with puma_ftc.simulate.simulate")
+    diagnostic_units(getattr(controller, "diagnostic_units", {}))  # before the run, not after
     controller.reset(n, dt, batch=B)
     return controller
 
@@ -327,7 +328,7 @@ class _Loop:
         status = ["ok" if a else "diverged" for a in self.alive]
         traces = None
         if self.record is not None:
-            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant)
+            traces = [self.record.trace(b, s, o, self.rate, self.ctrl, self.plant)
                       if self.alive[b] else None
                       for b, (s, o) in enumerate(zip(self.scenarios, self.opts))]
         return BatchResult(metrics, status, self.messages, traces, wall, self.steps)
@@ -351,12 +352,13 @@ class _History:
         self.payload[k] = m0
         self.diag.record(k, diag)
 
-    def trace(self, b, scenario, options, rate, controller_name, plant) -> Trace:
+    def trace(self, b, scenario, options, rate, controller, plant) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
         active = fault_active_rows(scenario.fault, t, n)
-        meta = run_meta(plant, controller_name, scenario, options,
-                        options.duration or scenario.duration, scenario.fault.onsets)
+        meta = run_meta(plant, controller.name, scenario, options,
+                        options.duration or scenario.duration, scenario.fault.onsets,
+                        getattr(controller, "diagnostic_units", None))
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
         diag = {key: x[:, b].copy() for key, x in (self.diag.arrays or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,

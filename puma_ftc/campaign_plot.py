@@ -4,9 +4,10 @@
 (for recovery_time: the slowest joint), over two swept parameters (the spec's ``[plot]
 x``/``y``, default the first two swept grid axes); each cell is the median over every other
 parameter and draw; diverged runs are left out and counted in the cell, runs that never
-recover are kept (as infinitely slow) and counted. ``recovery_time.png``: a box plot per
-controller of the slowest joint's recovery time over the runs that recover, with how many
-of its faulty runs did (the others never recovered or diverged; runs without a fault are
+recover are kept (as infinitely slow) and counted; each panel has its own colour scale.
+``recovery_time.png``: a box plot per controller of the slowest joint's recovery time over
+the runs that left the band and came back, and under it how each of its faulty runs ended
+(recovered, never left the band, never recovered, diverged; runs without a fault are
 counted apart). Runs on several robots (the ``robot`` parameter) get a heat map and a box
 per controller and robot, unless the robot is a heat map's axis. Titles start with the
 campaign's name; axes and colour bars carry units.
@@ -120,17 +121,18 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
                 kept = [v for v in vals if not np.isnan(v)]
                 cells[c, i, j] = np.median(kept) if kept else np.nan
     panel = max(2.6, 1.0 * len(xs))  # room for each cell's label
-    fig, axes = plt.subplots(1, len(groups), figsize=(2.2 + panel * len(groups), 3.4),
-                             squeeze=False, sharey=True)
-    finite = cells[np.isfinite(cells)]
-    vmin, vmax = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
-    norm = matplotlib.colors.LogNorm(vmin, vmax) if vmin > 0 and vmax / vmin > 20 else None
+    fig, axes = plt.subplots(1, len(groups), figsize=(2.2 + (panel + 0.9) * len(groups), 3.4),
+                             squeeze=False, sharey=True, layout="constrained")
+    over = "slowest joint" if metric == "recovery_time" else "sum over joints"
+    unit = UNITS.get(metric, "")
     for c, ax in enumerate(axes[0]):
+        # each panel its own colour scale: one controller far off (ctc under a fault) would
+        # give every other one the same colour; the cells' numbers compare across panels
+        norm = _norm(cells[c])
         # cells with no finite value (every run diverged) in light grey, under black text
         cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
         shown = np.where(np.isfinite(cells[c]), cells[c], np.nan)  # inf: grey too
-        im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, norm=norm,
-                       **({} if norm else {"vmin": vmin, "vmax": vmax}))
+        im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, norm=norm)
         for i in range(len(ys)):
             for j in range(len(xs)):
                 v = cells[c, i, j]
@@ -145,40 +147,76 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
         ax.set_title(_title(groups[c]), fontsize=9)
         ax.set_xticks(range(len(xs)), [_label(v) for v in xs])
         ax.set_xlabel(_unit_of(x))
-        ax.set_yticks(range(len(ys)), ["" if v is None and y is None else _label(v)
+        ax.set_yticks(range(len(ys)), ["all" if v is None and y is None else _label(v)
                                        for v in ys])
-    if y:
-        axes[0][0].set_ylabel(_unit_of(y))
-    over = "slowest joint" if metric == "recovery_time" else "sum over joints"
-    unit = UNITS.get(metric, "")
-    fig.colorbar(im, ax=axes[0].tolist(),
-                 label=f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)")
-    split = any(robot is not None for _, robot in groups)  # two-line panel titles
-    fig.suptitle(f"{name}: {metric} over the sweep", y=1.06 if split else 0.98)
+        bar = fig.colorbar(im, ax=ax, fraction=0.08, pad=0.03)
+        bar.ax.tick_params(labelsize=7)
+    axes[0][0].set_ylabel(_unit_of(y) if y else "(no y axis)")
+    bar.set_label(f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)", fontsize=8)
+    fig.suptitle(f"{name}: {metric} over the sweep (a colour scale per panel)")
     return fig
 
 
+def _norm(cells):
+    """The colour scale of one heat map's ``cells``: logarithmic where its finite values
+    span more than 20 times, else linear over them."""
+    finite = cells[np.isfinite(cells)]
+    vmin, vmax = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    if vmin > 0 and vmax / vmin > 20:
+        return matplotlib.colors.LogNorm(vmin, vmax)
+    return matplotlib.colors.Normalize(vmin, vmax if vmax > vmin else vmin + 1.0)
+
+
+#: The outcomes of a faulty run in :func:`_recovery`'s lower panel, with their colours.
+OUTCOMES = {"recovered": "C2", "never left the band": "C0", "never recovered": "C3",
+            "diverged": "0.25"}
+
+
+def _outcomes(mine):
+    """{outcome: count} of the runs ``mine`` (:data:`OUTCOMES`, of the runs with a fault),
+    the recovery times of those that left the band and came back, and how many ran
+    without a fault."""
+    vals = [_total(r, "recovery_time") for r in mine]
+    ok = [r["status"] == "ok" for r in mine]
+    times = [v for v, good in zip(vals, ok) if good and np.isfinite(v) and v > 0]
+    counts = {"recovered": len(times),
+              "never left the band": sum(good and v == 0 for v, good in zip(vals, ok)),
+              "never recovered": sum(good and np.isinf(v) for v, good in zip(vals, ok)),
+              "diverged": sum(not good for good in ok)}
+    healthy = sum(good and np.isnan(v) for v, good in zip(vals, ok))
+    return counts, times, healthy
+
+
 def _recovery(rows, groups, name="campaign"):
-    fig, ax = plt.subplots(figsize=(1.5 + 1.3 * len(groups), 3.4))
-    data, notes = [], []
-    for group in groups:
-        mine = [r for r in rows if _in(r, group)]
-        vals = [_total(r, "recovery_time") for r in mine]
-        data.append([v for v in vals if np.isfinite(v)])
-        never = sum(np.isinf(v) for v in vals)
-        div = sum(r["status"] != "ok" for r in mine)
-        healthy = sum(r["status"] == "ok" and np.isnan(v) for r, v in zip(mine, vals))
-        notes.append(f"{len(data[-1])}/{len(mine) - healthy} recover"  # of the faulty runs
-                     + (f"\n{never} never" if never else "") + (f"\n{div} div." if div else "")
-                     + (f"\n{healthy} no fault" if healthy else ""))
-    ax.boxplot([d if d else [np.nan] for d in data], showfliers=True)
-    lo, hi = ax.get_ylim()
-    ax.set_ylim(lo, hi + 0.3 * (hi - lo))  # room for the counts above the boxes
-    ax.set_xticks(range(1, len(groups) + 1), [_title(g) for g in groups])
-    for i, note in enumerate(notes):
-        ax.annotate(note, (i + 1, 1.0), xycoords=("data", "axes fraction"), ha="center",
-                    va="top", fontsize=7)
-    ax.set(ylabel="recovery time, slowest joint [s]\n(runs that recover)",
+    """Above, a box per (controller, robot) ``groups`` of the slowest joint's recovery time
+    over the runs that left the band and came back (from 0 s); below, how every faulty run
+    ended (:data:`OUTCOMES`), stacked, with the counts. A box alone hid the runs that never
+    recovered, and put those that never left the band at 0 s as if they recovered at
+    once."""
+    fig, (ax, bars) = plt.subplots(2, 1, sharex=True, figsize=(2.2 + 1.3 * len(groups), 5.2),
+                                   height_ratios=(3, 2), layout="constrained")
+    results = [_outcomes([r for r in rows if _in(r, group)]) for group in groups]
+    ax.boxplot([times if times else [np.nan] for _, times, _ in results], showfliers=True)
+    ax.set_ylim(bottom=0)
+    if not any(times for _, times, _ in results):
+        ax.text(0.5, 0.5, "no run left the band and came back", transform=ax.transAxes,
+                ha="center", va="center", fontsize=8, color="0.3")
+    ax.set(ylabel="recovery time, slowest joint [s]\n(runs that left the band\nand came back)",
            title=f"{name}: recovery after the fault onset")
     ax.grid(alpha=0.3, axis="y")
+    x = np.arange(1, len(groups) + 1)
+    bottom = np.zeros(len(groups))
+    for outcome, colour in OUTCOMES.items():
+        counts = np.array([c[outcome] for c, _, _ in results], float)
+        bars.bar(x, counts, 0.6, bottom=bottom, color=colour, label=outcome)
+        for xi, b, k in zip(x, bottom, counts):
+            if k:
+                bars.text(xi, b + k / 2, f"{k:.0f}", ha="center", va="center", fontsize=7,
+                          color="w" if outcome != "recovered" else "k")
+        bottom += counts
+    healthy = [h for _, _, h in results]
+    bars.set_xticks(x, [_title(g) + (f"\n(+{h} without a fault)" if h else "")
+                        for g, h in zip(groups, healthy)])
+    bars.set_ylabel("runs with a fault\n(and any diverged)")
+    bars.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     return fig

@@ -20,8 +20,29 @@ from .metrics import UNITS  # noqa: E402
 
 
 ZOOM_FROM = 0.5
-"""The right-hand panels of :func:`errors` and :func:`torques` start here [s]: after the
-initial-error transient, whose scale would hide the payload and fault response."""
+"""The right-hand panels of :func:`torques`, and the middle ones of :func:`errors`, start
+here [s]: after the initial-error transient, whose scale would hide the payload and fault
+response."""
+
+#: The window of :func:`errors`' fault panels, from the onset [s]: before, after.
+ONSET_WINDOW = (0.2, 1.0)
+
+#: Each built-in controller's colour, the same in every figure whichever runs or comes
+#: first; controllers of one's own take :data:`OTHER_COLOURS`, in order of appearance.
+COLOURS = {"aft2bc": "C0", "aft1bc": "C1", "pid": "C2", "ctc": "C3", "backstepping": "C4",
+           "smc": "C5", "rfntsm": "C6", "asofntsm": "C7"}
+OTHER_COLOURS = ("C8", "C9", "#000080", "#808000", "#800000", "#008080", "#ff00ff",
+                 "#00ff7f")
+
+
+def colours(labels) -> dict:
+    """{label: colour} for the runs ``labels`` (controller names): :data:`COLOURS` for the
+    built-in controllers, the next of :data:`OTHER_COLOURS` (then matplotlib's cycle again)
+    for each other label, so that a controller keeps its colour across figures and
+    comparisons."""
+    others = iter(OTHER_COLOURS)
+    return {label: COLOURS.get(label) or next(others, None) or f"C{k % 10}"
+            for k, label in enumerate(labels)}
 
 
 def _joint_axes(n, title, figsize=(8.0, 2.2), zoom=False):
@@ -41,25 +62,29 @@ def _mark_faults(ax, trace, j):
         ax.axvline(onsets[j], color="0.35", lw=0.9, ls=":", label="fault onset", zorder=1)
 
 
-def _legend_below(fig, ax, ncol=5):
-    """One legend for the figure, under it (it covered data inside the panels)."""
-    handles, labels = ax.get_legend_handles_labels()
+def _legend_below(fig, axes, ncol=5):
+    """One legend for the figure, under it (it covered data inside the panels), of the
+    lines of every one of ``axes`` (an axes or several), each label once: a fault onset
+    marked only on a later joint's panel is named too."""
+    handles, labels = [], []
+    for ax in np.atleast_1d(axes).ravel():
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            if label not in labels:
+                handles.append(h)
+                labels.append(label)
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=ncol,
                fontsize=7, frameon=False)
 
 
-def _zoom(ax, t, ys, t0, limit=None):
-    """Show ``ax`` from ``t0`` on; y range: ±``limit`` if given, else that of ``ys``
-    (arrays over ``t``) from ``t0`` on, with a margin."""
+def _zoom(ax, t, ys, t0):
+    """Show ``ax`` from ``t0`` on, its y range that of ``ys`` (arrays over ``t``) from
+    ``t0`` on, with a margin."""
     after = t >= t0
     ax.set_xlim(t0, t[-1])
-    if limit is None:
-        lo = min(np.nanmin(y[after]) for y in ys)
-        hi = max(np.nanmax(y[after]) for y in ys)
-        pad = 0.08 * (hi - lo) or 1.0
-        ax.set_ylim(lo - pad, hi + pad)
-    elif limit > 0:
-        ax.set_ylim(-limit, limit)
+    lo = min(np.nanmin(y[after]) for y in ys)
+    hi = max(np.nanmax(y[after]) for y in ys)
+    pad = 0.08 * (hi - lo) or 1.0
+    ax.set_ylim(lo - pad, hi + pad)
 
 
 def _zoom_title(t, what=""):
@@ -71,9 +96,42 @@ def _zoom_title(t, what=""):
 
 
 def _order(traces):
-    """(label, trace, zorder, lw): the first (the proposed controller) on top of the rest."""
-    return [(label, tr, 3 if i == 0 else 2, 1.4 if i == 0 else 1.0)
+    """(label, trace, line style): the first (the proposed controller) on top of the rest
+    and thicker; each in its colour (:func:`colours`)."""
+    colour = colours(traces)
+    return [(label, tr, {"zorder": 3 if i == 0 else 2, "lw": 1.4 if i == 0 else 1.0,
+                         "color": colour[label]})
             for i, (label, tr) in enumerate(traces.items())]
+
+
+def _onset_of(trace, j):
+    """The fault onset [s] of ``trace``'s joint ``j`` if it has one inside the run, else
+    the run's first onset inside it (a fault elsewhere moves this joint too), else None."""
+    onsets = np.asarray(trace.meta.get("fault_onsets", []), dtype=float)
+    inside = onsets[np.isfinite(onsets) & (onsets >= trace.t[0]) & (onsets <= trace.t[-1])]
+    if onsets.size > j and onsets[j] in inside:
+        return float(onsets[j])
+    return float(inside.min()) if inside.size else None
+
+
+def _error_axes(first, title):
+    """The axes of :func:`errors`: one row per joint; columns: the whole run, then (a run
+    past :data:`ZOOM_FROM`) |error| on a log scale from then on, then (a run with a fault
+    onset) a window around the onset, each row its own."""
+    cols = ["whole"] + ["log"] * bool(first.t[-1] > ZOOM_FROM) \
+        + ["onset"] * (_onset_of(first, 0) is not None)
+    n = first.n
+    fig, axes = plt.subplots(n, len(cols), squeeze=False,
+                             figsize=((8.0, 12.8, 16.0)[len(cols) - 1], 2.2 * n))
+    fig.suptitle(title)
+    for c, kind in enumerate(cols):
+        for i in range(n):
+            if kind != "onset" and i:
+                axes[i, c].sharex(axes[0, c])
+            if kind != "onset" and i < n - 1:
+                axes[i, c].tick_params(labelbottom=False)
+        axes[-1, c].set_xlabel("time [s]")
+    return fig, {kind: axes[:, c] for c, kind in enumerate(cols)}
 
 
 def payload(trace, title="Payload variation"):
@@ -96,41 +154,81 @@ def tracking(traces: dict, title="Joint angle tracking"):
     first = next(iter(traces.values()))
     fig, axes, _ = _joint_axes(first.n, title)
     for j, ax in enumerate(axes):
-        for label, tr, z, lw in _order(traces):
-            ax.plot(tr.t, np.degrees(tr.q[:, j]), lw=lw, label=label, zorder=z)
+        for label, tr, style in _order(traces):
+            ax.plot(tr.t, np.degrees(tr.q[:, j]), label=label, **style)
         ax.plot(first.t, np.degrees(first.q_ref[:, j]), "k--", lw=1.0, label="reference",
                 zorder=4)
         _mark_faults(ax, first, j)
         ax.set_ylabel(f"q{j + 1} [deg]")
         ax.grid(alpha=0.3)
-    _legend_below(fig, axes[0])
+    _legend_below(fig, axes)
     return fig
 
 
 def errors(traces: dict, title="Joint angle tracking errors"):
     """Tracking errors q_d − q [deg] (the paper's e1, per joint), one row per joint (Figs. 5
-    and 9): the whole run on the left; on the right from :data:`ZOOM_FROM` on, scaled to
-    three times the first trace's largest error there (other lines may leave the panel).
+    and 9): the whole run on the left; then, from :data:`ZOOM_FROM` on, |q_d − q| on a log
+    scale, where every run shows however much smaller its error is than the others'; then,
+    for a run with a fault, :data:`ONSET_WINDOW` around the joint's fault onset (or the
+    run's first, for a joint without one), scaled to every run's error there.
 
     ``traces``: ``{label: Trace}``, one line per run, the first (the proposed controller)
     drawn on top; fault onsets from the first. ``title``: the figure title.
     """
     first = next(iter(traces.values()))
-    fig, axes, zooms = _joint_axes(first.n, title, zoom=True)
-    after = first.t >= ZOOM_FROM
-    for j, (ax, zx) in enumerate(zip(axes, zooms)):
-        for a in (ax, zx):
-            for label, tr, z, lw in _order(traces):
-                a.plot(tr.t, np.degrees(tr.error[:, j]), lw=lw, label=label, zorder=z)
+    fig, cols = _error_axes(first, title)
+    for j in range(first.n):
+        for kind, axes in cols.items():
+            a = axes[j]
+            for label, tr, style in _order(traces):
+                e = np.degrees(tr.error[:, j])
+                a.plot(tr.t, np.abs(e) if kind == "log" else e, label=label, **style)
             _mark_faults(a, first, j)
             a.grid(alpha=0.3)
-        ax.set_ylabel(f"q_d{j + 1} − q{j + 1} [deg]")
-        if first.t[-1] > ZOOM_FROM:
-            _zoom(zx, first.t, [], ZOOM_FROM,
-                  limit=3.0 * np.degrees(np.abs(first.error[after, j]).max()))
-    zooms[0].set_title(_zoom_title(first.t, f", zoom on {next(iter(traces))}"), fontsize=8)
-    _legend_below(fig, axes[0])
+        cols["whole"][j].set_ylabel(f"q_d{j + 1} − q{j + 1} [deg]")
+        e = [(tr.t, np.degrees(tr.error[:, j])) for tr in traces.values()]
+        if "log" in cols:
+            _log_zoom(cols["log"][j], [(t, np.abs(x)) for t, x in e], first.t[-1])
+        if "onset" in cols:
+            onset = _onset_of(first, j)
+            _window(cols["onset"][j], e, max(onset - ONSET_WINDOW[0], first.t[0]),
+                    min(onset + ONSET_WINDOW[1], first.t[-1]))
+    if "log" in cols:
+        cols["log"][0].set_title(f"|q_d − q| from t = {ZOOM_FROM:g} s, log scale: every run",
+                                 fontsize=8)
+    else:
+        cols["whole"][0].set_title(_zoom_title(first.t), fontsize=8)
+    if "onset" in cols:
+        cols["onset"][0].set_title(f"around the fault onset ({-ONSET_WINDOW[0]:g} s to "
+                                   f"+{ONSET_WINDOW[1]:g} s; a joint without a fault: the "
+                                   "first onset)", fontsize=8)
+    _legend_below(fig, fig.axes)
     return fig
+
+
+def _log_zoom(ax, curves, end):
+    """``ax`` on a log scale from :data:`ZOOM_FROM` to ``end`` [s], spanning the values of
+    ``curves`` ((t, |y|) pairs) there: up to their largest, down to their smallest
+    positive one but not past 1e-6 of the largest."""
+    ax.set_yscale("log")
+    ax.set_xlim(ZOOM_FROM, end)
+    values = np.concatenate([y[t >= ZOOM_FROM] for t, y in curves])
+    positive = values[np.isfinite(values) & (values > 0)]
+    if positive.size:
+        hi = positive.max()
+        ax.set_ylim(max(positive.min(), 1e-6 * hi) / 1.5, 1.5 * hi)
+
+
+def _window(ax, curves, t0, t1):
+    """``ax`` from ``t0`` to ``t1`` [s], its y range that of ``curves`` ((t, y) pairs)
+    there, with a margin."""
+    ax.set_xlim(t0, t1)
+    values = np.concatenate([y[(t >= t0) & (t <= t1)] for t, y in curves])
+    values = values[np.isfinite(values)]
+    if values.size:
+        lo, hi = values.min(), values.max()
+        pad = 0.08 * (hi - lo) or 1e-3
+        ax.set_ylim(lo - pad, hi + pad)
 
 
 def torques(trace, title="Control input"):
@@ -140,15 +238,17 @@ def torques(trace, title="Control input"):
     fig, axes, zooms = _joint_axes(trace.n, title, zoom=True)
     for j, (ax, zx) in enumerate(zip(axes, zooms)):
         for a in (ax, zx):
-            a.plot(trace.t, trace.u_cmd[:, j], lw=1.0, label="commanded u")
-            a.plot(trace.t, trace.u_applied[:, j], lw=0.8, alpha=0.7, label="applied u_f")
+            a.plot(trace.t, trace.u_cmd[:, j], lw=1.0, color="C0", label="commanded u",
+                   zorder=2)
+            a.plot(trace.t, trace.u_applied[:, j], lw=0.9, color="C1", ls=(0, (4, 3)),
+                   label="applied u_f (dashed)", zorder=3)  # both seen where they agree
             _mark_faults(a, trace, j)
             a.grid(alpha=0.3)
-        ax.set_ylabel(f"u{j + 1} [N m]")
+        ax.set_ylabel(f"u{j + 1} [N·m]")
         if trace.t[-1] > ZOOM_FROM:
             _zoom(zx, trace.t, [trace.u_cmd[:, j], trace.u_applied[:, j]], ZOOM_FROM)
     zooms[0].set_title(_zoom_title(trace.t), fontsize=8)
-    _legend_below(fig, axes[0], ncol=3)
+    _legend_below(fig, axes, ncol=3)
     return fig
 
 
@@ -175,8 +275,8 @@ def adaptive_states(trace, title="Adaptive states"):
         axes[1].plot(trace.t, d["theta_norm"][:, j], label=f"joint {j + 1}")
     for ax in axes:
         _mark_onsets(ax, trace)
-    axes[0].set_ylabel("eps_hat [N m]")
-    axes[1].set_ylabel("|theta| [N m]")
+    axes[0].set_ylabel("ε̂ [N·m]")
+    axes[1].set_ylabel("‖θ‖ [N·m]")
     axes[1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
@@ -203,9 +303,9 @@ def diagnostics(trace, title="Controller diagnostics"):
     """The diagnostics of the run ``trace`` of a controller of any kind (its sliding
     variables, adaptive gains, integrals, ...: :func:`plotted_diagnostics`), one panel each
     against time, a line per joint (or per column), with the fault onsets, under
-    ``title``; those left out are named under the panels. The units are the controller's
-    own, so each panel is labelled by its name only. ValueError if there is none to
-    draw."""
+    ``title``; those left out are named under the panels. Each panel is labelled by its
+    name and the unit the controller declares for it (its ``diagnostic_units``, recorded
+    in the trace's meta), or "[?]". ValueError if there is none to draw."""
     names = plotted_diagnostics(trace)
     if not names:
         raise ValueError(f"trace of {trace.meta.get('controller')!r} has no diagnostics to "
@@ -214,24 +314,27 @@ def diagnostics(trace, title="Controller diagnostics"):
     fig, axes = plt.subplots(len(names), 1, sharex=True, squeeze=False, layout="constrained",
                              figsize=(8.0, 1.2 + 1.7 * len(names)))
     fig.suptitle(title)
+    units = trace.meta.get("diagnostic_units", {})
     for ax, name in zip(axes[:, 0], names):
         values = np.asarray(trace.diagnostics[name], float).reshape(len(trace.t), -1)
         for j in range(values.shape[1]):
             label = f"joint {j + 1}" if values.shape[1] == trace.n else f"[{j}]"
             ax.plot(trace.t, values[:, j], label=label if values.shape[1] > 1 else None)
         _mark_onsets(ax, trace)
-        ax.set_ylabel(name)
+        ax.set_ylabel(f"{name} [{units.get(name, '?')}]")
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     axes[-1, 0].set_xlim(trace.t[0], trace.t[-1])  # NaN rows before the first: still from 0
     axes[-1, 0].set_xlabel("time [s]")
     left = [k for k in trace.diagnostics if k not in names]
-    if left:
-        axes[-1, 0].annotate(f"not drawn: {', '.join(left)} (matrices, over {MAX_COLUMNS} "
-                             f"columns or past the first {MAX_DIAGNOSTICS})", (0, 0),
-                             xycoords="figure fraction", xytext=(4, 4),
-                             textcoords="offset points", fontsize=7)
+    notes = [f"not drawn: {', '.join(left)} (matrices, over {MAX_COLUMNS} columns or past "
+             f"the first {MAX_DIAGNOSTICS})"] if left else []
+    if any(name not in units for name in names):
+        notes.append("[?]: no unit declared (the controller's diagnostic_units)")
+    if notes:
+        axes[-1, 0].annotate("\n".join(notes), (0, 0), xycoords="figure fraction",
+                             xytext=(4, 4), textcoords="offset points", fontsize=7)
     return fig
 
 
@@ -277,8 +380,9 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
         ax.set_visible(False)
     for ax, key in zip(axes.ravel(), indices):
         values = np.array([np.atleast_1d(table[name][key]) for name in names], dtype=float)
+        colour = colours(names)
         for i, name in enumerate(names):
-            ax.bar(np.arange(n) + i * width, values[i], width, label=name)
+            ax.bar(np.arange(n) + i * width, values[i], width, label=name, color=colour[name])
         ax.set_xticks(np.arange(n) + 0.4 - width / 2, [f"joint {j + 1}" for j in range(n)])
         shown = values[np.isfinite(values) & (values > 0)]
         if shown.size and shown.max() > 20 * shown.min():
@@ -288,7 +392,7 @@ def index_histogram(table: dict, indices=("IAE", "ISE", "IATE", "ISV"),
         ax.set_title(f"{key} [{UNITS[key]}]" if key in UNITS else key)
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
-    _legend_below(fig, axes[0, 0], ncol=min(len(names), 8))
+    _legend_below(fig, axes[0, 0], ncol=min(len(names), 8))  # every panel: the same bars
     return fig
 
 

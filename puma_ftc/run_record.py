@@ -23,14 +23,17 @@ of one's own) by shape and digest, so the meta of every trace stays small."""
 _TEXT_BUDGET = 2000  # characters of one part's description, beyond which it is digested
 
 
-def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -> dict:
+def run_meta(plant, controller_name: str, scenario, options, duration, onsets,
+             units=None) -> dict:
     """The trace metadata of one run (:func:`puma_ftc.simulate.simulate`, and each of a
     batch) of the controller named ``controller_name`` on ``plant`` through ``scenario``
     under ``options`` for ``duration`` s, its fault's per-joint ``onsets`` [s]: the names of the
     scenario, controller, plant and robot (the plant's ``robot``, or its ``robot_name``;
     None if it has neither), what the plant's ``meta()`` adds (the closed form's errata and
     parameters), the scenario's reference, payload and fault by :func:`describe` (a
-    scenario changed by ``replace`` keeps its name), the run's settings and measurement."""
+    scenario changed by ``replace`` keeps its name), the run's settings and measurement;
+    and ``diagnostic_units``, the controller's ``units`` of its diagnostics, if it declares
+    any (:attr:`puma_ftc.controllers.Controller.diagnostic_units`)."""
     robot = getattr(plant, "robot", None)
     name = robot.name if robot is not None else getattr(plant, "robot_name", None)
     return {"scenario": scenario.name, "controller": controller_name, "plant": plant.name,
@@ -40,7 +43,18 @@ def run_meta(plant, controller_name: str, scenario, options, duration, onsets) -
             **{part: describe(getattr(scenario, part)) for part in ("reference", "payload", "fault")},
             "rate": options.rate, "substeps": options.substeps, "duration": duration,
             "seed": options.seed, "fault_onsets": [float(x) for x in onsets],
-            **measurement_meta(options, plant.nv)}
+            **measurement_meta(options, plant.nv),
+            **({"diagnostic_units": diagnostic_units(units)} if units else {})}
+
+
+def diagnostic_units(units) -> dict:
+    """``units`` (a controller's ``diagnostic_units``) as {name: unit} of strings;
+    ValueError for anything else, naming what it got."""
+    if not isinstance(units, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in units.items()):
+        raise ValueError(f"a controller's diagnostic_units must be a dict of strings "
+                         f"{{diagnostic name: unit}}, got {units!r}")
+    return dict(units)
 
 
 def describe(part) -> str:

@@ -33,7 +33,7 @@ from .payloads import ConstantPayload, RampPayload, StaircasePayload
 from .plant import PinocchioPlant
 from .reference import Constant, Cycloid, Sinusoid, checked_sample
 from .robot import Robot
-from .run_record import DiagnosticsRecord, run_meta
+from .run_record import DiagnosticsRecord, diagnostic_units, run_meta
 from .scenarios import Scenario
 from .trace import Trace
 
@@ -188,6 +188,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         np.asarray(options.torque_limit, float), (n,))
 
     onsets = checked_onsets(scenario.fault, n)
+    diagnostic_units(getattr(controller, "diagnostic_units", {}))  # before the run, not after
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
@@ -242,8 +243,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         raise
     finally:
         plant.set_payload(payload_before)
-    return rec.trace(options.rate, scenario, run_meta(plant, controller.name, scenario, options,
-                                                      duration, onsets))
+    return rec.trace(options.rate, scenario, run_meta(
+        plant, controller.name, scenario, options, duration, onsets,
+        getattr(controller, "diagnostic_units", None)))
 
 
 def check_options(options) -> None:

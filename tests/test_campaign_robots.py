@@ -190,7 +190,7 @@ def test_the_figures_split_the_robots_unless_one_is_an_axis(tmp_path):
     first = fig.axes[0].texts[0].get_text()  # the cell of its one run, not the robots' median
     assert first == f"{sum(ur5[0][f'IAE_{j}'] for j in (1, 2, 3)):.3g}"
     box = campaign_plot._recovery(rows, campaign_plot._groups(rows, ()))
-    assert [t.get_text() for t in box.axes[0].get_xticklabels()] == titles
+    assert [t.get_text() for t in box.axes[1].get_xticklabels()] == titles  # the counts'
     by_axis = campaign_plot._groups(rows, ("robot", "fault.scale"))
     assert by_axis == [("aft2bc", None), ("pid", None)]  # the robot is an axis: not split
     written = campaign_plot.plot_campaign(rows, tmp_path, spec.plot, spec.grid, "robots")

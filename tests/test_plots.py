@@ -26,21 +26,75 @@ def _close(fig):
     matplotlib.pyplot.close(fig)
 
 
-def test_errors_zoom_after_the_transient_on_the_proposed_controller(traces):
+def test_errors_show_every_run_after_the_transient_and_around_the_fault(traces):
+    """The zoom was three times the proposed controller's error, drawn over the others: a
+    rival with a far smaller error (asofntsm) lay hidden under its line, and the recovery
+    was a spike one pixel wide in a 0.5-25 s panel."""
     fig = plots.errors(traces, "errors")
-    left, right = fig.axes[0::2], fig.axes[1::2]
-    first = traces["aft2bc"]
-    after = first.t >= plots.ZOOM_FROM
-    for j, ax in enumerate(right):
-        assert ax.get_xlim() == (plots.ZOOM_FROM, first.t[-1])
-        peak = np.degrees(np.abs(first.error[after, j]).max())
-        assert ax.get_ylim() == pytest.approx((-3 * peak, 3 * peak))
-        assert left[j].get_ylabel() == f"q_d{j + 1} − q{j + 1} [deg]"  # not the paper's e2
-    # the first trace on top of the others; one legend, under the panels
-    lines = left[0].get_lines()
+    whole, log, onset = np.array(fig.axes).reshape(3, 3).T
+    t_end = traces["aft2bc"].t[-1]
+    for j in range(3):
+        assert whole[j].get_ylabel() == f"q_d{j + 1} − q{j + 1} [deg]"  # not the paper's e2
+        assert log[j].get_yscale() == "log" and log[j].get_xlim() == (plots.ZOOM_FROM, t_end)
+        lo, hi = log[j].get_ylim()
+        peaks, smallest = [], []
+        for tr in traces.values():
+            after = np.degrees(np.abs(tr.error[tr.t >= plots.ZOOM_FROM, j]))
+            peaks.append(after.max())
+            smallest.append(after[after > 0].min())
+        assert hi == pytest.approx(1.5 * max(peaks))
+        assert lo == pytest.approx(max(min(smallest), 1e-6 * max(peaks)) / 1.5)
+        assert min(peaks) > lo  # every run's error shows, ctc's 1e-3 of pid's too
+        assert onset[j].get_xlim() == pytest.approx((11.8, 13.0))  # the fault at 12 s
+        lo, hi = onset[j].get_ylim()
+        for tr in traces.values():
+            e = np.degrees(tr.error[(tr.t >= 11.8) & (tr.t <= 13.0), j])
+            assert lo < e.min() and e.max() < hi
+    # the first trace on top of the others, each in its own colour; one legend, under the
+    # panels, naming the fault onset
+    lines = whole[0].get_lines()
     assert lines[0].get_label() == "aft2bc" and lines[0].get_zorder() > lines[1].get_zorder()
+    assert {ln.get_label(): ln.get_color() for ln in lines[:3]} == {
+        "aft2bc": "C0", "pid": "C2", "ctc": "C3"}
     assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
+    assert "fault onset" in [t.get_text() for t in fig.legends[0].get_texts()]
     _close(fig)
+
+
+def test_errors_without_a_fault_have_no_onset_panels(traces):
+    from dataclasses import replace
+    tr = replace(traces["pid"], meta={**traces["pid"].meta, "fault_onsets": []})
+    fig = plots.errors({"pid": tr})
+    assert len(fig.axes) == 6 and fig.axes[1].get_yscale() == "log"
+    _close(fig)
+
+
+def test_a_controller_keeps_its_colour_whichever_runs_first(traces):
+    """With --proposed pd+bias first, every controller took the next colour of the cycle:
+    aft2bc orange in one figure, blue in the next."""
+    assert plots.colours(["mine", "pid", "other", "aft2bc"]) == {
+        "mine": "C8", "pid": "C2", "other": "C9", "aft2bc": "C0"}
+    assert len(set(plots.colours([f"own{k}" for k in range(12)]).values())) == 10
+    swapped = {"ctc": traces["ctc"], "aft2bc": traces["aft2bc"]}
+    for fig in (plots.tracking(swapped), plots.errors(swapped)):
+        colour = {ln.get_label(): ln.get_color() for ln in fig.axes[0].get_lines()}
+        assert colour["aft2bc"] == "C0" and colour["ctc"] == "C3"
+        _close(fig)
+    fig = plots.index_histogram({name: {"IAE": np.ones(3)} for name in ("mine", "aft2bc")},
+                                indices=("IAE",))
+    bars = {c.get_label(): c.patches[0].get_facecolor() for c in fig.axes[0].containers}
+    assert bars["aft2bc"] == matplotlib.colors.to_rgba("C0")
+    assert bars["mine"] == matplotlib.colors.to_rgba("C8")
+    _close(fig)
+
+
+def test_the_legend_names_a_fault_onset_marked_only_on_a_later_joint(traces):
+    from dataclasses import replace
+    tr = traces["aft2bc"]
+    tr = replace(tr, meta={**tr.meta, "fault_onsets": [math.inf, 12.0, math.inf]})
+    for fig in (plots.tracking({"aft2bc": tr}), plots.errors({"aft2bc": tr}), plots.torques(tr)):
+        assert [t.get_text() for t in fig.legends[0].get_texts()].count("fault onset") == 1
+        _close(fig)
 
 
 def test_tracking_draws_the_reference_over_every_line(traces):
@@ -60,6 +114,11 @@ def test_torque_zoom_spans_the_torque_after_the_transient(traces):
         both = np.r_[tr.u_cmd[after, j], tr.u_applied[after, j]]
         assert lo < both.min() and hi > both.max()
         assert hi - lo < 1.3 * (both.max() - both.min()) + 2.0  # not the start-up spike's scale
+    # where they agree (before the fault) both show: the applied torque dashed, on top (it
+    # was translucent, and the two blended into a colour the legend did not have)
+    cmd, applied = fig.axes[0].get_lines()[:2]
+    assert applied.get_linestyle() == "--" and applied.get_zorder() > cmd.get_zorder()
+    assert applied.get_alpha() is None and applied.get_color() != cmd.get_color()
     _close(fig)
 
 
@@ -84,10 +143,12 @@ def test_index_histogram_is_linear_from_zero_unless_the_values_span_decades():
 def test_a_run_shorter_than_the_zoom_says_it_has_no_zoom():
     tr = simulate(load_puma(), make_controller("pid"), get_scenario("test1-nofault"),
                   SimOptions(duration=0.3))
-    for fig in (plots.errors({"pid": tr}), plots.torques(tr)):
-        right = fig.axes[1]
-        assert "no zoom" in right.get_title()
-        _close(fig)
+    fig = plots.errors({"pid": tr})  # one column, the whole run
+    assert len(fig.axes) == 3 and "no zoom" in fig.axes[0].get_title()
+    _close(fig)
+    fig = plots.torques(tr)
+    assert "no zoom" in fig.axes[1].get_title()
+    _close(fig)
 
 
 def test_adaptive_states_mark_the_fault(traces):
@@ -106,15 +167,24 @@ def test_campaign_figures_carry_the_name_units_and_how_many_runs_recovered():
                                 (3.0, "diverged", math.nan, math.nan), (0.0, "ok", 0.1, math.nan))]
     rows[3].update(recovery_time_2=math.nan, recovery_time_3=math.nan)  # no fault: no recovery
     fig = _heatmaps(rows, [("pid", None)], "fault.scale", "fault.onset", "IAE", "sweep-1")
-    assert fig._suptitle.get_text() == "sweep-1: IAE over the sweep"
+    assert fig._suptitle.get_text() == "sweep-1: IAE over the sweep (a colour scale per panel)"
     assert fig.axes[0].get_xlabel() == "fault.scale [×]"
     assert fig.axes[0].get_ylabel() == "fault.onset [s]"
     assert fig.axes[-1].get_ylabel() == "IAE [rad·s], sum over joints (median)"
     _close(fig)
+    rows.append({**rows[0], "recovery_time_1": 0.0, "recovery_time_2": 0.0,
+                 "recovery_time_3": 0.0})  # never left the band: not a recovery at 0 s
     fig = _recovery(rows, [("pid", None)], "sweep-1")
-    (note,) = [t.get_text() for t in fig.axes[0].texts]
-    assert note == "1/3 recover\n1 never\n1 div.\n1 no fault"
-    assert fig.axes[0].get_title() == "sweep-1: recovery after the fault onset"
+    box, bars = fig.axes[:2]
+    assert box.get_title() == "sweep-1: recovery after the fault onset"
+    assert box.get_ylim()[0] == 0.0  # no negative times
+    drawn = [y for ln in box.get_lines() for y in ln.get_ydata()]
+    assert drawn and set(drawn) == {0.2}  # the box of the 0.2 s run only, not of the 0 s one
+    counts = {c.get_label(): [p.get_height() for p in c.patches] for c in bars.containers}
+    assert counts == {"recovered": [1.0], "never left the band": [1.0],
+                      "never recovered": [1.0], "diverged": [1.0]}
+    assert [t.get_text() for t in bars.texts] == ["1"] * 4
+    assert bars.get_xticklabels()[0].get_text() == "pid\n(+1 without a fault)"
     _close(fig)
 
 
@@ -142,7 +212,9 @@ def test_a_controller_without_adaptive_states_gets_its_diagnostics_drawn(traces,
     assert not (tmp_path / "adaptive_states.png").exists()
     fig = plots.diagnostics(pid, "d")
     (ax,) = fig.axes  # one panel: PID has one diagnostic
-    assert ax.get_ylabel() == "integral"
+    assert ax.get_ylabel() == "integral [rad·s]"  # PID's diagnostic_units, from the meta
+    assert pid.meta["diagnostic_units"] == {"integral": "rad·s"}
+    assert not any("[?]" in t.get_text() for t in ax.texts)
     for j, line in enumerate(ax.get_lines()[:3]):  # one line per joint, the values themselves
         assert line.get_label() == f"joint {j + 1}"
         np.testing.assert_array_equal(line.get_ydata(), pid.diagnostics["integral"][:, j])
@@ -176,3 +248,55 @@ def test_the_diagnostics_figure_shows_the_whole_run_and_says_what_it_leaves_out(
     assert fig.axes[0].get_xlim() == (pid.t[0], pid.t[-1])
     assert any("not drawn: empty, M" in t.get_text() for t in fig.texts + fig.axes[0].texts)
     _close(fig)
+
+
+def test_each_heat_map_has_its_own_colour_scale():
+    """One scale over every panel gave five controllers the same dark colour, ctc's 6.7
+    rad·s setting it."""
+    rows = [{"controller": c, "status": "ok", "fault.scale": s, "IAE_1": v}
+            for c, values in (("pid", (0.05, 0.1)), ("ctc", (5.0, 6.7)))
+            for s, v in zip((1.0, 2.0), values)]
+    fig = _heatmaps(rows, [("pid", None), ("ctc", None)], "fault.scale", None, "IAE")
+    pid, ctc = (ax.images[0].norm for ax in fig.axes if ax.images)
+    assert (pid.vmin, pid.vmax) == (0.05, 0.1) and (ctc.vmin, ctc.vmax) == (5.0, 6.7)
+    assert [t.get_text() for t in fig.axes[0].get_yticklabels()] == ["all"]
+    assert fig.axes[0].get_ylabel() == "(no y axis)"
+    _close(fig)
+
+
+def test_a_diagnostic_without_a_declared_unit_says_so(traces):
+    """A controller of one's own drew "bias" on an axis with no unit at all."""
+    from dataclasses import replace
+
+    pid = traces["pid"]
+    bare = replace(pid, meta={k: v for k, v in pid.meta.items() if k != "diagnostic_units"})
+    fig = plots.diagnostics(bare)
+    assert fig.axes[0].get_ylabel() == "integral [?]"
+    assert any("[?]: no unit declared" in t.get_text() for t in fig.axes[0].texts)
+    _close(fig)
+
+
+def test_a_run_records_the_units_its_controller_declares():
+    from puma_ftc.controllers import Controller
+    from puma_ftc.run_record import diagnostic_units
+
+    class Mine(Controller):
+        diagnostic_units = {"b": "N·m"}
+
+        def step(self, t, q, dq, qd, dqd, ddqd):
+            return np.zeros(3)
+
+        def diagnostics(self):
+            return {"b": np.zeros(3)}
+
+    opts = SimOptions(duration=0.01)
+    tr = simulate(load_puma(), Mine(), get_scenario("test1-nofault"), opts)
+    assert tr.meta["diagnostic_units"] == {"b": "N·m"}
+    tr = simulate(load_puma(), make_controller("ctc", load_puma()), get_scenario("test1-nofault"),
+                  opts)
+    assert "diagnostic_units" not in tr.meta  # none declared: the meta as before
+    with pytest.raises(ValueError, match="diagnostic_units must be a dict of strings"):
+        diagnostic_units({"b": 1.0})
+    Mine.diagnostic_units = {"b": None}
+    with pytest.raises(ValueError, match=r"got \{'b': None\}"):  # before the run
+        simulate(load_puma(), Mine(), get_scenario("test1-nofault"), SimOptions(duration=60.0))

@@ -100,6 +100,8 @@ class AFT2BC(Controller):
     """
 
     name = "aft2bc"
+    diagnostic_units = {"eps_hat": "N·m", "theta_norm": "N·m", "u_a": "N·m", "u_r": "N·m",
+                        "u_p": "N·m"}
     _shape = None  # what step() takes, set by reset()
 
     def __init__(self, gains: AFT2BCGains = AFT2BCGains(), name: str | None = None):

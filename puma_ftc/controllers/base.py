@@ -51,6 +51,9 @@ class Controller(ABC):
     """
 
     name: str = "controller"
+    #: The unit of each diagnostic, {name: unit} ("N·m", "rad/s"): recorded in the trace's
+    #: meta and written on the diagnostics figure's axes (a name without one reads "[?]").
+    diagnostic_units: dict = {}
 
     def reset(self, n: int, dt: float) -> None:
         """Prepare a run of ``n`` joints sampled every ``dt`` seconds; clear all state."""

@@ -34,6 +34,7 @@ class PID(Controller):
     """PID on every joint (see module docstring) with ``gains`` (a :class:`PIDGains`)."""
 
     name = "pid"
+    diagnostic_units = {"integral": "rad·s"}  # of q_d − q
     _shape = None  # what step() takes, set by reset()
 
     def __init__(self, gains: PIDGains = PIDGains()):

@@ -82,6 +82,7 @@ class BoundaryLayerSMC(NominalModelController):
     :class:`BoundaryLayerSMCGains`)."""
 
     name = "smc"
+    diagnostic_units = {"s": "rad/s"}
 
     def __init__(self, nominal, gains: BoundaryLayerSMCGains = BoundaryLayerSMCGains()):
         super().__init__(nominal)
