@@ -17,7 +17,7 @@ def _reset(ctrl, gains, rate, robot):
     ``robot`` and reset it for its joints at ``rate`` Hz: what every run will do first.
     On another robot the gain rule's gains it replaces are those of the robot's default
     scenario and exact model (the rows' own scenarios and models are checked with the
-    rows, ``campaign_spec._check_other_robots_controllers``)."""
+    rows, ``campaign_checks._check_other_robots_controllers``)."""
     from .campaign_build import n_joints
     from .campaign_controllers import build_controller
 
