@@ -1,0 +1,212 @@
+"""The report of a comparison: Table 1 (Markdown and CSV) and the paper's figures, from the
+traces :func:`puma_ftc.compare.compare` returns; all re-exported by :mod:`puma_ftc.compare`,
+their documented home."""
+
+from __future__ import annotations
+
+import csv
+import re
+import textwrap
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics, plots
+from ._files import write_atomically, write_text_atomically
+from .metrics import UNITS
+
+TABLE_ROWS = ("IAE", "ISE", "IATE", "ISV", "IAE_after_fault", "post_fault_peak", "recovery_time",
+              "band", "max_abs_u", "chattering")
+# Figure numbers of the paper for each test: payload, tracking, errors, torques.
+FIGURES = {"test1": (3, 4, 5, 6), "test2": (7, 8, 9, 10)}
+_FIGURE_KINDS = ("payload", "tracking", "errors", "torques")
+# A controller's name as the file name of its trace (write_report(save_traces=True)).
+_FILE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9_.+-]*")
+
+
+
+def check_trace_names(names) -> None:
+    """ValueError unless every controller name of ``names`` can name a trace file
+    (``traces/<name>.npz``: letters, digits and _ . + -, not starting with a dot) and no
+    two differ only in case (one file on a case-insensitive file system)."""
+    bad = [n for n in names if not _FILE_NAME.fullmatch(n)]
+    if bad:
+        raise ValueError(f"controller name(s) {bad} cannot name a trace file (letters, "
+                         "digits and _ . + - only, not starting with a dot)")
+    folded = [n for n in names if [m.lower() for m in names].count(n.lower()) > 1]
+    if folded:
+        raise ValueError(f"controller names {folded} differ only in case: their trace "
+                         "files would overwrite each other")
+
+
+def _check_proposed(proposed, names):
+    """ValueError unless ``proposed`` is None or one of ``names``."""
+    if proposed is not None and proposed not in names:
+        raise ValueError(f"proposed controller {proposed!r} is not among those given "
+                         f"({', '.join(map(str, names))})")
+
+
+def table(traces: dict, band=None) -> dict:
+    """``{controller: metrics}``: :func:`metrics.of_trace` of each of ``traces``
+    (``{name: Trace}``). ``band`` [rad] (a number or one per joint): the recovery band of
+    every controller; default each run's own, :func:`metrics.default_band` (so that each
+    recovers into a band of its own pre-fault error; give one band to compare recovery
+    times in the same band, and for a fault within a second of the start, whose default
+    window holds the start-up transient)."""
+    return {name: metrics.of_trace(tr, band=band) for name, tr in traces.items()}
+
+
+def markdown(tab: dict, failures: dict | None = None, rows=TABLE_ROWS) -> str:
+    """Table 1 as Markdown: one row per (index, joint), one column per controller.
+
+    ``tab``: ``{controller: metrics}`` as from :func:`table`; ``rows``: the index names
+    shown, in order (those missing from the first controller's metrics are skipped);
+    ``failures``: ``{controller: message}`` appended below the table (None: none).
+    ValueError if ``tab`` is empty.
+    """
+    if not tab:
+        raise ValueError("no controller to tabulate (every one diverged?)")
+    rows = [rows] if isinstance(rows, str) else rows  # one index: not its letters
+    names = list(tab)
+    n = len(next(iter(tab.values()))["IAE"])
+    lines = ["| index | joint | " + " | ".join(names) + " |", "|---|---|" + "---:|" * len(names)]
+    for key in rows:
+        if key not in next(iter(tab.values())):
+            continue
+        for j in range(n):
+            cells = [_fmt(tab[c][key][j]) for c in names]
+            lines.append(f"| {key} [{UNITS[key]}] | {j + 1} | " + " | ".join(cells) + " |")
+    for name, msg in (failures or {}).items():
+        lines.append(f"\n{name}: {msg}")
+    return "\n".join(lines) + "\n"
+
+
+def notes_text(notes) -> str:
+    """``notes`` (lines of the conditions of a run; one string is one line) one per line,
+    then a blank line; "" for none."""
+    notes = [notes] if isinstance(notes, str) else list(notes)  # not one line per letter
+    return "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
+
+
+def _fmt(x) -> str:
+    return "inf" if np.isinf(x) else ("-" if np.isnan(x) else f"{x:.4g}")
+
+
+def write_csv(path: Path, tab: dict, failures: dict | None = None) -> Path:
+    """Write ``tab`` (``{controller: metrics}``) to ``path`` as tidy CSV (controller,
+    index, unit, joint, value, status; the indices of ``TABLE_ROWS``), atomically; returns
+    ``path``. Each controller of ``failures`` (``{controller: message}``) has the same rows
+    with the value nan and the status ``diverged`` (the message is in ``table.md``), the
+    others the status ``ok``: a run that diverged is not dropped from the file."""
+    first = next(iter(tab.values()), {})
+    keys = [k for k in TABLE_ROWS if k in first]
+    n = len(first.get("IAE", ()))
+
+    def write(f):
+        w = csv.writer(f)
+        w.writerow(["controller", "index", "unit", "joint", "value", "status"])
+        for name, m in tab.items():
+            for key in TABLE_ROWS:
+                if key in m:
+                    for j, v in enumerate(m[key]):
+                        w.writerow([name, key, UNITS[key], j + 1, repr(float(v)), "ok"])
+        for name in failures or {}:
+            for key in keys:
+                for j in range(n):
+                    w.writerow([name, key, UNITS[key], j + 1, "nan", "diverged"])
+
+    return write_atomically(path, write)
+
+
+def report_names() -> list[str]:
+    """The names of the files :func:`write_report` may write in its ``out`` (besides
+    ``traces/*.npz``): the tables and every test's figures."""
+    names = {"table.md", "table.csv", "fig11_indices.png", "indices.png", "adaptive_states.png",
+             "diagnostics.png"}
+    for numbers in (*FIGURES.values(), _FIGURE_KINDS):
+        names.update(_name(k, what) for k, what in zip(numbers, _FIGURE_KINDS))
+    return sorted(names)
+
+
+def report_files(out: str | Path) -> list[Path]:
+    """The files of a :func:`write_report` in ``out`` as they are now (those of
+    :func:`report_names`, and ``traces/*.npz``): what a new report there replaces."""
+    out = Path(out)
+    found = [out / name for name in report_names() if (out / name).is_file()]
+    return found + sorted(p for p in (out / "traces").glob("*.npz") if p.is_file())
+
+
+def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
+                 proposed: str | None = None, notes=(), save_traces: bool = False,
+                 band=None, paper_figures: bool | None = None) -> list[Path]:
+    """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
+
+    ``scenario_name`` titles the table and figures and picks the paper's figure numbers
+    (``test1``, ``test2`` and their variants; ``paper_figures=False``: none, for a scenario
+    of one's own whatever its name; True: the name must be one of those);
+    ``table.md`` ends with :data:`metrics.LEGEND` (what the indices measure);
+    ``traces`` (``{name: Trace}``) and ``failures`` (``{name: message}``) are as from
+    :func:`compare`; the single-run figures (payload, torques, and the controller's adaptive
+    states or diagnostics, :func:`plots.controller_figure`) show
+    ``proposed`` (a name among ``traces`` or ``failures``, default ``"aft2bc"``), or the
+    first trace if it diverged or was not run; ``notes``: lines written under the title of
+    ``table.md`` (the conditions of the comparison); ``band``: as for :func:`table`.
+    ``save_traces``: also each trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`, with ``notes`` as
+    ``meta["conditions"]``; ``puma-ftc play`` replays one; 4.7-7.7 MB each for Test 1). The files
+    of an earlier report in ``out`` (:func:`report_files`) that this one does not write
+    (another test's figures, a trace of a run that now diverged or was not asked for) are
+    removed once the report is written, so that ``out`` holds one report; other files
+    are left alone. Returns the paths written; ValueError, before
+    anything is written, if ``traces`` is empty (every controller diverged), ``proposed``
+    names neither a trace nor a failure or, with ``save_traces``, a name is not a plain file
+    name or differs from another only in case.
+    """
+    out = Path(out)
+    notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line
+    if not traces:
+        raise ValueError(f"every controller diverged: {failures}")
+    _check_proposed(proposed, [*traces, *failures])
+    if save_traces:
+        check_trace_names(list(traces))
+    out.mkdir(parents=True, exist_ok=True)
+    stale = report_files(out)
+    tab = table(traces, band)
+    header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
+    legend = "\n" + textwrap.fill(metrics.LEGEND, 90) + "\n"
+    written = [write_text_atomically(out / "table.md", header + markdown(tab, failures) + legend),
+               write_csv(out / "table.csv", tab, failures)]
+    if save_traces:  # before the figures: a figure that fails loses no run
+        conditions = {"conditions": list(notes)}
+        written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
+                    for name, tr in traces.items()]
+    base = scenario_name.split("-")[0]
+    if paper_figures and base not in FIGURES:
+        raise ValueError(f"paper_figures=True: {scenario_name!r} is none of the paper's tests "
+                         f"({', '.join(FIGURES)})")
+    if paper_figures is False:
+        base = None
+    f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
+    main = traces.get("aft2bc" if proposed is None else proposed, next(iter(traces.values())))
+    figs = {
+        _name(f_pay, "payload"): plots.payload(main, f"Payload variation ({scenario_name})"),
+        _name(f_track, "tracking"): plots.tracking(traces, f"Joint angle tracking ({scenario_name})"),
+        _name(f_err, "errors"): plots.errors(traces, f"Tracking errors ({scenario_name})"),
+        _name(f_u, "torques"): plots.torques(main, f"Control input of {main.meta['controller']} ({scenario_name})"),
+        _name(11 if base in FIGURES else None, "indices"):
+            plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
+    }
+    states = plots.controller_figure(main, f" of {main.meta['controller']} ({scenario_name})")
+    if states is not None:
+        figs[f"{states[0]}.png"] = states[1]
+    written += [plots.save(fig, out / name) for name, fig in figs.items()]
+    for old in set(stale) - set(written):  # an earlier report's, not this one's
+        old.unlink(missing_ok=True)
+    traces_dir = out / "traces"
+    if traces_dir.is_dir() and not any(traces_dir.iterdir()):  # emptied above: not left
+        traces_dir.rmdir()
+    return written
+
+
+def _name(number, what):
+    return f"fig{number:02d}_{what}.png" if isinstance(number, int) else f"{what}.png"
