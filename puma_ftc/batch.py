@@ -103,7 +103,6 @@ def _batched(controller, n, dt, B):
     if not supports_batch(controller):
         raise ValueError(f"controller {controller.name!r} has no batch mode (its reset() takes no "
                          "batch=); run it with puma_ftc.simulate.simulate")
-    diagnostic_units(getattr(controller, "diagnostic_units", {}))  # before the run, not after
     controller.reset(n, dt, batch=B)
     return controller
 
@@ -167,8 +166,9 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
         o.check_joints(n)
     dt = 1.0 / o0.rate
     steps = sample_count(duration, o0.rate)
+    units = diagnostic_units(getattr(controller, "diagnostic_units", None))  # before the run
     ctrl = _batched(controller, n, dt, B)
-    loop = _Loop(scenarios, opts, ctrl, plant, n, o0.rate, steps, traces)
+    loop = _Loop(scenarios, opts, ctrl, plant, n, o0.rate, steps, traces, units)
     loop.run(max(1, int(chunk)), progress)
     return loop.result(time.perf_counter() - t_start)
 
@@ -200,8 +200,9 @@ def _options(options, B):
 class _Loop:
     """The state of a batched run; :meth:`run` advances it chunk by chunk."""
 
-    def __init__(self, scenarios, opts, ctrl, plant, n, rate, steps, traces):
+    def __init__(self, scenarios, opts, ctrl, plant, n, rate, steps, traces, units=None):
         B = len(scenarios)
+        self.units = units  # the controller's diagnostic_units, checked
         self.scenarios, self.opts, self.ctrl, self.plant = scenarios, opts, ctrl, plant
         self.B, self.n, self.rate, self.dt, self.steps = B, n, rate, 1.0 / rate, steps
         self.substeps = opts[0].substeps
@@ -328,7 +329,8 @@ class _Loop:
         status = ["ok" if a else "diverged" for a in self.alive]
         traces = None
         if self.record is not None:
-            traces = [self.record.trace(b, s, o, self.rate, self.ctrl, self.plant)
+            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant,
+                                        self.units)
                       if self.alive[b] else None
                       for b, (s, o) in enumerate(zip(self.scenarios, self.opts))]
         return BatchResult(metrics, status, self.messages, traces, wall, self.steps)
@@ -352,13 +354,12 @@ class _History:
         self.payload[k] = m0
         self.diag.record(k, diag)
 
-    def trace(self, b, scenario, options, rate, controller, plant) -> Trace:
+    def trace(self, b, scenario, options, rate, controller_name, plant, units=None) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
         active = fault_active_rows(scenario.fault, t, n)
-        meta = run_meta(plant, controller.name, scenario, options,
-                        options.duration or scenario.duration, scenario.fault.onsets,
-                        getattr(controller, "diagnostic_units", None))
+        meta = run_meta(plant, controller_name, scenario, options,
+                        options.duration or scenario.duration, scenario.fault.onsets, units)
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
         diag = {key: x[:, b].copy() for key, x in (self.diag.arrays or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,

@@ -415,3 +415,15 @@ def _payload(p, base, duration, own=False):
         return F.ConstantPayload(p.get("payload.mass", m_hi / 2))
     return F.RampPayload(p.get("payload.start", m_hi), p.get("payload.end", m_hi / 5), 0.0,
                          duration)
+
+
+_MOVED = ("BATCHED", "build_controller", "fresh_robot", "gains_of", "is_batched", "rule_gains")
+
+
+def __getattr__(name):
+    """A row's controller (:data:`_MOVED`), which moved to :mod:`puma_ftc.campaign_controllers`
+    (importing it here at the top would be a cycle), still importable from here."""
+    if name in _MOVED:
+        from . import campaign_controllers
+        return getattr(campaign_controllers, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

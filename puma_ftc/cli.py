@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli_commands import compare_command, run_command
+# RUN_FILES re-exported: cli was its home
+from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
 from .cli_playback import add_playback_args, play_command
 from .cli_util import _nonnegative_float, _nonnegative_int, _positive_float, _positive_int
 

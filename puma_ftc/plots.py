@@ -7,6 +7,7 @@ time in s.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import matplotlib
@@ -37,12 +38,12 @@ OTHER_COLOURS = ("C8", "C9", "#000080", "#808000", "#800000", "#008080", "#ff00f
 
 def colours(labels) -> dict:
     """{label: colour} for the runs ``labels`` (controller names): :data:`COLOURS` for the
-    built-in controllers, the next of :data:`OTHER_COLOURS` (then matplotlib's cycle again)
-    for each other label, so that a controller keeps its colour across figures and
-    comparisons."""
-    others = iter(OTHER_COLOURS)
-    return {label: COLOURS.get(label) or next(others, None) or f"C{k % 10}"
-            for k, label in enumerate(labels)}
+    built-in controllers, whatever runs or comes first, so each keeps its colour across
+    figures and comparisons; the others (controllers of one's own) the next of
+    :data:`OTHER_COLOURS` in order of appearance (again from the first after the eighth),
+    never a built-in's."""
+    others = itertools.cycle(OTHER_COLOURS)
+    return {label: COLOURS.get(label) or next(others) for label in labels}
 
 
 def _joint_axes(n, title, figsize=(8.0, 2.2), zoom=False):
@@ -193,6 +194,8 @@ def errors(traces: dict, title="Joint angle tracking errors"):
             onset = _onset_of(first, j)
             _window(cols["onset"][j], e, max(onset - ONSET_WINDOW[0], first.t[0]),
                     min(onset + ONSET_WINDOW[1], first.t[-1]))
+            if not any(line.get_label() == "fault onset" for line in cols["onset"][j].lines):
+                cols["onset"][j].axvline(onset, color="0.7", lw=0.9, ls=":", zorder=1)  # another's
     if "log" in cols:
         cols["log"][0].set_title(f"|q_d − q| from t = {ZOOM_FROM:g} s, log scale: every run",
                                  fontsize=8)
@@ -210,11 +213,11 @@ def _log_zoom(ax, curves, end):
     """``ax`` on a log scale from :data:`ZOOM_FROM` to ``end`` [s], spanning the values of
     ``curves`` ((t, |y|) pairs) there: up to their largest, down to their smallest
     positive one but not past 1e-6 of the largest."""
-    ax.set_yscale("log")
     ax.set_xlim(ZOOM_FROM, end)
     values = np.concatenate([y[t >= ZOOM_FROM] for t, y in curves])
     positive = values[np.isfinite(values) & (values > 0)]
-    if positive.size:
+    if positive.size:  # else (every error 0 or NaN there) linear: log has nothing to show
+        ax.set_yscale("log")
         hi = positive.max()
         ax.set_ylim(max(positive.min(), 1e-6 * hi) / 1.5, 1.5 * hi)
 
@@ -314,7 +317,8 @@ def diagnostics(trace, title="Controller diagnostics"):
     fig, axes = plt.subplots(len(names), 1, sharex=True, squeeze=False, layout="constrained",
                              figsize=(8.0, 1.2 + 1.7 * len(names)))
     fig.suptitle(title)
-    units = trace.meta.get("diagnostic_units", {})
+    units = trace.meta.get("diagnostic_units")
+    units = units if isinstance(units, dict) else {}  # a hand-made meta: no units
     for ax, name in zip(axes[:, 0], names):
         values = np.asarray(trace.diagnostics[name], float).reshape(len(trace.t), -1)
         for j in range(values.shape[1]):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,8 +33,9 @@ def run_meta(plant, controller_name: str, scenario, options, duration, onsets,
     None if it has neither), what the plant's ``meta()`` adds (the closed form's errata and
     parameters), the scenario's reference, payload and fault by :func:`describe` (a
     scenario changed by ``replace`` keeps its name), the run's settings and measurement;
-    and ``diagnostic_units``, the controller's ``units`` of its diagnostics, if it declares
-    any (:attr:`puma_ftc.controllers.Controller.diagnostic_units`)."""
+    and ``diagnostic_units``, the controller's ``units`` of its diagnostics (as
+    :func:`diagnostic_units` checked them before the run), if it declares any
+    (:attr:`puma_ftc.controllers.Controller.diagnostic_units`)."""
     robot = getattr(plant, "robot", None)
     name = robot.name if robot is not None else getattr(plant, "robot_name", None)
     return {"scenario": scenario.name, "controller": controller_name, "plant": plant.name,
@@ -44,13 +46,15 @@ def run_meta(plant, controller_name: str, scenario, options, duration, onsets,
             "rate": options.rate, "substeps": options.substeps, "duration": duration,
             "seed": options.seed, "fault_onsets": [float(x) for x in onsets],
             **measurement_meta(options, plant.nv),
-            **({"diagnostic_units": diagnostic_units(units)} if units else {})}
+            **({"diagnostic_units": dict(units)} if units else {})}
 
 
 def diagnostic_units(units) -> dict:
-    """``units`` (a controller's ``diagnostic_units``) as {name: unit} of strings;
-    ValueError for anything else, naming what it got."""
-    if not isinstance(units, dict) or not all(
+    """``units`` (a controller's ``diagnostic_units``: a mapping, or None for none) as a
+    dict {name: unit} of strings; ValueError for anything else, naming what it got."""
+    if units is None:
+        return {}
+    if not isinstance(units, Mapping) or not all(
             isinstance(k, str) and isinstance(v, str) for k, v in units.items()):
         raise ValueError(f"a controller's diagnostic_units must be a dict of strings "
                          f"{{diagnostic name: unit}}, got {units!r}")

@@ -113,7 +113,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         np.asarray(options.torque_limit, float), (n,))
 
     onsets = checked_onsets(scenario.fault, n)
-    diagnostic_units(getattr(controller, "diagnostic_units", {}))  # before the run, not after
+    units = diagnostic_units(getattr(controller, "diagnostic_units", None))  # before the run
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n)
@@ -169,8 +169,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     finally:
         plant.set_payload(payload_before)
     return rec.trace(options.rate, scenario, run_meta(
-        plant, controller.name, scenario, options, duration, onsets,
-        getattr(controller, "diagnostic_units", None)))
+        plant, controller.name, scenario, options, duration, onsets, units))
 
 
 def _checked_plant(plant, controller, scenario, options):

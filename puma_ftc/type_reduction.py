@@ -385,3 +385,12 @@ def defuzzify(f_lower, f_upper, c_left, c_right=None, method="km", log=False):
         return nie_tan(f_lower, f_upper, c_left, c_right, log)
     y_l, y_r = centroid(f_lower, f_upper, c_left, c_right, method=method, log=log)
     return 0.5 * y_l + 0.5 * y_r  # not (y_l + y_r) / 2: that overflows near the float limit
+
+
+def __getattr__(name):
+    """IT2System and set_centroid, which moved to :mod:`puma_ftc.fuzzy_system` (importing
+    it here at the top would be a cycle), still importable from here."""
+    if name in ("IT2System", "set_centroid"):
+        from . import fuzzy_system
+        return getattr(fuzzy_system, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -108,3 +108,16 @@ def test_every_var_keyword_callable_is_exercised_here():
 def test_unknown_keywords_are_refused(qualname):
     with pytest.raises((TypeError, ValueError), match="no_such_option"):
         VAR_KEYWORD_CALLS[qualname](no_such_option=1.0)
+
+
+def test_names_that_moved_still_import_from_their_old_modules():
+    from puma_ftc import campaign_build, campaign_controllers, cli, cli_commands, fuzzy_system
+    from puma_ftc import type_reduction
+
+    assert type_reduction.IT2System is fuzzy_system.IT2System
+    assert type_reduction.set_centroid is fuzzy_system.set_centroid
+    for name in campaign_build._MOVED:
+        assert getattr(campaign_build, name) is getattr(campaign_controllers, name)
+    assert cli.RUN_FILES is cli_commands.RUN_FILES
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        campaign_build.nope

@@ -74,7 +74,8 @@ def test_a_controller_keeps_its_colour_whichever_runs_first(traces):
     aft2bc orange in one figure, blue in the next."""
     assert plots.colours(["mine", "pid", "other", "aft2bc"]) == {
         "mine": "C8", "pid": "C2", "other": "C9", "aft2bc": "C0"}
-    assert len(set(plots.colours([f"own{k}" for k in range(12)]).values())) == 10
+    many = plots.colours([f"own{k}" for k in range(12)]).values()  # a ninth: the first again
+    assert len(set(many)) == 8 and not set(many) & set(plots.COLOURS.values())
     swapped = {"ctc": traces["ctc"], "aft2bc": traces["aft2bc"]}
     for fig in (plots.tracking(swapped), plots.errors(swapped)):
         colour = {ln.get_label(): ln.get_color() for ln in fig.axes[0].get_lines()}
@@ -297,6 +298,67 @@ def test_a_run_records_the_units_its_controller_declares():
     assert "diagnostic_units" not in tr.meta  # none declared: the meta as before
     with pytest.raises(ValueError, match="diagnostic_units must be a dict of strings"):
         diagnostic_units({"b": 1.0})
-    Mine.diagnostic_units = {"b": None}
-    with pytest.raises(ValueError, match=r"got \{'b': None\}"):  # before the run
-        simulate(load_puma(), Mine(), get_scenario("test1-nofault"), SimOptions(duration=60.0))
+    assert diagnostic_units(None) == {} and diagnostic_units(Controller.diagnostic_units) == {}
+
+
+def test_bad_diagnostic_units_are_refused_before_the_run_single_and_batched():
+    """Checked when the run's meta was made: after a whole run."""
+    from puma_ftc.batch import simulate_batch
+    from puma_ftc.controllers import PID
+
+    class Bad(PID):
+        diagnostic_units = {"integral": None}
+
+        def step(self, t, q, dq, qd, dqd, ddqd):
+            raise RuntimeError("stepped")  # what a check after the start would meet first
+
+    sc = get_scenario("test1-nofault")
+    with pytest.raises(ValueError, match=r"got \{'integral': None\}"):
+        simulate(load_puma(), Bad(), sc, SimOptions(duration=0.01))
+    with pytest.raises(ValueError, match=r"got \{'integral': None\}"):
+        simulate_batch([sc, sc], Bad(), SimOptions(duration=0.01))
+
+
+def test_the_rivals_and_aft2bc_declare_the_units_of_what_they_record():
+    from puma_ftc.controllers import CONTROLLERS
+
+    for name in CONTROLLERS:
+        c = make_controller(name, load_puma())
+        c.reset(3, 1e-3)
+        c.step(0.0, *(np.zeros(3),) * 5)
+        assert set(c.diagnostic_units) == set(c.diagnostics()), name
+
+
+def test_errors_window_each_joint_on_its_own_onset(traces):
+    """Test 2's joints fail at different times; a joint without a fault is windowed on the
+    first onset, marked there in grey."""
+    from dataclasses import replace
+    tr = traces["aft2bc"]
+    tr = replace(tr, meta={**tr.meta, "fault_onsets": [12.0, 12.5, math.inf]})
+    fig = plots.errors({"aft2bc": tr})
+    onset = np.array(fig.axes).reshape(3, 3)[:, 2]
+    assert [ax.get_xlim() for ax in onset] == [pytest.approx(w) for w in (
+        (11.8, 13.0), (12.3, 13.0), (11.8, 13.0))]  # the run ends at 13 s
+    marks = [[ln.get_xdata()[0] for ln in ax.lines if ln.get_linestyle() == ":"]
+             for ax in onset]
+    assert marks == [[12.0], [12.5], [12.0]]
+    _close(fig)
+
+
+def test_errors_of_a_joint_with_no_finite_error_after_the_transient_still_draw(traces, tmp_path):
+    from dataclasses import replace
+    tr = traces["pid"]
+    q = tr.q.copy()
+    q[:, 1] = np.nan
+    fig = plots.errors({"pid": replace(tr, q=q)})
+    assert fig.axes[4].get_yscale() == "linear"  # joint 2's |error| panel: nothing to log
+    plots.save(fig, tmp_path / "e.png")  # a log scale of no positive value raised here
+
+
+def test_diagnostics_of_a_meta_with_units_that_are_no_dict_read_unknown(traces):
+    from dataclasses import replace
+    pid = traces["pid"]
+    fig = plots.diagnostics(replace(pid, meta={**pid.meta, "diagnostic_units": "rad"}))
+    assert fig.axes[0].get_ylabel() == "integral [?]"
+    _close(fig)
+

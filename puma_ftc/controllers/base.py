@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
@@ -51,9 +53,10 @@ class Controller(ABC):
     """
 
     name: str = "controller"
-    #: The unit of each diagnostic, {name: unit} ("N·m", "rad/s"): recorded in the trace's
-    #: meta and written on the diagnostics figure's axes (a name without one reads "[?]").
-    diagnostic_units: dict = {}
+    #: The unit of each diagnostic, {name: unit} ("N·m", "rad/s"), a mapping: recorded in
+    #: the trace's meta and written on the diagnostics figure's axes (a name without one
+    #: reads "[?]"); checked before a run. Read-only here: a class gives its own.
+    diagnostic_units: Mapping[str, str] = MappingProxyType({})
 
     def reset(self, n: int, dt: float) -> None:
         """Prepare a run of ``n`` joints sampled every ``dt`` seconds; clear all state."""

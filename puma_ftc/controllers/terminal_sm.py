@@ -203,6 +203,7 @@ class FastTerminalSMC(_TerminalSurface):
     payload or fault) and ``gains`` (a :class:`FastTerminalSMCGains`)."""
 
     name = "rfntsm"
+    diagnostic_units = {"s": "rad", "k_hat": "N·m"}
 
     def __init__(self, nominal, gains: FastTerminalSMCGains = FastTerminalSMCGains()):
         super().__init__(nominal)
@@ -293,6 +294,7 @@ class AdaptiveSecondOrderFNTSM(_TerminalSurface):
     without payload or fault) and ``gains`` (a :class:`AdaptiveSecondOrderFNTSMGains`)."""
 
     name = "asofntsm"
+    diagnostic_units = {"s": "rad", "alpha": "N·m/rad^½", "w": "N·m"}
 
     def __init__(self, nominal,
                  gains: AdaptiveSecondOrderFNTSMGains = AdaptiveSecondOrderFNTSMGains()):
