@@ -1,0 +1,212 @@
+"""The command line at its edges: what `run`, `compare`, `play` and their argument types do
+that no other test pinned (each test here fails on a mutant of cli, cli_commands,
+cli_util or cli_playback that the suite let through, in a mutation audit of 2026-12-18)."""
+
+import argparse
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from puma_ftc import cli
+from puma_ftc.cli_playback import check_playback
+from puma_ftc.cli_util import (_nonnegative_float, _nonnegative_int, _port, _positive_float,
+                               _positive_int, _write_json)
+from puma_ftc.controllers import make_controller
+from puma_ftc.robot import load_puma
+from puma_ftc.scenarios import get_scenario
+from puma_ftc.simulate import SimOptions, simulate
+from puma_ftc.trace import Trace
+
+
+def test_run_seed_reaches_the_noise(tmp_path):
+    """--seed seeds the measurement noise of the run (it was only printed in the notes)."""
+    out = tmp_path / "s"
+    assert cli.main(["run", "test2-nofault", "--controller", "pid", "--duration", "0.1",
+                     "--noise-q", "1e-3", "--seed", "3", "--out", str(out)]) == 0
+    tr = Trace.load(out)
+    assert tr.meta["seed"] == 3
+    sc = get_scenario("test2-nofault", duration=0.1)
+    same = simulate(load_puma(), make_controller("pid"), sc,
+                    SimOptions(duration=0.1, noise_q=1e-3, seed=3))
+    other = simulate(load_puma(), make_controller("pid"), sc,
+                     SimOptions(duration=0.1, noise_q=1e-3, seed=0))
+    assert np.array_equal(tr.u_cmd, same.u_cmd) and not np.array_equal(tr.u_cmd, other.u_cmd)
+
+
+def test_run_prints_the_applied_torque_where_saturation_bites(tmp_path, capsys):
+    """The "max |u| applied" line is of u_applied, not u_cmd: with a limit that bites they
+    differ (at --torque-limit 150 on 0.2 s of test2-nofault they did not)."""
+    out = tmp_path / "sat"
+    assert cli.main(["run", "test2-nofault", "--controller", "pid", "--duration", "0.2",
+                     "--torque-limit", "5", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    tr = Trace.load(out)
+    cmd = np.abs(tr.u_cmd).max(axis=0)
+    assert np.all(cmd > 5.0)  # it bit on every joint
+    line = [s for s in printed.splitlines() if s.startswith("max |u| applied")][0]
+    assert line == "max |u| applied (saturated, then the fault) [N·m]: 5, 5, 5"
+
+
+def test_compare_traces_refuses_a_file_named_traces_before_it_runs(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "traces").write_text("mine")
+    assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--traces", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "traces is a file, where --traces writes a directory" in captured.err
+    assert captured.out == "" and (out / "traces").read_text() == "mine"
+    assert not (out / "table.md").exists()
+
+
+OWN_SCENARIO = '''
+from puma_ftc.scenarios import test1
+
+def named_test2():
+    return test1(fault=False, duration=1.0).replace(name="test2")
+'''
+
+
+def test_an_own_scenario_titles_its_report_and_run_notes_by_its_name_and_duration(tmp_path):
+    """compare FILE.py:NAME titles table.md by the scenario's name (not the spec) and gives
+    no paper figure numbers even to one called test2; the conditions give its duration."""
+    (tmp_path / "mine.py").write_text(OWN_SCENARIO)
+    spec = f"{tmp_path / 'mine.py'}:named_test2"
+    report = tmp_path / "t2"
+    assert cli.main(["compare", spec, "--controllers", "pid", "--duration", "0.3",
+                     "--out", str(report)]) == 0
+    text = (report / "table.md").read_text()
+    assert text.startswith("# test2: performance indices\n")
+    assert not list(report.glob("fig*")) and (report / "indices.png").is_file()
+    run = tmp_path / "run"
+    assert cli.main(["run", spec, "--controller", "pid", "--duration", "0.3",
+                     "--out", str(run)]) == 0
+    conditions = json.loads((run / "metrics.json").read_text())["conditions"]
+    assert conditions == ["Duration 0.3 s (set by --duration).",
+                          f"Scenario of one's own: test2 (`{spec}`), 0.3 s."]
+
+
+def test_compare_on_another_robot_gives_the_model_error_to_its_controllers(tmp_path):
+    """--model-scale on another robot's scenario reaches the nominal model of the gains
+    rule and the model-based controllers: the numbers are compare()'s with that nominal."""
+    from puma_ftc import generic_scenarios, robots
+    from puma_ftc.compare import compare, table
+    from puma_ftc.robot import with_model_error
+
+    out = tmp_path / "ur5"
+    assert cli.main(["compare", "ur5-3dof-nofault", "--controllers", "ctc", "--duration", "0.2",
+                     "--model-scale", "1.5", "--out", str(out)]) == 0
+    with open(out / "table.csv", newline="") as f:
+        iae = [float(r["value"]) for r in csv.DictReader(f) if r["index"] == "IAE"]
+    robot, sc = generic_scenarios.get("ur5-3dof-nofault", duration=0.2)
+    opts = SimOptions(duration=0.2)
+    wrong = with_model_error(robots.load("ur5-3dof"), 1.5, 1.0)
+    expected = table(compare(sc, ["ctc"], opts, nominal=wrong, robot=robot)[0])["ctc"]["IAE"]
+    exact = table(compare(sc, ["ctc"], opts, robot=robot)[0])["ctc"]["IAE"]
+    assert iae == list(expected) and iae != list(exact)
+
+
+def test_run_notes_a_rate_alone_and_defaults_to_pid(tmp_path):
+    """A --rate that is not the default is a condition even with the default substeps (the
+    line was tested only with both changed); without --controller a run is PID's."""
+    out = tmp_path / "r"
+    assert cli.main(["run", "test2-nofault", "--duration", "0.2", "--rate", "500",
+                     "--out", str(out)]) == 0
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["conditions"] == [
+        "Controller rate 500 Hz, 1 RK4 step(s) per sample (default 1000 Hz, 1).",
+        "Duration 0.2 s (set by --duration)."]
+    assert saved["meta"]["controller"] == "pid" and saved["meta"]["rate"] == 500.0
+    assert cli.main(["run", "test2-nofault", "--duration", "0.2", "--substeps", "2",
+                     "--out", str(out)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["conditions"][0] == (
+        "Controller rate 1000 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).")
+
+
+def test_check_dynamics_default_tolerance_is_1e_10(capsys):
+    assert cli.main(["check-dynamics", "-n", "20"]) == 0
+    assert "OK: Pinocchio equals the corrected closed form to 1e-10" in capsys.readouterr().out
+    args = cli.build_parser().parse_args(["check-dynamics"])
+    assert args.tol == 1e-10 and args.n == 1000 and args.seed == 0
+
+
+def test_argument_types_at_their_boundaries():
+    assert _nonnegative_int("0") == 0 and _positive_int("1") == 1
+    assert _nonnegative_float("0") == 0.0 and _positive_float("1e-300") == 1e-300
+    assert _port("0") == 0 and _port("65535") == 65535
+    for fn, text in ((_nonnegative_int, "-1"), (_positive_int, "0"), (_positive_float, "0"),
+                     (_positive_float, "inf"), (_positive_float, "nan"),
+                     (_nonnegative_float, "-1e-300"), (_nonnegative_float, "inf"),
+                     (_port, "-1"), (_port, "65536")):
+        with pytest.raises(argparse.ArgumentTypeError):
+            fn(text)
+
+
+def test_an_infinite_duration_or_rate_is_refused_by_argparse(capsys):
+    for flag in ("--duration", "--rate", "--torque-limit"):
+        with pytest.raises(SystemExit):
+            cli.main(["run", "test1-nofault", flag, "inf"])
+        assert f"argument {flag}: must be a positive number, got inf" in capsys.readouterr().err
+
+
+def test_seed_zero_is_a_seed(tmp_path, capsys):
+    """--seed 0 is a valid seed (the documented default), not refused as non-positive."""
+    assert cli.main(["run", "test2-nofault", "--duration", "0.1", "--noise-q", "1e-4",
+                     "--seed", "0"]) == 0
+    assert "seed 0." in capsys.readouterr().out
+
+
+def test_write_json_writes_non_finite_numpy_scalars_as_strings(tmp_path):
+    """A non-finite number anywhere, numpy's float32 too (not a float subclass), is the
+    string "inf"/"-inf"/"nan": strict JSON, as the docstring promises."""
+    path = tmp_path / "x.json"
+    _write_json(path, {"a": np.float32("inf"), "b": [np.float32("-inf"), np.float16("nan")],
+                       "c": np.float32(0.5), "d": math.inf})
+    text = path.read_text()
+    assert json.loads(text) == {"a": "inf", "b": ["-inf", "nan"], "c": 0.5, "d": "inf"}
+
+
+def _args(**kw):
+    return argparse.Namespace(**{"html": None, "port": None, "open": False, "speed": None, **kw})
+
+
+@pytest.mark.parametrize("name", ["run.html", "run.htm", "RUN.HTML", "Run.Htm"])
+def test_html_takes_either_suffix_in_any_case(tmp_path, name):
+    args = _args(html=str(tmp_path / name), speed=2.0)
+    check_playback(args, live=False)
+    assert args.speed == 2.0
+    with pytest.raises(ValueError, match="name an .html file"):
+        check_playback(_args(html=str(tmp_path / "run.html.npz")), live=False)
+
+
+def test_run_refuses_a_bad_speed_before_it_simulates(tmp_path, capsys):
+    from puma_ftc import cli
+    html = tmp_path / "a.html"
+    assert cli.main(["run", "test2-nofault", "--duration", "0.1", "--html", str(html),
+                     "--speed", "1e-320"]) == 2
+    captured = capsys.readouterr()
+    assert "speed must be a number in" in captured.err
+    assert captured.out == "" and not html.exists()  # refused before the run, not after
+
+
+def test_play_html_is_written_at_the_speed_asked(tmp_path, monkeypatch):
+    """`play DIR --html P --speed 2` hands speed 2 to export_html (it was tested only for
+    `run --html`, in a browser)."""
+    from puma_ftc import cli, playback
+    from puma_ftc.controllers import PID
+    from puma_ftc.robot import load_puma
+    from puma_ftc.scenarios import get_scenario
+    from puma_ftc.simulate import SimOptions, simulate
+
+    tr = simulate(load_puma(), PID(), get_scenario("test2-nofault"), SimOptions(duration=0.05))
+    tr.save(tmp_path / "run" / "trace.npz")
+    calls = []
+    monkeypatch.setattr(playback, "export_html",
+                        lambda trace, path, robot=None, speed=1.0, **kw: calls.append(speed) or path)
+    assert cli.main(["play", str(tmp_path / "run"), "--html", str(tmp_path / "p.html"),
+                     "--speed", "2"]) == 0
+    assert cli.main(["play", str(tmp_path / "run"), "--html", str(tmp_path / "p.html")]) == 0
+    assert calls == [2.0, 1.0]
