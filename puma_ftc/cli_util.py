@@ -84,7 +84,7 @@ class ProgressBar:
 
 
 def _nonnegative_int(text: str) -> int:
-    value = int(text)
+    value = _parsed(text, int, "a non-negative integer")
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text}")
     return value

@@ -159,14 +159,19 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     removed once the report is written, so that ``out`` holds one report; other files
     are left alone. Returns the paths written; ValueError, before
     anything is written, if ``traces`` is empty (every controller diverged), ``proposed``
-    names neither a trace nor a failure or, with ``save_traces``, a name is not a plain file
-    name or differs from another only in case.
+    names neither a trace nor a failure, ``paper_figures=True`` is given a name that is
+    not a test's, or, with ``save_traces``, a name is not a plain file name or differs from
+    another only in case.
     """
     out = Path(out)
     notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")
     _check_proposed(proposed, [*traces, *failures])
+    base = scenario_name.split("-")[0]
+    if paper_figures and base not in FIGURES:  # before anything is written
+        raise ValueError(f"paper_figures=True: {scenario_name!r} is none of the paper's tests "
+                         f"({', '.join(FIGURES)})")
     if save_traces:
         check_trace_names(list(traces))
     out.mkdir(parents=True, exist_ok=True)
@@ -180,10 +185,6 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         conditions = {"conditions": list(notes)}
         written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
                     for name, tr in traces.items()]
-    base = scenario_name.split("-")[0]
-    if paper_figures and base not in FIGURES:
-        raise ValueError(f"paper_figures=True: {scenario_name!r} is none of the paper's tests "
-                         f"({', '.join(FIGURES)})")
     if paper_figures is False:
         base = None
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))

@@ -98,8 +98,8 @@ def _value_text(v) -> str:
         return f"({inner}{',' if len(v) == 1 else ''})" if isinstance(v, tuple) else f"[{inner}]"
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
         return _part_text(v)
-    if isinstance(v, (bool, int, float, str, type(None), np.number)):
-        return repr(v.item() if isinstance(v, np.number) else v)
+    if isinstance(v, (bool, int, float, str, type(None), np.number, np.bool_)):
+        return repr(v.item() if isinstance(v, (np.number, np.bool_)) else v)
     return type(v).__qualname__  # a callable, say: no address
 
 
@@ -127,8 +127,8 @@ class DiagnosticsRecord:
 
     def record(self, k: int, diag) -> None:
         """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""
-        if not diag and self.arrays is None:
-            return
+        if self.arrays is None and (diag is None or type(diag) is dict and not diag):
+            return  # none yet (an array's truth value would raise numpy's ambiguity error)
         if not isinstance(diag, dict):
             raise TypeError(f"controller diagnostics() must return a dict of arrays, got "
                             f"{type(diag).__name__} at sample {k}")

@@ -210,3 +210,10 @@ def test_play_html_is_written_at_the_speed_asked(tmp_path, monkeypatch):
                      "--speed", "2"]) == 0
     assert cli.main(["play", str(tmp_path / "run"), "--html", str(tmp_path / "p.html")]) == 0
     assert calls == [2.0, 1.0]
+
+
+def test_a_seed_that_is_no_number_is_named_as_such(capsys):
+    """argparse named the function: "invalid _nonnegative_int value: 'abc'"."""
+    with pytest.raises(SystemExit):
+        cli.main(["run", "test1", "--seed", "abc"])
+    assert "argument --seed: must be a non-negative integer, got 'abc'" in capsys.readouterr().err

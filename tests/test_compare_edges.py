@@ -61,3 +61,16 @@ def test_a_report_of_ones_own_replaces_a_paper_reports_indices_figure(tmp_path):
     assert (tmp_path / "fig11_indices.png").is_file()
     write_report(tmp_path, "mine", traces, {}, paper_figures=False)
     assert (tmp_path / "indices.png").is_file() and not (tmp_path / "fig11_indices.png").exists()
+
+
+def test_paper_figures_for_a_name_no_test_has_is_refused_before_anything_is_written(tmp_path):
+    """It was refused after table.md, table.csv and the traces were written, and the earlier
+    report's files were left beside them."""
+    import pytest
+
+    from puma_ftc.compare import write_report
+    traces, _ = compare("test2-nofault", ["pid"], SimOptions(duration=0.05))
+    with pytest.raises(ValueError, match="'min-jerk' is none of the paper's tests"):
+        write_report(tmp_path / "x", "min-jerk", traces, {}, paper_figures=True,
+                     save_traces=True)
+    assert not (tmp_path / "x").exists()

@@ -150,3 +150,27 @@ def test_a_positional_only_duration_is_not_given_by_name(tmp_path):
         "def pos(duration=1.0, /):\n    return test1(fault=False, duration=duration)\n")
     sc = own_scenario(f"{tmp_path / 'pos.py'}:pos", "scenario", duration=0.5)
     assert sc.duration == 0.5
+
+
+def test_diagnostics_returning_an_array_are_refused_by_name():
+    """numpy's "truth value of an array ... is ambiguous" came first."""
+    from puma_ftc.controllers import PID
+    from puma_ftc.robot import load_puma
+    from puma_ftc.scenarios import get_scenario
+    from puma_ftc.simulate import SimOptions, simulate
+
+    class ArrayDiagnostics(PID):
+        name = "array-diagnostics"
+        diagnostic_units = {}
+
+        def diagnostics(self):
+            return np.zeros(3)
+
+    with pytest.raises(TypeError, match="must return a dict of arrays, got ndarray at sample 0"):
+        simulate(load_puma(), ArrayDiagnostics(), get_scenario("test2-nofault"),
+                 SimOptions(duration=0.01))
+
+
+def test_numpy_bools_are_described_by_their_value():
+    assert describe(_Part(np.True_)) == "_Part(values=True)"
+    assert describe(_Part(np.True_)) != describe(_Part(np.False_))
