@@ -171,7 +171,8 @@ def errors(traces: dict, title="Joint angle tracking errors"):
     and 9): the whole run on the left; then, from :data:`ZOOM_FROM` on, |q_d − q| on a log
     scale, where every run shows however much smaller its error is than the others'; then,
     for a run with a fault, :data:`ONSET_WINDOW` around the joint's fault onset (or the
-    run's first, for a joint without one), scaled to every run's error there.
+    run's first, for a joint without one), scaled to the runs within :data:`WINDOW_SPAN`
+    of the first's error there (the others named as off scale).
 
     ``traces``: ``{label: Trace}``, one line per run, the first (the proposed controller)
     drawn on top; fault onsets from the first. ``title``: the figure title.
@@ -187,9 +188,9 @@ def errors(traces: dict, title="Joint angle tracking errors"):
             _mark_faults(a, first, j)
             a.grid(alpha=0.3)
         cols["whole"][j].set_ylabel(f"q_d{j + 1} − q{j + 1} [deg]")
-        e = [(tr.t, np.degrees(tr.error[:, j])) for tr in traces.values()]
+        e = [(label, tr.t, np.degrees(tr.error[:, j])) for label, tr in traces.items()]
         if "log" in cols:
-            _log_zoom(cols["log"][j], [(t, np.abs(x)) for t, x in e], first.t[-1])
+            _log_zoom(cols["log"][j], [(t, np.abs(x)) for _, t, x in e], first.t[-1])
         if "onset" in cols:
             onset = _onset_of(first, j)
             _window(cols["onset"][j], e, max(onset - ONSET_WINDOW[0], first.t[0]),
@@ -222,16 +223,31 @@ def _log_zoom(ax, curves, end):
         ax.set_ylim(max(positive.min(), 1e-6 * hi) / 1.5, 1.5 * hi)
 
 
+#: The fault panels of :func:`errors` span the runs whose largest error there is at most
+#: this many times the first (proposed) run's; the others leave the panel, named in it.
+WINDOW_SPAN = 5.0
+
+
 def _window(ax, curves, t0, t1):
-    """``ax`` from ``t0`` to ``t1`` [s], its y range that of ``curves`` ((t, y) pairs)
-    there, with a margin."""
+    """``ax`` from ``t0`` to ``t1`` [s], its y range that of ``curves`` ((label, t, y)
+    triples; the first the proposed run's) there, with a margin: of the runs whose largest
+    |y| there is at most :data:`WINDOW_SPAN` times the first's (one far off, ctc's 5.5°
+    on Test 2, flattened the others' recoveries); those beyond are named in the panel."""
     ax.set_xlim(t0, t1)
-    values = np.concatenate([y[(t >= t0) & (t <= t1)] for t, y in curves])
-    values = values[np.isfinite(values)]
-    if values.size:
+    inside = [(label, y[(t >= t0) & (t <= t1)]) for label, t, y in curves]
+    inside = [(label, y[np.isfinite(y)]) for label, y in inside]
+    peaks = [np.abs(y).max() if y.size else 0.0 for _, y in inside]
+    cap = WINDOW_SPAN * peaks[0] if peaks[0] > 0 else np.inf
+    shown = [y for (_, y), p in zip(inside, peaks) if p <= cap and y.size]
+    off = [label for (label, _), p in zip(inside, peaks) if p > cap]
+    if shown:
+        values = np.concatenate(shown)
         lo, hi = values.min(), values.max()
         pad = 0.08 * (hi - lo) or 1e-3
         ax.set_ylim(lo - pad, hi + pad)
+    if off:
+        ax.text(0.98, 0.04, "off scale: " + ", ".join(off), transform=ax.transAxes,
+                ha="right", va="bottom", fontsize=7, color="0.3")
 
 
 def torques(trace, title="Control input"):

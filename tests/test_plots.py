@@ -46,10 +46,20 @@ def test_errors_show_every_run_after_the_transient_and_around_the_fault(traces):
         assert lo == pytest.approx(max(min(smallest), 1e-6 * max(peaks)) / 1.5)
         assert min(peaks) > lo  # every run's error shows, ctc's 1e-3 of pid's too
         assert onset[j].get_xlim() == pytest.approx((11.8, 13.0))  # the fault at 12 s
+        # the runs within WINDOW_SPAN of the proposed one's peak there fit; the others
+        # (ctc's 4.9 deg against aft2bc's 0.6 on joint 1) are named, not drawn to scale
         lo, hi = onset[j].get_ylim()
-        for tr in traces.values():
-            e = np.degrees(tr.error[(tr.t >= 11.8) & (tr.t <= 13.0), j])
-            assert lo < e.min() and e.max() < hi
+        window = {name: np.degrees(tr.error[(tr.t >= 11.8) & (tr.t <= 13.0), j])
+                  for name, tr in traces.items()}
+        cap = plots.WINDOW_SPAN * np.abs(window["aft2bc"]).max()
+        off = [name for name, e in window.items() if np.abs(e).max() > cap]
+        for name, e in window.items():
+            if name not in off:
+                assert lo < e.min() and e.max() < hi, name
+        assert [t.get_text() for t in onset[j].texts] == (
+            [f"off scale: {', '.join(off)}"] if off else [])
+        if j == 0:
+            assert off == ["ctc"]  # the case the cap is for
     # the first trace on top of the others, each in its own colour; one legend, under the
     # panels, naming the fault onset
     lines = whole[0].get_lines()
