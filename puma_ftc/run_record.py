@@ -127,7 +127,7 @@ class DiagnosticsRecord:
 
     def record(self, k: int, diag) -> None:
         """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""
-        if self.arrays is None and (diag is None or type(diag) is dict and not diag):
+        if self.arrays is None and (diag is None or isinstance(diag, dict) and not diag):
             return  # none yet (an array's truth value would raise numpy's ambiguity error)
         if not isinstance(diag, dict):
             raise TypeError(f"controller diagnostics() must return a dict of arrays, got "

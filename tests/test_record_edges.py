@@ -174,3 +174,17 @@ def test_diagnostics_returning_an_array_are_refused_by_name():
 def test_numpy_bools_are_described_by_their_value():
     assert describe(_Part(np.True_)) == "_Part(values=True)"
     assert describe(_Part(np.True_)) != describe(_Part(np.False_))
+
+
+def test_an_empty_mapping_of_diagnostics_is_none_yet_a_dict_subclass_too():
+    """An OrderedDict() before the first diagnostics is "none yet", as {} is (the array
+    fix first took only a plain dict for it)."""
+    from collections import OrderedDict
+
+    from puma_ftc.run_record import DiagnosticsRecord
+
+    rec = DiagnosticsRecord(3)
+    rec.record(0, OrderedDict())
+    rec.record(1, OrderedDict(b=np.ones(2)))
+    rec.record(2, OrderedDict(b=np.zeros(2)))
+    assert np.isnan(rec.arrays["b"][0]).all() and rec.arrays["b"][1:].tolist() == [[1, 1], [0, 0]]
