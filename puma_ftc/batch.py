@@ -202,7 +202,6 @@ class _Loop:
 
     def __init__(self, scenarios, opts, ctrl, plant, n, rate, steps, traces, units=None):
         B = len(scenarios)
-        self.units = units  # the controller's diagnostic_units, checked
         self.scenarios, self.opts, self.ctrl, self.plant = scenarios, opts, ctrl, plant
         self.B, self.n, self.rate, self.dt, self.steps = B, n, rate, 1.0 / rate, steps
         self.substeps = opts[0].substeps
@@ -224,7 +223,7 @@ class _Loop:
         self.alive = np.ones(B, bool)
         self.messages = [""] * B
         self.held = [None] * self.inputs.depth  # Stuck: held torque and latch per stage
-        self.record = _History(steps + 1, B, n) if traces else None
+        self.record = _History(steps + 1, B, n, units) if traces else None  # units: checked
 
     def run(self, chunk, progress):
         rows = self.steps + 1
@@ -329,8 +328,7 @@ class _Loop:
         status = ["ok" if a else "diverged" for a in self.alive]
         traces = None
         if self.record is not None:
-            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant,
-                                        self.units)
+            traces = [self.record.trace(b, s, o, self.rate, self.ctrl.name, self.plant)
                       if self.alive[b] else None
                       for b, (s, o) in enumerate(zip(self.scenarios, self.opts))]
         return BatchResult(metrics, status, self.messages, traces, wall, self.steps)
@@ -341,12 +339,12 @@ class _History:
 
     FIELDS = ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd", "u_applied")
 
-    def __init__(self, rows, B, n):
+    def __init__(self, rows, B, n, units=None):
         self.rows = rows
         for name in self.FIELDS:
             setattr(self, name, np.empty((rows, B, n)))
         self.payload = np.empty((rows, B))
-        self.diag = DiagnosticsRecord(rows, batch=B)  # checked as simulate's, each (B, ...)
+        self.diag = DiagnosticsRecord(rows, batch=B, units=units)  # as simulate's, (B, ...)
 
     def record(self, k, q, v, qd, dqd, ddqd, u, u_f, m0, diag):
         for name, x in zip(self.FIELDS, (q, v, qd, dqd, ddqd, u, u_f)):
@@ -354,12 +352,13 @@ class _History:
         self.payload[k] = m0
         self.diag.record(k, diag)
 
-    def trace(self, b, scenario, options, rate, controller_name, plant, units=None) -> Trace:
+    def trace(self, b, scenario, options, rate, controller_name, plant) -> Trace:
         t = sample_times(np.arange(self.rows), rate)
         n = self.q.shape[2]
         active = fault_active_rows(scenario.fault, t, n)
         meta = run_meta(plant, controller_name, scenario, options,
-                        options.duration or scenario.duration, scenario.fault.onsets, units)
+                        options.duration or scenario.duration, scenario.fault.onsets,
+                        self.diag.recorded_units())
         arrays = {name: getattr(self, name)[:, b].copy() for name in self.FIELDS}
         diag = {key: x[:, b].copy() for key, x in (self.diag.arrays or {}).items()}
         return Trace(t=t, payload=self.payload[:, b].copy(), fault_active=active,

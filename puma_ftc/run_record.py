@@ -33,9 +33,10 @@ def run_meta(plant, controller_name: str, scenario, options, duration, onsets,
     None if it has neither), what the plant's ``meta()`` adds (the closed form's errata and
     parameters), the scenario's reference, payload and fault by :func:`describe` (a
     scenario changed by ``replace`` keeps its name), the run's settings and measurement;
-    and ``diagnostic_units``, the controller's ``units`` of its diagnostics (as
-    :func:`diagnostic_units` checked them before the run), if it declares any
-    (:attr:`puma_ftc.controllers.Controller.diagnostic_units`)."""
+    and ``diagnostic_units``, the ``units`` of its recorded diagnostics (those the
+    controller declares, :attr:`puma_ftc.controllers.Controller.diagnostic_units`, checked
+    by :func:`diagnostic_units` before the run: :meth:`DiagnosticsRecord.recorded_units`),
+    if there are any."""
     robot = getattr(plant, "robot", None)
     name = robot.name if robot is not None else getattr(plant, "robot_name", None)
     return {"scenario": scenario.name, "controller": controller_name, "plant": plant.name,
@@ -120,10 +121,19 @@ class DiagnosticsRecord:
     shape of the first sample's, NaN in the rows before the first sample that had any;
     None until then. :meth:`record` refuses, naming the sample, a non-dict, changed keys or
     shapes, and values that are not real numbers; with ``batch`` = B, values without a
-    leading axis of B runs (a run's trace takes its row of that axis)."""
+    leading axis of B runs (a run's trace takes its row of that axis). ``units``: the
+    controller's checked ``diagnostic_units``, of which :meth:`recorded_units` keeps those
+    of the diagnostics the run returned."""
 
-    def __init__(self, rows: int, batch: int | None = None):
+    def __init__(self, rows: int, batch: int | None = None, units=None):
         self.rows, self.batch, self.arrays = rows, batch, None
+        self.units = dict(units or {})
+
+    def recorded_units(self) -> dict:
+        """The units of the diagnostics recorded: a name the controller declares a unit for
+        but does not return (a typo, or a subclass's diagnostics of its own) is left out of
+        the trace's meta, and the figure reads "[?]" for what has none."""
+        return {k: v for k, v in self.units.items() if k in (self.arrays or {})}
 
     def record(self, k: int, diag) -> None:
         """Row ``k`` of what ``diagnostics()`` returned, ``diag``."""

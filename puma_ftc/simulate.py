@@ -116,7 +116,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     units = diagnostic_units(getattr(controller, "diagnostic_units", None))  # before the run
     controller.reset(n, dt)
     scenario.fault.reset()
-    rec = _Recorder(steps + 1, n)
+    rec = _Recorder(steps + 1, n, units)
     ref_rows, payload_rows = rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
     speed2 = options.max_speed * options.max_speed  # inf, not OverflowError, from 1.4e154
     q, v = scenario.q0.copy(), scenario.dq0.copy()
@@ -169,7 +169,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     finally:
         plant.set_payload(payload_before)
     return rec.trace(options.rate, scenario, run_meta(
-        plant, controller.name, scenario, options, duration, onsets, units))
+        plant, controller.name, scenario, options, duration, onsets, rec.diag.recorded_units()))
 
 
 def _checked_plant(plant, controller, scenario, options):
@@ -279,13 +279,13 @@ def nonfinite_torque_reason(name: str, u, ref) -> str:
 class _Recorder:
     """Preallocated arrays the loop writes into, one row per sample."""
 
-    def __init__(self, rows, n):
+    def __init__(self, rows, n, units=None):
         self.rows, self.n = rows, n
         shape = (rows, n)
         self.q, self.dq, self.q_ref, self.dq_ref, self.ddq_ref, self.u_cmd, self.u_applied = (
             np.empty(shape) for _ in range(7))
         self.payload = np.empty(rows)
-        self.diag = DiagnosticsRecord(rows)
+        self.diag = DiagnosticsRecord(rows, units=units)
 
     def fill_inputs(self, reference, payload, rate) -> tuple[bool, bool]:
         """Write the reference (q_d, q̇_d, q̈_d) and the payload m0 of every sample into

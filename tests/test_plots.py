@@ -372,3 +372,29 @@ def test_diagnostics_of_a_meta_with_units_that_are_no_dict_read_unknown(traces):
     assert fig.axes[0].get_ylabel() == "integral [?]"
     _close(fig)
 
+
+
+
+def test_units_only_of_the_diagnostics_a_run_returned_are_recorded():
+    """A typo in diagnostic_units (or a subclass returning diagnostics of its own under its
+    parent's units) was recorded as it was: the meta named a diagnostic the trace lacks."""
+    from puma_ftc.batch import simulate_batch
+    from puma_ftc.controllers import PID
+
+    class Typo(PID):
+        diagnostic_units = {"intgral": "rad·s", "integral": "rad·s"}
+
+    class Own(PID):  # inherits PID's units, returns another diagnostic
+        def diagnostics(self):
+            return {"gain": np.ones(self.integral.shape)}
+
+    sc, opts = get_scenario("test1-nofault"), SimOptions(duration=0.01)
+    assert simulate(load_puma(), Typo(), sc, opts).meta["diagnostic_units"] == {
+        "integral": "rad·s"}
+    (tr, _) = simulate_batch([sc, sc], Typo(), opts, traces=True).traces
+    assert tr.meta["diagnostic_units"] == {"integral": "rad·s"}
+    own = simulate(load_puma(), Own(), sc, opts)
+    assert "diagnostic_units" not in own.meta and list(own.diagnostics) == ["gain"]
+    fig = plots.diagnostics(own)
+    assert fig.axes[0].get_ylabel() == "gain [?]"
+    _close(fig)
