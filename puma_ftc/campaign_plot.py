@@ -151,8 +151,8 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
                                        for v in ys])
         bar = fig.colorbar(im, ax=ax, fraction=0.08, pad=0.03)
         bar.ax.tick_params(labelsize=7)
+        bar.set_label(f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)", fontsize=7)
     axes[0][0].set_ylabel(_unit_of(y) if y else "(no y axis)")
-    bar.set_label(f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)", fontsize=8)
     fig.suptitle(f"{name}: {metric} over the sweep (a colour scale per panel)")
     return fig
 
@@ -168,8 +168,8 @@ def _norm(cells):
 
 
 #: The outcomes of a faulty run in :func:`_recovery`'s lower panel, with their colours.
-OUTCOMES = {"recovered": "C2", "never left the band": "C0", "never recovered": "C3",
-            "diverged": "0.25"}
+OUTCOMES = {"recovered": "0.55", "never left the band": "0.85", "never recovered": "0.3",
+            "diverged": "0.0"}  # greys: the controllers' colours are the figures' others
 
 
 def _outcomes(mine):
@@ -212,7 +212,7 @@ def _recovery(rows, groups, name="campaign"):
         for xi, b, k in zip(x, bottom, counts):
             if k:
                 bars.text(xi, b + k / 2, f"{k:.0f}", ha="center", va="center", fontsize=7,
-                          color="w" if outcome != "recovered" else "k")
+                          color="k" if outcome in ("recovered", "never left the band") else "w")
         bottom += counts
     healthy = [h for _, _, h in results]
     bars.set_xticks(x, [_title(g) + (f"\n(+{h} without a fault)" if h else "")

@@ -188,6 +188,8 @@ def errors(traces: dict, title="Joint angle tracking errors"):
             a = axes[j]
             for label, tr, style in _order(traces):
                 e = np.degrees(tr.error[:, j])
+                if kind == "log" and style["zorder"] < 3:  # a rival: thin, under the first;
+                    style = {**style, "lw": 0.7, "alpha": 0.85}  # a noisy band hid it
                 a.plot(tr.t, np.abs(e) if kind == "log" else e, label=label, **style)
             _mark_faults(a, first, j)
             a.grid(alpha=0.3)
@@ -202,8 +204,8 @@ def errors(traces: dict, title="Joint angle tracking errors"):
             if not any(line.get_label() == "fault onset" for line in cols["onset"][j].lines):
                 cols["onset"][j].axvline(onset, color="0.7", lw=0.9, ls=":", zorder=1)  # another's
     if "log" in cols:
-        cols["log"][0].set_title(f"|q_d − q| from t = {ZOOM_FROM:g} s, log scale: every run",
-                                 fontsize=8)
+        cols["log"][0].set_title(f"|q_d − q| [deg] from t = {ZOOM_FROM:g} s, log scale: "
+                                 "every run", fontsize=8)
     else:
         cols["whole"][0].set_title(_zoom_title(first.t), fontsize=8)
     if "onset" in cols:
@@ -251,7 +253,8 @@ def _window(ax, curves, t0, t1):
         ax.set_ylim(lo - pad, hi + pad)
     if off:
         ax.text(0.98, 0.04, "off scale: " + ", ".join(off), transform=ax.transAxes,
-                ha="right", va="bottom", fontsize=7, color="0.3")
+                ha="right", va="bottom", fontsize=7, color="0.3", zorder=5,
+                bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 1.5})
 
 
 def torques(trace, title="Control input"):

@@ -60,6 +60,11 @@ def test_errors_show_every_run_after_the_transient_and_around_the_fault(traces):
             [f"off scale: {', '.join(off)}"] if off else [])
         if j == 0:
             assert off == ["ctc"]  # the case the cap is for
+            assert onset[j].texts[0].get_bbox_patch() is not None  # over the lines, legible
+        # in the log panel the rivals are thin, under the first (a noisy band hid it)
+        lines = {ln.get_label(): ln for ln in log[j].get_lines()}
+        assert lines["aft2bc"].get_zorder() > lines["pid"].get_zorder()
+        assert lines["pid"].get_linewidth() < lines["aft2bc"].get_linewidth()
     # the first trace on top of the others, each in its own colour; one legend, under the
     # panels, naming the fault onset
     lines = whole[0].get_lines()
@@ -271,6 +276,8 @@ def test_each_heat_map_has_its_own_colour_scale():
     pid, ctc = (ax.images[0].norm for ax in fig.axes if ax.images)
     assert (pid.vmin, pid.vmax) == (0.05, 0.1) and (ctc.vmin, ctc.vmax) == (5.0, 6.7)
     assert [t.get_text() for t in fig.axes[0].get_yticklabels()] == ["all"]
+    bars = [ax for ax in fig.axes if not ax.images]  # the colour bars: each with its unit
+    assert [ax.get_ylabel() for ax in bars] == ["IAE [rad·s], sum over joints (median)"] * 2
     assert fig.axes[0].get_ylabel() == "(no y axis)"
     _close(fig)
 
