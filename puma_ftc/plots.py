@@ -92,11 +92,11 @@ def _zoom(ax, t, ys, t0):
     ax.set_ylim(lo - pad, hi + pad)
 
 
-def _zoom_title(t, what=""):
+def _zoom_title(t):
     """The right-hand panels' title: from :data:`ZOOM_FROM` on, or, for a run that ends
     before then, that they repeat the left ones."""
     if t[-1] > ZOOM_FROM:
-        return f"from t = {ZOOM_FROM:g} s{what}"
+        return f"from t = {ZOOM_FROM:g} s"
     return f"the whole run (it ends before t = {ZOOM_FROM:g} s: no zoom)"
 
 
@@ -183,18 +183,18 @@ def errors(traces: dict, title="Joint angle tracking errors"):
     """
     first = next(iter(traces.values()))
     fig, cols = _error_axes(first, title)
+    order = _order(traces)
     for j in range(first.n):
+        e = [(label, tr.t, np.degrees(tr.error[:, j])) for label, tr, _ in order]  # once
         for kind, axes in cols.items():
             a = axes[j]
-            for label, tr, style in _order(traces):
-                e = np.degrees(tr.error[:, j])
+            for (label, t, ej), (_, _, style) in zip(e, order):
                 if kind == "log" and style["zorder"] < 3:  # a rival: thin, under the first;
                     style = {**style, "lw": 0.7, "alpha": 0.85}  # a noisy band hid it
-                a.plot(tr.t, np.abs(e) if kind == "log" else e, label=label, **style)
+                a.plot(t, np.abs(ej) if kind == "log" else ej, label=label, **style)
             _mark_faults(a, first, j)
             a.grid(alpha=0.3)
         cols["whole"][j].set_ylabel(f"q_d{j + 1} − q{j + 1} [deg]")
-        e = [(label, tr.t, np.degrees(tr.error[:, j])) for label, tr in traces.items()]
         if "log" in cols:
             _log_zoom(cols["log"][j], [(t, np.abs(x)) for _, t, x in e], first.t[-1])
         if "onset" in cols:
