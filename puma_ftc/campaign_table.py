@@ -121,8 +121,9 @@ def _table_row(run, result) -> dict:
 
 def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict]:
     """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times),
-    except ``run`` and the integer parameters (``seed``) as ints (a seed past 2**53 read as
-    a float is another seed), and True/False as bools (gains such as the backstepping's ``cross_term``);
+    except ``run``, the integer parameters (``seed``) and the arguments of a scenario of
+    one's own whose default is an int (``args.<name>.<argument>``, written without a point)
+    as ints (a seed past 2**53 read as a float is another seed), and True/False as bools (gains such as the backstepping's ``cross_term``);
     with ``spec`` (a :class:`Spec`, a path or a dict, as :func:`run_campaign` takes it),
     only its runs, in spec order, ``run`` their index in it (the file keeps the index in the
     spec that wrote each row)."""
@@ -145,7 +146,7 @@ def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict
                 row[k] = json.loads(v)
             elif v in ("True", "False"):
                 row[k] = v == "True"
-            elif k in int_cols and v.lstrip("-").isdigit():
+            elif (k in int_cols or k.startswith("args.")) and v.lstrip("-").isdigit():
                 row[k] = int(v)
             else:
                 row[k] = float(v)

@@ -685,6 +685,28 @@ def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(m
     assert [r.key for r in again.runs()] == [r.key for r in spec.runs()]  # 2 = 2.0
 
 
+def test_read_results_gives_back_each_rows_arguments_as_the_row_held_them(mine, tmp_path):
+    """An argument whose default is an int reads back as that int, a float argument as a
+    float and a list argument as its list: the table's rows equal the spec's, types too."""
+    spec_file = mine / "spec.toml"
+    spec_file.write_text('[scenarios]\nsw = "scen.py:swing"\npick = "scen.py:picked"\n\n'
+                         '[args.sw]\nsteps = [1, 2]\nw = 4\n\n'
+                         '[args.pick]\njoints = [[0, 2]]\nsize = 5\n\n'
+                         '[options]\nduration = 0.4\n\n'
+                         '[grid]\nscenario = ["sw", "pick"]\ncontroller = ["pid"]\n')
+    out = tmp_path / "out"
+    assert main([str(spec_file), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    spec = load_spec(spec_file)
+    rows = read_results(out, spec)
+    assert len(rows) == 3 and all(r["status"] == "ok" for r in rows)
+    for run, row in zip(spec.runs(), rows):
+        held = {k: row[k] for k in run.params}
+        assert held == run.params
+        assert [type(v) for v in held.values()] == [type(v) for v in run.params.values()]
+    assert type(rows[0]["args.sw.steps"]) is int and type(rows[0]["args.sw.w"]) is float
+    assert rows[2]["args.pick.joints"] == [0, 2] and type(rows[2]["args.pick.size"]) is float
+
+
 @pytest.mark.parametrize("args, message", [
     ({"test1": {"T": 1.0}}, "[args.test1]: 'test1' is not a scenario of [scenarios] (known: "
                             "sw, inst); the built-in scenarios take no arguments"),
