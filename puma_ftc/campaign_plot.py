@@ -4,7 +4,9 @@
 (for recovery_time: the slowest joint), over two swept parameters (the spec's ``[plot]
 x``/``y``, default the first two swept grid axes); each cell is the median over every other
 parameter and draw; diverged runs are left out and counted in the cell, runs that never
-recover are kept (as infinitely slow) and counted; each panel has its own colour scale.
+recover are kept (as infinitely slow) and counted, and so are those that never left the
+band (as a recovery time of 0, the best outcome: ``metrics.LEGEND``); each panel has its
+own colour scale (none, and no ticks, on a panel without a finite cell).
 ``recovery_time.png``: a box plot per controller of the slowest joint's recovery time over
 the runs that left the band and came back, and under it how each of its faulty runs ended
 (recovered, never left the band, never recovered, diverged; runs without a fault are
@@ -110,6 +112,7 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
     xs, ys = _levels(rows, x), (_levels(rows, y) if y else [None])
     cells = np.full((len(groups), len(ys), len(xs)), np.nan)
     diverged, never = np.zeros(cells.shape, int), np.zeros(cells.shape, int)
+    calm = np.zeros(cells.shape, int)  # recovery_time 0: never left the band
     for c, group in enumerate(groups):
         for i, yv in enumerate(ys):
             for j, xv in enumerate(xs):
@@ -118,6 +121,8 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
                 vals = [_total(r, metric) for r in sel]
                 diverged[c, i, j] = sum(r["status"] != "ok" for r in sel)
                 never[c, i, j] = sum(np.isposinf(v) for v in vals)  # never recovered
+                if metric == "recovery_time":
+                    calm[c, i, j] = sum(v == 0 for v in vals)
                 kept = [v for v in vals if not np.isnan(v)]
                 cells[c, i, j] = np.median(kept) if kept else np.nan
     panel = max(2.6, 1.0 * len(xs))  # room for each cell's label
@@ -139,6 +144,8 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
                 text = "-" if np.isnan(v) else "never" if np.isinf(v) else f"{v:.3g}"
                 if never[c, i, j]:
                     text += f"\n{never[c, i, j]} never"
+                if calm[c, i, j]:
+                    text += f"\n{calm[c, i, j]} in band"
                 if diverged[c, i, j]:
                     text += f"\n{diverged[c, i, j]} div."
                 light = not np.isfinite(cells[c, i, j]) or im.norm(cells[c, i, j]) > 0.6
@@ -152,6 +159,9 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
         bar = fig.colorbar(im, ax=ax, fraction=0.08, pad=0.03)
         bar.ax.tick_params(labelsize=7)
         bar.set_label(f"{metric}{f' [{unit}]' if unit else ''}, {over} (median)", fontsize=7)
+        if not np.isfinite(cells[c]).any():  # its 0-1 scale would read as values
+            bar.set_ticks([])
+            bar.set_label("no finite cell", fontsize=7)
     axes[0][0].set_ylabel(_unit_of(y) if y else "(no y axis)")
     fig.suptitle(f"{name}: {metric} over the sweep (a colour scale per panel)")
     return fig

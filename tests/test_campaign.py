@@ -843,6 +843,26 @@ def test_heat_map_cells_count_runs_that_never_recover():
     matplotlib.pyplot.close(fig)
 
 
+def test_heat_map_cells_count_runs_that_never_left_the_band():
+    """A recovery time of 0 (never left the band) is kept in the median and counted, so a
+    cell's 0 reads as what it is; a panel without a finite cell has no colour scale."""
+    import math
+
+    import matplotlib
+    from puma_ftc.campaign_plot import _heatmaps
+    rows = [{"controller": c, "status": "ok", "fault.scale": s, "recovery_time_1": r,
+             "recovery_time_2": r, "recovery_time_3": r}
+            for c, s, r in (("pid", 1.0, 0.0), ("pid", 1.0, 0.0), ("pid", 1.0, 0.4),
+                            ("pid", 2.0, 0.3), ("ctc", 1.0, math.inf), ("ctc", 2.0, math.inf))]
+    fig = _heatmaps(rows, [("pid", None), ("ctc", None)], "fault.scale", None, "recovery_time")
+    assert [t.get_text() for t in fig.axes[0].texts] == ["0\n2 in band", "0.3"]
+    assert [t.get_text() for t in fig.axes[1].texts] == ["never\n1 never"] * 2
+    bars = fig.axes[2:]
+    assert len(bars[0].get_yticks()) > 0 and "(median)" in bars[0].get_ylabel()
+    assert len(bars[1].get_yticks()) == 0 and bars[1].get_ylabel() == "no finite cell"
+    matplotlib.pyplot.close(fig)
+
+
 def test_plot_y_alone_takes_the_first_swept_axis_as_x():
     spec = parse_spec({"grid": {"fault.scale": [1.0, 2.0], "fault.onset": [5.0, 6.0]},
                        "plot": {"y": "fault.onset"}})
