@@ -164,7 +164,8 @@ def _add_compare(sub) -> None:
                            "`puma-ftc play` (4.7-7.7 MB each on Test 1)")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
-                           f"all; on other robots {', '.join(RULED)})")
+                           f"all; on other robots {', '.join(RULED)}); the controllers of "
+                           "--add run whether named here or not")
     cmp_.add_argument("--rate", type=_positive_float, default=1000.0,
                       help="controller rate, Hz (default 1000)")
     cmp_.add_argument("--duration", type=_positive_float, default=None,
@@ -191,6 +192,27 @@ def _add_compare(sub) -> None:
     cmp_.set_defaults(func=compare_command)
 
 
+def _where(exc) -> str:
+    """" (at FILE:LINE, in NAME)" of the innermost frame of ``exc``'s traceback in code of
+    one's own (neither puma_ftc's nor an installed library's nor Python's: a controller or
+    scenario from FILE.py), else "": the one line of a ValueError raised there told not
+    where."""
+    import sysconfig
+    import traceback
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parent
+    installed = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.exec_prefix,
+                                             *sysconfig.get_paths().values())}
+    for frame in reversed(traceback.extract_tb(exc.__traceback__)):
+        where = Path(frame.filename).resolve()
+        if frame.filename.startswith("<") or where.is_relative_to(package) or any(
+                where.is_relative_to(p) for p in installed):
+            continue
+        return f" (at {frame.filename}:{frame.lineno}, in {frame.name})"
+    return ""
+
+
 def main(argv=None) -> int:
     """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
@@ -199,7 +221,9 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
-        print(f"puma-ftc: error: {exc}", file=sys.stderr)
+        print(f"puma-ftc: error: {exc}{_where(exc)}", file=sys.stderr)
+        for note in getattr(exc, "__notes__", ()):
+            print(f"  {note}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C during a run: no traceback (a campaign says more)
         print("\npuma-ftc: interrupted", file=sys.stderr)

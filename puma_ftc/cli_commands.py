@@ -142,6 +142,8 @@ def compare_command(args) -> int:
                          torque_limit=args.torque_limit)
     robot, scenario, nominal = _compare_setup(args)  # nominal: also the gains' check's robot
     own = _own_controllers(args, nominal)
+    if controllers is not None and own:  # an --add controller named there too: run once
+        controllers = [c for c in controllers if c not in {o.name for o in own}]
     gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
     run = controllers if controllers is not None or robot is None else RULED  # names run
     if gains and run is not None:  # a file of every controller's gains, a subset run

@@ -21,6 +21,7 @@ time and the state. Nothing here assumes three joints or the PUMA.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -121,6 +122,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     speed2 = options.max_speed * options.max_speed  # inf, not OverflowError, from 1.4e154
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
+    t = None  # the sample being computed, for an error's note
     try:
         for k in range(steps + 1):
             t = sample_times(k, options.rate)
@@ -161,15 +163,35 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                 progress(k, steps + 1)
         if progress is not None:
             progress(steps + 1, steps + 1)
-    except AttributeError as exc:  # most often a reset() of one's own that skips the base's
-        if not hasattr(controller, "dt") and hasattr(exc, "add_note"):
-            exc.add_note(f"(controller {controller.name!r} has no dt after reset(n, dt): a "
-                         "reset() of your own must call super().reset(n, dt))")
+    except Exception as exc:
+        _note_where(exc, controller, t)
         raise
     finally:
         plant.set_payload(payload_before)
     return rec.trace(options.rate, scenario, run_meta(
         plant, controller.name, scenario, options, duration, onsets, rec.diag.recorded_units()))
+
+
+def _note_where(exc, controller, t) -> None:
+    """Notes on ``exc``, raised in :func:`simulate`'s loop at the sample ``t`` [s]: for an
+    AttributeError with no ``dt`` on ``controller``, that a reset() of one's own must call
+    the base's; for an error raised outside puma_ftc (a controller's, reference's, fault's
+    or payload's own code, or a library it called), the time and the controller. puma_ftc's
+    own checks name the time themselves. Nothing before Python 3.11 (no notes)."""
+    if not hasattr(exc, "add_note"):
+        return
+    if isinstance(exc, AttributeError) and not hasattr(controller, "dt"):
+        exc.add_note(f"(controller {controller.name!r} has no dt after reset(n, dt): a "
+                     "reset() of your own must call super().reset(n, dt))")
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    raised = Path(tb.tb_frame.f_code.co_filename).resolve() if tb is not None else None
+    if t is not None and raised is not None and not raised.is_relative_to(_PACKAGE):
+        exc.add_note(f"(raised at t = {t:.4f} s of the run of controller {controller.name!r})")
+
+
+_PACKAGE = Path(__file__).resolve().parent  # puma_ftc itself
 
 
 def _checked_plant(plant, controller, scenario, options):

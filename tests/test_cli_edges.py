@@ -217,3 +217,84 @@ def test_a_seed_that_is_no_number_is_named_as_such(capsys):
     with pytest.raises(SystemExit):
         cli.main(["run", "test1", "--seed", "abc"])
     assert "argument --seed: must be a non-negative integer, got 'abc'" in capsys.readouterr().err
+
+
+_FAILING = '''
+import numpy as np
+from puma_ftc.controllers.base import Controller
+
+
+class Refuses(Controller):
+    name = "refuses"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        if t > 0.05:
+            raise ValueError("my own check failed")
+        return np.zeros(3)
+
+
+class Divides(Controller):
+    name = "divides"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return 1 // 0 if t > 0.05 else np.zeros(3)
+
+
+class WrongShape(Controller):
+    name = "wrong-shape"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return np.zeros(2)
+'''
+
+
+def test_an_error_raised_in_code_of_ones_own_says_where_and_when(tmp_path, capsys):
+    """A ValueError raised in a controller of one's own was one line with neither file nor
+    time: it names the line of the file and the sample; exception notes are printed."""
+    mine = tmp_path / "mine.py"
+    mine.write_text(_FAILING)
+    assert cli.main(["run", "test1-nofault", "--controller", f"{mine}:Refuses",
+                     "--duration", "0.2"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-2:] == [f"puma-ftc: error: my own check failed (at {mine}:11, in step)",
+                        "  (raised at t = 0.0510 s of the run of controller 'refuses')"]
+    assert cli.main(["compare", "test1-nofault", "--add", f"{mine}:Refuses", "--controllers",
+                     "pid", "--duration", "0.2", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-3:] == [f"puma-ftc: error: my own check failed (at {mine}:11, in step)",
+                        "  (raised at t = 0.0510 s of the run of controller 'refuses')",
+                        "  (compare: while running controller 'refuses'; run to the end: pid; "
+                        "diverged: none)"]
+    with pytest.raises(ZeroDivisionError) as info:  # another error: its traceback
+        cli.main(["run", "test1-nofault", "--controller", f"{mine}:Divides",
+                  "--duration", "0.2"])
+    assert info.value.__notes__ == ["(raised at t = 0.0510 s of the run of controller "
+                                    "'divides')"]
+
+
+def test_puma_ftcs_own_checks_are_not_given_a_place_or_a_second_time(tmp_path, capsys):
+    mine = tmp_path / "mine.py"
+    mine.write_text(_FAILING)
+    assert cli.main(["run", "test1-nofault", "--controller", f"{mine}:WrongShape",
+                     "--duration", "0.2"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1].startswith("puma-ftc: error: controller 'wrong-shape' returned")
+    assert "(at " not in err[-1] and "t = 0.0000 s" in err[-1]
+    with pytest.raises(ValueError) as info:
+        simulate(load_puma(), make_controller("pid"),
+                 get_scenario("test1-nofault", duration=0.1).replace(q0=np.full(3, np.nan)))
+    assert not getattr(info.value, "__notes__", [])
+
+
+def test_compare_controllers_may_name_a_controller_of_add_which_runs_once(tmp_path):
+    out = tmp_path / "c"
+    assert cli.main(["compare", "test1-nofault", "--add",
+                     "examples/custom_controller.py:PDPlusAdaptiveBias", "--controllers",
+                     "pd+bias,pid", "--duration", "0.1", "--out", str(out)]) == 0
+    header = (out / "table.md").read_text().split("| index | joint |")[1].splitlines()[0]
+    assert header == " pid | pd+bias |"
+    assert cli.main(["compare", "test1-nofault", "--add",
+                     "examples/custom_controller.py:PDPlusAdaptiveBias", "--controllers",
+                     "pd+bias", "--duration", "0.1", "--out", str(out)]) == 0
+    header = (out / "table.md").read_text().split("| index | joint |")[1].splitlines()[0]
+    assert header == " pd+bias |"

@@ -164,6 +164,7 @@ def test_a_controller_that_raises_in_compare_is_named():
     with pytest.raises(np.linalg.LinAlgError) as info:
         compare(test1(fault=False, duration=0.05), ["pid", _Singular()])
     assert info.value.__notes__ == [
+        "(raised at t = 0.0200 s of the run of controller 'singular')",  # numpy's, not ours
         "(compare: while running controller 'singular'; run to the end: pid; diverged: none)"]
 
 
