@@ -9,7 +9,8 @@ import sys
 # RUN_FILES re-exported: cli was its home
 from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
 from .cli_playback import add_playback_args, play_command
-from .cli_util import _nonnegative_float, _nonnegative_int, _positive_float, _positive_int
+from .cli_util import (PipeTolerantStdout, _nonnegative_float, _nonnegative_int,
+                       _positive_float, _positive_int)
 
 
 def _check_dynamics(args) -> int:
@@ -218,6 +219,9 @@ def main(argv=None) -> int:
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
     after Ctrl-C."""
     args = build_parser().parse_args(argv)
+    real = sys.stdout
+    if real is not None and real is sys.__stdout__:  # not a test's capture
+        sys.stdout = PipeTolerantStdout(real)
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
@@ -232,6 +236,10 @@ def main(argv=None) -> int:
         print(f"puma-ftc: error: out of memory ({str(exc) or 'no details'}); a shorter "
               "--duration or a lower --rate needs less", file=sys.stderr)
         return 2
+    finally:
+        if sys.stdout is not real:
+            sys.stdout.flush()  # what is still buffered, while a closed pipe is tolerated
+            sys.stdout = real
 
 
 if __name__ == "__main__":

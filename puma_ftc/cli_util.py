@@ -142,3 +142,39 @@ def load_controller(spec: str, nominal, flag: str = "--add"):
 
     _, name, obj = own_attribute(spec, flag)
     return build_attribute(f"{flag} {spec!r}", name, obj, nominal)
+
+
+class PipeTolerantStdout:
+    """``stream`` (the process's stdout) that, once its reader has gone (``puma-ftc compare
+    ... | head``), drops the rest of the output instead of raising BrokenPipeError: the
+    command still writes its files (the first print past the reader's end aborted it, with
+    the runs done and nothing written)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.reader_gone = False
+
+    def write(self, text):
+        if not self.reader_gone:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self):
+        if not self.reader_gone:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def _drop(self):
+        self.reader_gone = True
+        # the interpreter flushes the real stdout once more at exit: at /dev/null it can
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self._stream.fileno())
+        os.close(devnull)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)

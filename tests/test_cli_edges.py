@@ -298,3 +298,24 @@ def test_compare_controllers_may_name_a_controller_of_add_which_runs_once(tmp_pa
                      "pd+bias", "--duration", "0.1", "--out", str(out)]) == 0
     header = (out / "table.md").read_text().split("| index | joint |")[1].splitlines()[0]
     assert header == " pd+bias |"
+
+
+def test_a_reader_that_has_gone_loses_the_output_not_the_files(tmp_path):
+    """`puma-ftc compare ... | head -1`: the print past the reader's end raised
+    BrokenPipeError, and the command stopped with the runs done and nothing written."""
+    import os
+    import subprocess
+    import sys
+
+    read, write = os.pipe()
+    os.close(read)  # every write to the pipe fails at once (python -u: at the first print)
+    out = tmp_path / "c"
+    try:
+        done = subprocess.run(
+            [sys.executable, "-u", "-m", "puma_ftc.cli", "compare", "test1-nofault",
+             "--controllers", "pid", "--duration", "0.1", "--out", str(out)],
+            stdout=write, stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (0, "")
+    assert (out / "table.md").is_file() and (out / "table.csv").is_file()
