@@ -40,9 +40,6 @@ class Scenario:
         q0 = real_array(self.q0)  # not ["0", "0", "0"], nor [True, False, True] as [1, 0, 1]
         if q0 is None or q0.ndim != 1 or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be a finite 1-D array, got {self.q0!r}")
-        dq0 = np.zeros_like(q0) if self.dq0 is None else real_array(self.dq0)
-        if dq0 is None or dq0.shape != q0.shape or not np.all(np.isfinite(dq0)):
-            raise ValueError(f"dq0 must be finite with the shape of q0 {q0.shape}, got {self.dq0!r}")
         _check_duration(self.duration)
         for part, needs, where in (
                 ("reference", ("n", "sample"), "puma_ftc.reference"),
@@ -63,6 +60,10 @@ class Scenario:
         if own is not None and own != q0.size:  # not only at simulate, as "the robot's"
             raise ValueError(f"fault {type(self.fault).__name__} is for {own} joints, the "
                              f"scenario has {q0.size} (q0)")
+        # after q0 against the reference: a q0 of the wrong size was blamed on dq0
+        dq0 = np.zeros_like(q0) if self.dq0 is None else real_array(self.dq0)
+        if dq0 is None or dq0.shape != q0.shape or not np.all(np.isfinite(dq0)):
+            raise ValueError(f"dq0 must be finite with the shape of q0 {q0.shape}, got {self.dq0!r}")
         object.__setattr__(self, "q0", q0)
         object.__setattr__(self, "dq0", dq0)
 

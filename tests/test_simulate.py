@@ -535,6 +535,10 @@ def test_bad_input_errors(robot):
         get_scenario("test1").replace(q0=np.zeros((3, 1)))
     with pytest.raises(ValueError, match="reference has 3 joints, q0 has 2"):
         get_scenario("test1").replace(q0=np.zeros(2), dq0=None)
+    with pytest.raises(ValueError, match="reference has 3 joints, q0 has 2"):  # not dq0's
+        get_scenario("test1").replace(q0=np.zeros(2))
+    with pytest.raises(ValueError, match=r"dq0 must be finite with the shape of q0 \(3,\)"):
+        get_scenario("test1").replace(dq0=np.zeros(2))
     with pytest.raises(ValueError, match=r"fault Additive is for 2 joints, the scenario has 3 "
                                          r"\(q0\)"):  # at construction, not at simulate
         get_scenario("test1").replace(fault=Additive([1.0, 2.0], 1.0))
