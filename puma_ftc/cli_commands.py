@@ -35,7 +35,7 @@ def run_command(args) -> int:
     if args.scenario in generic_scenarios.REGISTRY and args.plant != "pinocchio":
         raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
                          "(the closed form is the PUMA's)")
-    if ":" in args.controller:  # FILE.py:NAME, a controller of one's own
+    if ":" in args.controller or args.controller.endswith(".py"):  # FILE.py:NAME, one's own
         robot, scenario, nominal = _compare_setup(args)
         robot = load_puma() if robot is None else robot
         controller = load_controller(args.controller, nominal, "--controller")
@@ -189,6 +189,9 @@ def _check_scenario_name(name: str) -> str:
     from . import generic_scenarios
     from .scenarios import SCENARIOS
 
+    if name.endswith(".py") and ":" not in name:  # the file alone
+        from .own_files import own_attribute
+        own_attribute(name, "scenario", kind="scenario")  # ValueError naming its scenarios
     if name not in generic_scenarios.REGISTRY and name not in SCENARIOS and ":" not in name:
         raise ValueError(f"unknown scenario {name!r}; known: the PUMA's {', '.join(SCENARIOS)}; "
                          f"other robots' {', '.join(generic_scenarios.REGISTRY)}; or one of "

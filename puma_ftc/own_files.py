@@ -26,6 +26,10 @@ def own_attribute(spec: str, flag: str = "--add", kind: str = "controller"):
     made, example = {"controller": (Controller, "custom_controller.py:PDPlusAdaptiveBias"),
                      "scenario": (Scenario, "custom_scenario.py:scenario")}[kind]
     path, sep, name = spec.rpartition(":")
+    if not sep and Path(spec).is_file():  # the file alone: name what it holds
+        found = _candidates(_own_module(f"{flag} {spec!r}", Path(spec)), made)
+        raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, NAME one of the file's "
+                         f"{kind}s and functions: {', '.join(found) or 'none'}")
     if not sep or not path or not name:
         raise ValueError(f"{flag} {spec!r}: give FILE.py:NAME, e.g. examples/{example}")
     file = Path(path)
@@ -33,12 +37,17 @@ def own_attribute(spec: str, flag: str = "--add", kind: str = "controller"):
         raise ValueError(f"{flag} {spec!r}: no file {file}")
     module = _own_module(f"{flag} {spec!r}", file)
     if not hasattr(module, name):
-        found = sorted(k for k, v in vars(module).items() if isinstance(v, made) or (
-            callable(v) and getattr(v, "__module__", None) == module.__name__
-            and (not isinstance(v, type) or issubclass(v, made))))  # classes, functions
         raise ValueError(f"{flag} {spec!r}: {file} has no {name!r}; its {kind}s: "
-                         f"{', '.join(found) or 'none'}")
+                         f"{', '.join(_candidates(module, made)) or 'none'}")
     return module, name, getattr(module, name)
+
+
+def _candidates(module, made) -> list[str]:
+    """The names in ``module`` that may be a controller or scenario (``made``: the class):
+    its instances, and the classes (subclasses of it) and functions the file defines."""
+    return sorted(k for k, v in vars(module).items() if isinstance(v, made) or (
+        callable(v) and getattr(v, "__module__", None) == module.__name__
+        and (not isinstance(v, type) or issubclass(v, made))))
 
 
 def build_attribute(given: str, name: str, obj, nominal):

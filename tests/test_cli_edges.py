@@ -319,3 +319,23 @@ def test_a_reader_that_has_gone_loses_the_output_not_the_files(tmp_path):
         os.close(write)
     assert (done.returncode, done.stderr) == (0, "")
     assert (out / "table.md").is_file() and (out / "table.csv").is_file()
+
+
+def test_a_file_without_its_name_is_answered_with_what_it_holds(capsys):
+    """`--controller FILE.py` (no :NAME) was an "unknown controller" among the built-ins,
+    and a scenario's FILE.py an unknown scenario: both name the file's candidates."""
+    for argv, expected in (
+            (["run", "test1-nofault", "--controller", "examples/custom_controller.py"],
+             "--controller 'examples/custom_controller.py': give FILE.py:NAME, NAME one of the "
+             "file's controllers and functions: PDPlusAdaptiveBias, main"),
+            (["compare", "test1-nofault", "--add", "examples/custom_controller.py"],
+             "--add 'examples/custom_controller.py': give FILE.py:NAME, NAME one of the file's "
+             "controllers and functions: PDPlusAdaptiveBias, main"),
+            (["run", "examples/custom_scenario.py"],
+             "scenario 'examples/custom_scenario.py': give FILE.py:NAME, NAME one of the "
+             "file's scenarios and functions: main, scenario"),
+            (["run", "test1-nofault", "--controller", "nofile.py"],
+             "--controller 'nofile.py': give FILE.py:NAME, e.g. "
+             "examples/custom_controller.py:PDPlusAdaptiveBias")):
+        assert cli.main([*argv, "--duration", "0.1"]) == 2
+        assert capsys.readouterr().err == f"puma-ftc: error: {expected}\n"
