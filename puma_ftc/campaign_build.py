@@ -338,10 +338,11 @@ def _rebuilt(p, base, own):
     kind = p.get("fault.kind", KIND_OF.get(type(base.fault)) if own else "additive")
     if kind is None:
         given = ", ".join(k for k in p if k.startswith("fault."))
-        raise ValueError(f"{given} rebuild the base scenario's fault as a fault of fault.kind, "
-                         f"by default of its own kind, and its {type(base.fault).__name__} is "
-                         f"none of the kinds {', '.join(KIND_OF.values())}: set fault.kind "
-                         "(loe and stuck take its onsets)")
+        raise ValueError(f"{given}: a row that sets a fault parameter rebuilds the base "
+                         f"scenario's fault as one of the kinds {', '.join(KIND_OF.values())} "
+                         f"(fault.kind, by default the base fault's own), but its "
+                         f"{type(base.fault).__name__} is none of them: set fault.kind (loe "
+                         "and stuck take its onsets)")
     if kind == "none":
         return F.NoFault()
     same = own and KIND_OF.get(type(base.fault)) == kind

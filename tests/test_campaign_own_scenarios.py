@@ -333,9 +333,11 @@ def test_fault_parameters_rebuild_its_fault_from_its_onsets_end_and_u0(mine):
     with pytest.raises(ValueError, match="fault.kind = 'additive' scales the base scenario's "
                                          "U0, and its fault CallableFault has none"):
         build_scenario({"scenario": "wob", "fault.kind": "additive"}, 0.4, own)
-    with pytest.raises(ValueError, match="fault.scale rebuild the base scenario's fault as a "
-                                         "fault of fault.kind, by default of its own kind, and "
-                                         "its CallableFault is none of the kinds"):
+    with pytest.raises(ValueError, match="fault.scale: a row that sets a fault parameter "
+                                         "rebuilds the base scenario's fault as one of the kinds "
+                                         "none, additive, intermittent, loe, drift, stuck "
+                                         r"\(fault.kind, by default the base fault's own\), but "
+                                         "its CallableFault is none of them: set fault.kind"):
         build_scenario({"scenario": "wob", "fault.scale": 2.0}, 0.4, own)
     with pytest.raises(ValueError, match="its NoFault has none: set fault.onset"):
         build_scenario({"scenario": "calm", "fault.kind": "loe"}, 0.4, own)
