@@ -157,7 +157,7 @@ def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
     on all joints from t = 12 s, payload 10 → 2 kg linearly over the 25 s run (Fig. 3).
 
     Choices: ω = 8/(5π) rad/s (``omega=reference.OMEGA_EQ50_ALT`` for 8π/5); the fault is
-    a step that stays on; the payload ramp is linear (Fig. 3 is not printed legibly).
+    a step that stays on; the payload ramp is linear (Fig. 3 is absent from our copy of the paper).
 
     ``fault``/``payload`` False: no fault / no payload (0 kg). ``omega``: ω of Eq. (50)
     [rad/s]. ``duration``: the run [s]; the payload ramp spans the whole run.
