@@ -20,7 +20,7 @@ def run_command(args) -> int:
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
-    from .simulate import SimOptions, simulate
+    from .simulate import SimOptions, SimulationDiverged, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
         if getattr(args, flag) and not args.out:
@@ -56,7 +56,11 @@ def run_command(args) -> int:
     plant = make_plant(args.plant, robot)
     server = serve(args.port) if args.meshcat else None  # a taken port before the run
     try:
-        trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
+        try:
+            trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
+        except SimulationDiverged as exc:
+            _report_diverged(args, exc, scenario, controller, plant, notes)
+            raise
         _report(args, trace, scenario, controller, plant, notes)
     except BaseException:
         if server is not None:
@@ -65,6 +69,20 @@ def run_command(args) -> int:
     if server is not None:
         return watch(trace, server, args.speed, args.open)
     return 0
+
+
+def _report_diverged(args, exc, scenario, controller, plant, notes) -> None:
+    """``run --out``/``--html`` of a run that diverged: what it recorded up to its last
+    sample before (``exc.trace``), written as a run's files are, its metrics of that part,
+    so that what led there can be looked at; a note on ``exc`` says where."""
+    if exc.trace is None or not (args.out or args.html) or not hasattr(exc, "add_note"):
+        return
+    last = exc.trace.t[-1]
+    notes = [*notes, f"Diverged: the run up to t = {last:g} s, its last sample before the "
+                     f"divergence ({exc})."]
+    _report(args, exc.trace, scenario, controller, plant, notes)
+    exc.add_note(f"(the run up to t = {last:g} s, its last sample before the divergence, "
+                 f"is written to {' and '.join(str(p) for p in (args.out, args.html) if p)})")
 
 
 def _report(args, trace, scenario, controller, plant, notes) -> None:

@@ -81,11 +81,14 @@ class SimulationDiverged(RuntimeError):
     """The state left the admissible region (non-finite, or |q̇| > max_speed).
 
     ``t`` [s], ``q`` [rad] and ``dq`` [rad/s]: the time and state where it was detected
-    (kept as attributes); ``reason``: what was wrong, for the message.
+    (kept as attributes); ``reason``: what was wrong, for the message. ``trace``: from
+    :func:`simulate`, the run up to its last sample before the divergence (a :class:`Trace`
+    whose ``meta["diverged"]`` holds ``t`` and the message), else None.
     """
 
     def __init__(self, t: float, q: np.ndarray, dq: np.ndarray, reason: str):
         self.t, self.q, self.dq = t, q, dq
+        self.trace = None
         super().__init__(f"simulation diverged at t = {t:.4f} s ({reason}): q = {q}, dq = {dq}")
 
 
@@ -163,6 +166,13 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                 progress(k, steps + 1)
         if progress is not None:
             progress(steps + 1, steps + 1)
+    except SimulationDiverged as exc:
+        if exc.trace is None and rec.filled:  # what led there, to look at
+            meta = run_meta(plant, controller.name, scenario, options, duration, onsets,
+                            rec.diag.recorded_units())
+            exc.trace = rec.trace(options.rate, scenario, {
+                **meta, "diverged": {"t": float(exc.t), "message": str(exc)}}, rec.filled)
+        raise
     except Exception as exc:
         _note_where(exc, controller, t)
         raise
@@ -308,6 +318,7 @@ class _Recorder:
             np.empty(shape) for _ in range(7))
         self.payload = np.empty(rows)
         self.diag = DiagnosticsRecord(rows, units=units)
+        self.filled = 0  # rows recorded: all of them, but in a run that diverged
 
     def fill_inputs(self, reference, payload, rate) -> tuple[bool, bool]:
         """Write the reference (q_d, q̇_d, q̈_d) and the payload m0 of every sample into
@@ -337,14 +348,20 @@ class _Recorder:
         if m0 is not None:
             self.payload[k] = m0
         self.diag.record(k, diag)
+        self.filled = k + 1
 
-    def trace(self, rate, scenario, meta) -> Trace:
-        t = sample_times(np.arange(self.rows), rate)
+    def trace(self, rate, scenario, meta, rows=None) -> Trace:
+        """The trace of the first ``rows`` rows (None: all)."""
+        rows = self.rows if rows is None else rows
+        t = sample_times(np.arange(rows), rate)
         active = fault_active_rows(scenario.fault, t, self.n)
-        return Trace(t=t, q=self.q, dq=self.dq, q_ref=self.q_ref, dq_ref=self.dq_ref,
-                     ddq_ref=self.ddq_ref, u_cmd=self.u_cmd, u_applied=self.u_applied,
-                     payload=self.payload, fault_active=active,
-                     diagnostics=self.diag.arrays or {}, meta=meta)
+        cut = (lambda a: a) if rows == self.rows else (lambda a: a[:rows].copy())
+        return Trace(t=t, q=cut(self.q), dq=cut(self.dq), q_ref=cut(self.q_ref),
+                     dq_ref=cut(self.dq_ref), ddq_ref=cut(self.ddq_ref), u_cmd=cut(self.u_cmd),
+                     u_applied=cut(self.u_applied), payload=cut(self.payload),
+                     fault_active=active,
+                     diagnostics={k: cut(v) for k, v in (self.diag.arrays or {}).items()},
+                     meta=meta)
 
 
 def run(scenario="test1", controller="pid", plant: str = "pinocchio",

@@ -386,6 +386,70 @@ def test_divergence_is_reported_with_time_and_state(robot):
             simulate(make_plant(kind, robot), PID(), huge)
 
 
+class NaNLate(Controller):
+    name = "nan-late"
+
+    def step(self, t, q, dq, qd, dqd, ddqd):
+        return np.full(3, np.nan) if t >= 0.05 else np.zeros(3)
+
+
+def test_a_diverged_run_keeps_what_led_there(robot):
+    """SimulationDiverged.trace: the run up to its last sample before the divergence, the
+    very rows of a run cut there; its meta says when and why. A torque that is not finite
+    at sample k leaves rows 0..k-1; a state that leaves the region after the step from
+    sample k, rows 0..k."""
+    sc = get_scenario("test1-nofault", duration=2.0)
+    unstable = PID(PIDGains(kp=8000.0, ki=0.0, kd=3000.0))  # kd too high for 1 kHz
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(robot, unstable, sc)
+    part = info.value.trace
+    assert part.meta["diverged"] == {"t": info.value.t, "message": str(info.value)}
+    assert part.t[-1] == pytest.approx(info.value.t - 1e-3) and part.t[-1] > 0.1
+    cut = simulate(robot, PID(PIDGains(kp=8000.0, ki=0.0, kd=3000.0)), sc,
+                   SimOptions(duration=float(part.t[-1])))
+    assert cut.t.size == part.t.size
+    for name in ("t", "q", "dq", "q_ref", "u_cmd", "u_applied", "payload", "fault_active"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(cut, name), err_msg=name)
+    assert part.diagnostics.keys() == cut.diagnostics.keys() and all(
+        np.array_equal(part.diagnostics[k], cut.diagnostics[k]) for k in cut.diagnostics)
+    assert {k: v for k, v in part.meta.items() if k not in ("diverged", "duration")} == {
+        k: v for k, v in cut.meta.items() if k != "duration"}
+    assert part.meta["duration"] == 2.0  # what was asked
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(robot, NaNLate(), sc)
+    assert info.value.t == 0.05 and info.value.trace.t[-1] == pytest.approx(0.049)
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(robot, NaNLate(), sc, SimOptions(rate=10.0))
+    assert info.value.trace.t.tolist() == [0.0]  # sample 1 (0.1 s) had no torque
+    from puma_ftc.faults import CallableFault
+    poisoned = sc.replace(fault=CallableFault(lambda t, u: u + np.nan, onset=0.0, n=3))
+    with pytest.raises(SimulationDiverged, match="returned a non-finite torque") as info:
+        simulate(robot, PID(), poisoned)
+    assert info.value.trace.t.tolist() == [0.0]  # sample 0 recorded, its applied torque NaN
+    assert np.isnan(info.value.trace.u_applied).all()
+
+
+def test_run_out_writes_a_diverged_run_up_to_its_last_sample(tmp_path, capsys):
+    mine = tmp_path / "unstable.py"
+    mine.write_text("from puma_ftc.controllers import PID, PIDGains\n\n\n"
+                    "def unstable():\n    return PID(PIDGains(kp=8000.0, ki=0.0, kd=3000.0))\n")
+    out = tmp_path / "run"
+    assert cli.main(["run", "test1-nofault", "--controller", f"{mine}:unstable",
+                     "--duration", "2", "--out", str(out), "--figures"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-2].startswith("puma-ftc: error: simulation diverged at t = 0.2940 s")
+    assert err[-1] == (f"  (the run up to t = 0.293 s, its last sample before the divergence, "
+                       f"is written to {out})")
+    tr = Trace.load(out)
+    assert tr.t[-1] == pytest.approx(0.293) and tr.meta["diverged"]["t"] == pytest.approx(0.294)
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["conditions"][-1].startswith("Diverged: the run up to t = 0.293 s")
+    assert (out / "errors.png").is_file()
+    assert cli.main(["run", "test1-nofault", "--controller", f"{mine}:unstable",
+                     "--duration", "2"]) == 2  # no --out: nothing written, no note
+    assert capsys.readouterr().err.splitlines()[-1].startswith("puma-ftc: error: simulation")
+
+
 def test_substeps_split_each_sample_into_rk4_steps(robot):
     """substeps = k integrates each sample with k RK4 steps of dt/k: under a constant torque
     (and no payload change) 100 Hz × 4 substeps takes the very steps of 400 Hz × 1; in
