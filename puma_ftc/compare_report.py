@@ -185,21 +185,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         conditions = {"conditions": list(notes)}
         written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
                     for name, tr in traces.items()]
-    if paper_figures is False:
-        base = None
-    f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
-    main = traces.get("aft2bc" if proposed is None else proposed, next(iter(traces.values())))
-    figs = {
-        _name(f_pay, "payload"): plots.payload(main, f"Payload variation ({scenario_name})"),
-        _name(f_track, "tracking"): plots.tracking(traces, f"Joint angle tracking ({scenario_name})"),
-        _name(f_err, "errors"): plots.errors(traces, f"Tracking errors ({scenario_name})"),
-        _name(f_u, "torques"): plots.torques(main, f"Control input of {main.meta['controller']} ({scenario_name})"),
-        _name(11 if base in FIGURES else None, "indices"):
-            plots.index_histogram(tab, title=f"Performance indices ({scenario_name})"),
-    }
-    states = plots.controller_figure(main, f" of {main.meta['controller']} ({scenario_name})")
-    if states is not None:
-        figs[f"{states[0]}.png"] = states[1]
+    figs = report_figures(scenario_name, traces, failures, tab,
+                          None if paper_figures is False else base, proposed)
     written += [plots.save(fig, out / name) for name, fig in figs.items()]
     for old in set(stale) - set(written):  # an earlier report's, not this one's
         old.unlink(missing_ok=True)
@@ -207,6 +194,35 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     if traces_dir.is_dir() and not any(traces_dir.iterdir()):  # emptied above: not left
         traces_dir.rmdir()
     return written
+
+
+def report_figures(scenario_name: str, traces: dict, failures: dict, tab: dict, base=None,
+                   proposed: str | None = None) -> dict:
+    """{file name: figure} of :func:`write_report`: the paper's figure numbers of the test
+    ``base`` (None: none); the comparison figures name the controllers of ``failures`` that
+    diverged and are not drawn, and the single-run ones, if ``proposed`` (default aft2bc)
+    diverged, say so and which run they show instead."""
+    f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
+    wanted = "aft2bc" if proposed is None else proposed
+    main = traces.get(wanted, next(iter(traces.values())))
+    gone = f"\n(diverged, not drawn: {', '.join(failures)})" if failures else ""
+    instead = f"\n({wanted} diverged: {main.meta['controller']} drawn instead)" \
+        if wanted in failures else ""
+    figs = {
+        _name(f_pay, "payload"): plots.payload(main, f"Payload variation ({scenario_name})"),
+        _name(f_track, "tracking"): plots.tracking(
+            traces, f"Joint angle tracking ({scenario_name}){gone}"),
+        _name(f_err, "errors"): plots.errors(traces, f"Tracking errors ({scenario_name}){gone}"),
+        _name(f_u, "torques"): plots.torques(
+            main, f"Control input of {main.meta['controller']} ({scenario_name}){instead}"),
+        _name(11 if base in FIGURES else None, "indices"):
+            plots.index_histogram(tab, title=f"Performance indices ({scenario_name}){gone}"),
+    }
+    states = plots.controller_figure(
+        main, f" of {main.meta['controller']} ({scenario_name}){instead}")
+    if states is not None:
+        figs[f"{states[0]}.png"] = states[1]
+    return figs
 
 
 def _name(number, what):

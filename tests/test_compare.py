@@ -311,6 +311,38 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     assert "must be a non-negative integer" in capsys.readouterr().err
 
 
+def test_the_figures_name_the_runs_that_diverged_and_are_not_drawn():
+    """A diverged controller was simply missing from the figures' legends, and the
+    single-run figures showed another controller's run without saying why."""
+    import matplotlib.pyplot as plt
+
+    from puma_ftc.compare_report import report_figures
+    from puma_ftc.scenarios import test1
+    traces, failures = compare(test1(fault=False, duration=0.1), ["aft2bc", "pid"],
+                               gains={"aft2bc": {"c2": 5000.0}})  # diverges at 1 kHz
+    assert list(failures) == ["aft2bc"] and list(traces) == ["pid"]
+    figs = report_figures("test1-nofault", traces, failures, table(traces), "test1")
+    titles = {name: fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
+              for name, fig in figs.items()}
+    assert titles == {
+        "fig03_payload.png": "Payload variation (test1-nofault)",
+        "fig04_tracking.png": "Joint angle tracking (test1-nofault)\n"
+                              "(diverged, not drawn: aft2bc)",
+        "fig05_errors.png": "Tracking errors (test1-nofault)\n(diverged, not drawn: aft2bc)",
+        "fig06_torques.png": "Control input of pid (test1-nofault)\n"
+                             "(aft2bc diverged: pid drawn instead)",
+        "fig11_indices.png": "Performance indices (test1-nofault)\n"
+                             "(diverged, not drawn: aft2bc)",
+        "diagnostics.png": "Controller diagnostics of pid (test1-nofault)\n"
+                           "(aft2bc diverged: pid drawn instead)"}
+    for fig in figs.values():
+        plt.close(fig)
+    calm = report_figures("test1-nofault", traces, {}, table(traces), None, proposed="pid")
+    assert "\n" not in calm["torques.png"]._suptitle.get_text()
+    for fig in calm.values():
+        plt.close(fig)
+
+
 def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
     """table.csv lists a controller that diverged (it was dropped: only table.md said so),
     and a report written into the --out of an earlier one removes that one's files it does
