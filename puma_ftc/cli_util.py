@@ -155,6 +155,7 @@ class PipeTolerantStdout:
         self.reader_gone = False
 
     def write(self, text):
+        """Write ``text``, or drop it once the reader has gone; its length either way."""
         if not self.reader_gone:
             try:
                 return self._stream.write(text)
@@ -163,6 +164,7 @@ class PipeTolerantStdout:
         return len(text)
 
     def flush(self):
+        """Flush the stream, unless the reader has gone."""
         if not self.reader_gone:
             try:
                 self._stream.flush()

@@ -198,10 +198,12 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
 
 def report_figures(scenario_name: str, traces: dict, failures: dict, tab: dict, base=None,
                    proposed: str | None = None) -> dict:
-    """{file name: figure} of :func:`write_report`: the paper's figure numbers of the test
-    ``base`` (None: none); the comparison figures name the controllers of ``failures`` that
-    diverged and are not drawn, and the single-run ones, if ``proposed`` (default aft2bc)
-    diverged, say so and which run they show instead."""
+    """{file name: figure} of :func:`write_report`, titled with ``scenario_name``: the
+    comparison figures of ``traces`` ({name: Trace}, as from :func:`compare`) and of
+    ``tab`` (:func:`table` of them), with the paper's figure numbers of the test ``base``
+    (None: none), naming the controllers of ``failures`` ({name: message}) that diverged
+    and are not drawn; the single-run ones of ``proposed`` (default aft2bc), or, if it
+    diverged or did not run, of the first trace, saying so when it diverged."""
     f_pay, f_track, f_err, f_u = FIGURES.get(base, ("payload", "tracking", "errors", "torques"))
     wanted = "aft2bc" if proposed is None else proposed
     main = traces.get(wanted, next(iter(traces.values())))
