@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 from .cli_util import _port, _positive_float, check_writable
 from .trace_robot import robot_of
@@ -26,10 +25,9 @@ def check_playback(args, live: bool) -> None:
     the run's own files), --port and --open only with a ``live`` viewer, --speed only with
     some playback; ``args.speed`` is then set (default 1)."""
     if args.html is not None:
+        from .playback import check_html_path
+        check_html_path(args.html, "--html")
         check_writable(args.html, "--html", directory=False)
-        if Path(args.html).suffix.lower() not in (".html", ".htm"):  # not trace.npz, ...
-            raise ValueError(f"--html {args.html}: name an .html file (it is written whole, "
-                             "over what is there)")
     if not live:
         given = [f for f, v in (("--port", args.port is not None), ("--open", args.open)) if v]
         if given:

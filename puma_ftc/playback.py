@@ -331,6 +331,8 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     ``server``: a running :class:`MeshcatServer` to use instead. ``fps``: animation frames
     per wall-clock second. ``wait``: seconds to wait for a browser before loading the clip.
     Returns the server; if play started it (and printed its URL), the caller closes it.
+    The server runs in this process: a script that ends closes the page's connection
+    (``with play(trace) as server: input("Enter stops the viewer")`` keeps it).
 
     (The run is not streamed frame by frame: a browser still building a heavy scene, the
     UR5's or the Panda's meshes, drew a streamed run late, fast or not at all.)
@@ -344,8 +346,8 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
         vis, geoms = _build_scene(server, robot, samples)
         if own:
             print(f"Meshcat viewer: {server.url}", flush=True)
-        if open_browser:
-            webbrowser.open(server.url, new=2)
+        if open_browser and not webbrowser.open(server.url, new=2):
+            print(f"no browser could be opened here: open {server.url} yourself", flush=True)
         server.wait_for_browser(wait)
         _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
     except BaseException:
@@ -362,16 +364,42 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
     file intact). ``robot``: as in :func:`play`. ``fps``: animation frames per second of
     the page's clock (at most :data:`MAX_FRAMES` + 1 in all). ``speed``: trace seconds per
     second of the page's clock, as in :func:`play`. The page plays once on opening.
-    RuntimeError if the page would refer to an external resource (:func:`external_urls`).
+    The page's title names the scenario and the controller. ValueError, before anything
+    runs, for a ``path`` that does not end in .html or .htm (it would replace a run's
+    trace.npz as readily) or is a directory; RuntimeError if the page would refer to an
+    external resource (:func:`external_urls`).
     """
+    check_html_path(path)
     robot, samples, fps, speed = _prepare(trace, robot, fps, speed)
     with MeshcatServer(port=0) as server:
         vis, geoms = _build_scene(server, robot, samples)
         _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
-        html = _animation_last(vis.static_html())
+        html = _titled(_animation_last(vis.static_html()), trace)
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
     return write_text_atomically(path, html)
+
+
+def check_html_path(path, what: str = "path") -> None:
+    """ValueError naming ``what`` (the argument or flag) unless ``path`` names an .html or
+    .htm file that is not a directory."""
+    name = str(path)
+    if not name.strip():
+        raise ValueError(f"{what} names no file: give an .html file")
+    if Path(name).suffix.lower() not in (".html", ".htm"):  # not trace.npz, ...
+        raise ValueError(f"{what} {name}: name an .html file (it is written whole, over what "
+                         "is there)")
+    if Path(name).is_dir():
+        raise ValueError(f"{what} {name}: exists and is a directory")
+
+
+def _titled(html: str, trace) -> str:
+    """meshcat's page with the run's scenario and controller as its title, not MeshCat."""
+    import html as markup
+
+    what = " | ".join(str(trace.meta[k]) for k in ("scenario", "controller") if k in trace.meta)
+    title = markup.escape(f"{what} (puma-ftc)" if what else "puma-ftc playback")
+    return html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
 
 
 _VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'

@@ -113,6 +113,9 @@ class Trace:
         if not path.is_file():
             if given.is_file():  # README.md, metrics.json: not a trace, nor beside one
                 raise ValueError(f"{given} is neither a run directory nor a .npz trace")
+            if not given.exists() and given != path:  # "nope" was read as nope.npz
+                raise FileNotFoundError(f"no trace at {given}: no such run directory, nor a "
+                                        f"file {path}")
             raise FileNotFoundError(f"no trace file at {path}{_report_hint(given)}")
         if not zipfile.is_zipfile(path):  # numpy would take it for a pickle and say so
             raise ValueError(f"{path} is not a readable puma-ftc trace: not a .npz (zip) file")

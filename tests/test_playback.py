@@ -232,6 +232,19 @@ def test_a_server_played_on_before_shows_this_run_only(trace, robot):
             ["robot", "ghost", "fault", "paths", "payload", "labels"])
 
 
+def test_open_says_so_when_no_browser_can_be_opened(trace, robot, monkeypatch, capsys):
+    """--open printed the URL alone and waited, where no browser could be opened."""
+    import webbrowser
+    opened = []
+    monkeypatch.setattr(webbrowser, "open", lambda url, new=0: opened.append(url) or False)
+    with play(trace, robot, port=0, open_browser=True) as server:
+        printed = capsys.readouterr().out
+    assert opened == [server.url]
+    assert printed.splitlines() == [f"Meshcat viewer: {server.url}",
+                                    f"no browser could be opened here: open {server.url} "
+                                    "yourself"]
+
+
 @pytest.mark.parametrize("duration, step", [(3.5, 0.5), (7000.0, 120.0), (1e6, 10800.0)])
 def test_time_labels_stay_few_and_finite_on_long_runs(trace, robot, duration, step):
     """Past 6000 s the step was inf, and its one label "t = nan s"."""
@@ -328,6 +341,16 @@ def test_bad_settings_are_refused(trace, robot, tmp_path):
         export_html(trace, tmp_path / "x.html", load_puma())
     with pytest.raises(ValueError, match="not both"), MeshcatServer(port=0) as server:
         play(trace, robot, port=0, server=server)
+    kept = tmp_path / "trace.npz"  # export_html replaced a run's trace as readily as a page
+    kept.write_bytes(b"a run")
+    for path, message in ((kept, "name an .html file"), ("", "names no file"),
+                          (tmp_path, "name an .html file")):
+        with pytest.raises(ValueError, match=f"path {path} ?: ?{message}|path {message}"):
+            export_html(trace, path, robot)
+    (tmp_path / "d.html").mkdir()
+    with pytest.raises(ValueError, match="d.html: exists and is a directory"):
+        export_html(trace, tmp_path / "d.html", robot)
+    assert kept.read_bytes() == b"a run"
 
 
 def test_a_trace_of_another_robot_is_refused(trace, robot, tmp_path):
@@ -438,6 +461,7 @@ def test_exported_html_takes_the_umask_as_any_new_file(trace, robot, tmp_path):
 
 def test_exported_html_is_one_file_that_needs_no_network(exported):
     html = exported.read_text(encoding="utf-8")
+    assert "<title>test2 | pid (puma-ftc)</title>" in html  # not meshcat's "MeshCat"
     # Independent of playback.external_urls: the only http(s) URL in the file is the XHTML
     # namespace name inside three.js (an identifier, never fetched).
     assert set(re.findall(r"https?://[^\s\"'`<>)]*", html)) <= {"http://www.w3.org/1999/xhtml"}
@@ -616,7 +640,9 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
     assert len(a) > 100_000 and len(a) == len(b) and a.count("data:") == b.count("data:")
     assert not playback.external_urls(a)
     assert cli.main(["play", str(tmp_path / "missing")]) == 2
-    assert "no trace file" in capsys.readouterr().err
+    assert capsys.readouterr().err == (f"puma-ftc: error: no trace at {tmp_path / 'missing'}: "
+                                       "no such run directory, nor a file "
+                                       f"{tmp_path / 'missing.npz'}\n")
     report = tmp_path / "report"  # a compare report's directory: where its traces are
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
                      "--out", str(report)]) == 0
