@@ -268,7 +268,11 @@ def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animatio
         if not np.allclose(scale, 1.0):
             node["scale"] = AnimationTrack("scale", "vector3", keys, scale.tolist())
     for path, on in frames.visible.items():
-        track = AnimationTrack("visible", "boolean", keys, on.tolist())
+        # three.js steps a boolean track (discrete): a key where the value changes says all
+        # (a time label's track keyed every frame was a third of a 25 s page)
+        at = np.unique(np.concatenate(([0], np.flatnonzero(on[1:] != on[:-1]) + 1,
+                                       [on.size - 1])))
+        track = AnimationTrack("visible", "boolean", [keys[i] for i in at], on[at].tolist())
         tracks.setdefault(path, {})["visible"] = track
     clips = {vis[path].path: AnimationClip(node, fps=fps) for path, node in tracks.items()}
     return Animation(clips, default_framerate=fps)

@@ -232,6 +232,25 @@ def test_a_server_played_on_before_shows_this_run_only(trace, robot):
             ["robot", "ghost", "fault", "paths", "payload", "labels"])
 
 
+def test_a_visibility_track_keeps_a_key_only_where_its_value_changes(trace, robot):
+    """three.js steps a boolean track: keyed where the value changes (and at the ends) it
+    shows at every frame what a key per frame showed, in a fraction of the page."""
+    samples = playback._checked(trace, robot)
+    with MeshcatServer(port=0) as server:
+        vis, geoms = playback._build_scene(server, robot, samples)
+        frames = playback._frames(robot, geoms, samples, 1 / 30)
+        clips = playback._animation(vis, frames, 30.0).clips
+    keys = frames.times * 30.0
+    assert len(frames.visible) == 2 * len(MOVING) + 8  # each as robot or fault copy; labels
+    for path, on in frames.visible.items():
+        track = clips[vis[path].path].tracks["visible"]
+        assert track.frames[0] == keys[0] and track.frames[-1] == keys[-1]
+        changes = set(np.flatnonzero(on[1:] != on[:-1]) + 1)
+        assert len(track.frames) == len({0, on.size - 1} | changes) <= 4
+        shown = np.array(track.values)[np.searchsorted(track.frames, keys, side="right") - 1]
+        np.testing.assert_array_equal(shown, on, err_msg=path)
+
+
 def test_open_says_so_when_no_browser_can_be_opened(trace, robot, monkeypatch, capsys):
     """--open printed the URL alone and waited, where no browser could be opened."""
     import webbrowser
