@@ -260,13 +260,22 @@ def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animatio
     wall seconds: the clip runs ``speed`` trace seconds per second)."""
     keys, tracks = (frames.times * fps / speed).tolist(), {}
     for path, T in frames.poses.items():
+        # A link hidden (the robot's while it is faulty, the fault copy while it is not)
+        # needs no pose keys but the first after a frame it is shown in: three.js
+        # interpolates a pose between keys, so that one ends the stretch it is seen in.
+        at = np.arange(len(keys))
+        if path in frames.visible:
+            on = frames.visible[path]
+            at = np.flatnonzero(on | np.concatenate(([True], on[:-1])))
+            at = np.unique(np.concatenate((at, [len(keys) - 1])))
+        T, times = T[at], [keys[i] for i in at]
         scale = np.linalg.norm(T[:, :3, :3], axis=1)  # column norms
         quat = [pin.Quaternion(R).coeffs().tolist() for R in T[:, :3, :3] / scale[:, None, :]]
         node = tracks.setdefault(path, {})
-        node["position"] = AnimationTrack("position", "vector3", keys, T[:, :3, 3].tolist())
-        node["quaternion"] = AnimationTrack("quaternion", "quaternion", keys, quat)
+        node["position"] = AnimationTrack("position", "vector3", times, T[:, :3, 3].tolist())
+        node["quaternion"] = AnimationTrack("quaternion", "quaternion", times, quat)
         if not np.allclose(scale, 1.0):
-            node["scale"] = AnimationTrack("scale", "vector3", keys, scale.tolist())
+            node["scale"] = AnimationTrack("scale", "vector3", times, scale.tolist())
     for path, on in frames.visible.items():
         # three.js steps a boolean track (discrete): a key where the value changes says all
         # (a time label's track keyed every frame was a third of a 25 s page)

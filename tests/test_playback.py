@@ -249,6 +249,15 @@ def test_a_visibility_track_keeps_a_key_only_where_its_value_changes(trace, robo
         assert len(track.frames) == len({0, on.size - 1} | changes) <= 4
         shown = np.array(track.values)[np.searchsorted(track.frames, keys, side="right") - 1]
         np.testing.assert_array_equal(shown, on, err_msg=path)
+        # its pose: keyed at every frame it is shown in and the one after (three.js
+        # interpolates between keys), at each end, nowhere else
+        if path not in frames.poses:  # a time label
+            continue
+        posed = clips[vis[path].path].tracks["position"]
+        seen = set(np.flatnonzero(on)) | set(np.flatnonzero(on[:-1]) + 1)
+        assert posed.frames == [keys[i] for i in sorted(seen | {0, on.size - 1})]
+        at = [int(np.flatnonzero(keys == f)[0]) for f in posed.frames]
+        np.testing.assert_array_equal(posed.values, frames.poses[path][at, :3, 3])
 
 
 def test_open_says_so_when_no_browser_can_be_opened(trace, robot, monkeypatch, capsys):
