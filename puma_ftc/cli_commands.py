@@ -230,11 +230,25 @@ def _puma_scenario(args):
 
 
 def _own_scenario_note(args, scenario) -> list[str]:
-    """The conditions line of a scenario of one's own (none for a built-in)."""
+    """The conditions lines of a scenario of one's own (none for a built-in): its name and
+    duration, and, if its reference fails :func:`puma_ftc.reference.check` (q̇_d, q̈_d not
+    the derivatives of q_d, say), a warning, printed too: the run goes on, as a reference
+    with deliberate steps may."""
+    import sys
+
+    from .reference import check
+
     if ":" not in args.scenario:
         return []
-    return [f"Scenario of one's own: {scenario.name} (`{args.scenario}`), "
-            f"{scenario.duration:g} s."]
+    lines = [f"Scenario of one's own: {scenario.name} (`{args.scenario}`), "
+             f"{scenario.duration:g} s."]
+    try:
+        check(scenario.reference, args.duration or scenario.duration)
+    except ValueError as exc:
+        lines.append(f"Warning: its reference fails puma_ftc.reference.check: {exc}; it ran "
+                     "as given.")
+        print(f"puma-ftc: warning: {lines[-1][len('Warning: '):]}", file=sys.stderr)
+    return lines
 
 
 def _compare_setup(args):

@@ -339,3 +339,43 @@ def test_a_file_without_its_name_is_answered_with_what_it_holds(capsys):
              "examples/custom_controller.py:PDPlusAdaptiveBias")):
         assert cli.main([*argv, "--duration", "0.1"]) == 2
         assert capsys.readouterr().err == f"puma-ftc: error: {expected}\n"
+
+
+_NO_DERIVATIVES = '''
+from dataclasses import dataclass
+
+import numpy as np
+
+from puma_ftc.scenarios import get_scenario
+
+
+@dataclass(frozen=True)
+class Still:
+    n: int = 3
+
+    def sample(self, t):
+        return np.full(3, 0.1 * np.sin(t)), np.zeros(3), np.zeros(3)
+
+
+def scenario(duration=1.0):
+    return get_scenario("test1-nofault", duration=duration).replace(
+        reference=Still(), name="still", q0=np.zeros(3))
+'''
+
+
+def test_a_reference_of_ones_own_whose_derivatives_are_wrong_is_warned_of(tmp_path, capsys):
+    """It ran silently, with a normal table; it still runs (a step may be deliberate)."""
+    mine = tmp_path / "still.py"
+    mine.write_text(_NO_DERIVATIVES)
+    out = tmp_path / "run"
+    assert cli.main(["run", f"{mine}:scenario", "--controller", "pid", "--duration", "0.2",
+                     "--out", str(out)]) == 0
+    warning = ("its reference fails puma_ftc.reference.check: dq_d at t = 1e-05 s is not the "
+               "derivative: [0. 0. 0.] against [0.1 0.1 0.1] by central differences; it ran "
+               "as given.")
+    assert capsys.readouterr().err.splitlines()[0] == f"puma-ftc: warning: {warning}"
+    conditions = json.loads((out / "metrics.json").read_text())["conditions"]
+    assert conditions[-1] == f"Warning: {warning}"
+    assert cli.main(["run", "examples/custom_scenario.py:scenario", "--controller", "pid",
+                     "--duration", "3.5"]) == 0
+    assert "warning" not in capsys.readouterr().err  # a reference that passes
