@@ -399,11 +399,11 @@ def check_html_path(path, what: str = "path") -> None:
     name = str(path)
     if not name.strip():
         raise ValueError(f"{what} names no file: give an .html file")
+    if Path(name).is_dir():
+        raise ValueError(f"{what} {name}: exists and is a directory")
     if Path(name).suffix.lower() not in (".html", ".htm"):  # not trace.npz, ...
         raise ValueError(f"{what} {name}: name an .html file (it is written whole, over what "
                          "is there)")
-    if Path(name).is_dir():
-        raise ValueError(f"{what} {name}: exists and is a directory")
 
 
 def _titled(html: str, trace) -> str:

@@ -372,7 +372,7 @@ def test_bad_settings_are_refused(trace, robot, tmp_path):
     kept = tmp_path / "trace.npz"  # export_html replaced a run's trace as readily as a page
     kept.write_bytes(b"a run")
     for path, message in ((kept, "name an .html file"), ("", "names no file"),
-                          (tmp_path, "name an .html file")):
+                          (tmp_path, "exists and is a directory")):
         with pytest.raises(ValueError, match=f"path {path} ?: ?{message}|path {message}"):
             export_html(trace, path, robot)
     (tmp_path / "d.html").mkdir()
