@@ -204,7 +204,8 @@ LEGEND = ("ISV, max_abs_u and chattering are of the commanded torque (the contro
           "band); band: twice the largest "
           "|e| over the last second before the run's first fault onset, at least 1 mrad, "
           "unless given (a fault within a second of the start has the start-up transient in "
-          "that window).")
+          "that window). -: none (a joint without a fault has no index of the fault; nan in "
+          "the files).")
 """One paragraph explaining the indices of :func:`of_trace` that are not self-evident."""
 
 
@@ -269,6 +270,9 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}", units=None) -> 
     units : dict[str, str], optional
         Units by index, shown as "IAE [rad·s]" (e.g. :data:`UNITS`); indices without one
         keep their bare name.
+
+    NaN (an index a joint does not have: the post-fault ones without a fault) is shown as
+    "-", as in :func:`puma_ftc.compare.markdown`.
     """
     if not metrics:
         raise ValueError("metrics is empty")
@@ -286,7 +290,8 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}", units=None) -> 
              "|---|" + "---:|" * n]
     for key, values in rows.items():
         label = f"{key} [{units[key]}]" if units and key in units else key
-        lines.append(f"| {label} | " + " | ".join(fmt.format(v) for v in values) + " |")
+        cells = ("-" if np.isnan(v) else fmt.format(v) for v in values)  # as compare's
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
