@@ -556,8 +556,9 @@ def test_the_command_runs_it_on_two_workers_and_keeps_the_file_it_ran(mine, tmp_
     ({"add": "scen.py:additive"}, {"fixed": {"scenario": "test1"}, "options": LONG},
      "[scenarios] add is set but no run uses it (name it in scenario"),
     ({"wob": "scen.py:wobble"}, {"fixed": {"scenario": "wob", "fault.scale": 2.0}},
-     "its CallableFault is none of the kinds none, additive, intermittent, loe, drift, "
-     "stuck: set fault.kind"),
+     "fault.scale: a row that sets a fault parameter rebuilds the base scenario's fault as "
+     "one of the kinds none, additive, intermittent, loe, drift, stuck (fault.kind, by "
+     "default the base fault's own), but its CallableFault is none of them: set fault.kind"),
     ({"wob": "scen.py:wobble"}, {"fixed": {"scenario": "wob", "fault.kind": "intermittent"}},
      "its fault CallableFault has none"),
     ({}, {"fixed": {"scenario": "add"}}, "cycloid, or a scenario of your own named in "
