@@ -65,7 +65,18 @@ class Trace:
 
     @property
     def n(self) -> int:
+        """The number of joints (columns of q); the samples are ``len(t)``."""
         return self.q.shape[1]
+
+    def __repr__(self) -> str:
+        """What the run is, in one line (the dataclass's printed every array)."""
+        what = " | ".join(str(self.meta[k]) for k in ("scenario", "controller") if k in self.meta)
+        span = f"{self.t[0]:g}-{self.t[-1]:g} s" if self.t.size else "no samples"
+        diag = f", diagnostics {', '.join(self.diagnostics)}" if self.diagnostics else ""
+        gone = f", diverged at {self.meta['diverged']['t']:g} s" \
+            if isinstance(self.meta.get("diverged"), dict) else ""
+        return (f"<Trace {what or 'of a run'}: {self.t.size} samples, {span}, {self.n} "
+                f"joints{diag}{gone}>")
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, Trace):

@@ -188,3 +188,20 @@ def test_an_empty_mapping_of_diagnostics_is_none_yet_a_dict_subclass_too():
     rec.record(1, OrderedDict(b=np.ones(2)))
     rec.record(2, OrderedDict(b=np.zeros(2)))
     assert np.isnan(rec.arrays["b"][0]).all() and rec.arrays["b"][1:].tolist() == [[1, 1], [0, 0]]
+
+
+def test_a_trace_prints_as_one_line_saying_what_run_it_is():
+    """print(trace) printed every array (a 25 s run: pages of numbers)."""
+    from puma_ftc.controllers import make_controller
+    from puma_ftc.trace import Trace
+
+    tr = simulate(load_puma(), make_controller("aft2bc"), get_scenario("test1-nofault",
+                                                                       duration=0.2))
+    assert repr(tr) == str(tr) == ("<Trace test1-nofault | aft2bc: 201 samples, 0-0.2 s, 3 "
+                                   "joints, diagnostics eps_hat, theta_norm, u_a, u_r, u_p>")
+    assert tr.n == 3 and "joints" in type(tr).n.__doc__
+    bare = Trace(**{k: getattr(tr, k) for k in ("t", "q", "dq", "q_ref", "dq_ref", "ddq_ref",
+                                                 "u_cmd", "u_applied", "payload",
+                                                 "fault_active")},
+                 meta={"diverged": {"t": 0.201, "message": "m"}})
+    assert repr(bare) == "<Trace of a run: 201 samples, 0-0.2 s, 3 joints, diverged at 0.201 s>"
