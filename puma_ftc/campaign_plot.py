@@ -228,5 +228,6 @@ def _recovery(rows, groups, name="campaign"):
     bars.set_xticks(x, [_title(g) + (f"\n(+{h} without a fault)" if h else "")
                         for g, h in zip(groups, healthy)])
     bars.set_ylabel("runs with a fault\n(and any diverged)")
+    bars.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))  # counts
     bars.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     return fig

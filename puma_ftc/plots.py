@@ -262,12 +262,17 @@ def torques(trace, title="Control input"):
     ``title`` (Figs. 6 and 10): the whole run on the left, from :data:`ZOOM_FROM` on at its
     own scale on the right (the initial-error transient sets the left one's)."""
     fig, axes, zooms = _joint_axes(trace.n, title, zoom=True)
+    limit = trace.meta.get("torque_limit")  # per joint, N·m, or None
     for j, (ax, zx) in enumerate(zip(axes, zooms)):
         for a in (ax, zx):
             a.plot(trace.t, trace.u_cmd[:, j], lw=1.0, color="C0", label="commanded u",
                    zorder=2)
             a.plot(trace.t, trace.u_applied[:, j], lw=0.9, color="C1", ls=(0, (4, 3)),
                    label="applied u_f (dashed)", zorder=3)  # both seen where they agree
+            if limit is not None:  # the saturation u is clipped to before the fault
+                for sign in (1, -1):
+                    a.axhline(sign * limit[j], color="0.45", lw=0.8, ls="-.", zorder=1,
+                              label="torque limit")
             _mark_faults(a, trace, j)
             a.grid(alpha=0.3)
         ax.set_ylabel(f"u{j + 1} [N·m]")

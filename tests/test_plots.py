@@ -121,6 +121,24 @@ def test_tracking_draws_the_reference_over_every_line(traces):
     _close(fig)
 
 
+def test_the_torque_figure_draws_the_torque_limit_of_the_run():
+    """With --torque-limit nothing marked the bound that the commanded torque is clipped to."""
+    sc = get_scenario("test1-nofault", duration=0.6)
+    limited = simulate(load_puma(), make_controller("pid"), sc,
+                       SimOptions(torque_limit=(300.0, 400.0, 500.0)))
+    fig = plots.torques(limited)
+    for j, bound in enumerate((300.0, 400.0, 500.0)):
+        for ax in fig.axes[2 * j:2 * j + 2]:  # the whole run and its zoom
+            drawn = sorted(ln.get_ydata()[0] for ln in ax.get_lines()
+                           if ln.get_label() == "torque limit")
+            assert drawn == [-bound, bound]
+    _close(fig)
+    free = plots.torques(simulate(load_puma(), make_controller("pid"), sc))
+    assert not [ln for ax in free.axes for ln in ax.get_lines()
+                if ln.get_label() == "torque limit"]
+    _close(free)
+
+
 def test_torque_zoom_spans_the_torque_after_the_transient(traces):
     tr = traces["aft2bc"]
     fig = plots.torques(tr)
@@ -201,6 +219,10 @@ def test_campaign_figures_carry_the_name_units_and_how_many_runs_recovered():
                       "never recovered": [1.0], "diverged": [1.0]}
     assert [t.get_text() for t in bars.texts] == ["1"] * 4
     assert bars.get_xticklabels()[0].get_text() == "pid\n(+1 without a fault)"
+    _close(fig)
+    fig = _recovery(rows[:1], [("pid", None)], "sweep-1")  # one run: ticks at 0.2 runs
+    ticks = fig.axes[1].get_yticks()
+    assert ticks.size and np.array_equal(ticks, np.round(ticks))  # counts
     _close(fig)
 
 
