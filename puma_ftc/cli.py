@@ -62,7 +62,10 @@ def _noise_args(p):
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``puma-ftc`` and its subcommands: check-dynamics, run, play, compare,
     campaign (each sets ``func``, the function that runs it)."""
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="puma-ftc", description="Fault-tolerant control of the PUMA 560 (AFT2BC)")
+    ap.add_argument("--version", action="version", version=f"puma-ftc {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     cd = sub.add_parser("check-dynamics", help="Pinocchio vs the paper's closed-form dynamics")
     cd.add_argument("-n", type=_positive_int, default=1000, help="number of random states (default 1000)")
@@ -127,6 +130,9 @@ def _add_run(sub) -> None:
                           "on the PUMA fault onsets must lie inside it, so for short trials "
                           "use a -nofault scenario; another robot's scenario is rescaled to "
                           "the run: its motion, move time and fault onsets scale with it)")
+    run.add_argument("--gains", default=None, metavar="FILE",
+                     help="TOML file of gains replacing the controller's defaults (its table "
+                          "of the file, as compare --gains: examples/gains/*.toml)")
     _noise_args(run)
     _model_error_args(run, other_robots=True)
     _torque_limit_arg(run)

@@ -20,6 +20,7 @@ def run_command(args) -> int:
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
+    from .robots import load
     from .simulate import SimOptions, SimulationDiverged, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
@@ -35,7 +36,11 @@ def run_command(args) -> int:
     if args.scenario in generic_scenarios.REGISTRY and args.plant != "pinocchio":
         raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
                          "(the closed form is the PUMA's)")
-    if ":" in args.controller or args.controller.endswith(".py"):  # FILE.py:NAME, one's own
+    own_controller = ":" in args.controller or args.controller.endswith(".py")
+    if args.gains and own_controller:
+        raise ValueError(f"--gains replaces a built-in controller's gains; {args.controller} "
+                         "is one of your own (set its gains in its file)")
+    if own_controller:  # FILE.py:NAME, one of one's own
         robot, scenario, nominal = _compare_setup(args)
         robot = load_puma() if robot is None else robot
         controller = load_controller(args.controller, nominal, "--controller")
@@ -46,12 +51,15 @@ def run_command(args) -> int:
         sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         robot, controller, scenario = generic_scenarios.setup(
-            args.scenario, args.controller, rate=args.rate, model_error=error, **sized)
+            args.scenario, args.controller, rate=args.rate, model_error=error,
+            gains=_run_gains(args, load(generic_scenarios.REGISTRY[args.scenario][0])),
+            **sized)
         notes = _conditions(args, [args.controller], gains_rule=True)
     else:
         scenario = _puma_scenario(args)
-        robot = load_puma()
-        controller = make_controller(args.controller, nominal=_nominal(args))
+        robot, nominal = load_puma(), _nominal(args)
+        controller = make_controller(args.controller, nominal=nominal,
+                                     gains=_run_gains(args, nominal))
         notes = _conditions(args, [args.controller]) + _own_scenario_note(args, scenario)
     plant = make_plant(args.plant, robot)
     server = serve(args.port) if args.meshcat else None  # a taken port before the run
@@ -69,6 +77,20 @@ def run_command(args) -> int:
     if server is not None:
         return watch(trace, server, args.speed, args.open)
     return 0
+
+
+def _run_gains(args, robot) -> dict | None:
+    """``run --gains``: the table of ``args.controller`` in the file (checked on ``robot``,
+    :func:`compare.load_gains`), None without the flag; ValueError if the file has none."""
+    from .compare import load_gains
+
+    if not args.gains:
+        return None
+    tables = load_gains(args.gains, robot)
+    if args.controller not in tables:
+        raise ValueError(f"--gains {args.gains}: no [{args.controller}] table (it holds "
+                         f"{', '.join(f'[{k}]' for k in tables) or 'none'})")
+    return tables[args.controller]
 
 
 def _report_diverged(args, exc, scenario, controller, plant, notes) -> None:

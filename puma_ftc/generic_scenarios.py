@@ -213,7 +213,7 @@ def get(name: str, **kwargs) -> tuple[robots.LoadedRobot, Scenario]:
 
 
 def setup(name: str, controller: str = "aft2bc", rate: float = 1000.0, model_error=None,
-          **kwargs) -> Setup:
+          gains=None, **kwargs) -> Setup:
     """A :data:`REGISTRY` scenario with a fresh plant and ``controller`` given
     :func:`robots.suggested_gains` for a separate nominal robot (no payload), evaluated
     over the reference's configurations.
@@ -223,13 +223,14 @@ def setup(name: str, controller: str = "aft2bc", rate: float = 1000.0, model_err
     for; ``model_error``: None (the nominal robot is exact) or (scale, armature_scale) for
     :func:`puma_ftc.robot.with_model_error`, a wrong nominal robot from which both the
     suggested gains and a model-based controller's model then come, as they would for a
-    designer holding that model; ``kwargs`` go to :func:`scenario_for` (an unknown keyword
-    raises TypeError)."""
+    designer holding that model; ``gains``: a mapping of fields replacing some of the
+    suggested ones; ``kwargs`` go to :func:`scenario_for` (an unknown keyword raises
+    TypeError)."""
     robot, scenario = get(name, **kwargs)
     nominal = robots.load(REGISTRY[name][0])
     if model_error is not None:
         from .robot import with_model_error
         nominal = with_model_error(nominal, *model_error)
     q_path = reference_configurations(scenario)
-    return Setup(robot, robots.make_controller(controller, nominal, q=q_path, rate=rate),
-                 scenario)
+    return Setup(robot, robots.make_controller(controller, nominal, q=q_path, rate=rate,
+                                               gains=gains), scenario)

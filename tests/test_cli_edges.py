@@ -379,3 +379,45 @@ def test_a_reference_of_ones_own_whose_derivatives_are_wrong_is_warned_of(tmp_pa
     assert cli.main(["run", "examples/custom_scenario.py:scenario", "--controller", "pid",
                      "--duration", "3.5"]) == 0
     assert "warning" not in capsys.readouterr().err  # a reference that passes
+
+
+def test_run_gains_replaces_the_controllers_gains_from_its_table(tmp_path, capsys):
+    """run --gains (compare had it alone): the controller's table of the file."""
+    from puma_ftc import generic_scenarios
+
+    gains = tmp_path / "g.toml"
+    gains.write_text("[pid]\nkp = 4000.0\n\n[aft2bc]\nc2 = 200.0\n")
+    out = tmp_path / "r"
+    assert cli.main(["run", "test1-nofault", "--controller", "pid", "--gains", str(gains),
+                     "--duration", "0.2", "--out", str(out)]) == 0
+    sc = get_scenario("test1-nofault", duration=0.2)
+    same = simulate(load_puma(), make_controller("pid", gains={"kp": 4000.0}), sc)
+    default = simulate(load_puma(), make_controller("pid"), sc)
+    tr = Trace.load(out)
+    assert np.array_equal(tr.u_cmd, same.u_cmd) and not np.array_equal(tr.u_cmd, default.u_cmd)
+    assert f"Gains replaced from `{gains}`." in tr.meta["conditions"]
+    assert cli.main(["run", "ur5-3dof", "--controller", "pid", "--gains", str(gains),
+                     "--duration", "0.2", "--out", str(out)]) == 0
+    robot, controller, scenario = generic_scenarios.setup("ur5-3dof", "pid", duration=0.2,
+                                                          gains={"kp": 4000.0})
+    assert np.array_equal(Trace.load(out).u_cmd, simulate(robot, controller, scenario).u_cmd)
+    capsys.readouterr()
+    for controller, message in (
+            ("smc", f"--gains {gains}: no [smc] table (it holds [pid], [aft2bc])"),
+            ("examples/custom_controller.py:PDPlusAdaptiveBias",
+             "--gains replaces a built-in controller's gains; "
+             "examples/custom_controller.py:PDPlusAdaptiveBias is one of your own")):
+        assert cli.main(["run", "test1-nofault", "--controller", controller, "--gains",
+                         str(gains), "--duration", "0.2"]) == 2
+        assert message in capsys.readouterr().err
+
+
+def test_the_version_is_the_packages(capsys):
+    import importlib.metadata
+
+    import puma_ftc
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out == f"puma-ftc {puma_ftc.__version__}\n"
+    assert puma_ftc.__version__ == importlib.metadata.version("puma-ftc")  # pyproject's
