@@ -97,9 +97,12 @@ def compare(robot: Robot, n: int = 1000, seed: int = 0, m0: float = 5.0) -> dict
 def format_report(worst: dict[str, float], n: int, seed: int) -> str:
     """The table ``puma-ftc check-dynamics`` prints: the ``worst`` dict of :func:`compare`,
     one row per key, under a title giving ``n`` states and ``seed``."""
-    lines = [f"Pinocchio vs Appendix A on {n} random states (seed {seed})", "",
-             f"{'quantity':<58} {'max abs diff':>14}", "-" * 73]
+    rows = []
     for key, value in worst.items():
         group, name = key.split(":", 1)
-        lines.append(f"{group + ': ' + name:<58} {value:>14.3e}")
+        rows.append((f"{group}: {name.strip()}", value))
+    width = max([len("quantity"), *(len(label) for label, _ in rows)])  # the longest label
+    lines = [f"Pinocchio vs Appendix A on {n} random states (seed {seed})", "",
+             f"{'quantity':<{width}} {'max abs diff':>14}", "-" * (width + 15)]
+    lines += [f"{label:<{width}} {value:>14.3e}" for label, value in rows]
     return "\n".join(lines)

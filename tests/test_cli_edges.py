@@ -421,3 +421,15 @@ def test_the_version_is_the_packages(capsys):
     assert info.value.code == 0
     assert capsys.readouterr().out == f"puma-ftc {puma_ftc.__version__}\n"
     assert puma_ftc.__version__ == importlib.metadata.version("puma-ftc")  # pyproject's
+
+
+def test_check_dynamics_aligns_its_numbers_under_the_longest_quantity():
+    """The payload row's long name pushed its number out of the column."""
+    from puma_ftc.checks import format_report
+
+    lines = format_report({"a:short": 1.0, "b:a much longer quantity name": 2e-15}, 5, 0
+                          ).splitlines()
+    rows = lines[2:]
+    assert {len(r) for r in rows} == {len(rows[1])} == {len("b: a much longer quantity name")
+                                                       + 15}
+    assert lines[4].endswith("     1.000e+00") and lines[5].endswith("     2.000e-15")
