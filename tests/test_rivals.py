@@ -405,6 +405,13 @@ def test_a_model_based_controller_keeps_its_own_copy_of_the_nominal_model():
     assert np.array_equal(c.inverse_dynamics(q, np.zeros(3), np.zeros(3)), before)
     assert np.allclose(before, load_puma().gravity(q), atol=1e-12)
     assert not np.allclose(r.gravity(q), before)
+    # its gravity(q), for a PD with gravity compensation of one's own: Ĝ of its own model
+    from puma_ftc import closed_form
+    first = c.gravity(q)
+    np.testing.assert_allclose(first, before, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(first, closed_form.ClosedForm().gravity(q), rtol=0, atol=1e-10)
+    other = c.gravity(q + 0.5)
+    assert not np.allclose(other, first) and np.array_equal(first, c.gravity(q))  # no alias
 
 
 def test_the_rfntsm_gain_stops_at_k_max_and_k0(nominal):

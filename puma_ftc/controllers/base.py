@@ -175,3 +175,9 @@ class NominalModelController(Controller):
         positions ``q`` [rad], velocities ``dq`` [rad/s] and accelerations ``ddq``
         [rad/s²], each of shape (n,) (one ``pinocchio.rnea`` call)."""
         return pin.rnea(self.model, self.data, q, dq, ddq)
+
+    def gravity(self, q) -> np.ndarray:
+        """Ĝ(q) of the nominal model [N·m], shape (n,), at joint positions ``q`` [rad]
+        (``pinocchio.computeGeneralizedGravity``): the torque that holds the arm still
+        there, as for a PD with gravity compensation."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
