@@ -98,6 +98,9 @@ def test_bad_gains_rejected(bad):
 def test_good_sigma_and_n_sets_are_taken():
     assert AFT2BC(AFT2BCGains(sigma=[0.2, 0.3], n_sets=3.0)).basis.n_rules == 9
     assert type1_twin(AFT2BCGains(sigma=0.3)).basis.n_rules == 25
+    with pytest.raises(TypeError, match=r"gains must be an AFT2BCGains, got AFT2BC \(for "
+                                        r"AFT2BC's own: type1_twin\(AFT2BCGains\(\)\)\)"):
+        type1_twin(AFT2BC())  # it was: 'AFT2BC' object has no attribute 'sigma'
 
 
 @pytest.mark.parametrize("make", [AFT2BC, PID])
@@ -149,6 +152,40 @@ def test_wind_up_with_small_leakage_destabilises_test1():
         simulate(load_puma(), AFT2BC(AFT2BCGains(gamma=4e4, sigma2=0.01, eta=2000.0)),
                  get_scenario("test1"))
     assert 14.5 < info.value.t < 16.0
+
+
+def _stuck_joint_3(end):
+    """Sinusoids (30/20/25 deg at 1/1.5/2 rad/s about [0, -30, 20] deg) from rest on them,
+    8 kg picked up at 3 s, joint 3's actuator stuck from 6 s to ``end`` (a new user's
+    scenario, its loss of effectiveness on joint 2 left out)."""
+    from puma_ftc import faults, reference
+    from puma_ftc.payloads import StaircasePayload
+    from puma_ftc.scenarios import Scenario
+
+    ref = reference.Sinusoid(offset=np.radians([0.0, -30.0, 20.0]),
+                             amplitude=np.radians([30.0, 20.0, 25.0]),
+                             omega=[1.0, 1.5, 2.0], phase=0.0)
+    return Scenario(name="stuck-3", reference=ref,
+                    payload=StaircasePayload(times=(0.0, 3.0), masses=(0.0, 8.0)),
+                    fault=faults.Stuck(6.0, end=end, joints=(2,), n=3),
+                    q0=ref.sample(0.0)[0], duration=8.0)
+
+
+def test_theta_winds_up_while_an_actuator_is_stuck_and_aft2bc_diverges_after_it():
+    """Beyond the paper's faults (docs/reproduction.md, Pitfalls): a stuck actuator ignores
+    u, e2 grows, and θ̇ = γ e2 W − σ1 θ integrates it (no anti-windup in Eq. 26). Measured:
+    ‖θ‖ of joint 3 88 at 6 s, 5618 at 6.5 s; after the release AFT2BC diverges at 6.992 s;
+    its type-1 twin (4197) survives, and a 0.2 s stuck stretch (165) does not destabilise
+    AFT2BC."""
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(load_puma(), AFT2BC(), _stuck_joint_3(6.5))
+    theta = info.value.trace.diagnostics["theta_norm"][:, 2]
+    assert theta[6000] == pytest.approx(88, abs=2) and theta[6500] == pytest.approx(5618, rel=0.02)
+    assert 6.9 < info.value.t < 7.1
+    twin = simulate(load_puma(), type1_twin(), _stuck_joint_3(6.5))  # its own gains
+    assert np.nanmax(twin.diagnostics["theta_norm"][:, 2]) == pytest.approx(4197, rel=0.02)
+    short = simulate(load_puma(), AFT2BC(), _stuck_joint_3(6.2))
+    assert np.nanmax(short.diagnostics["theta_norm"][:, 2]) < 500
 
 
 @pytest.fixture(scope="module")

@@ -187,7 +187,11 @@ Test 1 total IAE 0.0945."""
 
 def type1_twin(gains: AFT2BCGains = AFT1BC_GAINS) -> AFT2BC:
     """The same controller on type-1 Gaussian sets (σ = the type-2 sets' upper σ); by
-    default with its own tuned gains; pass ``AFT2BCGains()`` for AFT2BC's."""
+    default with its own tuned gains; pass ``AFT2BCGains()`` for AFT2BC's (TypeError for
+    anything else: a controller has no attribute ``sigma`` to say so)."""
+    if not isinstance(gains, AFT2BCGains):
+        raise TypeError(f"gains must be an AFT2BCGains, got {type(gains).__name__} (for "
+                        "AFT2BC's own: type1_twin(AFT2BCGains()))")
     sigma = gains.sigma
     if sigma is None:
         sigma = float(IT2Partition.uniform(k=gains.n_sets).params[3, 0])
