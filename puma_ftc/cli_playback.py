@@ -25,7 +25,7 @@ def check_playback(args, live: bool) -> None:
     the run's own files), --port and --open only with a ``live`` viewer, --speed only with
     some playback; ``args.speed`` is then set (default 1)."""
     if args.html is not None:
-        from .playback import check_html_path
+        from .playback_html import check_html_path
         check_html_path(args.html, "--html")
         check_writable(args.html, "--html", directory=False)
     if not live:
@@ -70,7 +70,7 @@ def watch(trace, server, speed, open_browser, robot=None) -> int:
 def write_html(trace, path, speed) -> None:
     """``trace`` as one self-contained HTML page at ``path``, played at ``speed``, on the
     robot it ran on; prints the path."""
-    from .playback import export_html
+    from .playback_html import export_html
 
     print(f"wrote {export_html(trace, path, robot_of(trace), speed=speed)}")
 

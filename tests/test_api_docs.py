@@ -119,5 +119,8 @@ def test_names_that_moved_still_import_from_their_old_modules():
     for name in campaign_build._MOVED:
         assert getattr(campaign_build, name) is getattr(campaign_controllers, name)
     assert cli.RUN_FILES is cli_commands.RUN_FILES
+    from puma_ftc import playback, playback_html
+    for name in playback._MOVED:
+        assert getattr(playback, name) is getattr(playback_html, name)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         campaign_build.nope

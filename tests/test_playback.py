@@ -27,7 +27,8 @@ from matplotlib import image as mpimg
 from pinocchio.visualize import MeshcatVisualizer
 
 from puma_ftc import playback
-from puma_ftc.playback import MeshcatServer, PortInUseError, export_html, play
+from puma_ftc.playback import MeshcatServer, PortInUseError, play
+from puma_ftc.playback_html import export_html
 from puma_ftc.robot import load_puma
 from puma_ftc.simulate import SimOptions, run
 from puma_ftc.trace import Trace
