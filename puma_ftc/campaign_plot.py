@@ -44,8 +44,11 @@ def _levels(rows, name):
     appearance, then "" (rows that do not set it: another controller than a gain's)."""
     values = list(dict.fromkeys(r.get(name) for r in rows))
     unset = [v for v in values if v in ("", None)]
-    numbers = sorted(v for v in values if isinstance(v, float))
-    return numbers + [v for v in values if not isinstance(v, float) and v not in unset] + unset
+    # ints too: read_results gives seeds and int arguments of one's own back as ints
+    number = [isinstance(v, (int, float)) and not isinstance(v, bool) for v in values]
+    numbers = sorted(v for v, is_number in zip(values, number) if is_number)
+    return numbers + [v for v, is_number in zip(values, number)
+                      if not is_number and v not in unset] + unset
 
 
 def _label(value):
