@@ -195,7 +195,7 @@ def test_run_refuses_a_bad_speed_before_it_simulates(tmp_path, capsys):
 def test_play_html_is_written_at_the_speed_asked(tmp_path, monkeypatch):
     """`play DIR --html P --speed 2` hands speed 2 to export_html (it was tested only for
     `run --html`, in a browser)."""
-    from puma_ftc import cli, playback
+    from puma_ftc import cli, playback_html
     from puma_ftc.controllers import PID
     from puma_ftc.robot import load_puma
     from puma_ftc.scenarios import get_scenario
@@ -204,7 +204,7 @@ def test_play_html_is_written_at_the_speed_asked(tmp_path, monkeypatch):
     tr = simulate(load_puma(), PID(), get_scenario("test2-nofault"), SimOptions(duration=0.05))
     tr.save(tmp_path / "run" / "trace.npz")
     calls = []
-    monkeypatch.setattr(playback, "export_html",
+    monkeypatch.setattr(playback_html, "export_html",
                         lambda trace, path, robot=None, speed=1.0, **kw: calls.append(speed) or path)
     assert cli.main(["play", str(tmp_path / "run"), "--html", str(tmp_path / "p.html"),
                      "--speed", "2"]) == 0
@@ -400,7 +400,11 @@ def test_run_gains_replaces_the_controllers_gains_from_its_table(tmp_path, capsy
                      "--duration", "0.2", "--out", str(out)]) == 0
     robot, controller, scenario = generic_scenarios.setup("ur5-3dof", "pid", duration=0.2,
                                                           gains={"kp": 4000.0})
-    assert np.array_equal(Trace.load(out).u_cmd, simulate(robot, controller, scenario).u_cmd)
+    assert controller.gains.kp == 4000.0  # the gain reached the controller the rule built
+    ruled = generic_scenarios.setup("ur5-3dof", "pid", duration=0.2)
+    got = Trace.load(out).u_cmd
+    assert np.array_equal(got, simulate(robot, controller, scenario).u_cmd)
+    assert not np.array_equal(got, simulate(*ruled).u_cmd)
     capsys.readouterr()
     for controller, message in (
             ("smc", f"--gains {gains}: no [smc] table (it holds [pid], [aft2bc])"),
@@ -433,3 +437,39 @@ def test_check_dynamics_aligns_its_numbers_under_the_longest_quantity():
     assert {len(r) for r in rows} == {len(rows[1])} == {len("b: a much longer quantity name")
                                                        + 15}
     assert lines[4].endswith("     1.000e+00") and lines[5].endswith("     2.000e-15")
+
+
+def test_code_of_ones_own_may_replace_stdout_during_a_command(tmp_path):
+    """main flushed whatever sys.stdout was at its end: a controller file that silenced
+    output (sys.stdout = None) crashed it after the run."""
+    import subprocess
+    import sys
+
+    mine = tmp_path / "quiet.py"
+    mine.write_text("import sys\nfrom puma_ftc.controllers import PID\n\n\n"
+                    "def quiet():\n    sys.stdout = None\n    return PID()\n")
+    done = subprocess.run([sys.executable, "-m", "puma_ftc.cli", "run", "test1-nofault",
+                           "--controller", f"{mine}:quiet", "--duration", "0.1"],
+                          capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stderr) == (0, "")
+
+
+def test_the_place_of_an_error_is_in_ones_own_code_wherever_that_lies(tmp_path, monkeypatch):
+    """A project whose folder is the venv's prefix (python -m venv .) was taken for an
+    installed library: only the libraries' folders are left out, not whole prefixes."""
+    import sys
+
+    from puma_ftc.cli import _where
+    mine = tmp_path / "mine.py"
+    mine.write_text("def fail():\n    raise ValueError('mine')\n")
+    monkeypatch.setattr(sys, "prefix", str(tmp_path))
+    monkeypatch.setattr(sys, "exec_prefix", str(tmp_path))
+    scope = {}
+    exec(compile(mine.read_text(), str(mine), "exec"), scope)
+    with pytest.raises(ValueError) as info:
+        scope["fail"]()
+    assert _where(info.value) == f" (at {mine}:2, in fail)"
+    with pytest.raises(ValueError) as info:
+        np.zeros(2) + np.zeros(3)  # raised in C: the innermost Python frame is this one
+    assert _where(info.value) == f" (at {__file__}:{info.tb.tb_lineno}, in " \
+        "test_the_place_of_an_error_is_in_ones_own_code_wherever_that_lies)"
