@@ -209,8 +209,9 @@ def _where(exc) -> str:
     from pathlib import Path
 
     package = Path(__file__).resolve().parent
-    installed = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.exec_prefix,
-                                             *sysconfig.get_paths().values())}
+    paths = sysconfig.get_paths()  # the libraries' folders, not whole prefixes: a project
+    installed = {Path(paths[k]).resolve() for k in ("stdlib", "platstdlib", "purelib",
+                                                    "platlib") if k in paths}  # may be a venv
     for frame in reversed(traceback.extract_tb(exc.__traceback__)):
         where = Path(frame.filename).resolve()
         if frame.filename.startswith("<") or where.is_relative_to(package) or any(
@@ -225,9 +226,9 @@ def main(argv=None) -> int:
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
     after Ctrl-C."""
     args = build_parser().parse_args(argv)
-    real = sys.stdout
+    real, wrapped = sys.stdout, None
     if real is not None and real is sys.__stdout__:  # not a test's capture
-        sys.stdout = PipeTolerantStdout(real)
+        sys.stdout = wrapped = PipeTolerantStdout(real)
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
@@ -243,9 +244,10 @@ def main(argv=None) -> int:
               "--duration or a lower --rate needs less", file=sys.stderr)
         return 2
     finally:
-        if sys.stdout is not real:
-            sys.stdout.flush()  # what is still buffered, while a closed pipe is tolerated
-            sys.stdout = real
+        if wrapped is not None:
+            wrapped.flush()  # what is still buffered, while a closed pipe is tolerated
+            if sys.stdout is wrapped:  # not if code of one's own replaced it meanwhile
+                sys.stdout = real
 
 
 if __name__ == "__main__":
