@@ -96,15 +96,36 @@ def _run_gains(args, robot) -> dict | None:
 def _report_diverged(args, exc, scenario, controller, plant, notes) -> None:
     """``run --out``/``--html`` of a run that diverged: what it recorded up to its last
     sample before (``exc.trace``), written as a run's files are, its metrics of that part,
-    so that what led there can be looked at; a note on ``exc`` says where."""
-    if exc.trace is None or not (args.out or args.html) or not hasattr(exc, "add_note"):
+    so that what led there can be looked at; a note on ``exc`` says where, or why nothing
+    was written (fewer than the two samples a trace's metrics and playback need, or a
+    failure writing them, which must not hide the divergence)."""
+    if not (args.out or args.html):
+        return
+    rows = 0 if exc.trace is None else exc.trace.t.size
+    if rows < 2:
+        _note(exc, f"(nothing written to {_targets(args)}: {rows} sample(s) recorded before "
+                   "the divergence, fewer than the 2 a run's files need)")
         return
     last = exc.trace.t[-1]
     notes = [*notes, f"Diverged: the run up to t = {last:g} s, its last sample before the "
                      f"divergence ({exc})."]
-    _report(args, exc.trace, scenario, controller, plant, notes)
-    exc.add_note(f"(the run up to t = {last:g} s, its last sample before the divergence, "
-                 f"is written to {' and '.join(str(p) for p in (args.out, args.html) if p)})")
+    try:
+        _report(args, exc.trace, scenario, controller, plant, notes)
+    except (ValueError, OSError, RuntimeError) as failed:
+        _note(exc, f"(the run up to the divergence could not be written: {failed})")
+        return
+    _note(exc, f"(the run up to t = {last:g} s, its last sample before the divergence, "
+               f"is written to {_targets(args)})")
+
+
+def _targets(args) -> str:
+    return " and ".join(str(p) for p in (args.out, args.html) if p)
+
+
+def _note(exc, text) -> None:
+    """``text`` as a note on ``exc`` (Python 3.11 and later; before, none)."""
+    if hasattr(exc, "add_note"):
+        exc.add_note(text)
 
 
 def _report(args, trace, scenario, controller, plant, notes) -> None:

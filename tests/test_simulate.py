@@ -448,6 +448,26 @@ def test_run_out_writes_a_diverged_run_up_to_its_last_sample(tmp_path, capsys):
     assert cli.main(["run", "test1-nofault", "--controller", f"{mine}:unstable",
                      "--duration", "2"]) == 2  # no --out: nothing written, no note
     assert capsys.readouterr().err.splitlines()[-1].startswith("puma-ftc: error: simulation")
+    # fewer than two samples before it (a run's metrics and playback need two): the
+    # divergence is still the error (metrics' refusal of one sample replaced it), and
+    # the note says why nothing was written
+    nan = tmp_path / "nan.py"
+    nan.write_text("import numpy as np\nfrom puma_ftc.controllers import Controller\n\n\n"
+                   "class Late(Controller):\n    name = 'late'\n\n"
+                   "    def step(self, t, q, dq, qd, dqd, ddqd):\n"
+                   "        return np.full(3, np.nan) if t >= 0.05 else np.zeros(3)\n")
+    for rate, rows in (("10", 1), ("10000", 500)):  # at 10 Hz the second sample is NaN
+        short = tmp_path / f"short{rate}"
+        code = cli.main(["run", "test1-nofault", "--controller", f"{nan}:Late", "--rate", rate,
+                         "--duration", "2", "--out", str(short)])
+        err = capsys.readouterr().err.splitlines()
+        assert code == 2 and err[-2].startswith("puma-ftc: error: simulation diverged at t = ")
+        if rows < 2:
+            assert err[-1] == (f"  (nothing written to {short}: 1 sample(s) recorded before "
+                               "the divergence, fewer than the 2 a run's files need)")
+            assert not short.exists()
+        else:
+            assert Trace.load(short).t.size == rows
 
 
 def test_substeps_split_each_sample_into_rk4_steps(robot):
