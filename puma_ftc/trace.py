@@ -73,8 +73,9 @@ class Trace:
         what = " | ".join(str(self.meta[k]) for k in ("scenario", "controller") if k in self.meta)
         span = f"{self.t[0]:g}-{self.t[-1]:g} s" if self.t.size else "no samples"
         diag = f", diagnostics {', '.join(self.diagnostics)}" if self.diagnostics else ""
-        gone = f", diverged at {self.meta['diverged']['t']:g} s" \
-            if isinstance(self.meta.get("diverged"), dict) else ""
+        at = self.meta.get("diverged")
+        at = at.get("t") if isinstance(at, dict) else None  # a meta of any JSON: never raise
+        gone = f", diverged at {at:g} s" if isinstance(at, (int, float)) else ""
         return (f"<Trace {what or 'of a run'}: {self.t.size} samples, {span}, {self.n} "
                 f"joints{diag}{gone}>")
 

@@ -205,3 +205,6 @@ def test_a_trace_prints_as_one_line_saying_what_run_it_is():
                                                  "fault_active")},
                  meta={"diverged": {"t": 0.201, "message": "m"}})
     assert repr(bare) == "<Trace of a run: 201 samples, 0-0.2 s, 3 joints, diverged at 0.201 s>"
+    for odd in ({}, {"t": None}, {"t": "0.3"}, "yes"):  # a meta is any JSON: never raise
+        bare.meta = {"diverged": odd}
+        assert repr(bare) == "<Trace of a run: 201 samples, 0-0.2 s, 3 joints>"
