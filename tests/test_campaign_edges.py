@@ -335,7 +335,9 @@ def test_a_payload_profile_s_parameters_are_used_by_its_rows():
     spec = parse_spec({"options": {"duration": 1.0},
                        "fixed": {"fault.kind": "none", "payload.profile": "ramp",
                                  "payload.start": 6.0, "payload.end": 1.0}})
-    assert len(spec.runs()) == 1
+    (run,) = spec.runs()
+    ramp = build_scenario(run.params, 1.0).payload
+    assert (ramp(0.0), ramp(0.5), ramp(1.0)) == (6.0, 3.5, 1.0)
 
 
 # ---- the parameters' defaults and meaning (campaign_build.py, docs/campaigns.md's table)
@@ -358,10 +360,15 @@ def test_a_row_s_unset_parameters_take_the_defaults_of_the_docs_table():
 
 def test_model_errors_are_used_by_every_controller_on_another_robot():
     """There the gain rule sizes the gains from the nominal model, model-free or not."""
+    from puma_ftc.campaign_controllers import build_controller
     spec = parse_spec({"options": {"duration": 1.0},
                        "fixed": {"robot": "ur5-3dof", "controller": "pid", "fault.kind": "none",
                                  "model.scale": 0.9}})
-    assert spec.runs()[0].params["model.scale"] == 0.9
+    (row,) = [r.params for r in spec.runs()]
+    assert row["model.scale"] == 0.9
+    exact = {k: v for k, v in row.items() if k != "model.scale"}
+    wrong, right = build_controller(row).gains, build_controller(exact).gains
+    assert np.all(np.asarray(wrong.kp) < np.asarray(right.kp))  # sized for a lighter arm
 
 
 def test_campaign_seed_seeds_numpy_s_default_generator_draw_after_draw():
