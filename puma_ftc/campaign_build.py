@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import faults as F
+from ._fault_base import checked_onsets
 from .controllers import CONTROLLERS, REGISTRY
 from .robots import PRESETS
 from .scenarios import Scenario, get_scenario
@@ -350,12 +351,13 @@ def _rebuilt(p, base, own):
     def default(name, value):  # the base fault's own value of a parameter of its kind
         return getattr(base.fault, name) if same else value
 
-    if own and "fault.onset" not in p and not np.isfinite(base.fault.onsets).any():
+    base_onsets = checked_onsets(base.fault, base.n)  # a fault of one's own: checked, named
+    if own and "fault.onset" not in p and not np.isfinite(base_onsets).any():
         raise ValueError(f"fault.kind = {kind!r} takes its onset from the base scenario's "
                          f"fault, and its {type(base.fault).__name__} has none: set fault.onset")
-    onset = p.get("fault.onset", base.fault.onsets)
+    onset = p.get("fault.onset", base_onsets)
     joints = p.get("fault.joints")
-    faulty = np.isfinite(base.fault.onsets)
+    faulty = np.isfinite(base_onsets)
     if own and "fault.onset" in p and joints is None and faulty.any():
         onset = np.where(faulty, onset, np.inf)  # on the joints its fault faults
     kw = {"n": base.n}
