@@ -38,6 +38,30 @@ def default_runs(compare_report):
             for test, d in compare_report.items() for c in CONTROLLERS}
 
 
+@pytest.fixture
+def hold_lock():
+    """``hold_lock(path)``: another process holding the campaign lock ``path`` (an
+    exclusive fcntl lock, as a running campaign holds ``OUT/.lock``) until the test ends."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("fcntl")
+    holders = []
+
+    def hold(path):
+        holder = subprocess.Popen(
+            [sys.executable, "-c", "import fcntl, sys, time; f = open(sys.argv[1], 'w'); "
+             "fcntl.lockf(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)",
+             str(path)], stdout=subprocess.PIPE, text=True)
+        holders.append(holder)
+        assert holder.stdout.readline().strip() == "locked"
+
+    yield hold
+    for holder in holders:
+        holder.kill()
+        holder.wait()
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``-n 2 --dist loadgroup``, as ``pyproject.toml`` sets it) every test
     that reads :func:`compare_report` runs on one worker, so that the comparison is made

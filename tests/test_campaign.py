@@ -625,19 +625,10 @@ def load_spec_text(tmp_path, text):
     return load_spec(path)
 
 
-def test_a_second_campaign_on_the_same_out_dir_is_refused(tmp_path):
-    pytest.importorskip("fcntl")
-    holder = subprocess.Popen(
-        [sys.executable, "-c", "import fcntl, sys, time; f = open(sys.argv[1], 'w'); "
-         "fcntl.lockf(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)",
-         str(tmp_path / ".lock")], stdout=subprocess.PIPE, text=True)
-    try:
-        assert holder.stdout.readline().strip() == "locked"
-        with pytest.raises(RuntimeError, match="another campaign is running"):
-            run_campaign(SPEC, tmp_path, LocalExecutor(1), progress=False)
-    finally:
-        holder.kill()
-        holder.wait()
+def test_a_second_campaign_on_the_same_out_dir_is_refused(tmp_path, hold_lock):
+    hold_lock(tmp_path / ".lock")
+    with pytest.raises(RuntimeError, match="another campaign is running"):
+        run_campaign(SPEC, tmp_path, LocalExecutor(1), progress=False)
     assert not (tmp_path / RESULTS).exists()
 
 

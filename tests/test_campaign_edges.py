@@ -4,8 +4,6 @@ random draws, the run-count cap, resuming, planning, the table, the figures' num
 parameters' documented defaults."""
 
 import csv
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -49,6 +47,16 @@ REFUSED = [
     ({"campaign": {"draws": 1, "seed": 1},
       "random": {"controller": {"choice": ["pid", "mpc"]}}},
      "[random] controller = 'mpc': must be one of"),
+    # from the second pass (test_campaign_edges2.py)
+    # sorted and without repeats: [1, 1] and [1] are one row
+    ({"grid": {"fault.joints": [[1, 1], [1]]}}, "runs 0 and 1 have the same parameters"),
+    # an empty range of integers, a choice of nothing, gains of no controller: SpecErrors
+    # (numpy's 'low >= high', max()'s 'empty sequence' and a KeyError were raised instead)
+    ({"campaign": {"draws": 1}, "fixed": {"noise.q": 1e-5},
+      "random": {"seed": {"integers": [5, 5]}}}, "[random] seed: empty range integers [5, 5]"),
+    ({"campaign": {"draws": 1}, "random": {"controller": {"choice": []}}},
+     "[random] controller: choice needs a non-empty list"),
+    ({"gains": {"nope": {"c1": 1.0}}}, "[gains.nope]: no gains for 'nope'; known: aft2bc"),
 ]
 
 
@@ -221,23 +229,14 @@ def test_a_cell_with_a_newline_stays_on_its_row_s_line(tmp_path):
     assert lines == ["key,message", "k1,first line second line", "k2,"]
 
 
-def test_the_command_reports_a_campaign_already_running_in_out(tmp_path, capsys):
-    pytest.importorskip("fcntl")
+def test_the_command_reports_a_campaign_already_running_in_out(tmp_path, capsys, hold_lock):
     spec = tmp_path / "spec.toml"
     spec.write_text('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\n'
                     'controller = "pid"\n"fault.kind" = "none"\n')
     out = tmp_path / "out"
     out.mkdir()
-    holder = subprocess.Popen(
-        [sys.executable, "-c", "import fcntl, sys, time; f = open(sys.argv[1], 'w'); "
-         "fcntl.lockf(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)",
-         str(out / ".lock")], stdout=subprocess.PIPE, text=True)
-    try:
-        assert holder.stdout.readline().strip() == "locked"
-        assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 2
-    finally:
-        holder.kill()
-        holder.wait()
+    hold_lock(out / ".lock")
+    assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 2
     assert f"puma-ftc campaign: error: another campaign is running in {out}" in \
         capsys.readouterr().err
     assert not (out / RESULTS).exists()

@@ -147,26 +147,6 @@ def test_the_default_batch_is_500_runs():
     assert [(t.kind, len(t.runs)) for t in plan(spec.runs(), spec, 1)] == [("batch", 60)]
 
 
-REFUSED = [
-    # sorted and without repeats: [1, 1] and [1] are one row
-    ({"grid": {"fault.joints": [[1, 1], [1]]}}, "runs 0 and 1 have the same parameters"),
-    # an empty range of integers, a choice of nothing, gains of no controller: SpecErrors
-    # (numpy's 'low >= high', max()'s 'empty sequence' and a KeyError were raised instead)
-    ({"campaign": {"draws": 1}, "fixed": {"noise.q": 1e-5},
-      "random": {"seed": {"integers": [5, 5]}}}, "[random] seed: empty range integers [5, 5]"),
-    ({"campaign": {"draws": 1}, "random": {"controller": {"choice": []}}},
-     "[random] controller: choice needs a non-empty list"),
-    ({"gains": {"nope": {"c1": 1.0}}}, "[gains.nope]: no gains for 'nope'; known: aft2bc"),
-]
-
-
-@pytest.mark.parametrize("spec, message", REFUSED, ids=[m for _, m in REFUSED])
-def test_still_more_bad_specs_are_refused_naming_the_key(spec, message):
-    with pytest.raises(SpecError) as exc:
-        parse_spec(spec)
-    assert message in str(exc.value)
-
-
 def test_faulty_joints_are_sorted_once_each():
     assert parse_spec({"fixed": {"fault.joints": [3, 1, 3]}}).runs()[0].params[
         "fault.joints"] == "1,3"
