@@ -168,10 +168,13 @@ def simulate(plant, controller: Controller, scenario: Scenario,
             progress(steps + 1, steps + 1)
     except SimulationDiverged as exc:
         if exc.trace is None and rec.filled:  # what led there, to look at
-            meta = run_meta(plant, controller.name, scenario, options, duration, onsets,
-                            rec.diag.recorded_units())
-            exc.trace = rec.trace(options.rate, scenario, {
-                **meta, "diverged": {"t": float(exc.t), "message": str(exc)}}, rec.filled)
+            try:
+                meta = run_meta(plant, controller.name, scenario, options, duration, onsets,
+                                rec.diag.recorded_units())
+                exc.trace = rec.trace(options.rate, scenario, {
+                    **meta, "diverged": {"t": float(exc.t), "message": str(exc)}}, rec.filled)
+            except Exception:  # a fault's own active() failing: the divergence stays the error
+                exc.trace = None
         raise
     except Exception as exc:
         _note_where(exc, controller, t)

@@ -1336,3 +1336,27 @@ def test_a_fault_that_acts_at_no_sample_is_refused_a_stage_of_a_compose_too():
     with pytest.raises(ValueError, match="Intermittent on joint"):  # at 300 Hz they miss
         base.replace(fault=F.Intermittent(50.0, 1.001, period=0.01, duty=0.05, end=1.005,
                                           n=3)).validate(3.0, 300.0)
+
+
+def test_a_divergence_stays_the_error_when_its_part_cannot_be_recorded(robot):
+    """Building SimulationDiverged.trace asks the fault which joints were faulty at every
+    sample; a fault of one's own whose active() fails there must not replace the error."""
+    class Fragile:  # a fault of one's own: its apply blows up, its active() fails
+        n, onsets = 3, np.zeros(3)
+
+        def apply(self, t, u):
+            return u * 1e12 if t > 0.01 else u
+
+        def active(self, t):
+            raise RuntimeError("my active() is broken")
+
+        def reset(self):
+            pass
+
+        def validate(self, n, duration):
+            pass
+
+    sc = get_scenario("test1-nofault", duration=0.5).replace(fault=Fragile())
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(robot, PID(), sc)
+    assert info.value.trace is None
