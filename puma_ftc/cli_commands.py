@@ -55,14 +55,14 @@ def run_command(args) -> int:
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         robot, controller, scenario = generic_scenarios.setup(
             args.scenario, args.controller, rate=args.rate, model_error=error,
-            gains=_run_gains(args, load(generic_scenarios.REGISTRY[args.scenario][0])),
+            gains=_run_gains(args, lambda: load(generic_scenarios.REGISTRY[args.scenario][0])),
             **sized)
         notes = _conditions(args, [args.controller], gains_rule=True)
     else:
         scenario = _puma_scenario(args)
         robot, nominal = load_puma(), _nominal(args)
         controller = make_controller(args.controller, nominal=nominal,
-                                     gains=_run_gains(args, nominal))
+                                     gains=_run_gains(args, lambda: nominal))
         notes = _conditions(args, [args.controller]) + _own_scenario_note(args, scenario)
     plant = make_plant(args.plant, robot)
     server = serve(args.port) if args.meshcat else None  # a taken port before the run
@@ -83,13 +83,14 @@ def run_command(args) -> int:
 
 
 def _run_gains(args, robot) -> dict | None:
-    """``run --gains``: the table of ``args.controller`` in the file (checked on ``robot``,
-    :func:`compare.load_gains`), None without the flag; ValueError if the file has none."""
+    """``run --gains``: the table of ``args.controller`` in the file (checked on the robot
+    ``robot()`` gives, :func:`compare.load_gains`: loaded only with the flag), None without
+    the flag; ValueError if the file has none."""
     from .compare import load_gains
 
     if not args.gains:
         return None
-    tables = load_gains(args.gains, robot)
+    tables = load_gains(args.gains, robot())
     if args.controller not in tables:
         raise ValueError(f"--gains {args.gains}: no [{args.controller}] table (it holds "
                          f"{', '.join(f'[{k}]' for k in tables) or 'none'})")
