@@ -5,6 +5,11 @@ meshcat-python 0.3.2's ``ZMQWebSocketBridge`` serves its web page on all interfa
 is taken. :class:`MeshcatServer` reuses the bridge's logic with both sockets bound to
 loopback, raises :class:`PortInUseError` naming a taken port, and shuts down cleanly
 (``Visualizer.close()`` raises AttributeError in 0.3.2, so client sockets are closed here).
+
+It answers only requests addressed to a loopback name (the ``Host`` header 127.0.0.1,
+localhost or [::1], any port): a page elsewhere that rebinds its own domain name to
+127.0.0.1 (DNS rebinding) would otherwise read the scene, since the browser then counts the
+page and the server as one origin. Others get 403.
 """
 
 from __future__ import annotations
@@ -56,7 +61,26 @@ def _write(websocket, pool, message) -> None:
         future.add_done_callback(lambda f: f.exception() and pool.discard(websocket))
 
 
+LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "[::1]"})
+"""The ``Host`` names the server answers (with any port)."""
+
+
+def _refuse_other_hosts(handler) -> None:
+    """HTTPError 403 unless the request was addressed to a loopback name (DNS rebinding)."""
+    if handler.request.host_name not in LOOPBACK_NAMES:
+        raise web.HTTPError(403, f"Host {handler.request.host!r} is not a loopback name")
+
+
+class _LoopbackFiles(StaticFileHandlerNoCache):  # meshcat's page, to loopback names only
+
+    def prepare(self):
+        _refuse_other_hosts(self)
+
+
 class _QuietWebSocket(WebSocketHandler):  # meshcat's, without a print per open and close
+
+    def prepare(self):  # before the handshake
+        _refuse_other_hosts(self)
 
     def open(self):
         self.bridge.websocket_pool.add(self)
@@ -100,7 +124,7 @@ class _LoopbackBridge(ZMQWebSocketBridge):
 
     def make_app(self):
         return web.Application([
-            (r"/static/(.*)", StaticFileHandlerNoCache,
+            (r"/static/(.*)", _LoopbackFiles,
              {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
             (r"/", _QuietWebSocket, {"bridge": self})], log_function=lambda handler: None)
 

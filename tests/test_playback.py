@@ -109,6 +109,38 @@ def test_server_listens_on_loopback_only_and_closes_cleanly():
     MeshcatServer(port=server.port, zmq_port=zmq_port).close()  # both ports free again
 
 
+def _status(port: int, path: str, host: str, upgrade: bool = False) -> int:
+    """The HTTP status the server on 127.0.0.1:``port`` answers a GET of ``path`` sent with
+    the ``Host`` header ``host`` (a websocket handshake if ``upgrade``)."""
+    lines = [f"GET {path} HTTP/1.1", f"Host: {host}", "Connection: close"]
+    if upgrade:
+        lines[-1:] = ["Connection: Upgrade", "Upgrade: websocket", "Sec-WebSocket-Version: 13",
+                      "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ=="]
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as sock:
+        sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+        reply = b""
+        while b"\r\n" not in reply:
+            chunk = sock.recv(4096)
+            if not chunk:
+                break
+            reply += chunk
+    return int(reply.split(b" ", 2)[1])
+
+
+def test_the_server_answers_only_requests_addressed_to_a_loopback_name():
+    # DNS rebinding: a page at evil.example that resolves its name to 127.0.0.1 is one origin
+    # with the server to the browser, so only the Host header tells the two apart.
+    with MeshcatServer(port=0) as server:
+        for host in ("127.0.0.1", f"127.0.0.1:{server.port}", f"localhost:{server.port}",
+                     f"LocalHost:{server.port}", f"[::1]:{server.port}"):
+            assert _status(server.port, "/static/", host) == 200, host
+            assert _status(server.port, "/", host, upgrade=True) == 101, host
+        for host in (f"evil.example:{server.port}", "127.0.0.1.evil.example", "0.0.0.0",
+                     f"127.0.0.2:{server.port}"):
+            assert _status(server.port, "/static/", host) == 403, host
+            assert _status(server.port, "/", host, upgrade=True) == 403, host
+
+
 @pytest.mark.parametrize("blocked_on", ["127.0.0.1", "0.0.0.0"])
 def test_a_taken_port_is_a_clear_error_not_a_shift(blocked_on):
     with socket.socket() as blocker:
