@@ -5,7 +5,9 @@ describes), titled with the run, checked to fetch nothing (:func:`external_urls`
 from __future__ import annotations
 
 import base64
+import json
 import re
+from collections import Counter
 from pathlib import Path
 
 from ._files import write_text_atomically
@@ -67,7 +69,8 @@ _SET_ANIMATION = b"\x84\xa4type\xadset_animation"  # msgpack: {"type": "set_anim
 
 
 def _animation_last(html: str) -> str:
-    """meshcat's page, its drawing commands run in their order and ``set_animation`` last.
+    """meshcat's page, its drawing commands run in their order and ``set_animation`` last,
+    each large payload repeated across them stored once (:func:`_script`).
 
     meshcat's page runs each command when its ``fetch`` of a data: URL resolves, in the order
     of the scene tree, root first: ``set_animation`` (stored at the root) starts the clip,
@@ -85,13 +88,91 @@ def _animation_last(html: str) -> str:
         raise RuntimeError("meshcat's static page is not laid out as expected (meshcat 0.3.2): "
                            "cannot order its commands")
     blobs.append(blobs.pop(last[0]))
-    fetches = ",\n".join(f'fetch("data:application/octet-binary;base64,{b}")' for b in blobs)
-    # All read at once (one after the other is seconds slower), then run in order.
-    script = (f"{_VIEWER}\n(async () => {{ for (const buffer of [\n{fetches}\n]"
-              ".map(fetched => fetched.then(res => res.arrayBuffer()))) {\n"
-              "    try { viewer.handle_command_bytearray(new Uint8Array(await buffer)); }\n"
-              "    catch (e) { console.error(e); }\n} })();\n")
-    return html[:start] + script + html[end:]
+    return html[:start] + _script([base64.b64decode(b) for b in blobs]) + html[end:]
+
+
+SHARED = 1024
+"""Bytes from which a payload (an array, a string) repeated in the page is stored once."""
+
+
+def _script(commands: list[bytes]) -> str:
+    """The page's script: run ``commands`` (msgpack bytes) in order, each rebuilt from pieces.
+
+    The robot, the ghost and the fault copy each send the same mesh arrays (a 2 s UR5 page:
+    1.6 MB of distinct arrays in 5.1 MB of commands). Each msgpack payload of at least
+    :data:`SHARED` bytes that occurs more than once becomes a piece of its own, stored once;
+    a command is the concatenation of its pieces, so the viewer gets the very bytes meshcat
+    wrote (whatever the parse, equal pieces hold equal bytes).
+    """
+    spans = [_payloads(c) for c in commands]
+    seen = Counter(c[a:b] for c, found in zip(commands, spans) for a, b in found)
+    pieces, order = {}, []
+    for command, found in zip(commands, spans):
+        cuts, at = [], 0
+        for a, b in found:
+            if seen[command[a:b]] > 1:
+                cuts += [command[at:a], command[a:b]]
+                at = b
+        cuts.append(command[at:])
+        order.append([pieces.setdefault(p, len(pieces)) for p in cuts if p])
+    fetches = ",\n".join(f'fetch("data:application/octet-binary;base64,'
+                         f'{base64.b64encode(p).decode()}")' for p in pieces)
+    # All read at once (one after the other is seconds slower), then run in order, each
+    # command in a buffer of its own as meshcat's page gives it.
+    return (f"{_VIEWER}\n(async () => {{ const pieces = [\n{fetches}\n]"
+            ".map(fetched => fetched.then(res => res.arrayBuffer()));\n"
+            f"for (const parts of {json.dumps(order, separators=(',', ':'))}) {{\n"
+            "    try {\n"
+            "        const buffers = await Promise.all(parts.map(k => pieces[k]));\n"
+            "        const bytes = new Uint8Array(buffers.reduce((n, b) => n + b.byteLength, 0));\n"
+            "        buffers.reduce((at, b) => (bytes.set(new Uint8Array(b), at), at + b.byteLength), 0);\n"
+            "        viewer.handle_command_bytearray(bytes);\n"
+            "    } catch (e) { console.error(e); }\n} })();\n")
+
+
+def _payloads(data: bytes) -> list[tuple[int, int]]:
+    """(start, end) of each str, bin and ext payload of at least :data:`SHARED` bytes in the
+    msgpack value ``data``, in order; [] for bytes that are not one msgpack value."""
+    found = []
+
+    def skip(at: int) -> int:  # the offset after the value at ``at``
+        b = data[at]
+        if b <= 0x7F or b >= 0xE0 or b in (0xC0, 0xC2, 0xC3):
+            return at + 1
+        if 0x80 <= b <= 0x9F or b in (0xDC, 0xDD, 0xDE, 0xDF):  # map, array
+            if b <= 0x9F:
+                count, at = b & 0x0F, at + 1
+            else:
+                width = 2 if b in (0xDC, 0xDE) else 4
+                count, at = int.from_bytes(data[at + 1:at + 1 + width], "big"), at + 1 + width
+            for _ in range(count * (2 if b <= 0x8F or b >= 0xDE else 1)):
+                at = skip(at)
+            return at
+        if b in _FIXED:
+            return at + 1 + _FIXED[b]
+        if 0xA0 <= b <= 0xBF:
+            start, size = at + 1, b & 0x1F
+        elif b in _SIZED:  # str, bin, ext: a length, for ext a type byte, then the payload
+            width, extra = _SIZED[b]
+            size = int.from_bytes(data[at + 1:at + 1 + width], "big")
+            start = at + 1 + width + extra
+        else:
+            raise ValueError(f"not msgpack: byte {b:#x} at {at}")
+        if size >= SHARED:
+            found.append((start, start + size))
+        return start + size
+
+    try:
+        end = skip(0)
+    except (ValueError, IndexError, RecursionError):
+        return []
+    return found if end == len(data) else []
+
+
+_FIXED = {0xCA: 4, 0xCB: 8, 0xCC: 1, 0xCD: 2, 0xCE: 4, 0xCF: 8, 0xD0: 1, 0xD1: 2, 0xD2: 4,
+          0xD3: 8, 0xD4: 2, 0xD5: 3, 0xD6: 5, 0xD7: 9, 0xD8: 17}  # numbers, fixext: bytes after
+_SIZED = {0xC4: (1, 0), 0xC5: (2, 0), 0xC6: (4, 0), 0xC7: (1, 1), 0xC8: (2, 1), 0xC9: (4, 1),
+          0xD9: (1, 0), 0xDA: (2, 0), 0xDB: (4, 0)}  # (length bytes, type bytes) before
 
 
 _URL = re.compile(r"""\b(?:https?|wss?|ftp)://[^\s"'`<>)\\]*""", re.I)

@@ -6,11 +6,13 @@ is a test failure, so that CI cannot pass without looking; ``PUMA_FTC_NO_BROWSER
 them on a machine without a browser.
 """
 
+import base64
 import contextlib
 import copy
 import dataclasses
 import errno
 import io
+import json
 import os
 import re
 import socket
@@ -834,3 +836,101 @@ def test_export_html_without_a_robot_draws_the_one_the_trace_ran_on(tmp_path):
     own = dataclasses.replace(ur5, meta={**ur5.meta, "robot": None, "robot_load": None})
     with pytest.raises(ValueError, match="does not name the robot it ran on"):
         export_html(own, tmp_path / "own.html")
+
+
+@pytest.fixture(scope="module")
+def ur5_page(tmp_path_factory):
+    """(meshcat's own static page, its commands in order, ours) for a 0.3 s UR5 run."""
+    from puma_ftc import playback_html, robots
+    from puma_ftc.generic_scenarios import setup
+    from puma_ftc.simulate import simulate
+    ur5, controller, scenario = setup("ur5-3dof-nofault", "pid")
+    tr = simulate(ur5, controller, scenario, SimOptions(duration=0.3))
+    robot, samples, fps, speed = playback._prepare(tr, robots.load("ur5-3dof", with_geometry=True),
+                                                   30.0, 1.0)
+    with MeshcatServer(port=0) as server:
+        vis, geoms = playback._build_scene(server, robot, samples)
+        playback._load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
+        theirs = vis.static_html()
+    commands = [base64.b64decode(b) for b in playback_html._COMMAND.findall(theirs)]
+    commands.append(commands.pop(next(k for k, c in enumerate(commands)
+                                      if c.startswith(playback_html._SET_ANIMATION))))
+    path = tmp_path_factory.mktemp("ur5") / "ur5.html"
+    path.write_text(playback_html._titled(playback_html._animation_last(theirs), tr))
+    return theirs, commands, path
+
+
+def _commands_of(page: str) -> list[bytes]:
+    """The commands our page hands the viewer, rebuilt from its pieces as its script does."""
+    from puma_ftc.playback_html import _VIEWER
+    script = page[page.index(_VIEWER):]
+    pieces = [base64.b64decode(b) for b in
+              re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)',
+                         script)]
+    order = json.loads(re.search(r"for \(const parts of (\[\[.*?\]\])\)", script).group(1))
+    return [b"".join(pieces[k] for k in parts) for parts in order]
+
+
+def test_a_page_stores_the_copies_meshes_once_and_gives_the_viewer_meshcats_bytes(ur5_page):
+    theirs, commands, path = ur5_page
+    ours = path.read_text()
+    assert _commands_of(ours) == commands  # byte for byte, the animation last
+    # the robot, the ghost and the fault copy send the same arrays: stored once
+    # (measured: 7.76 -> 3.01 MB; the 2 s run of bench_playback.py 7.9 -> 3.1 MB)
+    assert len(ours) < 0.45 * len(theirs)
+    assert not playback.external_urls(ours)
+
+
+def test_the_payloads_found_in_a_command_are_its_large_strings_arrays_and_exts():
+    import random
+
+    import umsgpack  # meshcat's own msgpack
+
+    from puma_ftc.playback_html import SHARED, _payloads
+    rng = random.Random(0)
+    sizes = (0, 3, 31, 32, 300, SHARED - 1, SHARED, 70_000)
+
+    def value(depth=0):
+        r = rng.random()
+        if depth > 3 or r < 0.3:
+            return rng.choice([None, True, False, rng.randint(-2**62, 2**63), rng.randint(-32, 127),
+                               rng.random(), "é" * rng.choice(sizes), b"b" * rng.choice(sizes),
+                               umsgpack.Ext(rng.randint(1, 40), b"x" * rng.choice(
+                                   (1, 2, 4, 8, 16) + sizes))])
+        if r < 0.65:
+            return [value(depth + 1) for _ in range(rng.choice([0, 3, 16, 20]))]
+        return {f"k{i}" * rng.choice([1, 400]): value(depth + 1)
+                for i in range(rng.choice([0, 2, 15, 17]))}
+
+    def large(v):
+        if isinstance(v, dict):
+            return [p for k, x in v.items() for p in large(k) + large(x)]
+        if isinstance(v, list):
+            return [p for x in v for p in large(x)]
+        raw = v.encode() if isinstance(v, str) else v.data if isinstance(v, umsgpack.Ext) else v
+        return [raw] if isinstance(raw, bytes) and len(raw) >= SHARED else []
+
+    for _ in range(300):
+        v = value()
+        data = umsgpack.packb(v)
+        assert [data[a:b] for a, b in _payloads(data)] == large(v)
+    assert _payloads(b"\xc1") == _payloads(b"\x92\x01") == _payloads(b"\x01\x02") == []
+
+
+def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5_page):
+    page = browser.new_page(viewport=VIEWPORT)
+    errors = []
+    page.on("console", lambda m: m.type == "error" and errors.append(m.text))
+    page.goto(ur5_page[2].as_uri())
+    page.wait_for_function("() => viewer.animator.actions.length > 0", timeout=30_000)
+    counts = page.evaluate("""() => { const m = viewer.scene_tree.children.meshcat.children;
+        const count = g => Object.fromEntries(Object.entries(m[g].children.visuals.children)
+            .map(([k, n]) => [k, n.children['<object>'].object.geometry.attributes.position.count]));
+        return {robot: count('robot'), ghost: count('ghost'), fault: count('fault')}; }""")
+    assert not errors, errors
+    assert counts["ghost"] == counts["fault"] and counts["ghost"].items() <= counts["robot"].items()
+    assert len(counts["ghost"]) >= 3 and min(counts["ghost"].values()) > 100
+    page.evaluate("() => { viewer.animator.pause(); viewer.animator.seek(0.1); }")
+    page.evaluate(NEXT_FRAME)
+    assert _robot_pixels(page, ur5_page[2].with_suffix(".png")) > 3000
+    page.close()

@@ -559,9 +559,10 @@ def test_playback_exports_another_robot_with_its_own_meshes(tmp_path):
     assert tr.meta["robot"] == "ur5-3dof"
     html = playback.export_html(tr, tmp_path / "ur5.html", robots.load("ur5-3dof", with_geometry=True))
     text = html.read_text()
-    # the UR5's meshes are embedded (the PUMA's primitives: ~1 MB), as triangles: with the
-    # .dae files, sent whole once per object and three times (robot, ghost, fault), 27 MB
-    assert 5_000_000 < len(text) < 12_000_000
+    # the UR5's meshes are embedded (the PUMA's primitives: ~1 MB), as triangles, each array
+    # once for the robot, the ghost and the fault copy (3.1 MB; three times: 7.9 MB; with
+    # the .dae files, sent whole once per object and three times, 27 MB)
+    assert 2_000_000 < len(text) < 5_000_000
     assert not playback.external_urls(text)
     # Pinocchio's MeshcatVisualizer then loads triangles from memory, coloured by
     # visual_color (the red fault copy, the green ghost), not meshcat's Collada loader
