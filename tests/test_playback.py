@@ -264,7 +264,7 @@ def test_a_server_played_on_before_shows_this_run_only(trace, robot):
         assert "earlier_robot" in list(server.bridge.tree["meshcat"])
         play(trace, robot, server=server)
         assert sorted(server.bridge.tree["meshcat"]) == sorted(
-            ["robot", "ghost", "fault", "paths", "payload", "labels"])
+            ["robot", "ghost", "fault", "paths", "payload", "labels", "legend"])
 
 
 def test_a_visibility_track_keeps_a_key_only_where_its_value_changes(trace, robot):
@@ -452,13 +452,26 @@ def _ndc(camera, target, points, aspect=VIEWPORT["width"] / VIEWPORT["height"], 
                                     ([-0.04, -0.32, 0.0], [0.03, 0.03, 0.06]),  # the pendulum
                                     ([5.0, 5.0, 5.0], [5.0, 5.0, 5.0])])  # one point
 def test_every_robot_is_framed_whole_with_its_labels_above_it(lo, hi):
-    target, camera, (title, time), size = playback._framing(lo, hi)
+    target, camera, (title, time, legend), size = playback._framing(lo, hi)
     corners = [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     box = _ndc(camera, target, corners)
     assert np.abs(box).max() < 0.8  # the whole drawing on screen, with a margin
     labels = _ndc(camera, target, [title, time])
     assert np.abs(labels[:, 0]).max() < 0.1  # centred
     assert box[:, 1].max() < labels[1, 1] < labels[0, 1] < 0.85  # above it, title on top
+    # the colour legend, a camera-facing strip, centred below it near the bottom, whole on a
+    # 4:3 or square screen
+    width = playback.LEGEND_WIDTH * size
+    height = width * playback._legend_png()[1]
+    f = np.subtract(target, camera) / np.linalg.norm(np.subtract(target, camera))
+    right = np.cross(f, [0.0, 0.0, 1.0]) / np.linalg.norm(np.cross(f, [0.0, 0.0, 1.0]))
+    up = np.cross(right, f)
+    strip = [legend + a * width / 2 * right + b * height / 2 * up for a in (-1, 1) for b in (-1, 1)]
+    for aspect in (VIEWPORT["width"] / VIEWPORT["height"], 1.0):
+        on_screen = _ndc(camera, target, strip, aspect=aspect)
+        assert np.abs(on_screen[:, 0]).max() < 0.95 and on_screen[:, 1].min() > -0.975
+        assert abs(on_screen[:, 0].mean()) < 0.01
+    assert on_screen[:, 1].max() < min(box[:, 1].min(), -0.8)
     scale = 0.5 * np.linalg.norm(np.subtract(hi, lo))
     if scale > 0.05:  # labels as big beside the robot whatever its size
         assert size == pytest.approx(playback.LABEL_SIZE * scale / playback.LABEL_RADIUS)
@@ -595,11 +608,14 @@ def _assert_framed(page):
     assert rows.min() > 0.05 * height and rows.max() < 0.95 * height
     assert cols.min() > 0.05 * width and cols.max() < 0.95 * width
     assert 0.02 * height < label_rows.min() and label_rows.max() < rows.min()
+    legend = np.nonzero(_mask(page, ["legend"]).any(axis=1))[0]  # the colour legend, below
+    assert rows.max() < legend.min() and legend.max() < 0.98 * height and legend.size > 10
 
 
-def _red_pixels(image) -> int:
+def _red_pixels(image, leave_out=False) -> int:
+    """Red pixels of ``image``, but where the mask ``leave_out`` is set."""
     r, g, b = image[..., 0], image[..., 1], image[..., 2]
-    return int(((r > 0.45) & (g < 0.2 * r + 0.05) & (b < 0.2 * r + 0.05)).sum())
+    return int(((r > 0.45) & (g < 0.2 * r + 0.05) & (b < 0.2 * r + 0.05) & ~leave_out).sum())
 
 
 def test_exported_html_plays_offline_in_a_browser(browser, exported, trace, robot):
@@ -624,7 +640,8 @@ def test_exported_html_plays_offline_in_a_browser(browser, exported, trace, robo
         page.evaluate(f"() => viewer.animator.seek({t})")
         page.evaluate(NEXT_FRAME)
         shot = exported.with_name(f"exported_t{t}.png")
-        pixels[t] = _robot_pixels(page, shot), _red_pixels(mpimg.imread(shot)[..., :3])
+        pixels[t] = _robot_pixels(page, shot), _red_pixels(mpimg.imread(shot)[..., :3],
+                                                           _mask(page, ["legend"]))
         _assert_framed(page)
     # Measured at 800x600: 11.0k and 12.9k robot pixels; 0 red pixels at 1 s, 1.6k at 2.5 s.
     assert pixels[1.0][0] > 3000 and pixels[2.5][0] > 3000
