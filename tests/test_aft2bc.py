@@ -175,8 +175,9 @@ def test_theta_winds_up_while_an_actuator_is_stuck_and_aft2bc_diverges_after_it(
     """Beyond the paper's faults (docs/reproduction.md, Pitfalls): a stuck actuator ignores
     u, e2 grows, and θ̇ = γ e2 W − σ1 θ integrates it (no anti-windup in Eq. 26). Measured:
     ‖θ‖ of joint 3 88 at 6 s, 5618 at 6.5 s; after the release AFT2BC diverges at 6.992 s;
-    its type-1 twin (4197) survives, and a 0.2 s stuck stretch (165) does not destabilise
-    AFT2BC."""
+    its type-1 twin (‖θ‖ 4197, |u| 1846 N·m) survives, and a 0.2 s stuck stretch does not
+    destabilise AFT2BC (‖θ‖ 426 at the release at 6.2 s, 163 at most from 6.25 s on; |u|
+    268 N·m). Measured by the runs below, 1 kHz, Pinocchio plant."""
     with pytest.raises(SimulationDiverged) as info:
         simulate(load_puma(), AFT2BC(), _stuck_joint_3(6.5))
     theta = info.value.trace.diagnostics["theta_norm"][:, 2]
@@ -184,8 +185,12 @@ def test_theta_winds_up_while_an_actuator_is_stuck_and_aft2bc_diverges_after_it(
     assert 6.9 < info.value.t < 7.1
     twin = simulate(load_puma(), type1_twin(), _stuck_joint_3(6.5))  # its own gains
     assert np.nanmax(twin.diagnostics["theta_norm"][:, 2]) == pytest.approx(4197, rel=0.02)
+    assert np.abs(twin.u_cmd).max() == pytest.approx(1846, rel=0.02)
     short = simulate(load_puma(), AFT2BC(), _stuck_joint_3(6.2))
-    assert np.nanmax(short.diagnostics["theta_norm"][:, 2]) < 500
+    theta = short.diagnostics["theta_norm"][:, 2]
+    assert np.nanmax(theta) == pytest.approx(426, rel=0.02) == theta[6200]  # at the release
+    assert np.nanmax(theta[short.t > 6.25]) == pytest.approx(163, rel=0.02)
+    assert np.abs(short.u_cmd).max() == pytest.approx(268, rel=0.02)
 
 
 @pytest.fixture(scope="module")

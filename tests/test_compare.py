@@ -198,8 +198,9 @@ def test_type2_against_its_type1_twin(tables):
 
 
 def test_type2_at_equal_gains(default_runs):
-    """At AFT2BC's own gains the type-1 sets cost 1-3 % of IAE on Test 1 and 21-27 % on
-    Test 2 (type-1 IAE 0.0325/0.0322/0.0326 and 0.00060/0.00083/0.00110)."""
+    """At AFT2BC's own gains the type-2 sets give 1-3 % lower IAE than type-1 sets on Test 1
+    and 21-26 % lower on Test 2 (type-1 IAE 0.0325/0.0322/0.0326 and 0.00060/0.00083/0.00110;
+    docs/reproduction.md)."""
     from puma_ftc.controllers import AFT2BCGains, type1_twin
     from puma_ftc.metrics import of_trace
 
