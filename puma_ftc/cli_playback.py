@@ -43,10 +43,11 @@ def check_playback(args, live: bool) -> None:
 
 
 def serve(port):
-    """A Meshcat server on 127.0.0.1 at ``port`` (None: 7000; 0: any free)."""
-    from .playback import MeshcatServer
+    """A Meshcat server on 127.0.0.1 at ``port`` (None: 7000; 0: any free), its page
+    showing the colour legend."""
+    from .playback import new_server
 
-    return MeshcatServer(port)
+    return new_server(port)
 
 
 def watch(trace, server, speed, open_browser, robot=None) -> int:

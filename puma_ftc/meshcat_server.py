@@ -20,6 +20,7 @@ import errno
 import io
 import threading
 import time
+from pathlib import Path
 
 import meshcat
 import numpy as np
@@ -71,10 +72,37 @@ def _refuse_other_hosts(handler) -> None:
         raise web.HTTPError(403, f"Host {handler.request.host!r} is not a loopback name")
 
 
-class _LoopbackFiles(StaticFileHandlerNoCache):  # meshcat's page, to loopback names only
+class _LoopbackFiles(StaticFileHandlerNoCache):  # meshcat's files, to loopback names only
 
     def prepare(self):
         _refuse_other_hosts(self)
+
+
+class _Page(web.RequestHandler):
+    """meshcat's page, with the server's overlay, to loopback names only."""
+
+    def initialize(self, page: str):
+        self.page = page
+
+    def prepare(self):
+        _refuse_other_hosts(self)
+
+    def get(self):
+        self.set_header("Content-Type", "text/html; charset=UTF-8")
+        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        self.write(self.page)
+
+
+def overlaid(page: str, overlay: str) -> str:
+    """``page`` (meshcat's HTML) with ``overlay`` (HTML) at the end of its body;
+    RuntimeError if the page has no ``</body>`` (not laid out as meshcat 0.3.2 writes it)."""
+    if not overlay:
+        return page
+    end = page.rfind("</body>")
+    if end < 0:
+        raise RuntimeError("meshcat's page has no </body> (meshcat 0.3.2 writes one): "
+                           "cannot add to it")
+    return page[:end] + overlay + "\n" + page[end:]
 
 
 class _QuietWebSocket(WebSocketHandler):  # meshcat's, without a print per open and close
@@ -94,7 +122,8 @@ class _LoopbackBridge(ZMQWebSocketBridge):
     """meshcat's zmq-to-websocket bridge (scene tree, commands, ``get_scene``) on sockets we
     bound to 127.0.0.1: its ``__init__``, which listens on all interfaces, is skipped."""
 
-    def __init__(self, zmq_socket, zmq_url: str, web_url: str):  # no super().__init__()
+    def __init__(self, zmq_socket, zmq_url: str, web_url: str, page: str):  # no super().__init__()
+        self.page = page
         self.host, self.websocket_pool, self.tree = LOOPBACK, set(), SceneTree()
         self.app, self.ioloop = self.make_app(), ioloop.IOLoop.current()
         self.zmq_socket, self.zmq_url, self.web_url = zmq_socket, zmq_url, web_url
@@ -124,6 +153,7 @@ class _LoopbackBridge(ZMQWebSocketBridge):
 
     def make_app(self):
         return web.Application([
+            (r"/static/(?:index\.html)?", _Page, {"page": self.page}),
             (r"/static/(.*)", _LoopbackFiles,
              {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
             (r"/", _QuietWebSocket, {"bridge": self})], log_function=lambda handler: None)
@@ -140,13 +170,18 @@ def _checked_port(port, name: str) -> int:
 
 class MeshcatServer(contextlib.AbstractContextManager):
     """A Meshcat server on 127.0.0.1 only, in a thread; ``url`` is its page. ``port``: web port
-    (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one). A taken
-    port raises :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a
+    (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one);
+    ``overlay``: HTML added at the end of the page's body (playback's colour legend). A
+    taken port raises :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a
     ValueError. Stop it with :meth:`close` or a ``with`` block."""
 
-    def __init__(self, port: int | None = None, zmq_port: int | None = None):
+    def __init__(self, port: int | None = None, zmq_port: int | None = None, overlay: str = ""):
         port = DEFAULT_PORT if port is None else _checked_port(port, "port")
         zmq_port = None if zmq_port is None else _checked_port(zmq_port, "zmq_port")
+        if not isinstance(overlay, str):
+            raise TypeError(f"overlay must be a str of HTML, got {type(overlay).__name__}")
+        self._page = overlaid(Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8"),
+                              overlay)
         try:
             sockets = netutil.bind_sockets(port, address=LOOPBACK)
         except OSError as exc:
@@ -195,7 +230,7 @@ class MeshcatServer(contextlib.AbstractContextManager):
             try:
                 asyncio.set_event_loop(asyncio.new_event_loop())
                 self._loop = ioloop.IOLoop.current()
-                self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url)
+                self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url, self._page)
                 self._http = httpserver.HTTPServer(self.bridge.app)
                 self._http.add_sockets(web_sockets)
             except Exception as exc:  # raised by the caller, not printed by the thread

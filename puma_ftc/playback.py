@@ -4,8 +4,8 @@ Scene (under ``/meshcat``): ``robot``, the arm on the measured q(t); ``ghost``, 
 copy of the moving links on q_d(t); ``fault``, a red copy shown instead of a link while its
 joint's actuator is faulty; ``paths`` (desired, actual) of the tool; ``payload``, a steel ball
 at the tool following m0(t); ``labels``, scenario, controller and time (a sprite per time step:
-a texture cannot be keyframed); ``legend``, what each colour shows, a strip low on the
-screen. :func:`play` and :func:`export_html` load it as an animation.
+a texture cannot be keyframed). :func:`play` and :func:`export_html` load it as an animation;
+the viewer's page shows what each colour means (:func:`playback_look.legend_html`).
 
 meshcat 0.3.2 traps worked around: ``Visualizer.close()`` and Pinocchio's ``setCameraPosition``
 raise AttributeError; the stock server listens on all interfaces and shifts taken ports; the
@@ -36,13 +36,11 @@ from pinocchio.visualize import MeshcatVisualizer
 from ._numbers import is_real
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .playback_look import (ACTUAL_COLOR, DESIRED_COLOR, FAULT_RGBA,  # noqa: F401 (re-exported)
-                            GHOST_RGBA, LEGEND_WIDTH, PAYLOAD_COLOR, _ImageSprite,
-                            _legend_png, _TextSprite)
+                            GHOST_RGBA, PAYLOAD_COLOR, _TextSprite, legend_html)
 from .trace_robot import robot_of
 
 VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
 LABEL_SIZE = 0.6  # m: the labels' width beside a drawing of half-diagonal LABEL_RADIUS
-FOV = 75.0  # degrees: meshcat's default camera's vertical view
 LABEL_RADIUS = 0.67  # m (the labels had that size beside the PUMA before the view was
 # framed by the drawing); the labels and the world axes scale with the drawing
 MAX_FRAMES = 3000  # a clip's steps between frames (it has one frame more): a 25 s run at
@@ -160,16 +158,12 @@ def _build_scene(server: MeshcatServer, robot, s: _Samples, stride: int = 5):
         vis["paths"][name].set_object(mg.Line(mg.PointsGeometry(points),
                                               mg.LineBasicMaterial(color=color)))
     vis["payload"].set_object(mg.Sphere(1.0), mg.MeshPhongMaterial(color=PAYLOAD_COLOR))
-    target, camera, (title_at, time_at, legend_at), size = _framing(
-        *_drawn_box(robot, (visual, moving), s))
+    target, camera, (title_at, time_at), size = _framing(*_drawn_box(robot, (visual, moving), s))
     vis["labels/title"].set_object(_TextSprite(s.title or "puma-ftc", size=size))
     vis["labels/title"].set_transform(tf.translation_matrix(title_at))
     for k in range(int(s.t[-1] // s.label) + 1):
         vis[f"labels/time/{k:04d}"].set_object(_TextSprite(f"t = {k * s.label:g} s", size=size))
         vis[f"labels/time/{k:04d}"].set_transform(tf.translation_matrix(time_at))
-    png, aspect = _legend_png()
-    vis["legend"].set_object(_ImageSprite(png, LEGEND_WIDTH * size, aspect))
-    vis["legend"].set_transform(tf.translation_matrix(legend_at))
     vis["/Grid"].set_property("visible", False)  # at z = 0 it would cut the arm's base
     # The viewer's orbit controls look at the world origin whatever the camera's parent
     # transform, so the drawing is moved to put the box's centre there (the world axes, drawn
@@ -222,21 +216,14 @@ def _framing(lo, hi):
     size [m], for a drawing inside the box [lo, hi]: the camera looks along
     :data:`VIEW_DIRECTION` at the box's centre from 2.2 half-diagonals, so that the whole box
     stays inside meshcat's 75-degree view with a margin; the labels sit above it (1.1 and
-    0.97 half-diagonals over the centre), scaled with it, and the legend below it. Every
-    robot, from the 0.3 m pendulum to the PUMA on its pedestal, is drawn at one size on the
-    screen. Returns (target, camera, (title, time label, legend) positions, size)."""
+    0.97 half-diagonals over the centre), scaled with it. Every robot, from the 0.3 m
+    pendulum to the PUMA on its pedestal, is drawn at one size on the screen."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre = 0.5 * (lo + hi)
     r = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
     camera = centre + 2.2 * r * VIEW_DIRECTION
     title_at, time_at = centre + [0.0, 0.0, 1.1 * r], centre + [0.0, 0.0, 0.97 * r]
-    # the legend centred low on the screen (88.5 % of the half-height below the middle; it
-    # spans 80-97 %), below the box, which the view holds within 80 %: up is the screen's,
-    # at the centre's depth
-    right = np.cross(-VIEW_DIRECTION, [0.0, 0.0, 1.0])
-    up = np.cross(right, -VIEW_DIRECTION) / np.linalg.norm(right)
-    legend_at = centre - 0.885 * math.tan(math.radians(FOV / 2)) * 2.2 * r * up
-    return centre, camera, (title_at, time_at, legend_at), LABEL_SIZE * r / LABEL_RADIUS
+    return centre, camera, (title_at, time_at), LABEL_SIZE * r / LABEL_RADIUS
 
 
 def _send_frame(vis, frames: _Frames, k: int) -> None:
@@ -320,6 +307,12 @@ def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
     vis.set_animation(_animation(vis, frames, fps, speed), play=play)
 
 
+def new_server(port: int | None = None) -> MeshcatServer:
+    """A :class:`MeshcatServer` on 127.0.0.1 for playback, its page showing the colour
+    legend (:func:`puma_ftc.playback_look.legend_html`); ``port`` as MeshcatServer's."""
+    return MeshcatServer(port, overlay=legend_html())
+
+
 def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
          open_browser: bool = False, *, server: MeshcatServer | None = None,
          fps: float = 30.0, wait: float = 0.0) -> MeshcatServer:
@@ -333,7 +326,8 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     from before traces named their robot, ValueError for one of a plant of one's own). ``speed``: trace
     seconds per wall-clock second (the clip's time axis is wall seconds). ``port``: web port
     of a new server (default 7000). ``open_browser``: open the page in the default browser.
-    ``server``: a running :class:`MeshcatServer` to use instead. ``fps``: animation frames
+    ``server``: a running :class:`MeshcatServer` to use instead (:func:`new_server` makes
+    one whose page has the colour legend, as play's own). ``fps``: animation frames
     per wall-clock second. ``wait``: seconds to wait for a browser before loading the clip.
     Returns the server; if play started it (and printed its URL), the caller closes it.
     The server runs in this process: a script that ends closes the page's connection
@@ -346,7 +340,7 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     if server is not None and port is not None:
         raise ValueError("give either port (for a new server) or server, not both")
     own = server is None
-    server = MeshcatServer(port) if own else server
+    server = new_server(port) if own else server
     try:
         vis, geoms = _build_scene(server, robot, samples)
         if own:

@@ -28,7 +28,8 @@ import pytest
 from matplotlib import image as mpimg
 from pinocchio.visualize import MeshcatVisualizer
 
-from puma_ftc import playback
+from puma_ftc import playback, playback_look
+from puma_ftc.meshcat_server import overlaid
 from puma_ftc.playback import MeshcatServer, PortInUseError, play
 from puma_ftc.playback_html import export_html
 from puma_ftc.robot import load_puma
@@ -136,10 +137,12 @@ def test_the_server_answers_only_requests_addressed_to_a_loopback_name():
         for host in ("127.0.0.1", f"127.0.0.1:{server.port}", f"localhost:{server.port}",
                      f"LocalHost:{server.port}", f"[::1]:{server.port}"):
             assert _status(server.port, "/static/", host) == 200, host
+            assert _status(server.port, "/static/main.min.js", host) == 200, host
             assert _status(server.port, "/", host, upgrade=True) == 101, host
         for host in (f"evil.example:{server.port}", "127.0.0.1.evil.example", "0.0.0.0",
                      f"127.0.0.2:{server.port}"):
             assert _status(server.port, "/static/", host) == 403, host
+            assert _status(server.port, "/static/main.min.js", host) == 403, host
             assert _status(server.port, "/", host, upgrade=True) == 403, host
 
 
@@ -264,7 +267,7 @@ def test_a_server_played_on_before_shows_this_run_only(trace, robot):
         assert "earlier_robot" in list(server.bridge.tree["meshcat"])
         play(trace, robot, server=server)
         assert sorted(server.bridge.tree["meshcat"]) == sorted(
-            ["robot", "ghost", "fault", "paths", "payload", "labels", "legend"])
+            ["robot", "ghost", "fault", "paths", "payload", "labels"])
 
 
 def test_a_visibility_track_keeps_a_key_only_where_its_value_changes(trace, robot):
@@ -452,26 +455,13 @@ def _ndc(camera, target, points, aspect=VIEWPORT["width"] / VIEWPORT["height"], 
                                     ([-0.04, -0.32, 0.0], [0.03, 0.03, 0.06]),  # the pendulum
                                     ([5.0, 5.0, 5.0], [5.0, 5.0, 5.0])])  # one point
 def test_every_robot_is_framed_whole_with_its_labels_above_it(lo, hi):
-    target, camera, (title, time, legend), size = playback._framing(lo, hi)
+    target, camera, (title, time), size = playback._framing(lo, hi)
     corners = [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     box = _ndc(camera, target, corners)
     assert np.abs(box).max() < 0.8  # the whole drawing on screen, with a margin
     labels = _ndc(camera, target, [title, time])
     assert np.abs(labels[:, 0]).max() < 0.1  # centred
     assert box[:, 1].max() < labels[1, 1] < labels[0, 1] < 0.85  # above it, title on top
-    # the colour legend, a camera-facing strip, centred below it near the bottom, whole on a
-    # 4:3 or square screen
-    width = playback.LEGEND_WIDTH * size
-    height = width * playback._legend_png()[1]
-    f = np.subtract(target, camera) / np.linalg.norm(np.subtract(target, camera))
-    right = np.cross(f, [0.0, 0.0, 1.0]) / np.linalg.norm(np.cross(f, [0.0, 0.0, 1.0]))
-    up = np.cross(right, f)
-    strip = [legend + a * width / 2 * right + b * height / 2 * up for a in (-1, 1) for b in (-1, 1)]
-    for aspect in (VIEWPORT["width"] / VIEWPORT["height"], 1.0):
-        on_screen = _ndc(camera, target, strip, aspect=aspect)
-        assert np.abs(on_screen[:, 0]).max() < 0.95 and on_screen[:, 1].min() > -0.975
-        assert abs(on_screen[:, 0].mean()) < 0.01
-    assert on_screen[:, 1].max() < min(box[:, 1].min(), -0.8)
     scale = 0.5 * np.linalg.norm(np.subtract(hi, lo))
     if scale > 0.05:  # labels as big beside the robot whatever its size
         assert size == pytest.approx(playback.LABEL_SIZE * scale / playback.LABEL_RADIUS)
@@ -608,8 +598,16 @@ def _assert_framed(page):
     assert rows.min() > 0.05 * height and rows.max() < 0.95 * height
     assert cols.min() > 0.05 * width and cols.max() < 0.95 * width
     assert 0.02 * height < label_rows.min() and label_rows.max() < rows.min()
-    legend = np.nonzero(_mask(page, ["legend"]).any(axis=1))[0]  # the colour legend, below
-    assert rows.max() < legend.min() and legend.max() < 0.98 * height and legend.size > 10
+
+
+def _legend_box(page) -> np.ndarray:
+    """A mask of the screen's pixels under the colour legend (which has a red swatch)."""
+    box = page.evaluate("() => document.getElementById('puma-ftc-legend')"
+                        ".getBoundingClientRect().toJSON()")
+    shape = (page.viewport_size["height"], page.viewport_size["width"])
+    rows, cols = np.indices(shape)
+    return ((rows >= box["top"] - 1) & (rows <= box["bottom"] + 1)
+            & (cols >= box["left"] - 1) & (cols <= box["right"] + 1))
 
 
 def _red_pixels(image, leave_out=False) -> int:
@@ -641,7 +639,7 @@ def test_exported_html_plays_offline_in_a_browser(browser, exported, trace, robo
         page.evaluate(NEXT_FRAME)
         shot = exported.with_name(f"exported_t{t}.png")
         pixels[t] = _robot_pixels(page, shot), _red_pixels(mpimg.imread(shot)[..., :3],
-                                                           _mask(page, ["legend"]))
+                                                           _legend_box(page))
         _assert_framed(page)
     # Measured at 800x600: 11.0k and 12.9k robot pixels; 0 red pixels at 1 s, 1.6k at 2.5 s.
     assert pixels[1.0][0] > 3000 and pixels[2.5][0] > 3000
@@ -951,3 +949,66 @@ def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5
     page.evaluate(NEXT_FRAME)
     assert _robot_pixels(page, ur5_page[2].with_suffix(".png")) > 3000
     page.close()
+
+
+LEGEND_BOXES = """() => [document.getElementById('puma-ftc-legend'),
+    ...document.getElementById('puma-ftc-legend').children].map(e => e.getBoundingClientRect().toJSON())"""
+
+
+def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(exported.as_uri())
+    page.wait_for_function(READY, timeout=30_000)
+    text = page.inner_text("#puma-ftc-legend")
+    for words in ("arm: measured q(t)", "desired qd(t)", "faulty actuator's link",
+                  "payload m0(t) (steel)", "measured tool path", "desired tool path"):
+        assert words in " ".join(text.split()), text
+    for width, height in ((800, 600), (1800, 500), (600, 900), (360, 740)):
+        page.set_viewport_size({"width": width, "height": height})
+        page.evaluate(NEXT_FRAME)
+        strip, *entries = page.evaluate(LEGEND_BOXES)
+        assert len(entries) == len(playback_look.LEGEND_ENTRIES)
+        # whole in the window, at its foot, centred; no entry cut (they wrap instead)
+        assert 0 <= strip["left"] and strip["right"] <= width and strip["bottom"] <= height
+        assert abs(strip["left"] + strip["right"] - width) <= 2
+        assert strip["top"] > (0.8 if width >= height else 0.6) * height, (width, height)
+        for e in entries:
+            assert strip["left"] <= e["left"] and e["right"] <= strip["right"] + 0.5, (width, e)
+    # each swatch in the colour the scene draws it in (the ghost more opaque, on white)
+    swatches = page.evaluate("""() => [...document.getElementById('puma-ftc-legend').children]
+        .map(e => [e.innerText, e.querySelector('i') && getComputedStyle(e.querySelector('i'))
+                   .backgroundColor])""")
+    rgb = lambda c: [(c >> 16) & 255, (c >> 8) & 255, c & 255] if isinstance(c, int) \
+        else [round(255 * x) for x in c[:3]]
+    drawn = {"arm: measured": None, "desired qd": rgb(playback.GHOST_RGBA),
+             "faulty actuator": rgb(playback.FAULT_RGBA), "payload": rgb(playback.PAYLOAD_COLOR),
+             "measured tool path": rgb(playback.ACTUAL_COLOR),
+             "desired tool path": rgb(playback.DESIRED_COLOR)}
+    assert len(swatches) == len(drawn)
+    for (words, shown), (start, color) in zip(swatches, drawn.items()):
+        assert " ".join(words.split()).startswith(start), (words, start)
+        assert (shown and [int(x) for x in re.findall(r"[\d.]+", shown)[:3]]) == color, words
+    # the mouse reaches the view through it (meshcat's orbit controls)
+    assert page.evaluate("() => getComputedStyle(document.getElementById('puma-ftc-legend'))"
+                         ".pointerEvents") == "none"
+    page.close()
+
+
+def test_a_playback_server_pages_carry_the_legend_and_a_plain_one_does_not():
+    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    with playback.new_server(0) as legend, MeshcatServer(port=0) as plain:
+        for path in ("", "index.html"):
+            page = no_proxy.open(legend.url + path, timeout=5).read().decode()
+            assert page.count('id="puma-ftc-legend"') == 1 and "MeshCat.Viewer" in page
+            assert page.index('id="puma-ftc-legend"') < page.index("</body>")
+            assert 'puma-ftc-legend' not in no_proxy.open(plain.url + path, timeout=5).read().decode()
+        assert no_proxy.open(legend.url + "main.min.js", timeout=5).read().startswith(b"/*")
+    from puma_ftc import cli_playback
+    with cli_playback.serve(0) as served:  # run --meshcat and play's server
+        assert "puma-ftc-legend" in no_proxy.open(served.url, timeout=5).read().decode()
+    with pytest.raises(TypeError, match="overlay must be a str of HTML, got bytes"):
+        MeshcatServer(port=0, overlay=b"<p>")
+    with pytest.raises(RuntimeError, match="no </body>"):
+        overlaid("<html><p>no body end</p></html>", "<b>x</b>")
+    assert overlaid("<body>a</body>", "") == "<body>a</body>"
+    assert overlaid("<body>a</body></body>", "<b>") == "<body>a</body><b>\n</body>"
