@@ -9,7 +9,8 @@ loopback, raises :class:`PortInUseError` naming a taken port, and shuts down cle
 It answers only requests addressed to a loopback name (the ``Host`` header 127.0.0.1,
 localhost or [::1], any port): a page elsewhere that rebinds its own domain name to
 127.0.0.1 (DNS rebinding) would otherwise read the scene, since the browser then counts the
-page and the server as one origin. Others get 403.
+page and the server as one origin. Others get 403 (and tornado answers a malformed or
+doubled Host with 400 itself).
 """
 
 from __future__ import annotations
@@ -67,9 +68,13 @@ LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "[::1]"})
 
 
 def _refuse_other_hosts(handler) -> None:
-    """HTTPError 403 unless the request was addressed to a loopback name (DNS rebinding)."""
+    """Answer 403, saying why, unless the request was addressed to a loopback name (DNS
+    rebinding); nothing is logged (a page elsewhere could fill the terminal)."""
     if handler.request.host_name not in LOOPBACK_NAMES:
-        raise web.HTTPError(403, f"Host {handler.request.host!r} is not a loopback name")
+        handler.set_status(403)
+        handler.set_header("Content-Type", "text/plain; charset=UTF-8")
+        handler.finish("puma-ftc's Meshcat server answers only requests addressed to "
+                       "127.0.0.1, localhost or [::1]\n")  # not the Host: no echo
 
 
 class _LoopbackFiles(StaticFileHandlerNoCache):  # meshcat's files, to loopback names only

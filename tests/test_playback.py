@@ -112,9 +112,10 @@ def test_server_listens_on_loopback_only_and_closes_cleanly():
     MeshcatServer(port=server.port, zmq_port=zmq_port).close()  # both ports free again
 
 
-def _status(port: int, path: str, host: str, upgrade: bool = False) -> int:
-    """The HTTP status the server on 127.0.0.1:``port`` answers a GET of ``path`` sent with
-    the ``Host`` header ``host`` (a websocket handshake if ``upgrade``)."""
+def _reply(port: int, path: str, host: str, upgrade: bool = False, whole: bool = False) -> bytes:
+    """What the server on 127.0.0.1:``port`` answers a GET of ``path`` sent with the ``Host``
+    header ``host`` (a websocket handshake if ``upgrade``): its status line, or with
+    ``whole`` all it sends before it closes the connection."""
     lines = [f"GET {path} HTTP/1.1", f"Host: {host}", "Connection: close"]
     if upgrade:
         lines[-1:] = ["Connection: Upgrade", "Upgrade: websocket", "Sec-WebSocket-Version: 13",
@@ -122,15 +123,20 @@ def _status(port: int, path: str, host: str, upgrade: bool = False) -> int:
     with socket.create_connection(("127.0.0.1", port), timeout=5) as sock:
         sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
         reply = b""
-        while b"\r\n" not in reply:
+        while whole or b"\r\n" not in reply:
             chunk = sock.recv(4096)
             if not chunk:
                 break
             reply += chunk
-    return int(reply.split(b" ", 2)[1])
+    return reply
 
 
-def test_the_server_answers_only_requests_addressed_to_a_loopback_name():
+def _status(port: int, path: str, host: str, upgrade: bool = False) -> int:
+    """The HTTP status of :func:`_reply`."""
+    return int(_reply(port, path, host, upgrade).split(b" ", 2)[1])
+
+
+def test_the_server_answers_only_requests_addressed_to_a_loopback_name(caplog):
     # DNS rebinding: a page at evil.example that resolves its name to 127.0.0.1 is one origin
     # with the server to the browser, so only the Host header tells the two apart.
     with MeshcatServer(port=0) as server:
@@ -144,6 +150,11 @@ def test_the_server_answers_only_requests_addressed_to_a_loopback_name():
             assert _status(server.port, "/static/", host) == 403, host
             assert _status(server.port, "/static/main.min.js", host) == 403, host
             assert _status(server.port, "/", host, upgrade=True) == 403, host
+        refused = _reply(server.port, "/static/", "evil.example", whole=True)
+        assert refused.endswith(b"\r\n\r\npuma-ftc's Meshcat server answers only requests "
+                                b"addressed to 127.0.0.1, localhost or [::1]\n"), refused
+        assert b"text/plain" in refused and b"evil" not in refused
+    assert not [r for r in caplog.records if "evil" in r.getMessage()]  # nothing logged
 
 
 @pytest.mark.parametrize("blocked_on", ["127.0.0.1", "0.0.0.0"])
