@@ -1,6 +1,7 @@
 """The self-contained HTML page of a run (:func:`export_html`): meshcat's static page,
 its commands reordered (:func:`_animation_last`, the trap :mod:`puma_ftc.playback`
-describes), titled with the run, checked to fetch nothing (:func:`external_urls`)."""
+describes) and each large array they repeat stored once (:func:`_script`), titled with the
+run, with the colour legend, checked to fetch nothing (:func:`external_urls`)."""
 
 from __future__ import annotations
 
@@ -101,7 +102,7 @@ def _script(commands: list[bytes]) -> str:
     """The page's script: run ``commands`` (msgpack bytes) in order, each rebuilt from pieces.
 
     The robot, the ghost and the fault copy each send the same mesh arrays (a 2 s UR5 page:
-    1.6 MB of distinct arrays in 5.1 MB of commands). Each msgpack payload of at least
+    5.1 MB of arrays, 1.6 MB of them distinct). Each msgpack payload of at least
     :data:`SHARED` bytes that occurs more than once becomes a piece of its own, stored once;
     a command is the concatenation of its pieces, so the viewer gets the very bytes meshcat
     wrote (whatever the parse, equal pieces hold equal bytes).

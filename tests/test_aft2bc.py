@@ -188,7 +188,8 @@ def test_theta_winds_up_while_an_actuator_is_stuck_and_aft2bc_diverges_after_it(
     assert np.abs(twin.u_cmd).max() == pytest.approx(1846, rel=0.02)
     short = simulate(load_puma(), AFT2BC(), _stuck_joint_3(6.2))
     theta = short.diagnostics["theta_norm"][:, 2]
-    assert np.nanmax(theta) == pytest.approx(426, rel=0.02) == theta[6200]  # at the release
+    assert np.nanmax(theta) == pytest.approx(426, rel=0.02)
+    assert np.nanargmax(theta) == 6200  # at the release
     assert np.nanmax(theta[short.t > 6.25]) == pytest.approx(163, rel=0.02)
     assert np.abs(short.u_cmd).max() == pytest.approx(268, rel=0.02)
 

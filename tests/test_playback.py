@@ -146,7 +146,8 @@ def test_the_server_answers_only_requests_addressed_to_a_loopback_name(caplog):
             assert _status(server.port, "/static/main.min.js", host) == 200, host
             assert _status(server.port, "/", host, upgrade=True) == 101, host
         for host in (f"evil.example:{server.port}", "127.0.0.1.evil.example", "0.0.0.0",
-                     f"127.0.0.2:{server.port}"):
+                     f"127.0.0.2:{server.port}", "evil.localhost", "notlocalhost",
+                     "localhost.evil.example", "localhost."):
             assert _status(server.port, "/static/", host) == 403, host
             assert _status(server.port, "/static/main.min.js", host) == 403, host
             assert _status(server.port, "/", host, upgrade=True) == 403, host
@@ -907,6 +908,10 @@ def test_a_page_stores_the_copies_meshes_once_and_gives_the_viewer_meshcats_byte
     assert not playback.external_urls(ours)
 
 
+INTS = (0, 127, 128, 255, 256, 65535, 65536, 2**32 - 1, 2**32, 2**64 - 1, -1, -32, -33,
+        -128, -129, -32768, -32769, -2**31, -2**31 - 1, -2**63)  # each width's bounds
+
+
 def test_the_payloads_found_in_a_command_are_its_large_strings_arrays_and_exts():
     import random
 
@@ -918,8 +923,8 @@ def test_the_payloads_found_in_a_command_are_its_large_strings_arrays_and_exts()
 
     def value(depth=0):
         r = rng.random()
-        if depth > 3 or r < 0.3:
-            return rng.choice([None, True, False, rng.randint(-2**62, 2**63), rng.randint(-32, 127),
+        if depth > 2 or r < 0.3:
+            return rng.choice([None, True, False, rng.choice(INTS), rng.randint(-2**62, 2**63),
                                rng.random(), "é" * rng.choice(sizes), b"b" * rng.choice(sizes),
                                umsgpack.Ext(rng.randint(1, 40), b"x" * rng.choice(
                                    (1, 2, 4, 8, 16) + sizes))])
@@ -936,19 +941,55 @@ def test_the_payloads_found_in_a_command_are_its_large_strings_arrays_and_exts()
         raw = v.encode() if isinstance(v, str) else v.data if isinstance(v, umsgpack.Ext) else v
         return [raw] if isinstance(raw, bytes) and len(raw) >= SHARED else []
 
-    for _ in range(300):
+    for k in range(600):
         v = value()
-        data = umsgpack.packb(v)
+        data = umsgpack.packb(v, force_float_precision="single" if k % 2 else "double")
         assert [data[a:b] for a, b in _payloads(data)] == large(v)
-    assert _payloads(b"\xc1") == _payloads(b"\x92\x01") == _payloads(b"\x01\x02") == []
+    # the widths umsgpack never writes for these values: array32 and map32 of a few items
+    big = b"\xc5\x04\x00" + b"z" * SHARED  # bin16 of 1024 bytes
+    assert _payloads(b"\xdd\x00\x00\x00\x02\x01" + big) == [(9, 9 + SHARED)]
+    assert _payloads(b"\xdf\x00\x00\x00\x01\xa1k" + big) == [(10, 10 + SHARED)]
+    # not one msgpack value: nothing split (a reserved byte, cut short, bytes after, too deep)
+    for bad in (b"\xc1", b"\x92\x01", b"\x01\x02", big + b"\x00", big[:-1],
+                b"\x91" * 5000 + big):
+        assert _payloads(bad) == [], bad[:8]
+
+
+# What the viewer is handed: each command's length, byte offset in its buffer, and FNV-1a.
+RECEIVED_RECORDER = """(() => {
+    let meshcat;
+    window.__received = [];
+    Object.defineProperty(window, 'MeshCat', {configurable: true, get: () => meshcat, set: m => {
+        meshcat = m;
+        const handle = m.Viewer.prototype.handle_command_bytearray;
+        m.Viewer.prototype.handle_command_bytearray = function (bytes) {
+            let h = 0x811c9dc5;
+            for (let i = 0; i < bytes.length; i++) h = Math.imul(h ^ bytes[i], 0x01000193) >>> 0;
+            window.__received.push([bytes.length, bytes.byteOffset, h]);
+            return handle.call(this, bytes);
+        };
+    }});
+})()"""
+
+
+def _fnv1a(data: bytes) -> int:
+    h = 0x811C9DC5
+    for byte in data:
+        h = ((h ^ byte) * 0x01000193) & 0xFFFFFFFF
+    return h
 
 
 def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5_page):
     page = browser.new_page(viewport=VIEWPORT)
     errors = []
     page.on("console", lambda m: m.type == "error" and errors.append(m.text))
+    page.add_init_script(RECEIVED_RECORDER)
     page.goto(ur5_page[2].as_uri())
     page.wait_for_function("() => viewer.animator.actions.length > 0", timeout=30_000)
+    # the page's own script hands the viewer meshcat's commands, in order, each whole in a
+    # buffer of its own
+    assert page.evaluate("() => window.__received") == [[len(c), 0, _fnv1a(c)]
+                                                        for c in ur5_page[1]]
     counts = page.evaluate("""() => { const m = viewer.scene_tree.children.meshcat.children;
         const count = g => Object.fromEntries(Object.entries(m[g].children.visuals.children)
             .map(([k, n]) => [k, n.children['<object>'].object.geometry.attributes.position.count]));
