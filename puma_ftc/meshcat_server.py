@@ -9,8 +9,8 @@ loopback, raises :class:`PortInUseError` naming a taken port, and shuts down cle
 It answers only requests addressed to a loopback name (the ``Host`` header 127.0.0.1,
 localhost or [::1], any port): a page elsewhere that rebinds its own domain name to
 127.0.0.1 (DNS rebinding) would otherwise read the scene, since the browser then counts the
-page and the server as one origin. Others get 403 (and tornado answers a malformed or
-doubled Host with 400 itself).
+page and the server as one origin. Others get 403 (tornado itself answers some malformed
+Hosts, and a doubled one, with 400).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import asyncio
 import contextlib
 import errno
 import io
+import re
 import threading
 import time
 from pathlib import Path
@@ -67,53 +68,62 @@ LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "[::1]"})
 """The ``Host`` names the server answers (with any port)."""
 
 
-def _refuse_other_hosts(handler) -> None:
-    """Answer 403, saying why, unless the request was addressed to a loopback name (DNS
-    rebinding); nothing is logged (a page elsewhere could fill the terminal)."""
-    if handler.request.host_name not in LOOPBACK_NAMES:
-        handler.set_status(403)
-        handler.set_header("Content-Type", "text/plain; charset=UTF-8")
-        handler.finish("puma-ftc's Meshcat server answers only requests addressed to "
-                       "127.0.0.1, localhost or [::1]\n")  # not the Host: no echo
-
-
-class _LoopbackFiles(StaticFileHandlerNoCache):  # meshcat's files, to loopback names only
+class _LoopbackOnly:
+    """A handler mixin: answer 403, saying why, unless the request was addressed to a
+    loopback name (DNS rebinding); nothing is logged (a page elsewhere could fill the
+    terminal). Before anything else: for the websocket, before the handshake."""
 
     def prepare(self):
-        _refuse_other_hosts(self)
+        if self.request.host_name not in LOOPBACK_NAMES:
+            self.set_status(403)
+            self.set_header("Content-Type", "text/plain; charset=UTF-8")
+            self.finish("puma-ftc's Meshcat server answers only requests addressed to "
+                        "127.0.0.1, localhost or [::1]\n")  # not the Host: no echo
 
 
-class _Page(web.RequestHandler):
-    """meshcat's page, with the server's overlay, to loopback names only."""
+class _LoopbackFiles(_LoopbackOnly, StaticFileHandlerNoCache):  # meshcat's files
+    pass
+
+
+NO_CACHE = "no-store, no-cache, must-revalidate, max-age=0"  # meshcat's static files' too
+
+
+class _Page(_LoopbackOnly, web.RequestHandler):
+    """meshcat's page, with the server's overlay (GET and HEAD), never cached."""
 
     def initialize(self, page: str):
-        self.page = page
+        self.page = page.encode("utf-8")
 
-    def prepare(self):
-        _refuse_other_hosts(self)
+    def head(self):
+        self.set_header("Content-Type", "text/html; charset=UTF-8")
+        self.set_header("Content-Length", len(self.page))
+        self.set_header("Cache-Control", NO_CACHE)
 
     def get(self):
-        self.set_header("Content-Type", "text/html; charset=UTF-8")
-        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        self.head()
         self.write(self.page)
 
 
+_BODY = re.compile(r"<body\b[^>]*>", re.I)
+
+
 def overlaid(page: str, overlay: str) -> str:
-    """``page`` (meshcat's HTML) with ``overlay`` (HTML) at the end of its body;
-    RuntimeError if the page has no ``</body>`` (not laid out as meshcat 0.3.2 writes it)."""
+    """``page`` (meshcat's HTML) with ``overlay`` (HTML) first in its body, so that what
+    meshcat draws later (its controls) is drawn over it; RuntimeError if the page has no
+    ``<body>`` before its first script (not laid out as meshcat 0.3.2 writes it: a
+    ``<body`` inside a script is not the tag)."""
     if not overlay:
         return page
-    end = page.rfind("</body>")
-    if end < 0:
-        raise RuntimeError("meshcat's page has no </body> (meshcat 0.3.2 writes one): "
-                           "cannot add to it")
-    return page[:end] + overlay + "\n" + page[end:]
+    body = _BODY.search(page)
+    script = page.lower().find("<script")
+    if body is None or 0 <= script < body.start():
+        raise RuntimeError("meshcat's page has no <body> before its scripts (meshcat 0.3.2 "
+                           "writes one): cannot add to it")
+    return page[:body.end()] + "\n" + overlay + page[body.end():]
 
 
-class _QuietWebSocket(WebSocketHandler):  # meshcat's, without a print per open and close
-
-    def prepare(self):  # before the handshake
-        _refuse_other_hosts(self)
+class _QuietWebSocket(_LoopbackOnly, WebSocketHandler):
+    """meshcat's websocket, without a print per open and close."""
 
     def open(self):
         self.bridge.websocket_pool.add(self)

@@ -217,7 +217,8 @@ def _framing(lo, hi):
     :data:`VIEW_DIRECTION` at the box's centre from 2.2 half-diagonals, so that the whole box
     stays inside meshcat's 75-degree view with a margin; the labels sit above it (1.1 and
     0.97 half-diagonals over the centre), scaled with it. Every robot, from the 0.3 m
-    pendulum to the PUMA on its pedestal, is drawn at one size on the screen."""
+    pendulum to the PUMA on its pedestal, is drawn at one size on the screen. Returns
+    (target, camera, (title position, time label position), label size)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre = 0.5 * (lo + hi)
     r = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)

@@ -128,7 +128,8 @@ def _script(commands: list[bytes]) -> str:
             "    try {\n"
             "        const buffers = await Promise.all(parts.map(k => pieces[k]));\n"
             "        const bytes = new Uint8Array(buffers.reduce((n, b) => n + b.byteLength, 0));\n"
-            "        buffers.reduce((at, b) => (bytes.set(new Uint8Array(b), at), at + b.byteLength), 0);\n"
+            "        buffers.reduce((at, b) => (bytes.set(new Uint8Array(b), at),\n"
+            "                                   at + b.byteLength), 0);\n"
             "        viewer.handle_command_bytearray(bytes);\n"
             "    } catch (e) { console.error(e); }\n} })();\n")
 

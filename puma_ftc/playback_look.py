@@ -63,12 +63,13 @@ def _swatch(what: str) -> str:
 
 def legend_html() -> str:
     """The colour legend: a ``div`` fixed at the foot of the page, centred, its entries
-    wrapping onto more lines in a narrow window, letting the mouse through to the view."""
+    wrapping onto more lines in a narrow window, letting the mouse through to the view;
+    first in the page's body, it is drawn over the view and under meshcat's controls."""
     entries = "".join(f'<span style="white-space: nowrap">{_swatch(what)}{words}</span>'
                       for what, words in LEGEND_ENTRIES)
     return ('<div id="puma-ftc-legend" style="position: fixed; left: 50%; bottom: 10px; '
             "transform: translateX(-50%); width: max-content; max-width: calc(100vw - 20px); "
             "box-sizing: border-box; display: flex; flex-wrap: wrap; justify-content: center; "
             "gap: 3px 12px; padding: 5px 10px; background: rgba(255, 255, 255, 0.75); "
-            "border-radius: 6px; font: 12px sans-serif; color: #111; pointer-events: none; "
-            f'z-index: 1">{entries}</div>')
+            'border-radius: 6px; font: 12px sans-serif; color: #111; pointer-events: none">'
+            f"{entries}</div>")

@@ -13,6 +13,7 @@ import dataclasses
 import errno
 import io
 import json
+import logging
 import os
 import re
 import socket
@@ -136,7 +137,7 @@ def _status(port: int, path: str, host: str, upgrade: bool = False) -> int:
     return int(_reply(port, path, host, upgrade).split(b" ", 2)[1])
 
 
-def test_the_server_answers_only_requests_addressed_to_a_loopback_name(caplog):
+def test_the_server_answers_only_requests_addressed_to_a_loopback_name(caplog, capfd):
     # DNS rebinding: a page at evil.example that resolves its name to 127.0.0.1 is one origin
     # with the server to the browser, so only the Host header tells the two apart.
     with MeshcatServer(port=0) as server:
@@ -155,7 +156,8 @@ def test_the_server_answers_only_requests_addressed_to_a_loopback_name(caplog):
         assert refused.endswith(b"\r\n\r\npuma-ftc's Meshcat server answers only requests "
                                 b"addressed to 127.0.0.1, localhost or [::1]\n"), refused
         assert b"text/plain" in refused and b"evil" not in refused
-    assert not [r for r in caplog.records if "evil" in r.getMessage()]  # nothing logged
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]  # nothing logged
+    assert capfd.readouterr().err == ""
 
 
 @pytest.mark.parametrize("blocked_on", ["127.0.0.1", "0.0.0.0"])
@@ -920,12 +922,14 @@ def test_the_payloads_found_in_a_command_are_its_large_strings_arrays_and_exts()
     from puma_ftc.playback_html import SHARED, _payloads
     rng = random.Random(0)
     sizes = (0, 3, 31, 32, 300, SHARED - 1, SHARED, 70_000)
+    fixstr = (15, 16, 20, 31)  # ASCII: fixstr lengths of 0x10 ... 0x1f
 
     def value(depth=0):
         r = rng.random()
         if depth > 2 or r < 0.3:
             return rng.choice([None, True, False, rng.choice(INTS), rng.randint(-2**62, 2**63),
                                rng.random(), "é" * rng.choice(sizes), b"b" * rng.choice(sizes),
+                               "p" * rng.choice(fixstr),
                                umsgpack.Ext(rng.randint(1, 40), b"x" * rng.choice(
                                    (1, 2, 4, 8, 16) + sizes))])
         if r < 0.65:
@@ -992,7 +996,8 @@ def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5
                                                         for c in ur5_page[1]]
     counts = page.evaluate("""() => { const m = viewer.scene_tree.children.meshcat.children;
         const count = g => Object.fromEntries(Object.entries(m[g].children.visuals.children)
-            .map(([k, n]) => [k, n.children['<object>'].object.geometry.attributes.position.count]));
+            .map(([k, n]) => [k, n.children['<object>'].object.geometry
+                              .attributes.position.count]));
         return {robot: count('robot'), ghost: count('ghost'), fault: count('fault')}; }""")
     assert not errors, errors
     assert counts["ghost"] == counts["fault"] and counts["ghost"].items() <= counts["robot"].items()
@@ -1004,7 +1009,8 @@ def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5
 
 
 LEGEND_BOXES = """() => [document.getElementById('puma-ftc-legend'),
-    ...document.getElementById('puma-ftc-legend').children].map(e => e.getBoundingClientRect().toJSON())"""
+    ...document.getElementById('puma-ftc-legend').children]
+    .map(e => e.getBoundingClientRect().toJSON())"""
 
 
 def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
@@ -1026,6 +1032,10 @@ def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
         assert strip["top"] > (0.8 if width >= height else 0.6) * height, (width, height)
         for e in entries:
             assert strip["left"] <= e["left"] and e["right"] <= strip["right"] + 0.5, (width, e)
+    # its words are seen: dark pixels on its light ground (the swatches alone: 36)
+    shot = _image(page)[int(strip["top"]) + 1:int(strip["bottom"]) - 1,
+                        int(strip["left"]) + 1:int(strip["right"]) - 1]
+    assert (shot @ [0.2126, 0.7152, 0.0722] < 0.2).sum() > 400
     # each swatch in the colour the scene draws it in (the ghost more opaque, on white)
     swatches = page.evaluate("""() => [...document.getElementById('puma-ftc-legend').children]
         .map(e => [e.innerText, e.querySelector('i') && getComputedStyle(e.querySelector('i'))
@@ -1040,27 +1050,66 @@ def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
     for (words, shown), (start, color) in zip(swatches, drawn.items()):
         assert " ".join(words.split()).startswith(start), (words, start)
         assert (shown and [int(x) for x in re.findall(r"[\d.]+", shown)[:3]]) == color, words
+    # each swatch big enough to see, the ghost's half opaque, the others opaque
+    sizes = page.evaluate("""() => [...document.querySelectorAll('#puma-ftc-legend i')]
+        .map(i => [i.getBoundingClientRect().width, i.getBoundingClientRect().height])""")
+    assert len(sizes) == 5 and all(w >= 10 and h >= 2 for w, h in sizes), sizes
+    alphas = [float(re.findall(r"[\d.]+", c)[3]) if c.startswith("rgba") else 1.0
+              for _, c in swatches[1:]]
+    assert alphas[0] >= 0.5 and alphas[1:] == [1.0] * 4, alphas
     # the mouse reaches the view through it (meshcat's orbit controls)
     assert page.evaluate("() => getComputedStyle(document.getElementById('puma-ftc-legend'))"
                          ".pointerEvents") == "none"
+    # it is seen: its words change the pixels under it; and meshcat's controls, opened in a
+    # small window, are drawn over it
+    page.set_viewport_size({"width": 568, "height": 320})
+    page.get_by_text("Open Controls").click()
+    page.evaluate("() => viewer.animator.pause()")
+    page.evaluate(NEXT_FRAME)
+    strip, panel = page.evaluate("""() => [document.getElementById('puma-ftc-legend'),
+        document.querySelector('.dg.main')].map(e => e.getBoundingClientRect().toJSON())""")
+    shown = _image(page)
+    page.evaluate("() => document.getElementById('puma-ftc-legend').style.visibility = 'hidden'")
+    page.evaluate(NEXT_FRAME)
+    changed = np.abs(shown - _image(page)).max(axis=-1) > 0.2
+    rows, cols = np.nonzero(changed)
+    assert changed.sum() > 500
+    assert rows.min() >= strip["top"] - 1 and cols.min() >= strip["left"] - 1
+    top, left = max(strip["top"], panel["top"]), max(strip["left"], panel["left"])
+    bottom, right = min(strip["bottom"], panel["bottom"]), min(strip["right"], panel["right"])
+    assert bottom - top > 20 and right - left > 100  # they overlap there, and the panel
+    # (but its first 10 px, where its rows leave a margin) hides the legend
+    assert not changed[int(top) + 1:int(bottom) - 1, int(left) + 10:int(right) - 1].any()
     page.close()
 
 
-def test_a_playback_server_pages_carry_the_legend_and_a_plain_one_does_not():
+def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not(trace, robot):
     no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    with playback.new_server(0) as legend, MeshcatServer(port=0) as plain:
+    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
+    with playback.new_server(0) as ours, MeshcatServer(port=0) as plain:
         for path in ("", "index.html"):
-            page = no_proxy.open(legend.url + path, timeout=5).read().decode()
+            page = page_of(ours.url + path)
             assert page.count('id="puma-ftc-legend"') == 1 and "MeshCat.Viewer" in page
-            assert page.index('id="puma-ftc-legend"') < page.index("</body>")
-            assert 'puma-ftc-legend' not in no_proxy.open(plain.url + path, timeout=5).read().decode()
-        assert no_proxy.open(legend.url + "main.min.js", timeout=5).read().startswith(b"/*")
+            # first in the body: meshcat's controls, drawn after it, go over it
+            assert page.index("<body>") < page.index('id="puma-ftc-legend"') \
+                < page.index('id="meshcat-pane"')
+            assert "puma-ftc-legend" not in page_of(plain.url + path)
+            head = no_proxy.open(urllib.request.Request(ours.url + path, method="HEAD"),
+                                 timeout=5)
+            assert head.status == 200 and head.read() == b""
+            assert int(head.headers["Content-Length"]) == len(page.encode())
+            assert "no-store" in head.headers["Cache-Control"]
+        assert no_proxy.open(ours.url + "main.min.js", timeout=5).read().startswith(b"/*")
     from puma_ftc import cli_playback
-    with cli_playback.serve(0) as served:  # run --meshcat and play's server
-        assert "puma-ftc-legend" in no_proxy.open(served.url, timeout=5).read().decode()
+    with cli_playback.serve(0) as served:  # run --meshcat's and play's server
+        assert "puma-ftc-legend" in page_of(served.url)
+    with contextlib.redirect_stdout(io.StringIO()), play(trace, robot, port=0) as own:
+        assert "puma-ftc-legend" in page_of(own.url)  # play's own server
     with pytest.raises(TypeError, match="overlay must be a str of HTML, got bytes"):
         MeshcatServer(port=0, overlay=b"<p>")
-    with pytest.raises(RuntimeError, match="no </body>"):
-        overlaid("<html><p>no body end</p></html>", "<b>x</b>")
+    for page in ("<html><p>no body</p></html>", "<head><script>'<body>'</script></head>"):
+        with pytest.raises(RuntimeError, match="no <body> before its scripts"):
+            overlaid(page, "<b>x</b>")
     assert overlaid("<body>a</body>", "") == "<body>a</body>"
-    assert overlaid("<body>a</body></body>", "<b>") == "<body>a</body><b>\n</body>"
+    assert overlaid('<BODY class="x">a<script>"<body>"</script></body>', "<b>") \
+        == '<BODY class="x">\n<b>a<script>"<body>"</script></body>'
