@@ -186,7 +186,8 @@ def _checked_port(port, name: str) -> int:
 class MeshcatServer(contextlib.AbstractContextManager):
     """A Meshcat server on 127.0.0.1 only, in a thread; ``url`` is its page. ``port``: web port
     (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one);
-    ``overlay``: HTML added at the end of the page's body (playback's colour legend). A
+    ``overlay``: HTML put first in the page's body, under meshcat's controls (playback's
+    colour legend; :func:`overlaid`). A
     taken port raises :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a
     ValueError. Stop it with :meth:`close` or a ``with`` block."""
 
