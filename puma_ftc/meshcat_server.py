@@ -187,9 +187,9 @@ class MeshcatServer(contextlib.AbstractContextManager):
     """A Meshcat server on 127.0.0.1 only, in a thread; ``url`` is its page. ``port``: web port
     (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one);
     ``overlay``: HTML put first in the page's body, under meshcat's controls (playback's
-    colour legend; :func:`overlaid`). A
-    taken port raises :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a
-    ValueError. Stop it with :meth:`close` or a ``with`` block."""
+    colour legend; :func:`overlaid`). A taken port raises :class:`PortInUseError`, one that
+    is not an integer in 0 ... 65535 a ValueError. Stop it with :meth:`close` or a ``with``
+    block."""
 
     def __init__(self, port: int | None = None, zmq_port: int | None = None, overlay: str = ""):
         port = DEFAULT_PORT if port is None else _checked_port(port, "port")
