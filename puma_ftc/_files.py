@@ -1,13 +1,18 @@
 """Writing a file whole or not at all: to a temporary name in its folder, fsynced, given
 the mode the umask gives a new file, then renamed over the old one. Traces and their CSV
 export, HTML pages, figures (plots.save), compare's tables, run's metrics.json and the
-campaign's header, conditions and spec copy use it."""
+campaign's header, conditions and spec copy use it. And where the package itself lives
+(:data:`PACKAGE_DIR`), which tells its own code from one's own."""
 
 from __future__ import annotations
 
 import os
 import tempfile
 from pathlib import Path
+
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+"""puma_ftc's own folder: a frame of a traceback there is not code of one's own."""
 
 
 def file_mode() -> int:

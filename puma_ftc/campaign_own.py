@@ -27,6 +27,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._files import PACKAGE_DIR
 from .campaign_values import SpecError
 
 #: A name of one's own: the table's controller column, a figure's title and a file name in
@@ -225,7 +226,7 @@ def in_code_of(filename: str, own) -> bool:
     if filename == own.file:
         return True
     where, folder = Path(filename), Path(own.file).parent
-    return where.is_relative_to(folder) and not where.is_relative_to(_PACKAGE)
+    return where.is_relative_to(folder) and not where.is_relative_to(PACKAGE_DIR)
 
 
 def raised_in(exc, own) -> bool:
@@ -233,9 +234,6 @@ def raised_in(exc, own) -> bool:
     import traceback
 
     return any(in_code_of(f.filename, own) for f in traceback.extract_tb(exc.__traceback__))
-
-
-_PACKAGE = Path(__file__).resolve().parent  # puma_ftc itself
 
 
 def _named(own) -> str:

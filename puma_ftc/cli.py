@@ -208,13 +208,14 @@ def _where(exc) -> str:
     import traceback
     from pathlib import Path
 
-    package = Path(__file__).resolve().parent
+    from ._files import PACKAGE_DIR
+
     paths = sysconfig.get_paths()  # the libraries' folders, not whole prefixes: a project
     installed = {Path(paths[k]).resolve() for k in ("stdlib", "platstdlib", "purelib",
                                                     "platlib") if k in paths}  # may be a venv
     for frame in reversed(traceback.extract_tb(exc.__traceback__)):
         where = Path(frame.filename).resolve()
-        if frame.filename.startswith("<") or where.is_relative_to(package) or any(
+        if frame.filename.startswith("<") or where.is_relative_to(PACKAGE_DIR) or any(
                 where.is_relative_to(p) for p in installed):
             continue
         return f" (at {frame.filename}:{frame.lineno}, in {frame.name})"

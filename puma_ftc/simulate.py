@@ -27,6 +27,7 @@ import numpy as np
 
 from . import faults
 from ._fault_base import checked_onsets
+from ._files import PACKAGE_DIR
 from ._numbers import real_array
 from .controllers.base import Controller
 from .payloads import ConstantPayload, RampPayload, StaircasePayload
@@ -200,11 +201,8 @@ def _note_where(exc, controller, t) -> None:
     while tb is not None and tb.tb_next is not None:
         tb = tb.tb_next
     raised = Path(tb.tb_frame.f_code.co_filename).resolve() if tb is not None else None
-    if t is not None and raised is not None and not raised.is_relative_to(_PACKAGE):
+    if t is not None and raised is not None and not raised.is_relative_to(PACKAGE_DIR):
         exc.add_note(f"(raised at t = {t:.4f} s of the run of controller {controller.name!r})")
-
-
-_PACKAGE = Path(__file__).resolve().parent  # puma_ftc itself
 
 
 def _checked_plant(plant, controller, scenario, options):
