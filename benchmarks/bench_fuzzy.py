@@ -1,8 +1,9 @@
 """Cost of the paper's fuzzy basis W(x) (Eqs. 22/25) on the controller's hot path.
 
 One controller step evaluates W for 3 joints, each with 2 inputs (e1, de1) x 5 IT2 sets
-= 25 rules; the budget is 30 µs per step from Python. Also timed: the batched form over
-many simulations, and type reduction of a 25-rule IT2 system for comparison.
+= 25 rules; the budget is 30 µs per step from Python. Also timed: the buffered form
+AFT2BC's step calls (``Basis._evaluator``), the batched form over many simulations, and
+type reduction of a 25-rule IT2 system for comparison.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_fuzzy.py``. Prints the best of several
 timeit repeats, in µs.
@@ -38,6 +39,8 @@ def main():
              best_us(lambda: [basis(x) for x in per_joint], 10000)),
             (f"{label}: W batch ({N_JOINTS}, 2) (one step)",
              best_us(lambda: basis.batch(joints), 20000)),
+            (f"{label}: W in the controller's buffers ({N_JOINTS}, 2) (one step)",
+             best_us(basis._evaluator(joints.copy()), 20000)),
             (f"{label}: W batch ({N_SIMS}, {N_JOINTS}, 2), per step",
              best_us(lambda: basis.batch(sims), 50, per=N_SIMS)),
         ]

@@ -149,6 +149,37 @@ class Basis:
             mu = self._far_memberships(x)
         return self._outer(mu, x.shape[:-1])
 
+    def _evaluator(self, x):
+        """A function of no argument that returns W for the float buffer ``x`` (shape
+        (..., d), refilled by the caller between calls): :meth:`_evaluate` with the same
+        bits, computed in buffers made here once. The W it returns is one of them, valid
+        until the next call; the caller may scale it in place. For the controller's hot
+        path (three joints: ~3 µs of ~28 less per step, ``benchmarks/bench_aft2bc.py``);
+        other grids than two inputs of sets with certain means get :meth:`_evaluate`."""
+        if len(self._spread) != 2 or self._uncertain_mean:
+            return lambda: self._evaluate(x)
+        lead, plain2 = x.shape[:-1], self._plain2
+        x_far, centre, scale = x[..., None, None], self._centre, self._neg_inv_2var
+        diff = np.empty(x_far.shape[:-1] + centre.shape[-1:])
+        mu = np.empty(lead + scale.shape)
+        first, second = mu[..., 0, :, :].swapaxes(-1, -2), mu[..., 1, :, :]
+        w = np.empty(first.shape[:-1] + second.shape[-1:])
+        flat = w.reshape(lead + (-1,))  # a view of w (w is contiguous)
+
+        def evaluate():
+            if not np.vdot(x, x) < plain2:  # farther out, or NaN: the general path
+                return self._evaluate(x)
+            np.subtract(x_far, centre, out=diff)
+            np.multiply(diff, diff, out=diff)
+            np.multiply(diff, scale, out=mu)
+            np.exp(mu, out=mu)
+            np.divide(mu, _last_axis(np.add, mu), out=mu)
+            np.matmul(first, second, out=w)
+            np.multiply(flat, 0.5, out=flat)
+            return flat
+
+        return evaluate
+
     def _far_memberships(self, x):
         """Normalised memberships, shape (..., d, 2, K), for any finite x: each (input,
         bound) group whose sum is at least _TINY is normalised as it stands, as near 0 (so a

@@ -437,6 +437,27 @@ def test_near_path_holds_to_its_radius(basis):
         np.testing.assert_array_equal(basis(x), basis._outer(basis._far_memberships(x), ()))
 
 
+@pytest.mark.parametrize("basis", [*BASES.values(), NARROW, Basis(RuleGrid.uniform(sigma=0.3))],
+                         ids=[*BASES, "narrow", "type-1"])
+@pytest.mark.parametrize("lead", [(3,), (1,), (40, 3)], ids=["3 joints", "1", "batch of 40"])
+def test_evaluator_gives_the_bits_of_evaluate(basis, lead):
+    """The controller's buffered W (fuzzy_basis.Basis._evaluator) is _evaluate's, near 0 and
+    far out, for one system and a batch big enough that _last_axis chains (>= 800 numbers);
+    scaling the returned W in place, as the controller does, spoils no later call; NaN
+    raises as in _evaluate."""
+    x = np.empty(lead + (basis.grid.n_inputs,))
+    evaluate = basis._evaluator(x)
+    rng = np.random.default_rng(7)
+    for scale in np.geomspace(0.01, 1e3, 40):
+        x[...] = rng.normal(size=x.shape) * scale
+        w = evaluate()
+        np.testing.assert_array_equal(w, basis._evaluate(x.copy()))
+        w *= 7.0
+    x[(0,) * x.ndim] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        evaluate()
+
+
 def test_far_inputs_are_clipped_to_each_partitions_reach():
     # A partition far from 0 (the fast path's "inside every reach" test cannot hold there).
     partition = IT2Partition.uniform(lo=1e9, hi=1e9 + 2.0)

@@ -137,6 +137,8 @@ class AFT2BC(Controller):
         self._eps_decay = 1.0 - dt * self.sigma2
         self._dt_eta = dt * self.eta
         self._x = np.empty(lead + (n, 2))
+        self._x_parts = self._x[..., 0], self._x[..., 1]
+        self._basis_at_x = self.basis._evaluator(self._x)
         self.theta = np.zeros(lead + (n, self.basis.n_rules))  # θ(0) = 0, Eq. (26)
         self.eps = np.zeros(lead + (n,))  # ε̂(0) = 0, Eq. (28)
         self._parts = (self.eps.copy(), self.eps.copy(), self.eps.copy())
@@ -150,13 +152,13 @@ class AFT2BC(Controller):
             raise step_shape_error(self, self._shape, e1.shape, de1.shape)
         e2 = self.c1 * e1
         e2 += de1
-        x = self._x
-        np.multiply(e1, self.inv_e1, out=x[..., 0])
-        np.multiply(de1, self.inv_de1, out=x[..., 1])
+        x_e1, x_de1 = self._x_parts
+        np.multiply(e1, self.inv_e1, out=x_e1)
+        np.multiply(de1, self.inv_de1, out=x_de1)
         try:
-            W = self.basis._evaluate(x)  # (..., n, R); x is our own float buffer of the shape
+            W = self._basis_at_x()  # W at self._x: (..., n, R), a buffer of the basis's
         except ValueError:  # a non-finite error (a NaN reference): a non-finite torque, which
-            W = np.full(x.shape[:-1] + (self.basis.n_rules,), np.nan)  # the loop blames on it
+            W = np.full(self._x.shape[:-1] + (self.basis.n_rules,), np.nan)  # the loop blames
         theta, eps = self.theta, self.eps
         u_a = _vecdot(W, theta)
         th = np.tanh(e2 / self.chi)
