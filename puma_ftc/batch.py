@@ -102,7 +102,7 @@ def supports_batch(controller) -> bool:
 def _batched(controller, n, dt, B):
     if not supports_batch(controller):
         raise ValueError(f"controller {controller.name!r} has no batch mode (its reset() takes no "
-                         "batch=); run it with puma_ftc.simulate.simulate")
+                         "batch=); run it with puma_ftc.simulate")
     controller.reset(n, dt, batch=B)
     return controller
 
@@ -137,7 +137,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     traces = check_bool(traces, "traces")  # "no" is truthy: every trace kept
     if isinstance(scenarios, Scenario):
         raise ValueError("simulate_batch takes a list of scenarios; for one run, [scenario] "
-                         "(or puma_ftc.simulate.simulate)")
+                         "(or puma_ftc.simulate)")
     scenarios = list(scenarios)
     B = len(scenarios)
     if B == 0:
@@ -149,7 +149,7 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
     if isinstance(plant, (Robot, PinocchioPlant, ClosedFormPlant)):
         raise ValueError(f"simulate_batch steps B runs of the closed form at once: give a "
                          f"BatchClosedForm, not a {type(plant).__name__} (one run at a time: "
-                         "puma_ftc.simulate.simulate)")
+                         "puma_ftc.simulate)")
     n = plant.nv
     opts = _options(options, B)
     o0 = opts[0]

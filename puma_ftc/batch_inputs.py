@@ -53,7 +53,7 @@ def fault_stages(fault) -> list[tuple[str, object]]:
         return [("latch", fault)]
     raise ValueError(f"fault type {kind.__name__} has no batched form (known: NoFault, Additive, "
                      "LossOfEffectiveness, Drift, Intermittent, Stuck and Compose of them); "
-                     "run it with puma_ftc.simulate.simulate")
+                     "run it with puma_ftc.simulate")
 
 
 def _reference_key(ref):

@@ -211,10 +211,10 @@ def _checked_plant(plant, controller, scenario, options):
     check_options(options)
     if not isinstance(controller, Controller):  # a name had no attribute 'reset'
         raise ValueError(f"controller must be a Controller, got {_what(controller)} (by name: "
-                         "make_controller(name), or puma_ftc.simulate.run)")
+                         "make_controller(name), or puma_ftc.run)")
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {_what(scenario)} (by name: "
-                         "get_scenario(name), or puma_ftc.simulate.run)")
+                         "get_scenario(name), or puma_ftc.run)")
     if isinstance(plant, Robot):
         plant = PinocchioPlant(plant)
     if not all(hasattr(plant, a) for a in ("nv", "acceleration")):

@@ -9,11 +9,14 @@ protocol. A constructor's parameters may be named in the class docstring or in
 ``__init__``'s; a dataclass's fields in the class docstring.
 """
 
+import ast
 import dataclasses
 import importlib
 import inspect
+import operator
 import pkgutil
 import re
+from pathlib import Path
 
 import pytest
 
@@ -124,3 +127,36 @@ def test_names_that_moved_still_import_from_their_old_modules():
         assert getattr(playback, name) is getattr(playback_html, name)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         campaign_build.nope
+
+
+def _message_names():
+    """(file, line, name) of each dotted ``puma_ftc.…`` name in the package's string
+    literals other than docstrings: what its messages tell a user to call."""
+    root = Path(puma_ftc.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        docs = {id(node.value) for node in ast.walk(tree)  # docstrings, attribute docs too
+                if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and id(node) not in docs:
+                for name in re.findall(r"puma_ftc(?:\.[A-Za-z_]\w*)+", node.value):
+                    yield path.name, node.lineno, name
+
+
+def test_names_in_messages_resolve_as_spelled():
+    """A message's ``puma_ftc.x.y`` works as ``import puma_ftc; puma_ftc.x.y``, every module
+    imported: the package's re-exports shadow two modules (``puma_ftc.simulate`` is the
+    function), so ``puma_ftc.simulate.simulate`` and ``puma_ftc.simulate.run``, which four
+    messages of batch and simulate said, fail."""
+    list(public_modules())
+    names = list(_message_names())
+    assert {"puma_ftc.run", "puma_ftc.simulate", "puma_ftc.gains.suggested_gains"} <= \
+        {name for _, _, name in names}
+    broken = []
+    for file, line, name in names:
+        try:
+            operator.attrgetter(name.removeprefix("puma_ftc."))(puma_ftc)
+        except AttributeError:
+            broken.append(f"{file}:{line}: {name}")
+    assert not broken, broken
