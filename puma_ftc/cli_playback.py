@@ -44,7 +44,7 @@ def check_playback(args, live: bool) -> None:
 
 def serve(port):
     """A Meshcat server on 127.0.0.1 at ``port`` (None: 7000; 0: any free), its page
-    showing the colour legend."""
+    showing the colour legend (every entry; :func:`watch` lists the run's)."""
     from .playback import new_server
 
     return new_server(port)
@@ -55,9 +55,11 @@ def watch(trace, server, speed, open_browser, robot=None) -> int:
     (trace s per wall s) once a browser connects (``open_browser``: open one), keep serving
     until Ctrl-C; returns 0. ``robot``: the trace's (None: :func:`robot_of`)."""
     from .playback import play
+    from .playback_look import legend_of
 
     try:
         with server:
+            server.overlay = legend_of(trace)  # the run is known now (serve could not know it)
             print(f"Meshcat viewer: {server.url} (Ctrl-C to quit)", flush=True)
             play(trace, robot_of(trace) if robot is None else robot, speed=speed,
                  server=server, open_browser=open_browser, wait=math.inf)

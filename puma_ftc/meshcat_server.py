@@ -91,8 +91,8 @@ NO_CACHE = "no-store, no-cache, must-revalidate, max-age=0"  # meshcat's static 
 class _Page(_LoopbackOnly, web.RequestHandler):
     """meshcat's page, with the server's overlay (GET and HEAD), never cached."""
 
-    def initialize(self, page: str):
-        self.page = page.encode("utf-8")
+    def initialize(self, bridge):
+        self.page = bridge.page.encode("utf-8")  # per request: the server's overlay can change
 
     def head(self):
         self.set_header("Content-Type", "text/html; charset=UTF-8")
@@ -105,6 +105,13 @@ class _Page(_LoopbackOnly, web.RequestHandler):
 
 
 _BODY = re.compile(r"<body\b[^>]*>", re.I)
+
+
+def _page_with(overlay) -> str:
+    """meshcat's page with ``overlay``; TypeError unless it is a str."""
+    if not isinstance(overlay, str):
+        raise TypeError(f"overlay must be a str of HTML, got {type(overlay).__name__}")
+    return overlaid(Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8"), overlay)
 
 
 def overlaid(page: str, overlay: str) -> str:
@@ -168,7 +175,7 @@ class _LoopbackBridge(ZMQWebSocketBridge):
 
     def make_app(self):
         return web.Application([
-            (r"/static/(?:index\.html)?", _Page, {"page": self.page}),
+            (r"/static/(?:index\.html)?", _Page, {"bridge": self}),
             (r"/static/(.*)", _LoopbackFiles,
              {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
             (r"/", _QuietWebSocket, {"bridge": self})], log_function=lambda handler: None)
@@ -187,17 +194,14 @@ class MeshcatServer(contextlib.AbstractContextManager):
     """A Meshcat server on 127.0.0.1 only, in a thread; ``url`` is its page. ``port``: web port
     (None: 7000, 0: any free one); ``zmq_port``: command port (None: any free one);
     ``overlay``: HTML put first in the page's body, under meshcat's controls (playback's
-    colour legend; :func:`overlaid`). A taken port raises :class:`PortInUseError`, one that
-    is not an integer in 0 ... 65535 a ValueError. Stop it with :meth:`close` or a ``with``
-    block."""
+    colour legend; :func:`overlaid`), settable later (:attr:`overlay`). A taken port raises
+    :class:`PortInUseError`, one that is not an integer in 0 ... 65535 a ValueError. Stop
+    it with :meth:`close` or a ``with`` block."""
 
     def __init__(self, port: int | None = None, zmq_port: int | None = None, overlay: str = ""):
         port = DEFAULT_PORT if port is None else _checked_port(port, "port")
         zmq_port = None if zmq_port is None else _checked_port(zmq_port, "zmq_port")
-        if not isinstance(overlay, str):
-            raise TypeError(f"overlay must be a str of HTML, got {type(overlay).__name__}")
-        self._page = overlaid(Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8"),
-                              overlay)
+        self._overlay, page = overlay, _page_with(overlay)
         try:
             sockets = netutil.bind_sockets(port, address=LOOPBACK)
         except OSError as exc:
@@ -217,7 +221,7 @@ class MeshcatServer(contextlib.AbstractContextManager):
         self.url = f"http://{LOOPBACK}:{self.port}/static/"
         self._clients, self._ready = [], threading.Event()
         self._start, self._abandoned, self._error = threading.Lock(), False, None
-        self._thread = threading.Thread(target=self._serve, args=(sockets,), daemon=True,
+        self._thread = threading.Thread(target=self._serve, args=(sockets, page), daemon=True,
                                         name=f"meshcat-server-{self.port}")
         self._thread.start()
         self._ready.wait(timeout=self.START_TIMEOUT)
@@ -234,10 +238,21 @@ class MeshcatServer(contextlib.AbstractContextManager):
             raise RuntimeError(f"the Meshcat server thread for {self.url} did not start{why}") \
                 from self._error
 
+    @property
+    def overlay(self) -> str:
+        """The HTML first in the page's body. Set it to change the page served from then on
+        (a page already open keeps what it got): TypeError unless a str."""
+        return self._overlay
+
+    @overlay.setter
+    def overlay(self, html: str) -> None:
+        self.bridge.page = _page_with(html)
+        self._overlay = html
+
     START_TIMEOUT = 10.0
     """Seconds to wait for the server thread to start serving."""
 
-    def _serve(self, web_sockets) -> None:
+    def _serve(self, web_sockets, page: str) -> None:
         """The server thread: set up, then serve until closed. It gives up untouched if the
         caller stopped waiting first, and hands a set-up error back to the caller."""
         with self._start:
@@ -246,7 +261,7 @@ class MeshcatServer(contextlib.AbstractContextManager):
             try:
                 asyncio.set_event_loop(asyncio.new_event_loop())
                 self._loop = ioloop.IOLoop.current()
-                self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url, self._page)
+                self.bridge = _LoopbackBridge(self._zmq, self.zmq_url, self.url, page)
                 self._http = httpserver.HTTPServer(self.bridge.app)
                 self._http.add_sockets(web_sockets)
             except Exception as exc:  # raised by the caller, not printed by the thread

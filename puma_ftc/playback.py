@@ -36,7 +36,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from ._numbers import is_real
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .playback_look import (ACTUAL_COLOR, DESIRED_COLOR, FAULT_RGBA,  # noqa: F401 (re-exported)
-                            GHOST_RGBA, PAYLOAD_COLOR, _TextSprite, legend_html)
+                            GHOST_RGBA, PAYLOAD_COLOR, _TextSprite, legend_html, legend_of)
 from .trace_robot import robot_of
 
 VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
@@ -308,10 +308,12 @@ def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
     vis.set_animation(_animation(vis, frames, fps, speed), play=play)
 
 
-def new_server(port: int | None = None) -> MeshcatServer:
+def new_server(port: int | None = None, trace=None) -> MeshcatServer:
     """A :class:`MeshcatServer` on 127.0.0.1 for playback, its page showing the colour
-    legend (:func:`puma_ftc.playback_look.legend_html`); ``port`` as MeshcatServer's."""
-    return MeshcatServer(port, overlay=legend_html())
+    legend: of ``trace``'s playback (:func:`puma_ftc.playback_look.legend_of`), or every
+    entry (None; set ``server.overlay = legend_of(trace)`` once the run is known).
+    ``port`` as MeshcatServer's."""
+    return MeshcatServer(port, overlay=legend_html() if trace is None else legend_of(trace))
 
 
 def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
@@ -328,7 +330,7 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     seconds per wall-clock second (the clip's time axis is wall seconds). ``port``: web port
     of a new server (default 7000). ``open_browser``: open the page in the default browser.
     ``server``: a running :class:`MeshcatServer` to use instead (:func:`new_server` makes
-    one whose page has the colour legend, as play's own). ``fps``: animation frames
+    one whose page has the colour legend, as play's own has the trace's). ``fps``: animation frames
     per wall-clock second. ``wait``: seconds to wait for a browser before loading the clip.
     Returns the server; if play started it (and printed its URL), the caller closes it.
     The server runs in this process: a script that ends closes the page's connection
@@ -341,7 +343,7 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     if server is not None and port is not None:
         raise ValueError("give either port (for a new server) or server, not both")
     own = server is None
-    server = new_server(port) if own else server
+    server = new_server(port, trace) if own else server
     try:
         vis, geoms = _build_scene(server, robot, samples)
         if own:

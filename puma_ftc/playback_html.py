@@ -14,7 +14,7 @@ from pathlib import Path
 from ._files import write_text_atomically
 from .meshcat_server import MeshcatServer, overlaid
 from .playback import _build_scene, _load_clip, _prepare
-from .playback_look import legend_html
+from .playback_look import legend_of
 
 
 def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) -> Path:
@@ -25,17 +25,17 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
     the page's clock (at most :data:`MAX_FRAMES` + 1 in all). ``speed``: trace seconds per
     second of the page's clock, as in :func:`play`. The page plays once on opening.
     The page's title names the scenario and the controller; a strip at its foot says what
-    each colour shows (:func:`puma_ftc.playback_look.legend_html`). ValueError, before anything
-    runs, for a ``path`` that does not end in .html or .htm (it would replace a run's
-    trace.npz as readily) or is a directory; RuntimeError if the page would refer to an
-    external resource (:func:`external_urls`).
+    each colour of the run shows (:func:`puma_ftc.playback_look.legend_of`). ValueError,
+    before anything runs, for a ``path`` that does not end in .html or .htm (it would
+    replace a run's trace.npz as readily) or is a directory; RuntimeError if the page would
+    refer to an external resource (:func:`external_urls`).
     """
     check_html_path(path)
     robot, samples, fps, speed = _prepare(trace, robot, fps, speed)
     with MeshcatServer(port=0) as server:
         vis, geoms = _build_scene(server, robot, samples)
         _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
-        html = overlaid(_titled(_animation_last(vis.static_html()), trace), legend_html())
+        html = overlaid(_titled(_animation_last(vis.static_html()), trace), legend_of(trace))
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
     return write_text_atomically(path, html)

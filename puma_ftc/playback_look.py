@@ -61,15 +61,30 @@ def _swatch(what: str) -> str:
     return f'<i style="{box}width: 18px; height: 11px; background: {_css_color(rgba)}"></i>'
 
 
-def legend_html() -> str:
+def legend_html(shown=None) -> str:
     """The colour legend: a ``div`` fixed at the foot of the page, centred, its entries
     wrapping onto more lines in a narrow window, letting the mouse through to the view;
-    first in the page's body, it is drawn over the view and under meshcat's controls."""
+    first in the page's body, it is drawn over the view and under meshcat's controls.
+    ``shown``: the entries to list (names of :data:`LEGEND_ENTRIES`, listed in its order;
+    None: all); ValueError for another name."""
+    known = [what for what, _ in LEGEND_ENTRIES]
+    shown = known if shown is None else list(shown)
+    unknown = [what for what in shown if what not in known]
+    if unknown:
+        raise ValueError(f"no legend entry {unknown[0]!r} (known: {', '.join(known)})")
     entries = "".join(f'<span style="white-space: nowrap">{_swatch(what)}{words}</span>'
-                      for what, words in LEGEND_ENTRIES)
+                      for what, words in LEGEND_ENTRIES if what in shown)
     return ('<div id="puma-ftc-legend" style="position: fixed; left: 50%; bottom: 10px; '
             "transform: translateX(-50%); width: max-content; max-width: calc(100vw - 20px); "
             "box-sizing: border-box; display: flex; flex-wrap: wrap; justify-content: center; "
             "gap: 3px 12px; padding: 5px 10px; background: rgba(255, 255, 255, 0.75); "
             'border-radius: 6px; font: 12px sans-serif; color: #111; pointer-events: none">'
             f"{entries}</div>")
+
+
+def legend_of(trace) -> str:
+    """:func:`legend_html` for a playback of ``trace``: without the faulty link's entry if
+    no actuator is faulty at any sample (``trace.fault_active``), nor the payload's if m0
+    is 0 throughout (``trace.payload``): neither is drawn then."""
+    drawn = {"fault": np.any(trace.fault_active), "payload": np.any(np.asarray(trace.payload) > 0)}
+    return legend_html(what for what, _ in LEGEND_ENTRIES if drawn.get(what, True))

@@ -206,9 +206,9 @@ def test_a_server_thread_too_slow_to_start_is_abandoned_untouched(monkeypatch):
 
     real, bridges = meshcat_server.MeshcatServer._serve, []
 
-    def slow(self, sockets):
+    def slow(self, *args):
         time.sleep(1.0)
-        real(self, sockets)
+        real(self, *args)
 
     class Counted(meshcat_server._LoopbackBridge):
         def __init__(self, *args):
@@ -1081,6 +1081,70 @@ def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
     # (but its first 10 px, where its rows leave a margin) hides the legend
     assert not changed[int(top) + 1:int(bottom) - 1, int(left) + 10:int(right) - 1].any()
     page.close()
+
+
+def _listed(html: str) -> list:
+    """The legend entries ``html`` lists, by their words."""
+    return [what for what, words in playback_look.LEGEND_ENTRIES if words in html]
+
+
+ALL = [what for what, _ in playback_look.LEGEND_ENTRIES]
+
+
+def test_the_legend_lists_only_what_the_run_draws(trace, robot, tmp_path, monkeypatch):
+    """No red-link entry for a run in which no actuator is faulty, no ball's for one without
+    a payload: every page listed all six. For the HTML page, play's own server and the
+    CLI's viewer, whose server starts before the run."""
+    runs = {name: run(name, "pid", options=SimOptions(duration=duration))
+            for name, duration in (("test2-nofault", 0.3), ("test2-nominal", 0.3),
+                                   ("test2-nopayload", 3.1))}  # its faults: at 2 and 3 s
+    runs["test2"] = trace
+    without = {"test2": [], "test2-nofault": ["fault"], "test2-nopayload": ["payload"],
+               "test2-nominal": ["fault", "payload"]}
+    for name, tr in runs.items():
+        assert _listed(playback_look.legend_of(tr)) == [w for w in ALL if w not in without[name]]
+    assert _listed(playback_look.legend_html()) == ALL
+    assert _listed(playback_look.legend_html(["desired", "arm"])) == ["arm", "desired"]
+    with pytest.raises(ValueError, match="no legend entry 'faults' .known: arm, ghost, fault"):
+        playback_look.legend_html(["faults"])
+    nominal = runs["test2-nominal"]
+    page = export_html(nominal, tmp_path / "nominal.html", robot).read_text()
+    assert _listed(page) == ["arm", "ghost", "actual", "desired"]
+    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
+    with contextlib.redirect_stdout(io.StringIO()), play(nominal, robot, port=0) as own:
+        assert _listed(page_of(own.url)) == ["arm", "ghost", "actual", "desired"]
+    # the CLI's viewer: its server (cli_playback.serve) lists all, until watch knows the run
+    from puma_ftc import cli_playback
+    seen = []
+
+    def look(tr, robot, server, **kwargs):  # instead of waiting for a browser
+        seen.append(page_of(server.url))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(playback, "play", look)
+    server = cli_playback.serve(0)
+    assert _listed(page_of(server.url)) == ALL
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli_playback.watch(nominal, server, 1.0, False, robot) == 0
+    assert [_listed(p) for p in seen] == [["arm", "ghost", "actual", "desired"]]
+
+
+def test_a_servers_overlay_can_be_set_later():
+    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
+    with MeshcatServer(port=0) as server:
+        assert server.overlay == "" and "puma-ftc-legend" not in page_of(server.url)
+        server.overlay = playback_look.legend_html()
+        assert server.overlay == playback_look.legend_html()
+        for path in ("", "index.html"):
+            assert page_of(server.url + path).count('id="puma-ftc-legend"') == 1
+        with pytest.raises(TypeError, match="overlay must be a str of HTML, got bytes"):
+            server.overlay = b"<p>"
+        assert server.overlay == playback_look.legend_html()  # unchanged, as the page
+        assert page_of(server.url).count('id="puma-ftc-legend"') == 1
+        server.overlay = ""
+        assert "puma-ftc-legend" not in page_of(server.url)
 
 
 def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not(trace, robot):
