@@ -238,6 +238,33 @@ def test_batched_step_equals_single_steps():
         assert np.array_equal(batched.eps[b], c.eps)
 
 
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copy_made_mid_run_goes_on_as_a_controller_of_its_own(how):
+    """A copy of a controller between steps (copy.deepcopy, or pickle: a campaign's worker)
+    continues from the same states on its own buffers. Its W was evaluated at the
+    original's inputs (deepcopy kept the closure over them), and pickle refused it."""
+    import copy
+    import pickle
+    rng = np.random.default_rng(8)
+    inputs = [[rng.uniform(-0.3, 0.3, 3) for _ in range(5)] for _ in range(40)]
+    for batch in (None, 2):
+        shape = (3,) if batch is None else (batch, 3)
+        grow = lambda k: [np.broadcast_to(x, shape) * (1 + k % 3) for x in inputs[k]]  # noqa: E731
+        original, twin = AFT2BC(), AFT2BC()
+        for c in (original, twin):
+            c.reset(3, 1e-3, batch=batch)
+        for k in range(20):
+            original.step(k * 1e-3, *grow(k))
+            twin.step(k * 1e-3, *grow(k))
+        copied = copy.deepcopy(original) if how == "deepcopy" else \
+            pickle.loads(pickle.dumps(original))
+        for k in range(20, 40):
+            original.step(k * 1e-3, *(-3.0 * x for x in grow(k)))  # elsewhere
+            u = copied.step(k * 1e-3, *grow(k))
+            assert np.array_equal(u, twin.step(k * 1e-3, *grow(k)))
+        assert np.array_equal(copied.theta, twin.theta) and np.array_equal(copied.eps, twin.eps)
+
+
 def test_diagnostics_are_snapshots_not_live_state():
     from puma_ftc.controllers import PID
     q, z = np.array([0.1, -0.2, 0.3]), np.zeros(3)

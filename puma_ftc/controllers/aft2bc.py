@@ -137,11 +137,28 @@ class AFT2BC(Controller):
         self._eps_decay = 1.0 - dt * self.sigma2
         self._dt_eta = dt * self.eta
         self._x = np.empty(lead + (n, 2))
-        self._x_parts = self._x[..., 0], self._x[..., 1]
-        self._basis_at_x = self.basis._evaluator(self._x)
+        self._bind_x()
         self.theta = np.zeros(lead + (n, self.basis.n_rules))  # θ(0) = 0, Eq. (26)
         self.eps = np.zeros(lead + (n,))  # ε̂(0) = 0, Eq. (28)
         self._parts = (self.eps.copy(), self.eps.copy(), self.eps.copy())
+
+    def _bind_x(self):
+        """Views of the normalised inputs' buffer ``_x``, and W evaluated at it."""
+        self._x_parts = self._x[..., 0], self._x[..., 1]
+        self._basis_at_x = self.basis._evaluator(self._x)
+
+    def __getstate__(self):
+        # the views and the closure over _x are rebuilt on the copy's own _x (deepcopy kept
+        # the closure itself, reading the original's buffer; pickle refused it)
+        state = self.__dict__.copy()
+        state.pop("_x_parts", None)
+        state.pop("_basis_at_x", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if "_x" in state:
+            self._bind_x()
 
     def step(self, t, q, dq, qd, dqd, ddqd):
         # Written for speed (one step is ~30 numpy calls on 3-vectors, each costing about
