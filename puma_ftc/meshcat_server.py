@@ -19,6 +19,7 @@ import asyncio
 import contextlib
 import errno
 import io
+import os
 import re
 import threading
 import time
@@ -81,27 +82,50 @@ class _LoopbackOnly:
                         "127.0.0.1, localhost or [::1]\n")  # not the Host: no echo
 
 
-class _LoopbackFiles(_LoopbackOnly, StaticFileHandlerNoCache):  # meshcat's files
-    pass
-
-
 NO_CACHE = "no-store, no-cache, must-revalidate, max-age=0"  # meshcat's static files' too
+
+
+def _send_page(handler, bridge, include_body: bool = True) -> None:
+    """meshcat's page with the server's overlay (``bridge.page``, read per request: the
+    overlay can change), never cached; the body only if ``include_body`` (not for HEAD)."""
+    page = bridge.page.encode("utf-8")
+    handler.set_header("Content-Type", "text/html; charset=UTF-8")
+    handler.set_header("Content-Length", len(page))
+    handler.set_header("Cache-Control", NO_CACHE)
+    if include_body:
+        handler.write(page)
 
 
 class _Page(_LoopbackOnly, web.RequestHandler):
     """meshcat's page, with the server's overlay (GET and HEAD), never cached."""
 
     def initialize(self, bridge):
-        self.page = bridge.page.encode("utf-8")  # per request: the server's overlay can change
+        self.bridge = bridge
 
     def head(self):
-        self.set_header("Content-Type", "text/html; charset=UTF-8")
-        self.set_header("Content-Length", len(self.page))
-        self.set_header("Cache-Control", NO_CACHE)
+        _send_page(self, self.bridge, include_body=False)
 
     def get(self):
-        self.head()
-        self.write(self.page)
+        _send_page(self, self.bridge)
+
+
+class _LoopbackFiles(_LoopbackOnly, StaticFileHandlerNoCache):
+    """meshcat's files; its page, however the path spells it (``./index.html``,
+    ``%69ndex.html``, ``js/../``), as :class:`_Page` serves it: with the overlay."""
+
+    def initialize(self, bridge, **kwargs):
+        super().initialize(**kwargs)
+        self.bridge, self._page = bridge, False
+
+    def get(self, path, include_body=True):
+        root = os.path.abspath(self.root)
+        if os.path.abspath(os.path.join(root, path)) in (root, os.path.join(root, VIEWER_HTML)):
+            self._page = True
+            return _send_page(self, self.bridge, include_body)
+        return super().get(path, include_body)
+
+    def compute_etag(self):
+        return None if self._page else super().compute_etag()  # the page: no file's ETag
 
 
 _BODY = re.compile(r"<body\b[^>]*>", re.I)
@@ -177,7 +201,7 @@ class _LoopbackBridge(ZMQWebSocketBridge):
         return web.Application([
             (r"/static/(?:index\.html)?", _Page, {"bridge": self}),
             (r"/static/(.*)", _LoopbackFiles,
-             {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+             {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML, "bridge": self}),
             (r"/", _QuietWebSocket, {"bridge": self})], log_function=lambda handler: None)
 
 

@@ -1151,7 +1151,8 @@ def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not
     no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
     page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
     with playback.new_server(0) as ours, MeshcatServer(port=0) as plain:
-        for path in ("", "index.html"):
+        # the page however spelled (meshcat's file without the legend, by the files' route)
+        for path in ("", "index.html", "./index.html", "%69ndex.html", "js/../index.html", "."):
             page = page_of(ours.url + path)
             assert page.count('id="puma-ftc-legend"') == 1 and "MeshCat.Viewer" in page
             # first in the body: meshcat's controls, drawn after it, go over it
