@@ -297,7 +297,11 @@ def format_table(metrics: dict, names=None, fmt: str = "{:.4g}", units=None) -> 
 
 def of_trace(trace, band=None) -> dict[str, np.ndarray]:
     """:func:`indices` of a simulated run: e = q_d − q, u = the commanded torque (the
-    controller's output, Eq. (56)), fault onsets per joint from ``trace.meta``.
+    controller's output, Eq. (56)), fault onsets per joint from ``trace.meta``. Of a run
+    cut short by a divergence (``trace.meta["diverged"]``), a fault due at or after its last
+    sample never acted in it: that joint's indices of the fault are NaN, as a healthy
+    joint's (they raised, and ``run --out`` wrote nothing of a run that diverged before its
+    fault).
 
     Parameters
     ----------
@@ -309,6 +313,8 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
     """
     onsets = np.asarray(trace.meta.get("fault_onsets", []), dtype=float)
     faulty = onsets.size > 0 and bool(np.any(np.isfinite(onsets)))
+    if faulty and "diverged" in trace.meta and trace.t.size:
+        onsets = np.where(onsets >= trace.t[-1], np.inf, onsets)
     return indices(trace.t, trace.error, trace.u_cmd,
                    fault_onset=onsets if faulty else None, band=band if faulty else None)
 

@@ -429,6 +429,31 @@ def test_a_diverged_run_keeps_what_led_there(robot):
     assert np.isnan(info.value.trace.u_applied).all()
 
 
+def test_a_run_that_diverges_before_its_fault_is_written_with_no_fault_indices(tmp_path, capsys):
+    """Diverged before the fault's onset (the start-up transient of Test 1, fault at 12 s):
+    the metrics of the part raised (the onset lay past the record), so run --out wrote
+    nothing of the scenarios with a fault. Now the fault's indices are NaN, as a healthy
+    joint's; a trace of one's own cut by hand is still refused."""
+    mine = tmp_path / "unstable.py"
+    mine.write_text("from puma_ftc.controllers import PID, PIDGains\n\n\n"
+                    "def unstable():\n    return PID(PIDGains(kp=8000.0, ki=0.0, kd=3000.0))\n")
+    out = tmp_path / "run"
+    assert cli.main(["run", "test1", "--controller", f"{mine}:unstable", "--out", str(out),
+                     "--figures", "--html", str(tmp_path / "part.html")]) == 2
+    assert capsys.readouterr().err.splitlines()[-1].startswith("  (the run up to t = 0.427 s")
+    part = Trace.load(out)
+    assert part.meta["fault_onsets"] == [12.0] * 3 and part.t[-1] == pytest.approx(0.427)
+    saved = json.loads((out / "metrics.json").read_text())["metrics"]
+    for key in ("post_fault_peak", "recovery_time", "IAE_after_fault", "band"):
+        assert saved[key] == ["nan"] * 3, key
+    plain = metrics.indices(part.t, part.error, part.u_cmd)  # the indices without a fault
+    assert saved["IAE"] == plain["IAE"].tolist() and saved["ISV"] == plain["ISV"].tolist()
+    assert (out / "errors.png").is_file() and (tmp_path / "part.html").is_file()
+    by_hand = replace(part, meta={k: v for k, v in part.meta.items() if k != "diverged"})
+    with pytest.raises(ValueError, match="fault_onset .* must lie in the record"):
+        metrics.of_trace(by_hand)
+
+
 def test_run_out_writes_a_diverged_run_up_to_its_last_sample(tmp_path, capsys):
     mine = tmp_path / "unstable.py"
     mine.write_text("from puma_ftc.controllers import PID, PIDGains\n\n\n"
