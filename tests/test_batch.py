@@ -410,20 +410,21 @@ class _NaNAfter:
         return np.where(np.asarray(t)[..., None] >= self.t0, np.nan, qd), dqd, ddqd
 
 
-def test_a_non_finite_torque_is_reported_as_simulate_does():
+@pytest.mark.parametrize("make", [PID, AFT2BC])
+def test_a_non_finite_torque_is_reported_as_simulate_does(make):
     """The batch checks every sample's torque: a run whose reference turns NaN at 0.5 s
     dies then, blamed on the reference as simulate blames it (not 'non-finite state' a
-    sample later); the other run is untouched."""
+    sample later); the other run is untouched (AFT2BC's W was NaN for the whole batch)."""
     from puma_ftc.simulate import SimulationDiverged
     good = test1(fault=False, duration=1.0)
     bad = good.replace(reference=_NaNAfter(good.reference, 0.5))
     with pytest.raises(SimulationDiverged) as single:
-        simulate(ClosedFormPlant(), PID(), bad)
-    res = simulate_batch([bad, good], PID(), SimOptions(), traces=True)
+        simulate(ClosedFormPlant(), make(), bad)
+    res = simulate_batch([bad, good], make(), SimOptions(), traces=True)
     assert res.status == ["diverged", "ok"]
     assert res.messages[0] == str(single.value)
     assert "t = 0.5000 s (the reference returned a non-finite q_d" in res.messages[0]
-    alone = simulate_batch([good], PID(), SimOptions(), traces=True)
+    alone = simulate_batch([good], make(), SimOptions(), traces=True)
     assert res.traces[1] == alone.traces[0]
 
 

@@ -174,8 +174,8 @@ class AFT2BC(Controller):
         np.multiply(de1, self.inv_de1, out=x_de1)
         try:
             W = self._basis_at_x()  # W at self._x: (..., n, R), a buffer of the basis's
-        except ValueError:  # a non-finite error (a NaN reference): a non-finite torque, which
-            W = np.full(self._x.shape[:-1] + (self.basis.n_rules,), np.nan)  # the loop blames
+        except ValueError:  # a non-finite error (a NaN reference): that joint's torque is not
+            W = self._nan_where_not_finite()  # finite, which the loop blames on it
         theta, eps = self.theta, self.eps
         u_a = _vecdot(W, theta)
         th = np.tanh(e2 / self.chi)
@@ -192,6 +192,16 @@ class AFT2BC(Controller):
         u = u_a + u_r
         u += u_p
         return u
+
+    def _nan_where_not_finite(self):
+        """W at ``_x`` for the joints whose inputs are finite (the bits each gets alone: in a
+        batch, the other runs go on), NaN for the others."""
+        x = self._x
+        W = np.full(x.shape[:-1] + (self.basis.n_rules,), np.nan)
+        finite = np.isfinite(x).all(axis=-1)
+        if finite.any():
+            W[finite] = self.basis._evaluate(x[finite])
+        return W
 
     def diagnostics(self):
         u_a, u_r, u_p = self._parts
