@@ -265,11 +265,13 @@ class MeshcatServer(contextlib.AbstractContextManager):
     @property
     def overlay(self) -> str:
         """The HTML first in the page's body. Set it to change the page served from then on
-        (a page already open keeps what it got): TypeError unless a str."""
+        (a page already open keeps what it got): TypeError unless a str, RuntimeError once
+        the server is closed."""
         return self._overlay
 
     @overlay.setter
     def overlay(self, html: str) -> None:
+        self._check_open()
         self.bridge.page = _page_with(html)
         self._overlay = html
 

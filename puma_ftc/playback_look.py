@@ -65,10 +65,10 @@ def legend_html(shown=None) -> str:
     """The colour legend: a ``div`` fixed at the foot of the page, centred, its entries
     wrapping onto more lines in a narrow window, letting the mouse through to the view;
     first in the page's body, it is drawn over the view and under meshcat's controls.
-    ``shown``: the entries to list (names of :data:`LEGEND_ENTRIES`, listed in its order;
-    None: all); ValueError for another name."""
+    ``shown``: the entries to list (names of :data:`LEGEND_ENTRIES`, one or several, listed
+    in its order; None: all); ValueError for another name."""
     known = [what for what, _ in LEGEND_ENTRIES]
-    shown = known if shown is None else list(shown)
+    shown = known if shown is None else [shown] if isinstance(shown, str) else list(shown)
     unknown = [what for what in shown if what not in known]
     if unknown:
         raise ValueError(f"no legend entry {unknown[0]!r} (known: {', '.join(known)})")

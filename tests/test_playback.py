@@ -19,6 +19,7 @@ import re
 import socket
 import threading
 import time
+import types
 import urllib.request
 from pathlib import Path
 
@@ -1084,8 +1085,9 @@ def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
 
 
 def _listed(html: str) -> list:
-    """The legend entries ``html`` lists, by their words."""
-    return [what for what, words in playback_look.LEGEND_ENTRIES if words in html]
+    """The legend entries ``html`` lists, by their words, in the order it lists them."""
+    found = [(html.find(words), what) for what, words in playback_look.LEGEND_ENTRIES]
+    return [what for at, what in sorted(found) if at >= 0]
 
 
 ALL = [what for what, _ in playback_look.LEGEND_ENTRIES]
@@ -1103,8 +1105,16 @@ def test_the_legend_lists_only_what_the_run_draws(trace, robot, tmp_path, monkey
                "test2-nominal": ["fault", "payload"]}
     for name, tr in runs.items():
         assert _listed(playback_look.legend_of(tr)) == [w for w in ALL if w not in without[name]]
+    # a payload taken off before the end, a fault on the last joint only
+    part = types.SimpleNamespace(payload=np.r_[np.zeros(5), 1.0, np.zeros(5)],
+                                 fault_active=np.zeros((11, 3), bool))
+    part.fault_active[7:9, 2] = True
+    assert _listed(playback_look.legend_of(part)) == ALL
+    part.fault_active[:], part.payload[:] = False, 0.0
+    assert _listed(playback_look.legend_of(part)) == ["arm", "ghost", "actual", "desired"]
     assert _listed(playback_look.legend_html()) == ALL
     assert _listed(playback_look.legend_html(["desired", "arm"])) == ["arm", "desired"]
+    assert _listed(playback_look.legend_html("fault")) == ["fault"]  # one name, not letters
     with pytest.raises(ValueError, match="no legend entry 'faults' .known: arm, ghost, fault"):
         playback_look.legend_html(["faults"])
     nominal = runs["test2-nominal"]
@@ -1145,6 +1155,8 @@ def test_a_servers_overlay_can_be_set_later():
         assert page_of(server.url).count('id="puma-ftc-legend"') == 1
         server.overlay = ""
         assert "puma-ftc-legend" not in page_of(server.url)
+    with pytest.raises(RuntimeError, match="is closed"):
+        server.overlay = "<p>"
 
 
 def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not(trace, robot):
