@@ -34,8 +34,8 @@ from .plant import ClosedFormPlant, PinocchioPlant
 from .robot import Robot
 from .run_record import DiagnosticsRecord, diagnostic_units, run_meta
 from .scenarios import Scenario
-from .simulate import (SimOptions, SimulationDiverged, _rk4, fault_active_rows,
-                       nonfinite_torque_reason, sample_count, sample_times)
+from .simulate import (SimOptions, SimulationDiverged, _rk4, check_record_fits,
+                       fault_active_rows, nonfinite_torque_reason, sample_count, sample_times)
 from .trace import Trace
 
 #: Samples per chunk of precomputed inputs: bounds memory at ~20 arrays of (chunk, B, n).
@@ -166,6 +166,8 @@ def simulate_batch(scenarios, controller, options=SimOptions(), *, plant=None,
         o.check_joints(n)
     dt = 1.0 / o0.rate
     steps = sample_count(duration, o0.rate)
+    if traces:  # B traces kept (without them a batch streams its indices, chunk by chunk)
+        check_record_fits(B * (steps + 1), 7 * n + 1, f"batch of {B} runs")
     units = diagnostic_units(getattr(controller, "diagnostic_units", None))  # before the run
     ctrl = _batched(controller, n, dt, B)
     loop = _Loop(scenarios, opts, ctrl, plant, n, o0.rate, steps, traces, units)

@@ -5,6 +5,7 @@ measurement noise; re-exported by :mod:`puma_ftc.simulate`, their documented hom
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,6 +122,41 @@ def sample_count(duration: float, rate: float) -> int:
         raise ValueError(f"duration {duration} s is {exact!r} samples at {rate:g} Hz, not a "
                          f"whole number: take {' or '.join(take)} s")
     return steps
+
+
+def available_memory() -> float | None:
+    """Bytes of memory free for a new allocation here (Linux's MemAvailable, else the free
+    physical pages), or None where neither can be read."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as info:
+            for line in info:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def check_record_fits(rows: int, per_row: int, what: str = "run") -> None:
+    """MemoryError, before anything is allocated, if a record of ``rows`` samples of
+    ``per_row`` float64 numbers exceeds the memory free here (:func:`available_memory`):
+    numpy's lazily backed arrays of such a size were allocated, and the run then thrashed
+    or was killed before its first sample (``--rate 1e9``)."""
+    need, free = 8.0 * rows * per_row, available_memory()
+    if free is not None and need > free:
+        raise MemoryError(f"the record of the {what} needs {_bytes(need)} ({rows} samples of "
+                          f"{per_row} numbers), more than the {_bytes(free)} free here")
+
+
+def _bytes(size: float) -> str:
+    """``size`` bytes in kB ... PB, to three digits."""
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if size >= scale:
+            return f"{size / scale:.3g} {unit}"
+    return f"{size / 1e3:.3g} kB"
 
 
 def sample_times(k, rate: float):

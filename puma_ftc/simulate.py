@@ -38,7 +38,7 @@ from .run_record import DiagnosticsRecord, diagnostic_units, run_meta
 from .scenarios import Scenario
 # How a run is sampled, re-exported: puma_ftc.simulate is its documented home.
 from .sim_options import MAX_SAMPLES, SimOptions, check_options, measurement_noise  # noqa: F401
-from .sim_options import sample_count, sample_times  # noqa: F401
+from .sim_options import check_record_fits, sample_count, sample_times  # noqa: F401
 from .trace import Trace
 
 #: The reference and payload kinds whose ``evaluate(t)`` gives their ``sample(t_k)`` and
@@ -106,6 +106,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     ``plant`` is a :class:`robot.Robot` (simulated with Pinocchio's ABA) or a backend
     from :mod:`puma_ftc.plant`. ``options``: a :class:`SimOptions`. ``progress``, if
     given, is called as ``progress(k, n_samples)`` every 500 samples and at the end.
+    MemoryError, before the run, if its record would not fit in the memory free here.
     """
     plant = _checked_plant(plant, controller, scenario, options)
     n = plant.nv
@@ -113,6 +114,7 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     scenario.validate(duration, options.rate)
     dt = 1.0 / options.rate
     steps = sample_count(duration, options.rate)
+    check_record_fits(steps + 1, 7 * n + 1)  # the trace's arrays (diagnostics come on top)
     noise_q, noise_dq = measurement_noise(options, steps + 1, n)
     limit = None if options.torque_limit is None else np.broadcast_to(
         np.asarray(options.torque_limit, float), (n,))

@@ -684,11 +684,35 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     assert "unknown scenario" in capsys.readouterr().err
 
 
-def test_cli_run_too_large_for_memory_is_a_clear_error(capsys):
+def test_cli_run_too_large_for_memory_is_a_clear_error(capsys, monkeypatch):
     # 10^14 samples: 2 PiB per trace array, beyond any address space, so refused at once
     assert cli.main(["run", "test1-nofault", "--rate", "1e14", "--duration", "1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("puma-ftc: error: out of memory (") and "lower --rate" in err
+    # --rate 1e9: 24 GB per array, which Linux lets numpy allocate one by one (lazily) on
+    # a 24 GB machine; the run then filled its reference rows for minutes, silent, and was
+    # killed. The record is checked against the free memory first (here made 100 MB: a
+    # check that failed would run 10^6 samples, not allocate 176 GB).
+    from puma_ftc import sim_options
+    from puma_ftc.batch import simulate_batch
+    free = sim_options.available_memory()
+    assert free is not None and 1e8 < free < 1e14
+    monkeypatch.setattr(sim_options, "available_memory", lambda: 1e8)  # bytes
+    assert cli.main(["run", "test1-nofault", "--rate", "2e6", "--duration", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("puma-ftc: error: out of memory (the record of the run needs 176 MB "
+                          "(1000001 samples of 22 numbers), more than the 100 MB free here)")
+    assert "lower --rate" in err
+    monkeypatch.setattr(sim_options, "available_memory", lambda: 4e6)
+    tiny = SimOptions(duration=0.2)  # 201 samples: 35 kB
+    assert simulate(load_puma(), PID(), get_scenario("test1-nofault"), tiny).t.size == 201
+    with pytest.raises(MemoryError, match="the record of the batch of 2 runs needs 7.04 MB"):
+        simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e5),
+                       traces=True)
+    simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e4),
+                   traces=True)  # at 10 kHz: 0.7 MB, which fits
+    with pytest.raises(MemoryError, match="the record of the run needs 4.4 MB .25001 samples"):
+        simulate(load_puma(), PID(), get_scenario("test1-nofault"))
 
 
 def test_ctrl_c_during_a_cli_run_is_a_quiet_exit(tmp_path):
