@@ -142,7 +142,8 @@ def available_memory() -> float | None:
 
 def check_record_fits(rows: int, per_row: int, what: str = "run") -> None:
     """MemoryError, before anything is allocated, if a record of ``rows`` samples of
-    ``per_row`` float64 numbers exceeds the memory free here (:func:`available_memory`):
+    ``per_row`` float64 numbers exceeds the memory free here (:func:`available_memory`);
+    the message names it "the record of the ``what``" (a run, a batch of B runs):
     numpy's lazily backed arrays of such a size were allocated, and the run then thrashed
     or was killed before its first sample (``--rate 1e9``)."""
     need, free = 8.0 * rows * per_row, available_memory()
