@@ -232,8 +232,9 @@ def compare_command(args) -> int:
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))
+    gone = f"; {len(failures)} more diverged ({', '.join(failures)})" if failures else ""
     print(f"{args.scenario}: {len(traces)} controller{'s' * (len(traces) != 1)} in "
-          f"{time.perf_counter() - t0:.1f} s\n")
+          f"{time.perf_counter() - t0:.1f} s{gone}\n")
     print(notes_text(notes), end="")
     print(markdown(table(traces), failures))
     print(textwrap.fill(LEGEND, 90) + "\n")

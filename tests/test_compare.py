@@ -344,7 +344,7 @@ def test_the_figures_name_the_runs_that_diverged_and_are_not_drawn():
         plt.close(fig)
 
 
-def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
+def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, capsys):
     """table.csv lists a controller that diverged (it was dropped: only table.md said so),
     and a report written into the --out of an earlier one removes that one's files it does
     not rewrite (a trace of a run that now diverged, another test's figures), so the
@@ -357,7 +357,11 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path):
     assert cli.main(args + ["--traces"]) == 0
     (out / "mine.txt").write_text("kept")
     assert (out / "traces" / "aft2bc.npz").is_file() and (out / "adaptive_states.png").is_file()
+    capsys.readouterr()
     assert cli.main(args + ["--traces", "--gains", str(unstable)]) == 0
+    headline = capsys.readouterr().out.splitlines()[0]  # it said "1 controller", no more
+    assert re.fullmatch(r"test1-nofault: 1 controller in \d+\.\d s; 1 more diverged \(aft2bc\)",
+                        headline), headline
     with open(out / "table.csv") as f:
         rows = list(csv.DictReader(f))
     by = {c: [r for r in rows if r["controller"] == c] for c in ("aft2bc", "pid")}
