@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._numbers import is_real
+from .trace import check_is_trace
 
 #: Window before the run's first fault [s] used for the default recovery band.
 PRE_FAULT_WINDOW = 1.0
@@ -301,7 +302,7 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
     cut short by a divergence (``trace.meta["diverged"]``), a fault due at or after its last
     sample never acted in it: that joint's indices of the fault are NaN, as a healthy
     joint's (they raised, and ``run --out`` wrote nothing of a run that diverged before its
-    fault).
+    fault). TypeError for a ``trace`` that is not one (a path: ``Trace.load(path)``).
 
     Parameters
     ----------
@@ -311,6 +312,7 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
         Recovery band [rad], as for :func:`indices`; ignored when the trace has no
         finite fault onset.
     """
+    check_is_trace(trace)
     onsets = np.asarray(trace.meta.get("fault_onsets", []), dtype=float)
     faulty = onsets.size > 0 and bool(np.any(np.isfinite(onsets)))
     if faulty and "diverged" in trace.meta and trace.t.size:

@@ -37,6 +37,7 @@ from ._numbers import is_real
 from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
 from .playback_look import (ACTUAL_COLOR, DESIRED_COLOR, FAULT_RGBA,  # noqa: F401 (re-exported)
                             GHOST_RGBA, PAYLOAD_COLOR, _TextSprite, legend_html, legend_of)
+from .trace import check_is_trace
 from .trace_robot import robot_of
 
 VIEW_DIRECTION = np.array([0.7, -1.2, 0.65]) / np.linalg.norm([0.7, -1.2, 0.65])  # to the camera
@@ -284,7 +285,8 @@ def check_speed(speed) -> float:
 
 def _prepare(trace, robot, fps: float, speed: float = 1.0):
     """The robot (default: the one the trace ran on, :func:`trace_robot.robot_of`), the
-    checked samples, fps and speed."""
+    checked samples, fps and speed; TypeError for a ``trace`` that is not one."""
+    check_is_trace(trace)
     if not (is_real(fps) and fps > 0 and np.isfinite(fps)):  # not True, not "30"
         raise ValueError(f"fps must be positive and finite, got {fps!r}")
     speed = check_speed(speed)

@@ -167,6 +167,15 @@ class Trace:
             f, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"))
 
 
+def check_is_trace(trace, name: str = "trace") -> None:
+    """TypeError, naming the argument ``name``, unless ``trace`` looks like a :class:`Trace`
+    (has its ``t``, ``q`` and ``meta``): a path or None reached an attribute deep inside
+    before ('str' object has no attribute 'meta')."""
+    if not all(hasattr(trace, a) for a in ("t", "q", "meta")):
+        path = " (a saved run: Trace.load(path))" if isinstance(trace, (str, Path)) else ""
+        raise TypeError(f"{name} must be a Trace, got {type(trace).__name__}{path}")
+
+
 def _check_shapes(arrays: dict, diagnostics: dict) -> None:
     """ValueError unless ``arrays`` (by name, :data:`ARRAYS`) have one row per sample of t,
     the joint arrays one column per joint and payload none, and each of ``diagnostics``

@@ -268,3 +268,16 @@ def test_chattering_and_post_fault_peak_of_hand_made_records():
     e = np.array([[0.9], [0.1], [0.3], [0.2]])
     m = metrics.indices(t, e, np.zeros((4, 1)), fault_onset=1.0, band=0.25)
     assert m["post_fault_peak"][0] == 0.3 and m["recovery_time"][0] == 2.0
+
+
+def test_a_path_or_none_where_a_trace_belongs_is_named():
+    """export_html("run/trace.npz", ...) and metrics.of_trace(None) raised AttributeError
+    ('str' object has no attribute 'meta') from deep inside."""
+    from puma_ftc import playback
+    from puma_ftc.playback_html import export_html
+    for call in (lambda x: metrics.of_trace(x), lambda x: export_html(x, "never.html"),
+                 lambda x: playback.play(x), lambda x: playback.check_playable(x)):
+        for wrong, message in (("runs/a/trace.npz", r"got str \(a saved run: Trace.load\(path"),
+                               (None, "got NoneType$")):
+            with pytest.raises(TypeError, match="^trace must be a Trace, " + message):
+                call(wrong)
