@@ -427,6 +427,20 @@ def test_the_version_is_the_packages(capsys):
     assert puma_ftc.__version__ == importlib.metadata.version("puma-ftc")  # pyproject's
 
 
+def test_python_m_puma_ftc_is_the_command(tmp_path):
+    """``python -m puma_ftc`` (no __main__ before: 'No module named puma_ftc.__main__')."""
+    import subprocess
+    import sys
+
+    import puma_ftc
+    done = subprocess.run([sys.executable, "-m", "puma_ftc", "--version"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stdout) == (0, f"puma-ftc {puma_ftc.__version__}\n")
+    done = subprocess.run([sys.executable, "-m", "puma_ftc", "run", "nope"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stderr.startswith("puma-ftc: error: unknown scenario")
+
+
 def test_check_dynamics_aligns_its_numbers_under_the_longest_quantity():
     """The payload row's long name pushed its number out of the column."""
     from puma_ftc.checks import format_report
