@@ -131,10 +131,23 @@ def report_names() -> list[str]:
 
 def report_files(out: str | Path) -> list[Path]:
     """The files of a :func:`write_report` in ``out`` as they are now (those of
-    :func:`report_names`, and ``traces/*.npz``): what a new report there replaces."""
+    :func:`report_names`, and ``traces/<name>.npz`` of each controller its ``table.csv``
+    lists): what a new report there replaces. Another ``.npz`` in ``traces`` (one's own
+    data) is not the report's (every one was removed)."""
     out = Path(out)
     found = [out / name for name in report_names() if (out / name).is_file()]
-    return found + sorted(p for p in (out / "traces").glob("*.npz") if p.is_file())
+    traces = (out / "traces" / f"{name}.npz" for name in sorted(_reported(out / "table.csv")))
+    return found + [p for p in traces if p.is_file()]
+
+
+def _reported(table_csv: Path) -> set:
+    """The controllers a report's ``table.csv`` lists (none if it is missing or unreadable:
+    then no trace counts as the report's)."""
+    try:
+        with open(table_csv, newline="", encoding="utf-8") as f:
+            return {row["controller"] for row in csv.DictReader(f) if row.get("controller")}
+    except (OSError, UnicodeDecodeError, csv.Error, KeyError, TypeError):
+        return set()
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
@@ -157,7 +170,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
     (another test's figures, a trace of a run that now diverged or was not asked for) are
     removed once the report is written, so that ``out`` holds one report; other files
-    are left alone. Returns the paths written; ValueError, before
+    (an ``.npz`` of one's own in ``traces`` too) are left alone. Returns the paths written; ValueError, before
     anything is written, if ``traces`` is empty (every controller diverged), ``proposed``
     names neither a trace nor a failure, ``paper_figures=True`` is given a name that is
     not a test's, or, with ``save_traces``, a name is not a plain file name or differs from

@@ -386,9 +386,14 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
     assert (out / "mine.txt").read_text() == "kept"
     (out / "traces").mkdir()
     (out / "traces" / "notes.txt").write_text("mine")  # a folder with one's own files stays
+    np.savez(out / "traces" / "mydata.npz", x=np.arange(3))  # and an .npz of one's own: it
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--out", str(out), "--traces"]) == 0  # was removed as a stale trace
+    assert (out / "traces" / "pid.npz").is_file()
+    assert cli.main(["compare", "test2-nofault", "--controllers", "ctc", "--duration", "0.1",
                      "--out", str(out)]) == 0
     assert (out / "traces" / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in (out / "traces").iterdir()) == ["mydata.npz", "notes.txt"]
 
 
 def test_one_name_and_one_note_are_lists_of_one_and_bad_gains_fail_before_any_run(tmp_path,
