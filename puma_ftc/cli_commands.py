@@ -82,15 +82,25 @@ def run_command(args) -> int:
     return 0
 
 
+def _gains_file(path, robot) -> dict:
+    """:func:`compare.load_gains` of ``path`` on ``robot``; a file that cannot be read is a
+    ValueError naming ``--gains`` (it printed only ``[Errno 2] No such file or directory:
+    'x.toml'``)."""
+    from .compare import load_gains
+
+    try:
+        return load_gains(path, robot)
+    except OSError as exc:
+        raise ValueError(f"--gains {path}: {exc.strerror or exc}") from None
+
+
 def _run_gains(args, robot) -> dict | None:
     """``run --gains``: the table of ``args.controller`` in the file (checked on the robot
     ``robot()`` gives, :func:`compare.load_gains`: loaded only with the flag), None without
     the flag; ValueError if the file has none."""
-    from .compare import load_gains
-
     if not args.gains:
         return None
-    tables = load_gains(args.gains, robot())
+    tables = _gains_file(args.gains, robot())
     if args.controller not in tables:
         raise ValueError(f"--gains {args.gains}: no [{args.controller}] table (it holds "
                          f"{', '.join(f'[{k}]' for k in tables) or 'none'})")
@@ -183,8 +193,8 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 
 def compare_command(args) -> int:
     """``puma-ftc compare`` with the parsed arguments ``args``: its exit status (0)."""
-    from .compare import (check_trace_names, compare, default_controllers, load_gains,
-                          markdown, notes_text, report_names, table, write_report)
+    from .compare import (check_trace_names, compare, default_controllers, markdown,
+                          notes_text, report_names, table, write_report)
     from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
@@ -209,7 +219,7 @@ def compare_command(args) -> int:
     own = _own_controllers(args, nominal)
     if controllers is not None and own:  # an --add controller named there too: run once
         controllers = [c for c in controllers if c not in {o.name for o in own}]
-    gains, skipped = load_gains(args.gains, nominal) if args.gains else None, []
+    gains, skipped = _gains_file(args.gains, nominal) if args.gains else None, []
     run = controllers if controllers is not None or robot is None else RULED  # names run
     if gains and run is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(run))

@@ -9,6 +9,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -32,8 +33,11 @@ def check_writable(path, flag: str, directory: bool) -> None:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise ValueError(f"{flag} {path}: {ancestor} is not a directory")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise ValueError(f"{flag} {path}: {ancestor} is not writable")
+    try:  # a file made and removed: os.access says yes to root, on a read-only /proc too
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{flag} {path}: {ancestor} is not writable ({exc.strerror})") from None
 
 
 def _write_json(path: Path, obj) -> None:

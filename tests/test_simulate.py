@@ -1077,7 +1077,16 @@ def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
             (["run", "test1", "--port", "0", "--open"], "--port and --open serve a live viewer"),
             (["run", "test1", "--speed", "2"], "--speed sets the playback of --meshcat or --html"),
             (["play", str(a_file), "--html", str(tmp_path / "p.html"), "--open"],
-             "--open serves a live viewer")):
+             "--open serves a live viewer"),
+            # a file system that takes no file (os.access says yes to root there): every run
+            # was simulated first, then [Errno 2] said nothing of --out
+            (["compare", "test1", "--out", "/proc/puma-ftc-x"], "--out /proc/puma-ftc-x: /proc "
+                                                               "is not writable"),
+            (["run", "test1", "--html", "/proc/x/p.html"], "--html /proc/x/p.html: /proc is not"),
+            (["run", "test1-nofault", "--gains", str(tmp_path / "none.toml")],
+             f"--gains {tmp_path / 'none.toml'}: No such file or directory"),
+            (["compare", "test1-nofault", "--gains", str(tmp_path)],
+             f"--gains {tmp_path}: Is a directory")):
         assert cli.main(argv) == 2, argv
         captured = capsys.readouterr()
         assert message in captured.err and captured.out == "", argv  # nothing simulated
