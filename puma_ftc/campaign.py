@@ -34,7 +34,7 @@ from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
     read_results, _write_parquet)
-from .cli_util import _positive_int, check_writable
+from .cli_util import _positive_int, check_not_another_commands, check_writable
 from .executors import NO_SCHEDULER, DaskExecutor, LocalExecutor, Task, run_task
 
 CONDITIONS = "conditions.json"  # the [options] and campaign.plant the rows ran under
@@ -308,6 +308,7 @@ def run_args(args) -> int:
     spec = load_spec(args.spec)
     runs = spec.runs()
     check_writable(args.out, "--out", directory=True)
+    check_not_another_commands(args.out, "campaign")
     if args.dry_run:
         robots = list(dict.fromkeys(robot_of(r.params) for r in runs))  # those drawn
         on = "" if robots == [DEFAULT_ROBOT] else f" on {', '.join(robots)}"

@@ -29,7 +29,7 @@ def run_command(args) -> int:
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
         if getattr(args, flag) and not args.out:
             raise ValueError(f"--{flag} writes {what} into --out: give --out DIR")
-    _check_out(args.out, RUN_FILES, other=("table.md", "compare"))
+    _check_out(args.out, RUN_FILES, "run")
     _check_seed(args)
     check_playback(args, live=args.meshcat)
     options = SimOptions(rate=args.rate, substeps=args.substeps, duration=args.duration,
@@ -199,7 +199,7 @@ def compare_command(args) -> int:
     from .metrics import LEGEND
     from .simulate import SimOptions
 
-    _check_out(args.out, report_names(), other=("metrics.json", "run"))
+    _check_out(args.out, report_names(), "compare")
     _check_seed(args)
     if args.traces and not args.out:
         raise ValueError("--traces writes into the --out directory: give --out DIR")

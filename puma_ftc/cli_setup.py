@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .cli_util import check_writable, load_controller
+from .cli_util import check_not_another_commands, check_writable, load_controller
 
 
 def _check_scenario_name(name: str) -> str:
@@ -82,10 +82,10 @@ def _compare_setup(args):
     return robot, scenario, nominal
 
 
-def _check_out(out, names, other) -> None:
-    """Before anything runs: ``--out`` can be written, none of the command's file ``names``
-    there is a directory, and it does not hold the output of the ``other`` command
-    (``(its file, its name)``), whose files would mix with this one's."""
+def _check_out(out, names, command: str) -> None:
+    """Before anything runs: ``--out`` can be written, none of the ``command``'s file
+    ``names`` there is a directory, and it does not hold another command's output
+    (:func:`cli_util.check_not_another_commands`), whose files would mix with this one's."""
     check_writable(out, "--out", directory=True)
     if out is None:
         return
@@ -94,9 +94,7 @@ def _check_out(out, names, other) -> None:
         if path.is_dir():
             raise ValueError(f"--out {out}: {path} is a directory, where this command "
                              "writes a file")
-    if (Path(out) / other[0]).is_file():
-        raise ValueError(f"--out {out} holds the output of `puma-ftc {other[1]}` "
-                         f"({other[0]}): choose another directory")
+    check_not_another_commands(out, command)
 
 
 def _check_seed(args) -> None:

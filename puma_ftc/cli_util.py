@@ -40,6 +40,20 @@ def check_writable(path, flag: str, directory: bool) -> None:
         raise ValueError(f"{flag} {path}: {ancestor} is not writable ({exc.strerror})") from None
 
 
+OUTPUTS = {"run": "metrics.json", "compare": "table.md", "campaign": "results.csv"}
+"""The file by which each command's ``--out`` is known."""
+
+
+def check_not_another_commands(out, command: str) -> None:
+    """ValueError if the directory ``out`` holds the output of another command than
+    ``command`` (:data:`OUTPUTS`): the two's files would mix, and each removes or appends
+    to what it takes for its own."""
+    for other, name in OUTPUTS.items():
+        if other != command and (Path(out) / name).is_file():
+            raise ValueError(f"--out {out} holds the output of `puma-ftc {other}` ({name}): "
+                             "choose another directory")
+
+
 def _write_json(path: Path, obj) -> None:
     """``obj`` as strict JSON at ``path``; a non-finite float anywhere in it (a meta's
     fault onsets of inf on the joints without fault) is the string ``"inf"``, ``"-inf"``

@@ -997,6 +997,17 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
                      "--out", str(report)]) == 0
     assert cli.main(base[:-1] + [str(report)]) == 2
     assert "holds the output of `puma-ftc compare` (table.md)" in capsys.readouterr().err
+    # a campaign's and theirs do not mix either (it wrote into a run's --out)
+    spec = Path(__file__).parents[1] / "examples" / "campaign.toml"
+    for there, whose in ((out, "run` (metrics.json)"), (report, "compare` (table.md)")):
+        assert cli.main(["campaign", str(spec), "--out", str(there), "--dry-run"]) == 2
+        assert f"holds the output of `puma-ftc {whose}" in capsys.readouterr().err
+    campaign = tmp_path / "k"
+    campaign.mkdir()
+    (campaign / "results.csv").write_text("key\n")
+    for command in (base[:-1], ["compare", "test2-nofault", "--controllers", "pid", "--out"]):
+        assert cli.main(command + [str(campaign)]) == 2
+        assert "holds the output of `puma-ftc campaign` (results.csv)" in capsys.readouterr().err
     (report / "table.csv").unlink()
     (report / "table.csv").mkdir()  # found before the runs, not after them
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid,aft2bc", "--duration",
