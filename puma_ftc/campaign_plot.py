@@ -111,6 +111,10 @@ def _title(group) -> str:
     return ctrl if robot is None else f"{ctrl}\n{_label(robot)}"
 
 
+PANELS_PER_ROW = 3
+"""Heat maps side by side in ``sweep_<metric>.png``; more go on further rows."""
+
+
 def _heatmaps(rows, groups, x, y, metric, name="campaign"):
     xs, ys = _levels(rows, x), (_levels(rows, y) if y else [None])
     cells = np.full((len(groups), len(ys), len(xs)), np.nan)
@@ -129,11 +133,16 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
                 kept = [v for v in vals if not np.isnan(v)]
                 cells[c, i, j] = np.median(kept) if kept else np.nan
     panel = max(2.6, 1.0 * len(xs))  # room for each cell's label
-    fig, axes = plt.subplots(1, len(groups), figsize=(2.2 + (panel + 0.9) * len(groups), 3.4),
+    # at most PANELS_PER_ROW side by side: six controllers in one row were 2.8k px wide
+    ncols = min(len(groups), PANELS_PER_ROW)
+    nrows = -(-len(groups) // ncols)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(2.2 + (panel + 0.9) * ncols, 3.4 * nrows),
                              squeeze=False, sharey=True, layout="constrained")
+    for ax in grid.flat[len(groups):]:  # the last row's empty places
+        fig.delaxes(ax)
     over = "slowest joint" if metric == "recovery_time" else "sum over joints"
     unit = UNITS.get(metric, "")
-    for c, ax in enumerate(axes[0]):
+    for c, ax in enumerate(grid.flat[:len(groups)]):
         # each panel its own colour scale: one controller far off (ctc under a fault) would
         # give every other one the same colour; the cells' numbers compare across panels
         norm = _norm(cells[c])
@@ -165,7 +174,8 @@ def _heatmaps(rows, groups, x, y, metric, name="campaign"):
         if not np.isfinite(cells[c]).any():  # its 0-1 scale would read as values
             bar.set_ticks([])
             bar.set_label("no finite cell", fontsize=7)
-    axes[0][0].set_ylabel(_unit_of(y) if y else "(no y axis)")
+    for row in grid:
+        row[0].set_ylabel(_unit_of(y) if y else "(no y axis)")
     fig.suptitle(f"{name}: {metric} over the sweep (a colour scale per panel)")
     return fig
 

@@ -735,6 +735,25 @@ def test_a_heat_map_cell_where_every_run_diverged_is_readable():
     matplotlib.pyplot.close(fig)
 
 
+def test_many_heat_maps_wrap_onto_rows():
+    """Six controllers' heat maps were one row, 2828 x 386 px; now at most three a row, the
+    last row's empty place removed, each row labelled."""
+    import matplotlib
+    from puma_ftc.campaign_plot import PANELS_PER_ROW, _heatmaps
+    names = ["aft2bc", "aft1bc", "pid", "smc", "rfntsm"]
+    rows = [{"controller": c, "fault.scale": s, "status": "ok", "IAE_1": s, "IAE_2": s,
+             "IAE_3": s} for c in names for s in (0.5, 1.0)]
+    fig = _heatmaps(rows, [(c, None) for c in names], "fault.scale", None, "IAE")
+    panels, bars = fig.axes[:5], fig.axes[5:]
+    assert PANELS_PER_ROW == 3 and len(bars) == 5  # a colour bar each, and no sixth panel
+    assert [ax.get_title() for ax in panels] == names
+    assert [ax.get_subplotspec().rowspan.start for ax in panels] == [0, 0, 0, 1, 1]
+    assert [ax.get_ylabel() for ax in panels] == ["(no y axis)", "", "", "(no y axis)", ""]
+    width, height = fig.get_size_inches()
+    assert width < 13 and height > 6  # was 5 panels wide and one high
+    matplotlib.pyplot.close(fig)
+
+
 SMALL = ('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\n"fault.kind" = "none"\n'
          '[grid]\ncontroller = ["pid", "aft2bc"]\n')
 
