@@ -150,9 +150,10 @@ class Trace:
     def to_csv(self, path: str | Path) -> Path:
         """Write ``path`` (CSV, header line, no suffix added) with one row per sample:
         t, q1…qn, dq1…dqn, q_ref1…, dq_ref1…, u_cmd1…, u_applied1…, payload,
-        fault1…faultn (fault_active as 0/1), 10 significant digits. Returns the path.
-        An export for other tools, not a file format: it has no reader and leaves out
-        ddq_ref, the diagnostics and meta (:meth:`save` keeps everything)."""
+        fault1…faultn (fault_active as 0/1), ddq_ref1…ddq_refn, then each diagnostic
+        (``eps_hat1``…, or its name alone for one number a sample), 10 significant digits.
+        Returns the path. An export for other tools, not a file format: it has no reader
+        and leaves out the meta (:meth:`save` keeps everything)."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
         for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):
@@ -162,6 +163,13 @@ class Trace:
         names.append("payload")
         cols.append(self.fault_active.astype(float))
         names += [f"fault{i + 1}" for i in range(self.n)]
+        cols.append(self.ddq_ref)  # after the columns the file had before it
+        names += [f"ddq_ref{i + 1}" for i in range(self.n)]
+        for key, value in self.diagnostics.items():
+            value = np.asarray(value, dtype=float).reshape(self.t.size, -1)
+            cols.append(value)
+            names += [key] if np.ndim(self.diagnostics[key]) == 1 else \
+                [f"{key}{i + 1}" for i in range(value.shape[1])]
         table = np.hstack(cols)
         return write_atomically(path, lambda f: np.savetxt(
             f, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"))

@@ -59,7 +59,14 @@ def test_csv_columns_are_in_the_documented_order(tmp_path):
     header = tr.to_csv(tmp_path / "t.csv").read_text().splitlines()[0].split(",")
     names = ["t"] + [f"{k}{i}" for k in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied")
                      for i in (1, 2, 3)] + ["payload", "fault1", "fault2", "fault3"]
-    assert header == names
+    # then what the file left out before: q̈_d and the diagnostics (PID's: its integral)
+    assert header == names + ["ddq_ref1", "ddq_ref2", "ddq_ref3", "integral1", "integral2",
+                              "integral3"]
+    one = dataclasses.replace(tr, diagnostics={"gain": np.arange(tr.t.size) * 0.5})
+    path = one.to_csv(tmp_path / "one.csv")
+    assert path.read_text().splitlines()[0].split(",")[-1] == "gain"  # one number a sample
+    assert np.array_equal(np.loadtxt(path, delimiter=",", skiprows=1)[:, -1],
+                          np.arange(tr.t.size) * 0.5)
 
 
 def test_a_band_given_as_an_array_is_copied_not_aliased():

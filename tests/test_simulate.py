@@ -146,7 +146,8 @@ def test_trace_save_load_roundtrip_and_csv(tmp_path):
     assert Trace.load(tmp_path / "bare") == tr
     csv = tr.to_csv(tmp_path / "trace.csv")
     header = csv.read_text().splitlines()[0].split(",")
-    assert header[:4] == ["t", "q1", "q2", "q3"] and header[-1] == "fault3"
+    assert header[:4] == ["t", "q1", "q2", "q3"] and header[-4:] == [
+        "ddq_ref3", "integral1", "integral2", "integral3"]
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (tr.t.size, len(header))
     assert np.allclose(data[:, 1:4], tr.q, rtol=1e-9, atol=1e-12)
@@ -166,9 +167,12 @@ def test_every_csv_column_is_its_own_signal_and_the_error_is_q_d_minus_q(tmp_pat
     assert not np.allclose(tr.u_applied, tr.u_cmd)
     header = (csv := tr.to_csv(tmp_path / "t.csv")).read_text().splitlines()[0].split(",")
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):
+    for key in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd", "u_applied"):
         cols = [header.index(f"{key}{j}") for j in (1, 2, 3)]
         assert np.allclose(data[:, cols], getattr(tr, key), rtol=1e-9, atol=1e-9), key
+    cols = [header.index(f"integral{j}") for j in (1, 2, 3)]
+    assert np.abs(tr.diagnostics["integral"]).max() > 0
+    assert np.allclose(data[:, cols], tr.diagnostics["integral"], rtol=1e-9, atol=1e-12)
     assert np.array_equal(data[:, header.index("payload")], tr.payload)
     assert np.array_equal(data[:, [header.index(f"fault{j}") for j in (1, 2, 3)]],
                           tr.fault_active.astype(float))
