@@ -141,13 +141,16 @@ def report_files(out: str | Path) -> list[Path]:
 
 
 def _reported(table_csv: Path) -> set:
-    """The controllers a report's ``table.csv`` lists (none if it is missing or unreadable:
-    then no trace counts as the report's)."""
+    """The controllers a report's ``table.csv`` lists that can name a trace file
+    (:func:`check_trace_names`' rule: a name such as ``../x`` in an edited table would
+    reach outside ``traces``), none if it is missing or unreadable: then no trace counts as
+    the report's."""
     try:
         with open(table_csv, newline="", encoding="utf-8") as f:
-            return {row["controller"] for row in csv.DictReader(f) if row.get("controller")}
-    except (OSError, UnicodeDecodeError, csv.Error, KeyError, TypeError):
+            names = {row.get("controller") for row in csv.DictReader(f)}
+    except (OSError, UnicodeDecodeError, csv.Error):
         return set()
+    return {n for n in names if isinstance(n, str) and _FILE_NAME.fullmatch(n)}
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,

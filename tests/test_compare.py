@@ -394,6 +394,21 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
                      "--out", str(out)]) == 0
     assert (out / "traces" / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in (out / "traces").iterdir()) == ["mydata.npz", "notes.txt"]
+    # the old table's names make the paths removed: one that leads out of traces (an
+    # edited table.csv) is not a trace's; a table that cannot be read names none
+    (tmp_path / "precious.npz").write_text("kept")
+    (out / "traces" / "pid.npz").write_text("a trace")
+    with open(out / "table.csv", "a", newline="") as f:
+        csv.writer(f).writerows([["../../precious", "IAE", "rad·s", 1, 0.1, "ok"],
+                                 [str(tmp_path / "precious"), "IAE", "rad·s", 1, 0.1, "ok"],
+                                 ["pid", "IAE", "rad·s", 1, 0.1, "ok"]])
+    from puma_ftc.compare import report_files
+    assert [p.name for p in report_files(out) if p.suffix == ".npz"] == ["pid.npz"]
+    (out / "table.csv").write_bytes(b"\xff\xfe not a table")
+    assert not [p for p in report_files(out) if p.suffix == ".npz"]
+    assert cli.main(["compare", "test2-nofault", "--controllers", "ctc", "--duration", "0.1",
+                     "--out", str(out)]) == 0
+    assert (tmp_path / "precious.npz").read_text() == "kept"
 
 
 def test_one_name_and_one_note_are_lists_of_one_and_bad_gains_fail_before_any_run(tmp_path,
