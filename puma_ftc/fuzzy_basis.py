@@ -150,35 +150,9 @@ class Basis:
         return self._outer(mu, x.shape[:-1])
 
     def _evaluator(self, x):
-        """A function of no argument that returns W for the float buffer ``x`` (shape
-        (..., d), refilled by the caller between calls): :meth:`_evaluate` with the same
-        bits, computed in buffers made here once. The W it returns is one of them, valid
-        until the next call; the caller may scale it in place. For the controller's hot
-        path (three joints: ~3 µs of ~28 less per step, ``benchmarks/bench_aft2bc.py``);
-        other grids than two inputs of sets with certain means get :meth:`_evaluate`."""
-        if len(self._spread) != 2 or self._uncertain_mean:
-            return lambda: self._evaluate(x)
-        lead, plain2 = x.shape[:-1], self._plain2
-        x_far, centre, scale = x[..., None, None], self._centre, self._neg_inv_2var
-        diff = np.empty(x_far.shape[:-1] + centre.shape[-1:])
-        mu = np.empty(lead + scale.shape)
-        first, second = mu[..., 0, :, :].swapaxes(-1, -2), mu[..., 1, :, :]
-        w = np.empty(first.shape[:-1] + second.shape[-1:])
-        flat = w.reshape(lead + (-1,))  # a view of w (w is contiguous)
-
-        def evaluate():
-            if not np.vdot(x, x) < plain2:  # farther out, or NaN: the general path
-                return self._evaluate(x)
-            np.subtract(x_far, centre, out=diff)
-            np.multiply(diff, diff, out=diff)
-            np.multiply(diff, scale, out=mu)
-            np.exp(mu, out=mu)
-            np.divide(mu, _last_axis(np.add, mu), out=mu)
-            np.matmul(first, second, out=w)
-            np.multiply(flat, 0.5, out=flat)
-            return flat
-
-        return evaluate
+        """A :class:`BufferedBasis` of W at the float buffer ``x`` (shape (..., d), refilled
+        by the caller between calls): :meth:`_evaluate` with the same bits."""
+        return BufferedBasis(self, x)
 
     def _far_memberships(self, x):
         """Normalised memberships, shape (..., d, 2, K), for any finite x: each (input,
@@ -239,6 +213,57 @@ class Basis:
             raise ValueError(f"x must have shape ({self._centre.shape[0]},), got {x.shape};"
                              " use Basis.batch for several input vectors")
         return self._evaluate(x)
+
+
+class BufferedBasis:
+    """W of ``basis`` at its input buffer ``x`` (shape (..., d), which the caller refills
+    between calls), computed in buffers made once: :meth:`Basis._evaluate` with the same
+    bits. Calling it returns W, one of those buffers, valid until the next call; the caller
+    may scale it in place. ``parts``: views of ``x``'s last axis, one per input, to write
+    the inputs into. For the controller's hot path (three joints: ~3 µs of ~28 less per
+    step, ``benchmarks/bench_aft2bc.py``); other grids than two inputs of sets with
+    certain means call :meth:`Basis._evaluate`. A copy (``copy.deepcopy``, pickle) makes
+    its views and buffers anew on its own ``x`` (as copied with it: the controller's)."""
+
+    def __init__(self, basis: Basis, x: np.ndarray):
+        self.basis, self.x = basis, x
+        self._bind()
+
+    def _bind(self):
+        basis, x = self.basis, self.x
+        self.parts = tuple(x[..., i] for i in range(x.shape[-1]))
+        self._plain = len(basis._spread) == 2 and not basis._uncertain_mean
+        if not self._plain:
+            return
+        lead, centre, scale = x.shape[:-1], basis._centre, basis._neg_inv_2var
+        x_far = x[..., None, None]
+        diff = np.empty(x_far.shape[:-1] + centre.shape[-1:])
+        mu = np.empty(lead + scale.shape)
+        first, second = mu[..., 0, :, :].swapaxes(-1, -2), mu[..., 1, :, :]
+        w = np.empty(first.shape[:-1] + second.shape[-1:])
+        self._buffers = (x_far, centre, scale, diff, mu, first, second, w,
+                         w.reshape(lead + (-1,)))  # the last: a view of w (contiguous)
+
+    def __getstate__(self):
+        return {"basis": self.basis, "x": self.x}  # views and buffers: made anew
+
+    def __setstate__(self, state):
+        self.basis, self.x = state["basis"], state["x"]
+        self._bind()
+
+    def __call__(self):
+        x, basis = self.x, self.basis
+        if not self._plain or not np.vdot(x, x) < basis._plain2:  # far out, or NaN
+            return basis._evaluate(x)
+        x_far, centre, scale, diff, mu, first, second, w, flat = self._buffers
+        np.subtract(x_far, centre, out=diff)
+        np.multiply(diff, diff, out=diff)
+        np.multiply(diff, scale, out=mu)
+        np.exp(mu, out=mu)
+        np.divide(mu, _last_axis(np.add, mu), out=mu)
+        np.matmul(first, second, out=w)
+        np.multiply(flat, 0.5, out=flat)
+        return flat
 
 
 OVERFLOW = ("the memberships are undefined at this x: every set's exponent "

@@ -238,6 +238,34 @@ def test_batched_step_equals_single_steps():
         assert np.array_equal(batched.eps[b], c.eps)
 
 
+class _Slotted(AFT2BC):
+    """A subclass of one's own with a slot: a __getstate__ of AFT2BC's dropped it."""
+
+    __slots__ = ("tag",)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copy_keeps_a_subclass_slot_and_of_a_fresh_controller_works(how):
+    import copy
+    import pickle
+    dup = copy.deepcopy if how == "deepcopy" else lambda c: pickle.loads(pickle.dumps(c))
+    mine = _Slotted()
+    mine.tag = "kept"
+    mine.reset(3, 1e-3)
+    assert dup(mine).tag == "kept"
+    fresh = dup(AFT2BC())  # never reset: nothing to rebind
+    fresh.reset(3, 1e-3)
+    q, z = np.array([0.1, -0.2, 0.3]), np.zeros(3)
+    assert np.array_equal(fresh.step(0.0, q, z, z, z, z), _stepped(q))
+
+
+def _stepped(q):
+    c = AFT2BC()
+    c.reset(3, 1e-3)
+    z = np.zeros(3)
+    return c.step(0.0, q, z, z, z, z)
+
+
 @pytest.mark.parametrize("how", ["deepcopy", "pickle"])
 def test_a_copy_made_mid_run_goes_on_as_a_controller_of_its_own(how):
     """A copy of a controller between steps (copy.deepcopy, or pickle: a campaign's worker)

@@ -137,28 +137,10 @@ class AFT2BC(Controller):
         self._eps_decay = 1.0 - dt * self.sigma2
         self._dt_eta = dt * self.eta
         self._x = np.empty(lead + (n, 2))
-        self._bind_x()
+        self._basis_at_x = self.basis._evaluator(self._x)  # W at _x; copies rebind it
         self.theta = np.zeros(lead + (n, self.basis.n_rules))  # θ(0) = 0, Eq. (26)
         self.eps = np.zeros(lead + (n,))  # ε̂(0) = 0, Eq. (28)
         self._parts = (self.eps.copy(), self.eps.copy(), self.eps.copy())
-
-    def _bind_x(self):
-        """Views of the normalised inputs' buffer ``_x``, and W evaluated at it."""
-        self._x_parts = self._x[..., 0], self._x[..., 1]
-        self._basis_at_x = self.basis._evaluator(self._x)
-
-    def __getstate__(self):
-        # the views and the closure over _x are rebuilt on the copy's own _x (deepcopy kept
-        # the closure itself, reading the original's buffer; pickle refused it)
-        state = self.__dict__.copy()
-        state.pop("_x_parts", None)
-        state.pop("_basis_at_x", None)
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        if "_x" in state:
-            self._bind_x()
 
     def step(self, t, q, dq, qd, dqd, ddqd):
         # Written for speed (one step is ~30 numpy calls on 3-vectors, each costing about
@@ -169,11 +151,12 @@ class AFT2BC(Controller):
             raise step_shape_error(self, self._shape, e1.shape, de1.shape)
         e2 = self.c1 * e1
         e2 += de1
-        x_e1, x_de1 = self._x_parts
+        W_at_x = self._basis_at_x
+        x_e1, x_de1 = W_at_x.parts
         np.multiply(e1, self.inv_e1, out=x_e1)
         np.multiply(de1, self.inv_de1, out=x_de1)
         try:
-            W = self._basis_at_x()  # W at self._x: (..., n, R), a buffer of the basis's
+            W = W_at_x()  # W at self._x: (..., n, R), a buffer of the basis's
         except ValueError:  # a non-finite error (a NaN reference): that joint's torque is not
             W = self._nan_where_not_finite()  # finite, which the loop blames on it
         theta, eps = self.theta, self.eps
