@@ -315,7 +315,7 @@ def of_trace(trace, band=None) -> dict[str, np.ndarray]:
     check_is_trace(trace)
     onsets = np.asarray(trace.meta.get("fault_onsets", []), dtype=float)
     faulty = onsets.size > 0 and bool(np.any(np.isfinite(onsets)))
-    if faulty and "diverged" in trace.meta and trace.t.size:
+    if faulty and isinstance(trace.meta.get("diverged"), dict) and trace.t.size:
         onsets = np.where(onsets >= trace.t[-1], np.inf, onsets)
     return indices(trace.t, trace.error, trace.u_cmd,
                    fault_onset=onsets if faulty else None, band=band if faulty else None)

@@ -456,6 +456,15 @@ def test_a_run_that_diverges_before_its_fault_is_written_with_no_fault_indices(t
     by_hand = replace(part, meta={k: v for k, v in part.meta.items() if k != "diverged"})
     with pytest.raises(ValueError, match="fault_onset .* must lie in the record"):
         metrics.of_trace(by_hand)
+    with pytest.raises(ValueError, match="fault_onset .* must lie in the record"):
+        metrics.of_trace(replace(by_hand, meta={**by_hand.meta, "diverged": None}))
+    # a fault at the last sample (a severe one, diverging in the step after it) has not
+    # acted over any interval of the record; one a sample earlier has
+    last, before = float(part.t[-1]), float(part.t[-2])
+    at_end = metrics.of_trace(replace(part, meta={**part.meta, "fault_onsets": [last] * 3}))
+    assert np.isnan(at_end["post_fault_peak"]).all()
+    earlier = metrics.of_trace(replace(part, meta={**part.meta, "fault_onsets": [before] * 3}))
+    assert np.isfinite(earlier["post_fault_peak"]).all()
 
 
 def test_run_out_writes_a_diverged_run_up_to_its_last_sample(tmp_path, capsys):
