@@ -6,6 +6,8 @@ All arrays share the first axis: one row per controller sample t_k = k/rate, k =
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import zipfile
 from dataclasses import dataclass, field
@@ -151,9 +153,11 @@ class Trace:
         """Write ``path`` (CSV, header line, no suffix added) with one row per sample:
         t, q1…qn, dq1…dqn, q_ref1…, dq_ref1…, u_cmd1…, u_applied1…, payload,
         fault1…faultn (fault_active as 0/1), ddq_ref1…ddq_refn, then each diagnostic
-        (``eps_hat1``…, or its name alone for one number a sample), 10 significant digits.
-        Returns the path. An export for other tools, not a file format: it has no reader
-        and leaves out the meta (:meth:`save` keeps everything)."""
+        (``eps_hat1``…, its values flattened in C order; its name alone for a diagnostic of
+        shape (samples,); ``diagnostic.q1``… for one whose columns a signal's names
+        already take), 10 significant digits; a header name with a comma or a quote is
+        quoted as CSV. Returns the path. An export for other tools, not a file format: it
+        has no reader and leaves out the meta (:meth:`save` keeps everything)."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
         for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):
@@ -165,14 +169,18 @@ class Trace:
         names += [f"fault{i + 1}" for i in range(self.n)]
         cols.append(self.ddq_ref)  # after the columns the file had before it
         names += [f"ddq_ref{i + 1}" for i in range(self.n)]
+        signals = set(names)
         for key, value in self.diagnostics.items():
             value = np.asarray(value, dtype=float).reshape(self.t.size, -1)
-            cols.append(value)
-            names += [key] if np.ndim(self.diagnostics[key]) == 1 else \
+            own = [key] if np.ndim(self.diagnostics[key]) == 1 else \
                 [f"{key}{i + 1}" for i in range(value.shape[1])]
+            cols.append(value)
+            names += [f"diagnostic.{c}" for c in own] if signals & set(own) else own
         table = np.hstack(cols)
+        header = io.StringIO()
+        csv.writer(header, lineterminator="").writerow(names)
         return write_atomically(path, lambda f: np.savetxt(
-            f, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"))
+            f, table, delimiter=",", header=header.getvalue(), comments="", fmt="%.10g"))
 
 
 def check_is_trace(trace, name: str = "trace") -> None:

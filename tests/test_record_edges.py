@@ -67,6 +67,18 @@ def test_csv_columns_are_in_the_documented_order(tmp_path):
     assert path.read_text().splitlines()[0].split(",")[-1] == "gain"  # one number a sample
     assert np.array_equal(np.loadtxt(path, delimiter=",", skiprows=1)[:, -1],
                           np.arange(tr.t.size) * 0.5)
+    # diagnostics named as signals (a fault estimate "fault", a "q") take a prefix, not the
+    # signals' column names twice; a comma in a name is quoted, not a column more
+    T = tr.t.size
+    odd = dataclasses.replace(tr, diagnostics={"fault": np.ones((T, 3)), "t": np.ones(T),
+                                               "a,b": np.ones((T, 3, 2))})
+    import csv
+    with open(odd.to_csv(tmp_path / "odd.csv"), newline="") as f:
+        header, first = next(csv.reader(f)), next(csv.reader(f))
+    assert header[len(names) + 3:] == ["diagnostic.fault1", "diagnostic.fault2",
+                                       "diagnostic.fault3", "diagnostic.t"] + [
+        f"a,b{i}" for i in range(1, 7)]
+    assert len(set(header)) == len(header) == len(first)
 
 
 def test_a_band_given_as_an_array_is_copied_not_aliased():
