@@ -5,7 +5,6 @@ measurement noise; re-exported by :mod:`puma_ftc.simulate`, their documented hom
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,19 +124,20 @@ def sample_count(duration: float, rate: float) -> int:
 
 
 def available_memory() -> float | None:
-    """Bytes of memory free for a new allocation here (Linux's MemAvailable, else the free
-    physical pages), or None where neither can be read."""
+    """Bytes of memory a new allocation can have here: Linux's MemAvailable plus SwapFree
+    (/proc/meminfo, in kiB), or None where MemAvailable cannot be read (no check then:
+    the free pages alone leave out the page cache, and would refuse runs that fit)."""
     try:
-        with open("/proc/meminfo", encoding="ascii") as info:
-            for line in info:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, OSError, ValueError):
+        with open(MEMINFO, encoding="ascii") as info:
+            fields = dict(line.split(":", 1) for line in info if ":" in line)
+        kib = float(fields["MemAvailable"].split()[0])
+        kib += float(fields.get("SwapFree", "0").split()[0])
+    except (OSError, ValueError, IndexError, KeyError, UnicodeDecodeError):
         return None
+    return kib * 1024.0
+
+
+MEMINFO = "/proc/meminfo"
 
 
 def check_record_fits(rows: int, per_row: int, what: str = "run") -> None:

@@ -697,6 +697,25 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
     assert "unknown scenario" in capsys.readouterr().err
 
 
+def test_the_memory_a_run_can_have_is_read_from_meminfo(tmp_path, monkeypatch):
+    """MemAvailable plus SwapFree, in kiB; nothing (no check) without MemAvailable, where
+    the free pages alone, without the page cache, would refuse runs that fit."""
+    from puma_ftc import sim_options
+    info = tmp_path / "meminfo"
+    monkeypatch.setattr(sim_options, "MEMINFO", str(info))
+    info.write_text("MemTotal:       24000000 kB\nMemFree:   100 kB\n"
+                    "MemAvailable:   20000000 kB\nSwapFree:     1000 kB\n")
+    assert sim_options.available_memory() == (20000000 + 1000) * 1024.0
+    info.write_text("MemTotal:       24000000 kB\nMemAvailable:   20000000 kB\n")
+    assert sim_options.available_memory() == 20000000 * 1024.0
+    for text in ("MemTotal: 24000000 kB\nMemFree: 100 kB\n", "MemAvailable: lots\n", ""):
+        info.write_text(text)
+        assert sim_options.available_memory() is None
+    info.unlink()
+    assert sim_options.available_memory() is None
+    sim_options.check_record_fits(10**12, 22)  # unknown memory: not refused
+
+
 def test_cli_run_too_large_for_memory_is_a_clear_error(capsys, monkeypatch):
     # 10^14 samples: 2 PiB per trace array, beyond any address space, so refused at once
     assert cli.main(["run", "test1-nofault", "--rate", "1e14", "--duration", "1"]) == 2
@@ -716,6 +735,9 @@ def test_cli_run_too_large_for_memory_is_a_clear_error(capsys, monkeypatch):
     assert err.startswith("puma-ftc: error: out of memory (the record of the run needs 176 MB "
                           "(1000001 samples of 22 numbers), more than the 100 MB free here)")
     assert "lower --rate" in err
+    monkeypatch.setattr(sim_options, "available_memory", lambda: 1e5)
+    simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e4))
+    # (0.7 MB of traces, were they kept: the batch streams its indices, needs no record)
     monkeypatch.setattr(sim_options, "available_memory", lambda: 4e6)
     tiny = SimOptions(duration=0.2)  # 201 samples: 35 kB
     assert simulate(load_puma(), PID(), get_scenario("test1-nofault"), tiny).t.size == 201
