@@ -92,6 +92,8 @@ def _gains_file(path, robot) -> dict:
         return load_gains(path, robot)
     except OSError as exc:
         raise ValueError(f"--gains {path}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # its messages name the file; the flag, here
+        raise ValueError(f"--gains: {exc}") from None
 
 
 def _run_gains(args, robot) -> dict | None:

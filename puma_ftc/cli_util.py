@@ -37,7 +37,8 @@ def check_writable(path, flag: str, directory: bool) -> None:
         with tempfile.TemporaryFile(dir=ancestor):
             pass
     except OSError as exc:
-        raise ValueError(f"{flag} {path}: {ancestor} is not writable ({exc.strerror})") from None
+        raise ValueError(f"{flag} {path}: no file can be made in {ancestor} "
+                         f"({exc.strerror})") from None
 
 
 OUTPUTS = {"run": "metrics.json", "compare": "table.md", "campaign": "results.csv"}

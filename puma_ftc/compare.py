@@ -240,9 +240,12 @@ def load_gains(path, robot=None) -> dict:
     per-joint gain of another length, for example)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:  # TOML is UTF-8
+        raise ValueError(f"{path}: not valid TOML: not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
     bad = [k for k, v in data.items() if not isinstance(v, dict)]
     if bad:
         raise ValueError(f"{path}: {bad} must be tables of gains, e.g. [aft2bc] c1 = 10.0")

@@ -108,6 +108,9 @@ class _Page(_LoopbackOnly, web.RequestHandler):
     def get(self):
         _send_page(self, self.bridge)
 
+    def compute_etag(self):
+        return None  # never cached; and HEAD's would be of an empty body, not the page's
+
 
 class _LoopbackFiles(_LoopbackOnly, StaticFileHandlerNoCache):
     """meshcat's files; its page, however the path spells it (``./index.html``,

@@ -752,6 +752,10 @@ def test_many_heat_maps_wrap_onto_rows():
     width, height = fig.get_size_inches()
     assert width < 13 and height > 6  # was 5 panels wide and one high
     matplotlib.pyplot.close(fig)
+    six = _heatmaps(rows + [{**r, "controller": "asofntsm"} for r in rows[:2]],
+                    [(c, None) for c in names + ["asofntsm"]], "fault.scale", None, "IAE")
+    assert len(six.axes) == 12 and six.get_size_inches()[1] == height  # two full rows
+    matplotlib.pyplot.close(six)
 
 
 SMALL = ('[options]\nduration = 0.2\n[fixed]\nscenario = "test2"\n"fault.kind" = "none"\n'

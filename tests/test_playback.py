@@ -1176,6 +1176,7 @@ def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not
             assert head.status == 200 and head.read() == b""
             assert int(head.headers["Content-Length"]) == len(page.encode())
             assert "no-store" in head.headers["Cache-Control"]
+            assert "Etag" not in head.headers  # by either route (HEAD's was of no body)
         assert no_proxy.open(ours.url + "main.min.js", timeout=5).read().startswith(b"/*")
     from puma_ftc import cli_playback
     with cli_playback.serve(0) as served:  # run --meshcat's and play's server

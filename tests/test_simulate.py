@@ -1104,6 +1104,8 @@ def test_play_rebuilds_a_preset_robot_under_its_own_name(tmp_path):
 def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
     a_file = tmp_path / "notes.txt"
     a_file.write_text("x")
+    binary = tmp_path / "gains.toml"
+    binary.write_bytes(b"\xff\xfe[pid]")
     spec = Path(__file__).parents[1] / "examples" / "campaign.toml"
     for argv, message in (
             (["run", "test1", "--out", str(a_file)], "exists and is not a directory"),
@@ -1126,9 +1128,11 @@ def test_unwritable_outputs_are_refused_before_anything_runs(tmp_path, capsys):
              "--open serves a live viewer"),
             # a file system that takes no file (os.access says yes to root there): every run
             # was simulated first, then [Errno 2] said nothing of --out
-            (["compare", "test1", "--out", "/proc/puma-ftc-x"], "--out /proc/puma-ftc-x: /proc "
-                                                               "is not writable"),
-            (["run", "test1", "--html", "/proc/x/p.html"], "--html /proc/x/p.html: /proc is not"),
+            (["compare", "test1", "--out", "/proc/puma-ftc-x"], "--out /proc/puma-ftc-x: no file "
+                                                               "can be made in /proc ("),
+            (["run", "test1", "--html", "/proc/x/p.html"], "--html /proc/x/p.html: no file can"),
+            (["run", "test1-nofault", "--gains", str(binary)],
+             f"--gains: {binary}: not valid TOML: not UTF-8 text (invalid start byte at byte 0)"),
             (["run", "test1-nofault", "--gains", str(tmp_path / "none.toml")],
              f"--gains {tmp_path / 'none.toml'}: No such file or directory"),
             (["compare", "test1-nofault", "--gains", str(tmp_path)],
