@@ -173,11 +173,11 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
     (another test's figures, a trace of a run that now diverged or was not asked for) are
     removed once the report is written, so that ``out`` holds one report; other files
-    (an ``.npz`` of one's own in ``traces`` too) are left alone. Returns the paths written; ValueError, before
-    anything is written, if ``traces`` is empty (every controller diverged), ``proposed``
-    names neither a trace nor a failure, ``paper_figures=True`` is given a name that is
-    not a test's, or, with ``save_traces``, a name is not a plain file name or differs from
-    another only in case.
+    (an ``.npz`` of one's own in ``traces`` too) are left alone. Returns the paths
+    written; ValueError, before anything is written, if ``traces`` is empty (every
+    controller diverged), ``proposed`` names neither a trace nor a failure,
+    ``paper_figures=True`` is given a name that is not a test's, or, with ``save_traces``,
+    a name is not a plain file name or differs from another only in case.
     """
     out = Path(out)
     notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line

@@ -332,8 +332,9 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     seconds per wall-clock second (the clip's time axis is wall seconds). ``port``: web port
     of a new server (default 7000). ``open_browser``: open the page in the default browser.
     ``server``: a running :class:`MeshcatServer` to use instead (:func:`new_server` makes
-    one whose page has the colour legend, as play's own has the trace's). ``fps``: animation frames
-    per wall-clock second. ``wait``: seconds to wait for a browser before loading the clip.
+    one whose page has the colour legend, as play's own has the trace's). ``fps``:
+    animation frames per wall-clock second. ``wait``: seconds to wait for a browser before
+    loading the clip.
     Returns the server; if play started it (and printed its URL), the caller closes it.
     The server runs in this process: a script that ends closes the page's connection
     (``with play(trace) as server: input("Enter stops the viewer")`` keeps it).

@@ -86,5 +86,6 @@ def legend_of(trace) -> str:
     """:func:`legend_html` for a playback of ``trace``: without the faulty link's entry if
     no actuator is faulty at any sample (``trace.fault_active``), nor the payload's if m0
     is 0 throughout (``trace.payload``): neither is drawn then."""
-    drawn = {"fault": np.any(trace.fault_active), "payload": np.any(np.asarray(trace.payload) > 0)}
+    drawn = {"fault": np.any(trace.fault_active),
+             "payload": np.any(np.asarray(trace.payload) > 0)}
     return legend_html(what for what, _ in LEGEND_ENTRIES if drawn.get(what, True))
