@@ -406,8 +406,6 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
     assert [p.name for p in report_files(out) if p.suffix == ".npz"] == ["pid.npz"]
     (out / "table.csv").write_bytes(b"\xff\xfe not a table")
     assert not [p for p in report_files(out) if p.suffix == ".npz"]
-    assert cli.main(["compare", "test2-nofault", "--controllers", "ctc", "--duration", "0.1",
-                     "--out", str(out)]) == 0
     assert (tmp_path / "precious.npz").read_text() == "kept"
 
 

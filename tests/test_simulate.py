@@ -735,17 +735,17 @@ def test_cli_run_too_large_for_memory_is_a_clear_error(capsys, monkeypatch):
     assert err.startswith("puma-ftc: error: out of memory (the record of the run needs 176 MB "
                           "(1000001 samples of 22 numbers), more than the 100 MB free here)")
     assert "lower --rate" in err
-    monkeypatch.setattr(sim_options, "available_memory", lambda: 1e5)
-    simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e4))
-    # (0.7 MB of traces, were they kept: the batch streams its indices, needs no record)
+    monkeypatch.setattr(sim_options, "available_memory", lambda: 1e4)
+    simulate_batch([test1(fault=False, duration=0.02)] * 2, PID(), SimOptions(rate=1e4))
+    # (71 kB of traces, were they kept: the batch streams its indices, needs no record)
     monkeypatch.setattr(sim_options, "available_memory", lambda: 4e6)
     tiny = SimOptions(duration=0.2)  # 201 samples: 35 kB
     assert simulate(load_puma(), PID(), get_scenario("test1-nofault"), tiny).t.size == 201
     with pytest.raises(MemoryError, match="the record of the batch of 2 runs needs 7.04 MB"):
         simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e5),
                        traces=True)
-    simulate_batch([test1(fault=False, duration=0.2)] * 2, PID(), SimOptions(rate=1e4),
-                   traces=True)  # at 10 kHz: 0.7 MB, which fits
+    simulate_batch([test1(fault=False, duration=0.02)] * 2, PID(), SimOptions(rate=1e4),
+                   traces=True)  # 201 samples each: 71 kB, which fits
     with pytest.raises(MemoryError, match="the record of the run needs 4.4 MB .25001 samples"):
         simulate(load_puma(), PID(), get_scenario("test1-nofault"))
 
