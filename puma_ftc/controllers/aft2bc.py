@@ -136,8 +136,8 @@ class AFT2BC(Controller):
         self._dt_gamma = dt * self.gamma
         self._eps_decay = 1.0 - dt * self.sigma2
         self._dt_eta = dt * self.eta
-        self._x = np.empty(lead + (n, 2))
-        self._basis_at_x = self.basis._evaluator(self._x)  # W at _x; copies rebind it
+        # W at the normalised inputs x, a buffer it owns (.x; .parts: e1's and ė1's columns)
+        self._basis_at_x = self.basis._evaluator(np.empty(lead + (n, 2)))
         self.theta = np.zeros(lead + (n, self.basis.n_rules))  # θ(0) = 0, Eq. (26)
         self.eps = np.zeros(lead + (n,))  # ε̂(0) = 0, Eq. (28)
         self._parts = (self.eps.copy(), self.eps.copy(), self.eps.copy())
@@ -156,7 +156,7 @@ class AFT2BC(Controller):
         np.multiply(e1, self.inv_e1, out=x_e1)
         np.multiply(de1, self.inv_de1, out=x_de1)
         try:
-            W = W_at_x()  # W at self._x: (..., n, R), a buffer of the basis's
+            W = W_at_x()  # (..., n, R), a buffer of the basis's
         except ValueError:  # a non-finite error (a NaN reference): that joint's torque is not
             W = self._nan_where_not_finite()  # finite, which the loop blames on it
         theta, eps = self.theta, self.eps
@@ -177,9 +177,9 @@ class AFT2BC(Controller):
         return u
 
     def _nan_where_not_finite(self):
-        """W at ``_x`` for the joints whose inputs are finite (the bits each gets alone: in a
-        batch, the other runs go on), NaN for the others."""
-        x = self._x
+        """W at the inputs for the joints whose inputs are finite (the bits each gets alone:
+        in a batch, the other runs go on), NaN for the others."""
+        x = self._basis_at_x.x
         W = np.full(x.shape[:-1] + (self.basis.n_rules,), np.nan)
         finite = np.isfinite(x).all(axis=-1)
         if finite.any():
