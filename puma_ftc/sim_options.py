@@ -123,6 +123,9 @@ def sample_count(duration: float, rate: float) -> int:
     return steps
 
 
+MEMINFO = "/proc/meminfo"  # what available_memory reads (a test gives one of its own)
+
+
 def available_memory() -> float | None:
     """Bytes of memory a new allocation can have here: Linux's MemAvailable plus SwapFree
     (/proc/meminfo, in kiB), or None where MemAvailable cannot be read (no check then:
@@ -135,9 +138,6 @@ def available_memory() -> float | None:
     except (OSError, ValueError, IndexError, KeyError, UnicodeDecodeError):
         return None
     return kib * 1024.0
-
-
-MEMINFO = "/proc/meminfo"
 
 
 def check_record_fits(rows: int, per_row: int, what: str = "run") -> None:

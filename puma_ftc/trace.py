@@ -171,9 +171,9 @@ class Trace:
         names += [f"ddq_ref{i + 1}" for i in range(self.n)]
         signals = set(names)
         for key, value in self.diagnostics.items():
+            one = np.ndim(value) == 1  # one number a sample: the name alone
             value = np.asarray(value, dtype=float).reshape(self.t.size, -1)
-            own = [key] if np.ndim(self.diagnostics[key]) == 1 else \
-                [f"{key}{i + 1}" for i in range(value.shape[1])]
+            own = [key] if one else [f"{key}{i + 1}" for i in range(value.shape[1])]
             cols.append(value)
             names += [f"diagnostic.{c}" for c in own] if signals & set(own) else own
         table = np.hstack(cols)
