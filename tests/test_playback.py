@@ -46,6 +46,14 @@ VIEWPORT = {"width": 800, "height": 600}
 MOVING = ["link1_0", "link2_0", "link2_1", "link3_0", "link3_1", "tool_0"]
 
 
+NO_PROXY = urllib.request.build_opener(urllib.request.ProxyHandler({}))  # 127.0.0.1 direct
+
+
+def page_of(url: str) -> str:
+    """The text a server on 127.0.0.1 serves at ``url``."""
+    return NO_PROXY.open(url, timeout=5).read().decode()
+
+
 @pytest.fixture(scope="module")
 def robot():
     return load_puma(with_geometry=True)
@@ -106,8 +114,7 @@ def test_server_listens_on_loopback_only_and_closes_cleanly():
         ours = _listening() - before
         assert {port for _, port in ours} == {server.port, zmq_port}
         assert {address for address, _ in ours} == {"127.0.0.1"}, ours
-        no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-        assert b"MeshCat.Viewer" in no_proxy.open(server.url, timeout=5).read()
+        assert b"MeshCat.Viewer" in NO_PROXY.open(server.url, timeout=5).read()
     finally:
         server.close()
     assert _listening() == before
@@ -1120,8 +1127,6 @@ def test_the_legend_lists_only_what_the_run_draws(trace, robot, tmp_path, monkey
     nominal = runs["test2-nominal"]
     page = export_html(nominal, tmp_path / "nominal.html", robot).read_text()
     assert _listed(page) == ["arm", "ghost", "actual", "desired"]
-    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
     with contextlib.redirect_stdout(io.StringIO()), play(nominal, robot, port=0) as own:
         assert _listed(page_of(own.url)) == ["arm", "ghost", "actual", "desired"]
     # the CLI's viewer: its server (cli_playback.serve) lists all, until watch knows the run
@@ -1141,8 +1146,6 @@ def test_the_legend_lists_only_what_the_run_draws(trace, robot, tmp_path, monkey
 
 
 def test_a_servers_overlay_can_be_set_later():
-    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
     with MeshcatServer(port=0) as server:
         assert server.overlay == "" and "puma-ftc-legend" not in page_of(server.url)
         server.overlay = playback_look.legend_html()
@@ -1160,8 +1163,6 @@ def test_a_servers_overlay_can_be_set_later():
 
 
 def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not(trace, robot):
-    no_proxy = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    page_of = lambda url: no_proxy.open(url, timeout=5).read().decode()  # noqa: E731
     with playback.new_server(0) as ours, MeshcatServer(port=0) as plain:
         # the page however spelled (meshcat's file without the legend, by the files' route)
         for path in ("", "index.html", "./index.html", "%69ndex.html", "js/../index.html", "."):
@@ -1171,13 +1172,13 @@ def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not
             assert page.index("<body>") < page.index('id="puma-ftc-legend"') \
                 < page.index('id="meshcat-pane"')
             assert "puma-ftc-legend" not in page_of(plain.url + path)
-            head = no_proxy.open(urllib.request.Request(ours.url + path, method="HEAD"),
+            head = NO_PROXY.open(urllib.request.Request(ours.url + path, method="HEAD"),
                                  timeout=5)
             assert head.status == 200 and head.read() == b""
             assert int(head.headers["Content-Length"]) == len(page.encode())
             assert "no-store" in head.headers["Cache-Control"]
             assert "Etag" not in head.headers  # by either route (HEAD's was of no body)
-        assert no_proxy.open(ours.url + "main.min.js", timeout=5).read().startswith(b"/*")
+        assert NO_PROXY.open(ours.url + "main.min.js", timeout=5).read().startswith(b"/*")
     from puma_ftc import cli_playback
     with cli_playback.serve(0) as served:  # run --meshcat's and play's server
         assert "puma-ftc-legend" in page_of(served.url)
