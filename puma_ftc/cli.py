@@ -169,6 +169,8 @@ def _add_compare(sub) -> None:
     cmp_.add_argument("--traces", action="store_true",
                       help="also save every run as OUT/traces/<controller>.npz, for "
                            "`puma-ftc play` (4.7-7.7 MB each on Test 1)")
+    cmp_.add_argument("--no-plot", action="store_true",
+                      help="skip the PNG figures: only the tables (and --traces) into --out")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
                            f"all; on other robots {', '.join(RULED)}); the controllers of "

@@ -205,6 +205,9 @@ def compare_command(args) -> int:
     _check_seed(args)
     if args.traces and not args.out:
         raise ValueError("--traces writes into the --out directory: give --out DIR")
+    if args.no_plot and not args.out:
+        raise ValueError("--no-plot skips the figures of the --out directory: give --out DIR "
+                         "(without it only the table is printed)")
     if args.traces and (Path(args.out) / "traces").exists() \
             and not (Path(args.out) / "traces").is_dir():
         raise ValueError(f"--out {args.out}: traces is a file, where --traces writes a "
@@ -255,6 +258,7 @@ def compare_command(args) -> int:
         written = write_report(args.out, scenario.name if own_scenario else args.scenario,
                                traces, failures, notes=notes,
                                paper_figures=False if own_scenario else None,
-                               save_traces=args.traces, proposed=args.proposed)
+                               save_traces=args.traces, proposed=args.proposed,
+                               plot=not args.no_plot)
         print(f"wrote {len(written)} files to {args.out}")
     return 0

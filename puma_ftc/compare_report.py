@@ -155,7 +155,8 @@ def _reported(table_csv: Path) -> set:
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
                  proposed: str | None = None, notes=(), save_traces: bool = False,
-                 band=None, paper_figures: bool | None = None) -> list[Path]:
+                 band=None, paper_figures: bool | None = None,
+                 plot: bool = True) -> list[Path]:
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
 
     ``scenario_name`` titles the table and figures and picks the paper's figure numbers
@@ -177,7 +178,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     written; ValueError, before anything is written, if ``traces`` is empty (every
     controller diverged), ``proposed`` names neither a trace nor a failure,
     ``paper_figures=True`` is given a name that is not a test's, or, with ``save_traces``,
-    a name is not a plain file name or differs from another only in case.
+    a name is not a plain file name or differs from another only in case. ``plot=False``:
+    no figures (the tables, and the traces if asked for, only; an earlier report's figures
+    are removed with its other files).
     """
     out = Path(out)
     notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line
@@ -201,9 +204,10 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
         conditions = {"conditions": list(notes)}
         written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
                     for name, tr in traces.items()]
-    figs = report_figures(scenario_name, traces, failures, tab,
-                          None if paper_figures is False else base, proposed)
-    written += [plots.save(fig, out / name) for name, fig in figs.items()]
+    if plot:
+        figs = report_figures(scenario_name, traces, failures, tab,
+                              None if paper_figures is False else base, proposed)
+        written += [plots.save(fig, out / name) for name, fig in figs.items()]
     for old in set(stale) - set(written):  # an earlier report's, not this one's
         old.unlink(missing_ok=True)
     traces_dir = out / "traces"

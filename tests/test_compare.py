@@ -64,6 +64,29 @@ def test_a_saved_trace_plays(report, tmp_path):
     assert len(a) > 100_000 and len(a) == len(b) and a.count("data:") == b.count("data:")
 
 
+def test_no_plot_writes_the_tables_and_traces_only(tmp_path, capsys):
+    """--no-plot (write_report(plot=False)): table.md, table.csv and, with --traces, the
+    traces; an earlier report's figures in --out go with its other files. Without --out
+    there is nothing to leave out: an error, as for --traces."""
+    out = tmp_path / "out"
+    args = ["compare", "test2-nofault", "--controllers", "pid,aft2bc", "--duration", "0.1",
+            "--out", str(out)]
+    assert cli.main(args) == 0
+    assert len(list(out.glob("*.png"))) == 6  # the five figures and AFT2BC's ε̂
+    capsys.readouterr()
+    assert cli.main(args + ["--no-plot", "--traces"]) == 0
+    assert capsys.readouterr().out.endswith(f"wrote 4 files to {out}\n")
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == [
+        "table.csv", "table.md", "traces", "traces/aft2bc.npz", "traces/pid.npz"]
+    traces = compare("test2-nofault", ["pid"], SimOptions(duration=0.1))[0]
+    assert [p.name for p in write_report(tmp_path / "api", "test2-nofault", traces, {},
+                                         plot=False)] == ["table.md", "table.csv"]
+    assert cli.main(args[:-2] + ["--no-plot"]) == 2
+    assert capsys.readouterr().err == ("puma-ftc: error: --no-plot skips the figures of the "
+                                       "--out directory: give --out DIR (without it only the "
+                                       "table is printed)\n")
+
+
 def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--traces"]) == 2
