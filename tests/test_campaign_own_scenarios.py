@@ -640,7 +640,8 @@ def test_a_failure_of_its_code_in_a_run_names_the_entry_the_line_and_the_row(min
 def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     """examples/campaign_own_scenario.toml: its rows with the scenario's own payload are
     compare() of examples/custom_scenario.py's scenario(wobble=...) on the same
-    controllers."""
+    controllers (checked at the wobble that is not scenario()'s default: the [args]
+    reached it; the other wobble's rows are made the same way)."""
     from pathlib import Path
 
     from puma_ftc.campaign import LocalExecutor, run_campaign
@@ -651,17 +652,20 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
     assert res.ran == 12 and not res.errors
     module = run_as_module(examples / "custom_scenario.py", "scen_in_test")
-    for wobble in (75.0, 150.0):
-        rows = [r for r in read_results(tmp_path, spec) if r["payload.profile"] == "paper"
-                and r["args.min-jerk.wobble"] == wobble]
-        traces, failures = compare(module.scenario(wobble=wobble),
-                                   [r["controller"] for r in rows], SimOptions())
-        assert not failures and len(rows) == 3
-        expected = table(traces)
-        for row in rows:
-            for key in ("IAE", "ISV", "post_fault_peak"):
-                np.testing.assert_array_equal([row[f"{key}_{j}"] for j in (1, 2, 3)],
-                                              expected[row["controller"]][key], err_msg=key)
+    results = read_results(tmp_path, spec)
+    own = {(r["controller"], r["args.min-jerk.wobble"]): r for r in results
+           if r["payload.profile"] == "paper"}
+    assert sorted(own) == [(c, w) for c in ("aft2bc", "asofntsm", "pid") for w in (75.0, 150.0)]
+    traces, failures = compare(module.scenario(wobble=75.0), ["aft2bc", "pid", "asofntsm"],
+                               SimOptions())
+    assert not failures
+    expected = table(traces)
+    for name in traces:
+        for key in ("IAE", "ISV", "post_fault_peak"):
+            got = [own[name, 75.0][f"{key}_{j}"] for j in (1, 2, 3)]
+            np.testing.assert_array_equal(got, expected[name][key], err_msg=key)
+        other = [own[name, 150.0][f"post_fault_peak_{j}"] for j in (1, 2, 3)]
+        assert other != [own[name, 75.0][f"post_fault_peak_{j}"] for j in (1, 2, 3)], name
 
 
 def test_args_call_its_function_for_its_rows_only_and_each_row_equals_simulate(mine):

@@ -98,7 +98,7 @@ def test_compare_on_another_robot_gives_the_model_error_to_its_controllers(tmp_p
 
     out = tmp_path / "ur5"
     assert cli.main(["compare", "ur5-3dof-nofault", "--controllers", "ctc", "--duration", "0.2",
-                     "--model-scale", "1.5", "--out", str(out)]) == 0
+                     "--model-scale", "1.5", "--out", str(out), "--no-plot"]) == 0
     with open(out / "table.csv", newline="") as f:
         iae = [float(r["value"]) for r in csv.DictReader(f) if r["index"] == "IAE"]
     robot, sc = generic_scenarios.get("ur5-3dof-nofault", duration=0.2)
@@ -290,12 +290,12 @@ def test_compare_controllers_may_name_a_controller_of_add_which_runs_once(tmp_pa
     out = tmp_path / "c"
     assert cli.main(["compare", "test1-nofault", "--add",
                      "examples/custom_controller.py:PDPlusAdaptiveBias", "--controllers",
-                     "pd+bias,pid", "--duration", "0.1", "--out", str(out)]) == 0
+                     "pd+bias,pid", "--duration", "0.1", "--out", str(out), "--no-plot"]) == 0
     header = (out / "table.md").read_text().split("| index | joint |")[1].splitlines()[0]
     assert header == " pid | pd+bias |"
     assert cli.main(["compare", "test1-nofault", "--add",
                      "examples/custom_controller.py:PDPlusAdaptiveBias", "--controllers",
-                     "pd+bias", "--duration", "0.1", "--out", str(out)]) == 0
+                     "pd+bias", "--duration", "0.1", "--out", str(out), "--no-plot"]) == 0
     header = (out / "table.md").read_text().split("| index | joint |")[1].splitlines()[0]
     assert header == " pd+bias |"
 
@@ -313,7 +313,7 @@ def test_a_reader_that_has_gone_loses_the_output_not_the_files(tmp_path):
     try:
         done = subprocess.run(
             [sys.executable, "-u", "-m", "puma_ftc.cli", "compare", "test1-nofault",
-             "--controllers", "pid", "--duration", "0.1", "--out", str(out)],
+             "--controllers", "pid", "--duration", "0.1", "--out", str(out), "--no-plot"],
             stdout=write, stderr=subprocess.PIPE, text=True, timeout=120)
     finally:
         os.close(write)

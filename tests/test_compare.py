@@ -102,7 +102,7 @@ def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
                      {}, save_traces=True)
     assert not (tmp_path / "r").exists()
     paths = write_report(tmp_path / "r", "test1-nofault", {"pid-2.b": traces["pid"]}, {},
-                         save_traces=True)
+                         save_traces=True, plot=False)
     assert tmp_path / "r" / "traces" / "pid-2.b.npz" in paths
 
 
@@ -119,7 +119,7 @@ def test_one_recovery_band_for_every_controller(tmp_path):
     assert np.all(own["post_fault_peak"] > 5e-3)
     common = table(traces, band=1e-3)["aft2bc"]
     assert np.all(common["band"] == 1e-3) and np.all(common["recovery_time"] > 0.05)
-    paths = write_report(tmp_path, "test1", traces, {}, band=1e-3)
+    paths = write_report(tmp_path, "test1", traces, {}, band=1e-3, plot=False)
     text = (tmp_path / "table.md").read_text()
     assert "| band [rad] | 1 | 0.001 |" in text and tmp_path / "table.csv" in paths
 
@@ -268,7 +268,7 @@ def test_a_subset_run_uses_its_tables_of_a_gains_file_and_says_so(tmp_path, caps
     path = str(Path(__file__).parents[1] / "examples" / "gains" / "on_test2.toml")
     out = tmp_path / "sub"
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.3",
-                     "--gains", path, "--out", str(out)]) == 0
+                     "--gains", path, "--out", str(out), "--no-plot"]) == 0
     note = f"Gains of aft2bc, asofntsm, rfntsm, smc in `{path}` not used"
     text = (out / "table.md").read_text()
     assert not (out / "traces").exists()  # traces only with --traces
@@ -302,7 +302,7 @@ def test_compare_with_a_wrong_nominal_model(tmp_path, capsys):
     out = tmp_path / "wrong"
     assert cli.main(["compare", "test1-nofault", "--controllers", "ctc", "--duration", "0.3",
                      "--model-scale", "0.8", "--armature-scale", "0", "--noise-q", "1e-5",
-                     "--out", str(out)]) == 0
+                     "--out", str(out), "--no-plot"]) == 0
     text = (out / "table.md").read_text()
     assert "link inertial parameters ×0.8, joint armature ×0." in text
     assert "σ_q = 1e-05 rad" in text and "seed 0" in text
@@ -409,12 +409,13 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
     assert (out / "mine.txt").read_text() == "kept"
     (out / "traces").mkdir()
     (out / "traces" / "notes.txt").write_text("mine")  # a folder with one's own files stays
-    np.savez(out / "traces" / "mydata.npz", x=np.arange(3))  # and an .npz of one's own: it
+    np.savez(out / "traces" / "mydata.npz", x=np.arange(3))  # and an .npz of one's own,
+    # which was removed as a stale trace (no figure is looked at from here on: --no-plot)
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
-                     "--out", str(out), "--traces"]) == 0  # was removed as a stale trace
+                     "--out", str(out), "--traces", "--no-plot"]) == 0
     assert (out / "traces" / "pid.npz").is_file()
     assert cli.main(["compare", "test2-nofault", "--controllers", "ctc", "--duration", "0.1",
-                     "--out", str(out)]) == 0
+                     "--out", str(out), "--no-plot"]) == 0
     assert (out / "traces" / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in (out / "traces").iterdir()) == ["mydata.npz", "notes.txt"]
     # the old table's names make the paths removed: one that leads out of traces (an
@@ -443,7 +444,7 @@ def test_one_name_and_one_note_are_lists_of_one_and_bad_gains_fail_before_any_ru
     assert list(traces) == ["pid"]
     assert markdown(table(traces), rows="IAE").count("| IAE [rad·s] |") == 3  # one index
     table_md = write_report(tmp_path, "test2-nofault", traces, {}, notes="one note",
-                            save_traces=True)[0]
+                            save_traces=True, plot=False)[0]
     assert "one note\n\n" in table_md.read_text() and "\no\n" not in table_md.read_text()
     assert Trace.load(tmp_path / "traces" / "pid.npz").meta["conditions"] == ["one note"]
     import puma_ftc.compare as cmp
@@ -480,7 +481,7 @@ def test_compare_takes_a_torque_limit_and_its_table_says_what_the_indices_measur
     from puma_ftc.metrics import LEGEND, of_trace
     out = tmp_path / "sat"
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.3",
-                     "--torque-limit", "100", "--out", str(out)]) == 0
+                     "--torque-limit", "100", "--out", str(out), "--no-plot"]) == 0
     text = (out / "table.md").read_text()
     assert ("Actuator saturation: the commanded torque clipped to ±100 N·m, before the fault; "
             "the indices of u are of the commanded torque.") in text

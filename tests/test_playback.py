@@ -745,13 +745,13 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
                                        f"{tmp_path / 'missing.npz'}\n")
     report = tmp_path / "report"  # a compare report's directory: where its traces are
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
-                     "--out", str(report)]) == 0
+                     "--out", str(report), "--no-plot"]) == 0
     assert cli.main(["play", str(report)]) == 2
     assert "is a compare report without traces: puma-ftc compare --traces (or " \
         "write_report(..., save_traces=True)) writes them, as " \
         f"{report}/traces/<controller>.npz" in capsys.readouterr().err
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
-                     "--traces", "--out", str(report)]) == 0
+                     "--traces", "--out", str(report), "--no-plot"]) == 0
     assert cli.main(["play", str(report)]) == 2
     assert f"play one of its traces, in {report / 'traces'}: pid.npz" in capsys.readouterr().err
     with pytest.raises(ValueError, match="neither a run directory nor a .npz trace"):

@@ -1029,7 +1029,7 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
     assert "holds the output of `puma-ftc run` (metrics.json)" in capsys.readouterr().err
     report = tmp_path / "c"
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
-                     "--out", str(report)]) == 0
+                     "--out", str(report), "--no-plot"]) == 0
     assert cli.main(base[:-1] + [str(report)]) == 2
     assert "holds the output of `puma-ftc compare` (table.md)" in capsys.readouterr().err
     # a campaign's and theirs do not mix either (it wrote into a run's --out)
