@@ -48,6 +48,11 @@ from .trace import Trace
 _EVALUATED_REFERENCES = (Sinusoid, Cycloid, Constant)
 _EVALUATED_PAYLOADS = (ConstantPayload, RampPayload, StaircasePayload)
 _BLOCK = 4096  # samples per evaluate() call: bounds the temporaries of long runs
+#: The fault kinds whose ``apply`` is u + b(t), with b elementwise in t: b of every sample
+#: is evaluated before the loop (``apply`` of a column of times and u = 0), as the
+#: reference is, and the loop adds it (tests/test_simulate.py checks the bits). Any other
+#: kind, subclasses and a Compose included, is applied inside the loop, sample by sample.
+_ADDED_FAULTS = (faults.Additive, faults.Drift, faults.Intermittent)
 #: The fault kinds whose ``active(t)`` is elementwise in t, so that a column of times gives
 #: every sample's row in one call (and a Compose of them; :func:`fault_active_rows`).
 _ACTIVE_BY_COLUMN = (faults.Additive, faults.LossOfEffectiveness, faults.Drift, faults.Stuck,
@@ -124,7 +129,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     controller.reset(n, dt)
     scenario.fault.reset()
     rec = _Recorder(steps + 1, n, units)
-    ref_rows, payload_rows = rec.fill_inputs(scenario.reference, scenario.payload, options.rate)
+    ref_rows, payload_rows, fault_rows = rec.fill_inputs(scenario.reference, scenario.payload,
+                                                         scenario.fault, options.rate)
     speed2 = options.max_speed * options.max_speed  # inf, not OverflowError, from 1.4e154
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
@@ -151,7 +157,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                                              np.array(ddqd, float)),
                              n, controller, t, q, v, ref)
             u_sat = u if limit is None else np.clip(u, -limit, limit)
-            u_f = scenario.fault.apply(t, u_sat)
+            # b(t_k) is in u_applied's row k until the row is recorded below
+            u_f = u_sat + rec.u_applied[k] if fault_rows else scenario.fault.apply(t, u_sat)
             if type(u_f) is not np.ndarray or u_f.shape != (n,) or u_f.dtype.kind != "f":
                 u_f = _fault_torque(u_f, n, scenario.fault, t)  # each sample: faults start late
             rec.record(k, q, v, None if ref_rows else ref, u, u_f, None if payload_rows else m0,
@@ -323,16 +330,19 @@ class _Recorder:
         self.diag = DiagnosticsRecord(rows, units=units)
         self.filled = 0  # rows recorded: all of them, but in a run that diverged
 
-    def fill_inputs(self, reference, payload, rate) -> tuple[bool, bool]:
+    def fill_inputs(self, reference, payload, fault, rate) -> tuple[bool, bool, bool]:
         """Write the reference (q_d, q̇_d, q̈_d) and the payload m0 of every sample into
         their rows before the loop runs, if their kinds are in ``_EVALUATED_REFERENCES`` and
-        ``_EVALUATED_PAYLOADS`` (by ``evaluate``, a block of samples at a time). Returns
+        ``_EVALUATED_PAYLOADS`` (by ``evaluate``, a block of samples at a time), and the
+        fault's added torque b(t) into the rows of u_applied if its kind is in
+        ``_ADDED_FAULTS`` (the loop adds it to u, then records u_f over it). Returns
         whether each was written; the loop calls the others at each sample, as the user's
         own may depend on the order of calls."""
         ref_rows = type(reference) in _EVALUATED_REFERENCES
         payload_rows = type(payload) in _EVALUATED_PAYLOADS
-        if not (ref_rows or payload_rows):
-            return False, False
+        fault_rows = type(fault) in _ADDED_FAULTS
+        if not (ref_rows or payload_rows or fault_rows):
+            return False, False, False
         for k0 in range(0, self.rows, _BLOCK):
             k1 = min(k0 + _BLOCK, self.rows)
             t = sample_times(np.arange(k0, k1), rate)
@@ -340,7 +350,9 @@ class _Recorder:
                 self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = reference.evaluate(t)
             if payload_rows:
                 self.payload[k0:k1] = payload.evaluate(t)
-        return ref_rows, payload_rows
+            if fault_rows:  # 0 + b(t) is b(t) (but -0.0, which adds as 0.0 does)
+                self.u_applied[k0:k1] = fault.apply(t[:, None], np.zeros(self.n))
+        return ref_rows, payload_rows, fault_rows
 
     def record(self, k, q, v, ref, u, u_f, m0, diag):
         """Row k; ``ref`` and ``m0`` are None where :meth:`fill_inputs` wrote them."""

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_ftc import cli, cli_playback, cli_util, metrics
+from puma_ftc import cli, cli_playback, cli_util, faults, metrics
 from puma_ftc.controllers import PID, ComputedTorque, ComputedTorqueGains, Controller, PIDGains, make_controller
 from puma_ftc.faults import Additive, NoFault
 from puma_ftc.payloads import CallablePayload, ConstantPayload
@@ -1295,20 +1295,49 @@ class _SampledOnly:
         self.inner.validate(duration)
 
 
-@pytest.mark.parametrize("name", ["test1-nofault", "test2"])
+def _applied_only(fault):
+    """``fault`` as an instance of a subclass of its kind whose apply(t, u) is called with
+    the loop's own float sample time, so simulate() applies it sample by sample instead of
+    adding the b(t) of the built-in kind evaluated in blocks."""
+    kind = type(fault)
+
+    def apply(self, t, u):
+        assert type(t) is float
+        return kind.apply(self, t, u)
+
+    sub = type(f"AppliedOnly{kind.__name__}", (kind,), {"apply": apply})
+    return sub(**{f.name: getattr(fault, f.name) for f in dataclasses.fields(fault)})
+
+
+# test2's fault is Additive (Eq. 52), the others are added to test1-nofault: all three
+# kinds that simulate() evaluates before the loop
+_BLOCK_FAULTS = {"test1-nofault": None, "test2": None,
+                 "drift": faults.Drift(rate=[400.0, -300.0, 0.0], onset=[1.0, 4.5, np.inf],
+                                       limit=[300.0, 250.0, np.inf], end=[4.0, np.inf, np.inf]),
+                 "intermittent": faults.Intermittent(U0=[-200.0, 150.0, 90.0], onset=1.2,
+                                                     period=0.3, duty=0.4, end=4.7)}
+
+
+@pytest.mark.parametrize("name", list(_BLOCK_FAULTS))
 def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(robot, name):
     # simulate() takes the built-in references and payloads from evaluate() in blocks of
-    # 4096 samples; the same objects called at each sample must give the same run
-    sc = get_scenario(name)
+    # 4096 samples, and the added torque of the built-in additive faults from apply() of
+    # a column of times; the same objects called at each sample must give the same run
+    fault = _BLOCK_FAULTS[name]
+    sc = get_scenario("test1-nofault" if fault is not None else name)
+    sc = sc if fault is None else sc.replace(fault=fault)
     opts = SimOptions(duration=5.0)  # > one block, and Test 2's cycloid ends at t_f = 5 s
     blocks = simulate(robot, make_controller("aft2bc"), sc, opts)
+    own_fault = sc.fault if type(sc.fault) is faults.NoFault else _applied_only(sc.fault)
     single = simulate(robot, make_controller("aft2bc"),
                       sc.replace(reference=_SampledOnly(sc.reference),
-                                 payload=_SampledOnly(sc.payload)), opts)
+                                 payload=_SampledOnly(sc.payload), fault=own_fault), opts)
     assert single.meta["reference"] == single.meta["payload"] == "_SampledOnly"  # not a dataclass
-    single.meta.update({k: blocks.meta[k] for k in ("reference", "payload")})
+    single.meta.update({k: blocks.meta[k] for k in ("reference", "payload", "fault")})
     assert blocks == single
     assert blocks.t.size > 4096  # more than one block
+    if name != "test1-nofault":  # the fault acted, and its torque is the applied one
+        assert blocks.fault_active.any() and not np.array_equal(blocks.u_applied, blocks.u_cmd)
 
 
 def test_your_own_reference_and_payload_are_called_at_their_sample_in_turn_with_the_controller(robot):
