@@ -641,23 +641,31 @@ def test_the_example_spec_gives_what_compare_gives_its_scenario(tmp_path):
     """examples/campaign_own_scenario.toml: its rows with the scenario's own payload are
     compare() of examples/custom_scenario.py's scenario(wobble=...) on the same
     controllers (checked at the wobble that is not scenario()'s default: the [args]
-    reached it; the other wobble's rows are made the same way)."""
+    reached it; the other wobble's rows are made the same way). The spec and the file are
+    run as shipped, with ``[options] duration = 4.0`` added: half the 8 s, a second of the
+    wobble (from 3 s), and half the time of the test."""
+    import shutil
     from pathlib import Path
 
     from puma_ftc.campaign import LocalExecutor, run_campaign
     from puma_ftc.compare import compare, table
 
     examples = Path(__file__).resolve().parents[1] / "examples"
-    spec = load_spec(examples / "campaign_own_scenario.toml")
-    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False, plot=False)
+    shutil.copy(examples / "custom_scenario.py", tmp_path)
+    shipped = (examples / "campaign_own_scenario.toml").read_text()
+    assert "[options]" not in shipped
+    (tmp_path / "spec.toml").write_text(shipped + "\n[options]\nduration = 4.0\n")
+    spec = load_spec(tmp_path / "spec.toml")
+    res = run_campaign(spec, tmp_path / "out", LocalExecutor(1), progress=False, plot=False)
     assert res.ran == 12 and not res.errors
     module = run_as_module(examples / "custom_scenario.py", "scen_in_test")
-    results = read_results(tmp_path, spec)
+    results = read_results(tmp_path / "out", spec)
     own = {(r["controller"], r["args.min-jerk.wobble"]): r for r in results
            if r["payload.profile"] == "paper"}
     assert sorted(own) == [(c, w) for c in ("aft2bc", "asofntsm", "pid") for w in (75.0, 150.0)]
     traces, failures = compare(module.scenario(wobble=75.0), ["aft2bc", "pid", "asofntsm"],
-                               SimOptions())
+                               SimOptions(duration=4.0))
+    assert all(tr.t[-1] == 4.0 for tr in traces.values())
     assert not failures
     expected = table(traces)
     for name in traces:
