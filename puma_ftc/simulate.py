@@ -134,43 +134,27 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     speed2 = options.max_speed * options.max_speed  # inf, not OverflowError, from 1.4e154
     q, v = scenario.q0.copy(), scenario.dq0.copy()
     payload_before = plant.payload  # restored after the run, diverged or not
+
+    def meta():  # the trace's, after the run (or at its divergence)
+        return run_meta(plant, controller.name, scenario, options, duration, onsets,
+                        rec.diag.recorded_units())
+
     t = None  # the sample being computed, for an error's note
     try:
         for k in range(steps + 1):
             t = sample_times(k, options.rate)
-            m0 = float(rec.payload[k]) if payload_rows else scenario.payload(t)
-            try:
-                plant.set_payload(m0)
-            except ValueError as exc:  # a payload of one's own, past what its validate saw
-                raise ValueError(f"payload {type(scenario.payload).__name__} at t = {t:.4f} "
-                                 f"s: {exc}") from None
-            if ref_rows:
-                ref = rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]
-            else:
-                ref = checked_sample(scenario.reference, scenario.reference.sample(t), n, t)
-            # copies: a controller that writes into its inputs must not move the plant or
-            # change the recorded reference
-            qm = q.copy() if noise_q is None else q + noise_q[k]
-            vm = v.copy() if noise_dq is None else v + noise_dq[k]
-            qd, dqd, ddqd = ref  # np.array: copies, and arrays whatever sample returned
-            u = check_torque(controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
-                                             np.array(ddqd, float)),
-                             n, controller, t, q, v, ref)
-            u_sat = u if limit is None else np.clip(u, -limit, limit)
-            # b(t_k) is in u_applied's row k until the row is recorded below
-            u_f = u_sat + rec.u_applied[k] if fault_rows else scenario.fault.apply(t, u_sat)
-            if type(u_f) is not np.ndarray or u_f.shape != (n,) or u_f.dtype.kind != "f":
-                u_f = _fault_torque(u_f, n, scenario.fault, t)  # each sample: faults start late
+            ref, m0 = _inputs_at(k, t, rec, scenario, plant, ref_rows, payload_rows)
+            u = _control(controller, k, t, q, v, ref, noise_q, noise_dq)
+            u_f = _applied(k, t, u, limit, scenario.fault, rec.u_applied if fault_rows else None)
             rec.record(k, q, v, None if ref_rows else ref, u, u_f, None if payload_rows else m0,
                        controller.diagnostics())
             if k == steps:
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
             # |q̇|² < max_speed² already puts every |q̇_i| below it (one product, which NaN
-            # and inf fail too); only otherwise the exact test
-            if not v1.dot(v1) < speed2 and not np.abs(v1).max() < options.max_speed:
-                _diverged(t, sample_times(k + 1, options.rate), q, v, q1, v1, u_f,
-                          scenario.fault, options.max_speed)
+            # and inf fail too); only otherwise the exact test, in _diverged
+            if not v1.dot(v1) < speed2:
+                _diverged(k, q, v, q1, v1, u_f, scenario.fault, options)
             q, v = q1, v1
             if progress is not None and k % 500 == 0:
                 progress(k, steps + 1)
@@ -179,10 +163,8 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     except SimulationDiverged as exc:
         if exc.trace is None and rec.filled:  # what led there, to look at
             try:
-                meta = run_meta(plant, controller.name, scenario, options, duration, onsets,
-                                rec.diag.recorded_units())
                 exc.trace = rec.trace(options.rate, scenario, {
-                    **meta, "diverged": {"t": float(exc.t), "message": str(exc)}}, rec.filled)
+                    **meta(), "diverged": {"t": float(exc.t), "message": str(exc)}}, rec.filled)
             except Exception:  # a fault's own active() failing: the divergence stays the error
                 exc.trace = None
         raise
@@ -191,8 +173,47 @@ def simulate(plant, controller: Controller, scenario: Scenario,
         raise
     finally:
         plant.set_payload(payload_before)
-    return rec.trace(options.rate, scenario, run_meta(
-        plant, controller.name, scenario, options, duration, onsets, rec.diag.recorded_units()))
+    return rec.trace(options.rate, scenario, meta())
+
+
+def _control(controller, k, t, q, v, ref, noise_q, noise_dq):
+    """The torque ``controller`` commands at sample ``k``, time ``t`` [s], in the true state
+    ``q``, ``v`` (measured with the noise's row k, if any) for the reference ``ref``,
+    checked (:func:`check_torque`)."""
+    # copies: a controller that writes into its inputs must not move the plant or change
+    # the recorded reference
+    qm = q.copy() if noise_q is None else q + noise_q[k]
+    vm = v.copy() if noise_dq is None else v + noise_dq[k]
+    qd, dqd, ddqd = ref  # np.array: copies, and arrays whatever sample returned
+    u = controller.step(t, qm, vm, np.array(qd, float), np.array(dqd, float),
+                        np.array(ddqd, float))
+    return check_torque(u, v.size, controller, t, q, v, ref)
+
+
+def _applied(k, t, u, limit, fault, added):
+    """The torque u_f the actuators apply at sample ``k``, time ``t`` [s], for the command
+    ``u``: clipped to ±``limit`` (None: not), then ``fault``'s, as the row k of ``added``
+    (the b(t) of :meth:`_Recorder.fill_inputs`) added, or else by its ``apply``."""
+    u_sat = u if limit is None else np.clip(u, -limit, limit)
+    u_f = u_sat + added[k] if added is not None else fault.apply(t, u_sat)
+    if type(u_f) is not np.ndarray or u_f.shape != u.shape or u_f.dtype.kind != "f":
+        u_f = _fault_torque(u_f, u.size, fault, t)  # each sample: faults start late
+    return u_f
+
+
+def _inputs_at(k, t, rec, scenario, plant, ref_rows, payload_rows):
+    """(q_d, q̇_d, q̈_d) and m0 of sample ``k`` at time ``t`` [s] of :func:`simulate`'s run
+    (from the rows of ``rec`` where :meth:`_Recorder.fill_inputs` wrote them), the payload
+    set on ``plant``."""
+    m0 = float(rec.payload[k]) if payload_rows else scenario.payload(t)
+    try:
+        plant.set_payload(m0)
+    except ValueError as exc:  # a payload of one's own, past what its validate saw
+        raise ValueError(f"payload {type(scenario.payload).__name__} at t = {t:.4f} "
+                         f"s: {exc}") from None
+    if ref_rows:
+        return (rec.q_ref[k], rec.dq_ref[k], rec.ddq_ref[k]), m0
+    return checked_sample(scenario.reference, scenario.reference.sample(t), rec.n, t), m0
 
 
 def _note_where(exc, controller, t) -> None:
@@ -235,8 +256,13 @@ def _checked_plant(plant, controller, scenario, options):
     return plant
 
 
-def _diverged(t, t1, q, v, q1, v1, u_f, fault, max_speed):
-    """Raise the :class:`SimulationDiverged` for a step from (q, v) at t to (q1, v1) at t1."""
+def _diverged(k, q, v, q1, v1, u_f, fault, options):
+    """Raise the :class:`SimulationDiverged` for the step from (q, v) at sample ``k`` to
+    (q1, v1) at k + 1, unless every |q̇_i| of v1 is below ``options.max_speed`` after all."""
+    max_speed = options.max_speed
+    if np.abs(v1).max() < max_speed:
+        return
+    t, t1 = sample_times(k, options.rate), sample_times(k + 1, options.rate)
     if not np.isfinite(u_f).all():  # the fault's torque at t did it
         raise SimulationDiverged(t, q, v, f"fault {type(fault).__name__} "
                                           f"returned a non-finite torque {u_f}")
