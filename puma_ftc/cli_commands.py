@@ -20,10 +20,7 @@ def run_command(args) -> int:
     """``puma-ftc run`` with the parsed arguments ``args``: its exit status (0; the
     viewer's with --meshcat)."""
     from . import generic_scenarios
-    from .controllers import make_controller
     from .plant import make_plant
-    from .robot import load_puma
-    from .robots import load
     from .simulate import SimOptions, SimulationDiverged, simulate
 
     for flag, what in (("csv", "trace.csv"), ("figures", "the figures")):
@@ -39,6 +36,34 @@ def run_command(args) -> int:
     if args.scenario in generic_scenarios.REGISTRY and args.plant != "pinocchio":
         raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
                          "(the closed form is the PUMA's)")
+    robot, controller, scenario, notes = _run_setup(args)
+    plant = make_plant(args.plant, robot)
+    server = serve(args.port) if args.meshcat else None  # a taken port before the run
+    try:
+        try:
+            trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
+        except SimulationDiverged as exc:
+            _report_diverged(args, exc, scenario, controller, plant, notes)
+            raise
+        _report(args, trace, scenario, controller, plant, notes)
+    except BaseException:
+        if server is not None:
+            server.close()
+        raise
+    if server is not None:
+        return watch(trace, server, args.speed, args.open)
+    return 0
+
+
+def _run_setup(args):
+    """(robot, controller, scenario, notes) of ``puma-ftc run``: a controller of one's own
+    (FILE.py:NAME) on the scenario's robot, a built-in one on another robot's scenario
+    (its gains from the gains rule), or on the PUMA; ``notes``: the conditions of the run."""
+    from . import generic_scenarios
+    from .controllers import make_controller
+    from .robot import load_puma
+    from .robots import load
+
     own_controller = ":" in args.controller or args.controller.endswith(".py")
     if args.gains and own_controller:
         raise ValueError(f"--gains replaces a built-in controller's gains; {args.controller} "
@@ -64,22 +89,7 @@ def run_command(args) -> int:
         controller = make_controller(args.controller, nominal=nominal,
                                      gains=_run_gains(args, lambda: nominal))
         notes = _conditions(args, [args.controller]) + _own_scenario_note(args, scenario)
-    plant = make_plant(args.plant, robot)
-    server = serve(args.port) if args.meshcat else None  # a taken port before the run
-    try:
-        try:
-            trace = simulate(plant, controller, scenario, options, progress=ProgressBar())
-        except SimulationDiverged as exc:
-            _report_diverged(args, exc, scenario, controller, plant, notes)
-            raise
-        _report(args, trace, scenario, controller, plant, notes)
-    except BaseException:
-        if server is not None:
-            server.close()
-        raise
-    if server is not None:
-        return watch(trace, server, args.speed, args.open)
-    return 0
+    return robot, controller, scenario, notes
 
 
 def _gains_file(path, robot) -> dict:
@@ -196,27 +206,12 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
 def compare_command(args) -> int:
     """``puma-ftc compare`` with the parsed arguments ``args``: its exit status (0)."""
     from .compare import (check_trace_names, compare, default_controllers, markdown,
-                          notes_text, report_names, table, write_report)
+                          notes_text, table, write_report)
     from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
 
-    _check_out(args.out, report_names(), "compare")
-    _check_seed(args)
-    if args.traces and not args.out:
-        raise ValueError("--traces writes into the --out directory: give --out DIR")
-    if args.no_plot and not args.out:
-        raise ValueError("--no-plot skips the figures of the --out directory: give --out DIR "
-                         "(without it only the table is printed)")
-    if args.traces and (Path(args.out) / "traces").exists() \
-            and not (Path(args.out) / "traces").is_dir():
-        raise ValueError(f"--out {args.out}: traces is a file, where --traces writes a "
-                         "directory")
-    controllers = None
-    if args.controllers is not None:
-        controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
-        if not controllers:
-            raise ValueError(f"--controllers names no controller: {args.controllers!r}")
+    controllers = _compare_checks(args)
     options = SimOptions(rate=args.rate, duration=args.duration, seed=args.seed or 0,
                          noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
@@ -262,3 +257,28 @@ def compare_command(args) -> int:
                                plot=not args.no_plot)
         print(f"wrote {len(written)} files to {args.out}")
     return 0
+
+
+def _compare_checks(args) -> list | None:
+    """The checks of ``puma-ftc compare``'s arguments that need no run, made before any
+    (the --out directory, the seed, --traces and --no-plot without --out, a file where
+    the traces go); returns the names of --controllers (None: not given)."""
+    from .compare import report_names
+
+    _check_out(args.out, report_names(), "compare")
+    _check_seed(args)
+    if args.traces and not args.out:
+        raise ValueError("--traces writes into the --out directory: give --out DIR")
+    if args.no_plot and not args.out:
+        raise ValueError("--no-plot skips the figures of the --out directory: give --out DIR "
+                         "(without it only the table is printed)")
+    if args.traces and (Path(args.out) / "traces").exists() \
+            and not (Path(args.out) / "traces").is_dir():
+        raise ValueError(f"--out {args.out}: traces is a file, where --traces writes a "
+                         "directory")
+    if args.controllers is None:
+        return None
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    if not controllers:
+        raise ValueError(f"--controllers names no controller: {args.controllers!r}")
+    return controllers
