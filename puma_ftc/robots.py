@@ -35,6 +35,8 @@ import numpy as np
 import pinocchio as pin
 
 from .robot import PUMA_URDF, TOOL_FRAME, Robot, build_from_urdf, load_puma
+from .robot_joints import (check_nq_equals_nv, joint_id, joints_to_lock, kept_names, q_of,
+                           reduce_models, reference_configuration)
 
 PUMA_HOME_DEG = (17.2, 14.3, 17.2)  # the paper's Test 1 start, q(0)
 
@@ -196,9 +198,9 @@ def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_
     else:
         model, visual, collision, q_ref = _from_example_robot_data(preset.source, with_geometry)
     for frame_name, joint, xyz in preset.frames:
-        model.addFrame(pin.Frame(frame_name, _joint_id(model, joint),
+        model.addFrame(pin.Frame(frame_name, joint_id(model, joint),
                                  pin.SE3(np.eye(3), np.asarray(xyz)), pin.FrameType.OP_FRAME))
-    preset_kept = _kept_names(model, preset.joints, dict(preset.locked))
+    preset_kept = kept_names(model, preset.joints, dict(preset.locked))
     if joints is None and locked is None:
         joints, locked = preset.joints, dict(preset.locked)
     elif joints is None and isinstance(locked, dict):  # lock these on top of the preset
@@ -210,13 +212,13 @@ def _load_preset(name, preset, joints, locked, tool_frame, armature, home, with_
     elif locked is None or isinstance(locked, dict):  # the preset's locks still hold
         locked = {**{k: v for k, v in preset.locked.items() if k not in set(joints)},
                   **(locked or {})}
-    kept = _kept_names(model, joints, locked)
+    kept = kept_names(model, joints, locked)
     if home is None and kept == preset_kept:
         home = preset.home
     elif home is None and all(model.joints[model.getJointId(j)].nq == 1 for j in kept):
         # the preset's home where it has the joint, else the reference posture's value
         given = dict(zip(preset_kept, preset.home))
-        ref = _reference_configuration(model, q_ref, locked)
+        ref = reference_configuration(model, q_ref, locked)
         home = [given.get(j, ref[model.joints[model.getJointId(j)].idx_q]) for j in kept]
     arm = preset.armature if armature is None else armature
     return _assemble(model, visual, collision, q_ref, joints, locked,
@@ -249,24 +251,17 @@ def _from_urdf(path, with_geometry, package_dirs):
     return model, visual, collision, pin.neutral(model)
 
 
-def _joint_id(model, joint_name) -> int:
-    if not model.existJointName(joint_name):
-        raise ValueError(f"model has no joint {joint_name!r}; joints: "
-                         f"{', '.join(list(model.names)[1:])}")
-    return model.getJointId(joint_name)
-
-
 def _assemble(model, visual, collision, q_ref, joints, locked, tool_frame, armature, home,
               name, source):
     names = list(model.names)[1:]
-    q_ref = _reference_configuration(model, q_ref, locked)
-    lock = _joints_to_lock(model, joints, locked)
-    locked_values = {model.names[j]: _q_of(model, q_ref, j) for j in lock}
-    kept_q = np.concatenate([_q_of(model, q_ref, j) for j in range(1, model.njoints)
+    q_ref = reference_configuration(model, q_ref, locked)
+    lock = joints_to_lock(model, joints, locked)
+    locked_values = {model.names[j]: q_of(model, q_ref, j) for j in lock}
+    kept_q = np.concatenate([q_of(model, q_ref, j) for j in range(1, model.njoints)
                              if j not in lock] or [[]])
     if lock:
-        model, visual, collision = _reduce(model, visual, collision, lock, q_ref)
-    _check_nq_equals_nv(model, names)
+        model, visual, collision = reduce_models(model, visual, collision, lock, q_ref)
+    check_nq_equals_nv(model, names)
     if armature is not None:
         _set_armature(model, armature)
     tool_frame = tool_frame or _last_body_frame(model)
@@ -278,107 +273,6 @@ def _assemble(model, visual, collision, q_ref, joints, locked, tool_frame, armat
                        name=name, home=kept_q if home is None else home, source=source,
                        locked={k: float(v[0]) if v.size == 1 else v.tolist()
                                for k, v in locked_values.items()})
-
-
-def _q_of(model, q, j) -> np.ndarray:
-    return q[model.joints[j].idx_q:model.joints[j].idx_q + model.joints[j].nq]
-
-
-def _reference_configuration(model, q_ref, locked) -> np.ndarray:
-    """The configuration locked joints are held at: ``q_ref`` with ``locked`` applied.
-    The values given are checked (:func:`_check_locked_value`); the model's own reference
-    posture is taken as it is (some models ship one outside their own limits)."""
-    if locked is None:
-        return np.array(q_ref, dtype=float)
-    if not isinstance(locked, dict):
-        q = np.array(locked, dtype=float)
-        if q.shape != (model.nq,):
-            raise ValueError(f"locked configuration must have nq = {model.nq} entries, "
-                             f"got shape {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"locked configuration must be finite, got {q.tolist()}")
-        return q
-    q = np.array(q_ref, dtype=float)
-    for joint_name, value in locked.items():
-        j = _joint_id(model, joint_name)
-        i, nq = model.joints[j].idx_q, model.joints[j].nq
-        q[i:i + nq] = _check_locked_value(model, j, value)
-    return q
-
-
-def _check_locked_value(model, j, value) -> np.ndarray:
-    """``value`` for locking joint ``j``: nq numbers (one for a revolute or prismatic
-    joint; (cos, sin) for a continuous one, as ``load_args`` records it), finite, and
-    inside the joint's limits where the model has any (finite, lower < upper: a URDF
-    without limits gives 0 and 0), to 1e-9 of them."""
-    name, i, nq = model.names[j], model.joints[j].idx_q, model.joints[j].nq
-    try:
-        v = np.atleast_1d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError):
-        v = None
-    if v is None or v.shape != (nq,):
-        raise ValueError(f"joint {name!r} is locked at {value!r}: give {nq} number(s) "
-                         f"(its nq = {nq}" + ("; a continuous joint takes (cos θ, sin θ))"
-                                              if nq == 2 else ")"))
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"joint {name!r} is locked at {v.tolist()}: must be finite")
-    lo, hi = model.lowerPositionLimit[i:i + nq], model.upperPositionLimit[i:i + nq]
-    limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
-    tol = 1e-9 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
-    if np.any(limited & ((v < lo - tol) | (v > hi + tol))):
-        raise ValueError(f"joint {name!r} is locked at {v.tolist()}, outside its limits "
-                         f"[{lo.tolist()}, {hi.tolist()}]")
-    return v
-
-
-def _kept_names(model, joints, locked) -> list[str]:
-    """The joints that ``joints`` and ``locked`` keep, in the model's order."""
-    lock = set(_joints_to_lock(model, joints, locked))
-    return [model.names[j] for j in range(1, model.njoints) if j not in lock]
-
-
-def _joints_to_lock(model, joints, locked) -> list[int]:
-    """Ids of the joints to lock: all but ``joints`` if given (in the model's order: a
-    reduced model keeps it), else the keys of a ``locked`` dict, else none."""
-    if joints is not None:
-        ids = [_joint_id(model, j) for j in joints]
-        if ids != sorted(set(ids)):
-            order = [model.names[j] for j in sorted(set(ids))]
-            raise ValueError(f"joints {list(joints)} must be listed once each, in the model's "
-                             f"order {order} (the reduced model keeps that order)")
-        keep = set(ids)
-        if isinstance(locked, dict):
-            both = [j for j in locked if model.getJointId(j) in keep]
-            if both:
-                raise ValueError(f"joints {both} are both kept and locked")
-        return [j for j in range(1, model.njoints) if j not in keep]
-    if isinstance(locked, dict):
-        return sorted(model.getJointId(j) for j in locked)
-    return []
-
-
-def _reduce(model, visual, collision, lock, q_ref):
-    """``pinocchio.buildReducedModel``, with the geometry overload when there is geometry."""
-    geoms = [g for g in (visual, collision) if g is not None]
-    if not geoms:
-        return pin.buildReducedModel(model, lock, q_ref), None, None
-    model, reduced = pin.buildReducedModel(model, geoms, lock, q_ref)
-    it = iter(reduced)
-    return (model, next(it) if visual is not None else None,
-            next(it) if collision is not None else None)
-
-
-def _check_nq_equals_nv(model, all_names) -> None:
-    if model.nq == model.nv:
-        return
-    bad = [f"{model.names[j]} ({model.joints[j].shortname()}: nq={model.joints[j].nq}, "
-           f"nv={model.joints[j].nv})" for j in range(1, model.njoints)
-           if model.joints[j].nq != model.joints[j].nv]
-    raise ValueError(
-        f"the simulator integrates q with q̇ and needs nq == nv, but this model has nq = "
-        f"{model.nq}, nv = {model.nv} because of joint(s) {', '.join(bad)}. Lock them, or "
-        f"keep only revolute/prismatic joints with joints=[...] (joints: "
-        f"{', '.join(all_names)})")
 
 
 def _set_armature(model, armature) -> None:
