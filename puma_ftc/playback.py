@@ -98,12 +98,18 @@ _Frames = namedtuple("_Frames", "times poses visible")  # (F,), path -> (F, 4, 4
 
 
 def _frames(robot, geoms, s: _Samples, step: float) -> _Frames:
-    """Sample the run every ``step`` s of trace time (nearest sample; last frame at the end);
-    ``geoms``: the (visual, moving) geometry models of :func:`_build_scene`."""
+    """Sample the run every ``step`` s of trace time (nearest sample; last frame at the end),
+    and at each sample where an actuator's fault starts or stops (at most
+    :data:`MAX_FRAMES` of those), so that a fault shorter than ``step`` is drawn for as long
+    as it lasts; ``geoms``: the (visual, moving) geometry models of :func:`_build_scene`."""
     visual, moving = geoms
     times = np.append(np.arange(0.0, s.t[-1] * (1 - 1e-9), step), s.t[-1])
     i = np.clip(np.searchsorted(s.t, times), 1, s.t.size - 1)
     i -= (times - s.t[i - 1]) < (s.t[i] - times)
+    edges = np.setdiff1d(np.flatnonzero((s.fault[1:] != s.fault[:-1]).any(axis=1)) + 1, i)
+    if 0 < edges.size <= MAX_FRAMES:  # (the nearest samples grow with the times)
+        order = np.argsort(np.concatenate((times, s.t[edges])), kind="stable")
+        times, i = np.concatenate((times, s.t[edges]))[order], np.concatenate((i, edges))[order]
     q, poses, visible = s.q[i], {}, {}
     for prefix, geom, Q in (("robot", visual, q), ("ghost", moving, s.q_ref[i]),
                             ("fault", moving, q)):

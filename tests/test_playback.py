@@ -320,6 +320,37 @@ def test_a_visibility_track_keeps_a_key_only_where_its_value_changes(trace, robo
         np.testing.assert_array_equal(posed.values, frames.poses[path][at, :3, 3])
 
 
+def _pulse_run():
+    """1.5 s of test2-nominal under PID with a 20 ms fault on joint 2, from 1.005 s."""
+    from puma_ftc import faults
+    from puma_ftc.scenarios import get_scenario
+    pulse = faults.Additive(U0=300.0, onset=1.005, end=1.025, joints=(1,), n=3)
+    return run(get_scenario("test2-nominal").replace(fault=pulse), "pid",
+               options=SimOptions(duration=1.5))
+
+
+def test_a_fault_shorter_than_a_frame_is_drawn_while_it_lasts(robot):
+    """A 20 ms fault on joint 2, between two frames 1/30 s apart, was listed in the legend
+    and never drawn: its first sample and the first after it are frames too."""
+    samples = playback._checked(_pulse_run(), robot)
+    with MeshcatServer(port=0) as server:
+        vis, geoms = playback._build_scene(server, robot, samples)
+        frames = playback._frames(robot, geoms, samples, 1 / 30)
+        clips = playback._animation(vis, frames, 30.0).clips
+    uniform = np.append(np.arange(0.0, 1.5 * (1 - 1e-9), 1 / 30), 1.5)
+    assert not ((uniform >= 1.005) & (uniform < 1.025)).any()  # no frame of its own
+    assert frames.times.size == uniform.size + 2 and np.all(np.diff(frames.times) > 0)
+    np.testing.assert_array_equal(np.setdiff1d(frames.times, uniform), [1.005, 1.025])
+    link = next(f"fault/visuals/{o.name}" for o in geoms[1].geometryObjects
+                if robot.model.joints[o.parentJoint].idx_v == 1)  # a link joint 2 moves
+    on = frames.visible[link]
+    np.testing.assert_array_equal(frames.times[on], [1.005])  # on from 1.005, off at 1.025
+    np.testing.assert_array_equal(frames.visible[link.replace("fault/", "robot/")], ~on)
+    track = clips[vis[link].path].tracks["visible"]
+    assert True in track.values and track.frames[track.values.index(True)] == \
+        pytest.approx(1.005 * 30)
+
+
 def test_open_says_so_when_no_browser_can_be_opened(trace, robot, monkeypatch, capsys):
     """--open printed the URL alone and waited, where no browser could be opened."""
     import webbrowser
@@ -1019,6 +1050,24 @@ def test_a_mesh_robots_page_draws_every_copy_from_the_shared_arrays(browser, ur5
 LEGEND_BOXES = """() => [document.getElementById('puma-ftc-legend'),
     ...document.getElementById('puma-ftc-legend').children]
     .map(e => e.getBoundingClientRect().toJSON())"""
+
+
+FAULT_SHOWN = """(t) => { viewer.animator.pause(); viewer.animator.seek(t);
+    const links = viewer.scene_tree.children.meshcat.children.fault.children.visuals.children;
+    return Object.keys(links).filter(k => links[k].object.visible).sort(); }"""
+
+
+def test_a_fault_shorter_than_a_frame_shows_in_the_browser_while_it_lasts(browser, robot,
+                                                                           tmp_path):
+    """The 20 ms fault of joint 2 (1.005-1.025 s), played at speed 0.1: joint 2's links as
+    the fault copy from its onset until it clears, and only then."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(export_html(_pulse_run(), tmp_path / "pulse.html", robot, speed=0.1).as_uri())
+    page.wait_for_function(READY, timeout=30_000)
+    shown = {t: page.evaluate(FAULT_SHOWN, t / 0.1) for t in (1.0, 1.004, 1.006, 1.024, 1.026)}
+    page.close()
+    assert shown == {1.0: [], 1.004: [], 1.006: ["link2_0", "link2_1"],
+                     1.024: ["link2_0", "link2_1"], 1.026: []}
 
 
 def test_the_page_says_what_each_colour_shows_in_any_window(browser, exported):
