@@ -184,10 +184,11 @@ rewrite (a trace.csv or figures of another controller)."""
 def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     """``run --out``: the trace, metrics.json (meta, conditions, metrics), and optionally
     trace.csv and the figures; then the earlier run's files of :data:`RUN_FILES` that
-    were not rewritten are removed."""
+    were not rewritten are removed (if ``out`` holds an earlier run: its metrics.json)."""
     from . import metrics
 
-    stale = {out / name for name in RUN_FILES if (out / name).is_file()}
+    earlier = (out / "metrics.json").is_file()  # else no file there is an earlier run's
+    stale = {out / name for name in RUN_FILES if earlier and (out / name).is_file()}
     trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
     written = [trace.save(out / "trace.npz"), out / "metrics.json"]
     _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,

@@ -132,9 +132,13 @@ def report_names() -> list[str]:
 def report_files(out: str | Path) -> list[Path]:
     """The files of a :func:`write_report` in ``out`` as they are now (those of
     :func:`report_names`, and ``traces/<name>.npz`` of each controller its ``table.csv``
-    lists): what a new report there replaces. Another ``.npz`` in ``traces`` (one's own
-    data) is not the report's (every one was removed)."""
+    lists): what a new report there replaces. None unless ``out`` holds a report (its
+    ``table.md`` or ``table.csv``): a folder of one's own with an ``errors.png`` in it has
+    no report's files. Another ``.npz`` in ``traces`` (one's own data) is not the
+    report's (every one was removed)."""
     out = Path(out)
+    if not ((out / "table.md").is_file() or (out / "table.csv").is_file()):
+        return []
     found = [out / name for name in report_names() if (out / name).is_file()]
     traces = (out / "traces" / f"{name}.npz" for name in sorted(_reported(out / "table.csv")))
     return found + [p for p in traces if p.is_file()]

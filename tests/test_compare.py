@@ -87,6 +87,29 @@ def test_no_plot_writes_the_tables_and_traces_only(tmp_path, capsys):
                                        "table is printed)\n")
 
 
+def test_a_folder_without_an_earlier_report_or_run_keeps_every_file_of_ones_own(tmp_path):
+    """compare --out and run --out removed files by name alone: one's own errors.png,
+    payload.png or trace.csv in a fresh folder went, though no report or run had been
+    written there."""
+    mine = {"errors.png": "mine", "diagnostics.png": "mine", "payload.png": "mine",
+            "trace.csv": "mine", "traces/pid.npz": "mine"}
+    for command, out in (("compare", tmp_path / "c"), ("run", tmp_path / "r")):
+        for name, text in mine.items():
+            (out / name).parent.mkdir(parents=True, exist_ok=True)
+            (out / name).write_text(text)
+        args = ["--controllers" if command == "compare" else "--controller", "pid"]
+        assert cli.main([command, "test2-nofault", *args, "--duration", "0.1", "--no-plot"
+                         if command == "compare" else "--csv", "--out", str(out)]) == 0
+        kept = {n: (out / n).read_text() for n in mine if (out / n).is_file()}
+        rewritten = {"trace.csv"} if command == "run" else set()
+        assert kept.keys() == mine.keys(), command
+        assert {n for n, text in kept.items() if text != "mine"} == rewritten, command
+    # an earlier report there: its files are the report's, replaced as before
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
+                     "--no-plot", "--out", str(tmp_path / "c")]) == 0
+    assert not (tmp_path / "c" / "errors.png").exists()
+
+
 def test_saved_traces_need_an_out_directory_and_plain_names(tmp_path, capsys):
     assert cli.main(["compare", "test1-nofault", "--controllers", "pid", "--duration", "0.1",
                      "--traces"]) == 2
