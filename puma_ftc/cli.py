@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 # RUN_FILES re-exported: cli was its home
 from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
@@ -224,6 +225,12 @@ def _where(exc) -> str:
     return ""
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning during a command, as the command's own: ``puma-ftc: warning: ...`` on
+    stderr (not Python's file, line and source)."""
+    print(f"puma-ftc: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv=None) -> int:
     """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
@@ -233,7 +240,9 @@ def main(argv=None) -> int:
     if real is not None and real is sys.__stdout__:  # not a test's capture
         sys.stdout = wrapped = PipeTolerantStdout(real)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc: error: {exc}{_where(exc)}", file=sys.stderr)
         for note in getattr(exc, "__notes__", ()):

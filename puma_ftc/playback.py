@@ -23,6 +23,7 @@ rest of the HTML page; its names import from here too).
 from __future__ import annotations
 
 import math
+import warnings
 import webbrowser
 from collections import namedtuple
 
@@ -99,15 +100,24 @@ _Frames = namedtuple("_Frames", "times poses visible")  # (F,), path -> (F, 4, 4
 
 def _frames(robot, geoms, s: _Samples, step: float) -> _Frames:
     """Sample the run every ``step`` s of trace time (nearest sample; last frame at the end),
-    and at each sample where an actuator's fault starts or stops (at most
-    :data:`MAX_FRAMES` of those), so that a fault shorter than ``step`` is drawn for as long
-    as it lasts; ``geoms``: the (visual, moving) geometry models of :func:`_build_scene`."""
+    and at each sample where an actuator's fault starts or stops, so that a fault shorter
+    than ``step`` is drawn for as long as it lasts: the first :data:`MAX_FRAMES` of those
+    samples, with a warning if there are more (a fault switching faster than the frames is
+    then drawn only as it is at them); ``geoms``: the (visual, moving) geometry models of
+    :func:`_build_scene`."""
     visual, moving = geoms
     times = np.append(np.arange(0.0, s.t[-1] * (1 - 1e-9), step), s.t[-1])
     i = np.clip(np.searchsorted(s.t, times), 1, s.t.size - 1)
     i -= (times - s.t[i - 1]) < (s.t[i] - times)
     edges = np.setdiff1d(np.flatnonzero((s.fault[1:] != s.fault[:-1]).any(axis=1)) + 1, i)
-    if 0 < edges.size <= MAX_FRAMES:  # (the nearest samples grow with the times)
+    if edges.size > MAX_FRAMES:
+        warnings.warn(f"the faults start or stop at {edges.size} samples between the clip's "
+                      f"frames: it draws the first {MAX_FRAMES} where they fall, and from t = "
+                      f"{s.t[edges[MAX_FRAMES]]:.4g} s on the faults only as they are at its "
+                      f"frames, {step * 1e3:.3g} ms of the run apart (a fault switching faster "
+                      "is not drawn as it ran)", stacklevel=2)
+        edges = edges[:MAX_FRAMES]
+    if edges.size:  # (the nearest samples grow with the times)
         order = np.argsort(np.concatenate((times, s.t[edges])), kind="stable")
         times, i = np.concatenate((times, s.t[edges]))[order], np.concatenate((i, edges))[order]
     q, poses, visible = s.q[i], {}, {}

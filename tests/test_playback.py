@@ -1052,6 +1052,43 @@ LEGEND_BOXES = """() => [document.getElementById('puma-ftc-legend'),
     .map(e => e.getBoundingClientRect().toJSON())"""
 
 
+def test_more_fault_switches_than_the_clip_draws_are_drawn_first_and_warned_of(
+        robot, tmp_path, monkeypatch, capsys):
+    """A fault switching more often than MAX_FRAMES times lost every frame of its own (the
+    4 ms pulses of a 10 s run were drawn as a 20 ms beat, silently): the first MAX_FRAMES
+    switches are frames, and a warning says from when the drawing is only at the frames."""
+    from puma_ftc import cli, faults
+    from puma_ftc.scenarios import get_scenario
+    flicker = faults.Intermittent(U0=300.0, onset=0.1, period=0.1, duty=0.5, joints=(2,), n=3)
+    tr = run(get_scenario("test2-nominal").replace(fault=flicker), "pid",
+             options=SimOptions(duration=1.52))
+    switches = np.flatnonzero(np.diff(tr.fault_active[:, 2])) + 1  # 29, at 0.1, 0.15, ...
+    monkeypatch.setattr(playback, "MAX_FRAMES", 10)
+    samples = playback._checked(tr, robot)
+    with MeshcatServer(port=0) as server:
+        vis, geoms = playback._build_scene(server, robot, samples)
+        with pytest.warns(UserWarning) as caught:
+            frames = playback._frames(robot, geoms, samples, 1 / 6.6)  # none at a switch
+    assert str(caught[0].message) == (
+        f"the faults start or stop at {switches.size} samples between the clip's frames: it "
+        f"draws the first 10 where they fall, and from t = {tr.t[switches[10]]:.4g} s on the "
+        "faults only as they are at its frames, 152 ms of the run apart (a fault switching "
+        "faster is not drawn as it ran)")
+    assert set(tr.t[switches[:10]]) <= set(frames.times)
+    assert not set(tr.t[switches[10:]]) & set(frames.times)
+    # the command prints it as its own warning, not as Python's file and line
+    (tmp_path / "mine.py").write_text(
+        "from puma_ftc import faults\nfrom puma_ftc.scenarios import get_scenario\n"
+        "def flicker(duration=1.52):\n    return get_scenario('test2-nominal', duration=duration)"
+        ".replace(fault=faults.Intermittent(U0=300.0, onset=0.1, period=0.1, duty=0.5, "
+        "joints=(2,), n=3))\n")
+    capsys.readouterr()
+    assert cli.main(["run", f"{tmp_path / 'mine.py'}:flicker", "--controller", "pid",
+                     "--html", str(tmp_path / "f.html"), "--speed", "6.6"]) == 0
+    err = capsys.readouterr().err
+    assert "puma-ftc: warning: the faults start or stop at" in err and "UserWarning" not in err
+
+
 FAULT_SHOWN = """(t) => { viewer.animator.pause(); viewer.animator.seek(t);
     const links = viewer.scene_tree.children.meshcat.children.fault.children.visuals.children;
     return Object.keys(links).filter(k => links[k].object.visible).sort(); }"""
