@@ -34,7 +34,7 @@ from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
     read_results, _write_parquet)
-from .cli_util import _positive_int, check_not_another_commands, check_writable
+from .cli_util import _positive_int, check_not_another_commands, check_writable, is_terminal
 from .executors import NO_SCHEDULER, DaskExecutor, LocalExecutor, Task, run_task
 
 CONDITIONS = "conditions.json"  # the [options] and campaign.plant the rows ran under
@@ -247,11 +247,13 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
 
 
 class _Progress:
-    """``name: 12/48 runs (1 diverged) [#####     ] 25 % 10 s, ETA 30 s`` on one line."""
+    """``name: 12/48 runs (1 diverged) [#####     ] 25 % 10 s, ETA 30 s`` on one line of a
+    terminal; on another stream (a log) such a line at each tenth of the runs."""
 
     def __init__(self, name, total, done, stream, enabled):
         self.name, self.total, self.done, self.stream = name, total, done, stream
         self.enabled, self.bad, self.new, self.start = enabled, 0, 0, time.perf_counter()
+        self.tty, self.tenth = is_terminal(stream), -1  # off a terminal: the tenths written
         self._draw()
 
     def update(self, n, bad):
@@ -268,12 +270,17 @@ class _Progress:
         left = self.total - self.done
         eta = f", ETA {elapsed / self.new * left:.0f} s" if self.new and left else ""
         bad = f" ({self.bad} diverged)" if self.bad else ""
-        self.stream.write(f"\r{self.name}: {self.done}/{self.total} runs{bad} "
-                          f"[{'#' * int(20 * frac):<20}] {100 * frac:3.0f} % {elapsed:.0f} s{eta}")
+        line = (f"{self.name}: {self.done}/{self.total} runs{bad} "
+                f"[{'#' * int(20 * frac):<20}] {100 * frac:3.0f} % {elapsed:.0f} s{eta}")
+        if self.tty:
+            self.stream.write("\r" + line)
+        elif int(10 * frac) > self.tenth or self.tenth < 0:  # a log: a line each tenth
+            self.tenth = int(10 * frac)
+            self.stream.write(line + "\n")
         self.stream.flush()
 
     def close(self):
-        if self.enabled:
+        if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
 

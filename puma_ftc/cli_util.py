@@ -78,14 +78,26 @@ def _json_default(x):
     return v if math.isfinite(v) else str(v)
 
 
+def is_terminal(stream) -> bool:
+    """Whether ``stream`` is a terminal (a progress bar may redraw its line there; in a log
+    file or a pipe each ``\\r`` would leave its bar behind)."""
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed file
+        return False
+
+
 class ProgressBar:
     """A one-line progress bar on ``stream`` (default ``sys.stderr``), shown only once
-    ``delay`` s of wall time (default 2) have passed since it was made."""
+    ``delay`` s of wall time (default 2) have passed since it was made. On a stream that
+    is not a terminal (a log), a line of its own at each quarter of the run instead."""
 
     def __init__(self, delay: float = 2.0, stream=None):
         self.delay, self.stream = delay, stream or sys.stderr
         self.start = time.perf_counter()
         self.shown = False
+        self.tty = is_terminal(self.stream)
+        self.quarter = 0  # the quarters of the run written, off a terminal
 
     def __call__(self, k: int, total: int) -> None:
         """Show ``k`` of ``total`` samples done (the ``progress`` callback of ``simulate``);
@@ -95,10 +107,12 @@ class ProgressBar:
             return
         self.shown = True
         frac = k / total if total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f} % {elapsed:6.1f} s")
-        if k >= total:
-            self.stream.write("\n")
+        line = f"[{'#' * int(30 * frac):<30}] {100 * frac:5.1f} % {elapsed:6.1f} s"
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if k >= total else ""))
+        elif int(4 * frac) > self.quarter or (k >= total and self.quarter < 4):
+            self.quarter = 4 if k >= total else int(4 * frac)
+            self.stream.write(line + "\n")
         self.stream.flush()
 
 

@@ -4,6 +4,8 @@ TypeError of puma_ftc's own code on a scenario of one's own; a controller on ano
 whose gain rule samples a reference that gives up), and what the first pass's mutants left
 open."""
 
+import io
+
 import numpy as np
 import pytest
 
@@ -178,15 +180,26 @@ DIVERGING = {"options": {"duration": 0.2, "max_speed": 2.0},
              "grid": {"dq0": [0.0, 3.0]}}  # the second starts above max_speed
 
 
-def test_the_progress_bar_counts_the_diverged_runs(tmp_path):
-    import io
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
 
+
+def test_the_progress_bar_counts_the_diverged_runs(tmp_path):
+    """On a terminal one line, redrawn; in a log (a file, a pipe) a line at each tenth, so
+    that no \\r leaves every bar behind on one long line."""
     from puma_ftc.campaign import run_campaign
     from puma_ftc.executors import LocalExecutor
-    stream = io.StringIO()
-    run_campaign(DIVERGING, tmp_path, LocalExecutor(1), plot=False, stream=stream)
-    bar = "\rcampaign: 2/2 runs (1 diverged) [####################] 100 % "
-    assert bar in stream.getvalue()
+    bar = "campaign: 2/2 runs (1 diverged) [####################] 100 % "
+    terminal, log = _Terminal(), io.StringIO()
+    run_campaign(DIVERGING, tmp_path / "a", LocalExecutor(1), plot=False, stream=terminal)
+    assert "\r" + bar in terminal.getvalue() and terminal.getvalue().count("\n") == 1
+    run_campaign(DIVERGING, tmp_path / "b", LocalExecutor(1), plot=False, stream=log)
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue() and log.getvalue().endswith("\n")
+    assert [line.split(" [")[0] for line in lines] == [
+        "campaign: 0/2 runs", "campaign: 1/2 runs", "campaign: 2/2 runs (1 diverged)"]
+    assert lines[-1].startswith(bar)
 
 
 def test_a_diverged_run_is_an_outcome_of_its_own():

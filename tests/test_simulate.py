@@ -841,6 +841,28 @@ def test_progress_bar_of_an_empty_run_does_not_divide_by_zero():
     assert "100.0 %" in out.getvalue() and out.getvalue().endswith("\n")
 
 
+def test_the_progress_bar_redraws_on_a_terminal_and_writes_quarters_to_a_log():
+    """`puma-ftc run ... 2> log` had one long line of bars, each after a \\r."""
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream in (Terminal(), io.StringIO()):
+        bar = cli_util.ProgressBar(delay=0.0, stream=stream)
+        for k in range(0, 25_001, 500):
+            bar(k, 25_001)
+        bar(25_001, 25_001)
+        text = stream.getvalue()
+        if isinstance(stream, Terminal):
+            assert text.count("\r") == 52 and text.count("\n") == 1
+        else:
+            assert "\r" not in text
+            assert [line.split("] ")[1].split(" %")[0].strip() for line in
+                    text.splitlines()] == ["26.0", "52.0", "76.0", "100.0"]  # each quarter
+
+
 class _PD(Controller):
     """u = 3000 (qd - q) + 300 (dqd - dq), with optional misbehaviour from sample ``bad_at``."""
 
