@@ -171,7 +171,8 @@ def _add_compare(sub) -> None:
                       help="also save every run as OUT/traces/<controller>.npz, for "
                            "`puma-ftc play` (4.7-7.7 MB each on Test 1)")
     cmp_.add_argument("--no-plot", action="store_true",
-                      help="skip the PNG figures: only the tables (and --traces) into --out")
+                      help="skip the PNG figures: only the tables (and --traces) into --out; "
+                           "an earlier report's figures there go with its other files")
     cmp_.add_argument("--controllers", default=None,
                       help=f"comma-separated subset of: {', '.join(CONTROLLERS)} (default "
                            f"all; on other robots {', '.join(RULED)}); the controllers of "

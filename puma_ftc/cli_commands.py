@@ -201,13 +201,13 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     for old in stale - set(written):
         old.unlink(missing_ok=True)
     print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (f", {out}/trace.csv" if csv else "")
-          + (f", the figures in {out}" if figures else ""))
+          + (f", the figures in {out}" if figures else "") + _removed(out, stale))
 
 
 def compare_command(args) -> int:
     """``puma-ftc compare`` with the parsed arguments ``args``: its exit status (0)."""
     from .compare import (check_trace_names, compare, default_controllers, markdown,
-                          notes_text, table, write_report)
+                          notes_text, report_files, table, write_report)
     from .gains import RULED
     from .metrics import LEGEND
     from .simulate import SimOptions
@@ -251,13 +251,24 @@ def compare_command(args) -> int:
     print(textwrap.fill(LEGEND, 90) + "\n")
     if args.out:
         own_scenario = ":" in args.scenario  # no paper figure numbers, whatever its name
+        earlier = report_files(args.out)
         written = write_report(args.out, scenario.name if own_scenario else args.scenario,
                                traces, failures, notes=notes,
                                paper_figures=False if own_scenario else None,
                                save_traces=args.traces, proposed=args.proposed,
                                plot=not args.no_plot)
-        print(f"wrote {len(written)} files to {args.out}")
+        print(f"wrote {len(written)} files to {args.out}" + _removed(args.out, earlier))
     return 0
+
+
+def _removed(out, earlier) -> str:
+    """``, removed N of an earlier report's or run's files (...)`` for those of ``earlier``
+    (paths in ``out``) that are gone now, else nothing."""
+    gone = [p for p in earlier if not p.exists()]
+    if not gone:
+        return ""
+    names = ", ".join(str(p.relative_to(out)) for p in sorted(gone))
+    return f"; removed {len(gone)} file{'s' * (len(gone) != 1)} of the earlier one there ({names})"
 
 
 def _compare_checks(args) -> list | None:

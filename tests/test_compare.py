@@ -75,7 +75,10 @@ def test_no_plot_writes_the_tables_and_traces_only(tmp_path, capsys):
     assert len(list(out.glob("*.png"))) == 6  # the five figures and AFT2BC's ε̂
     capsys.readouterr()
     assert cli.main(args + ["--no-plot", "--traces"]) == 0
-    assert capsys.readouterr().out.endswith(f"wrote 4 files to {out}\n")
+    assert capsys.readouterr().out.endswith(  # the earlier report's figures: said, and gone
+        f"wrote 4 files to {out}; removed 6 files of the earlier one there (adaptive_states.png, "
+        "fig07_payload.png, fig08_tracking.png, fig09_errors.png, fig10_torques.png, "
+        "fig11_indices.png)\n")
     assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == [
         "table.csv", "table.md", "traces", "traces/aft2bc.npz", "traces/pid.npz"]
     traces = compare("test2-nofault", ["pid"], SimOptions(duration=0.1))[0]

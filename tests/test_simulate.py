@@ -1039,8 +1039,12 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
     base = ["run", "test2-nofault", "--duration", "0.2", "--out", str(out)]
     assert cli.main(base + ["--controller", "aft2bc", "--csv", "--figures"]) == 0
     (out / "mine.txt").write_text("kept")
+    capsys.readouterr()
     assert cli.main(base + ["--controller", "pid", "--rate", "500", "--substeps", "2"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "mine.txt", "trace.npz"]
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        f"wrote {out}/trace.npz, {out}/metrics.json; removed 6 files of the earlier one there "
+        "(adaptive_states.png, errors.png, payload.png, torques.png, trace.csv, tracking.png)")
     conditions = json.loads((out / "metrics.json").read_text())["conditions"]
     assert conditions == ["Controller rate 500 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).",
                           "Duration 0.2 s (set by --duration)."]
