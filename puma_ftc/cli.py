@@ -96,7 +96,31 @@ def build_parser() -> argparse.ArgumentParser:
                                            "one CSV table and plots; rerun to resume")
     campaign_arguments(camp)
     camp.set_defaults(func=_campaign)
+    ap.commands = sub.choices  # {name: parser}, for the errors of a subcommand's arguments
     return ap
+
+
+#: What a flag of another command means in this one, where the two differ.
+_INSTEAD = {("run", "--no-plot"): "run writes figures only with --figures",
+            ("compare", "--figures"): "compare writes its figures unless --no-plot",
+            ("run", "--controllers"): "run takes one --controller",
+            ("compare", "--controller"): "compare takes --controllers, comma-separated"}
+
+
+def _unrecognized(ap, command, extra) -> str:
+    """The error for the arguments ``extra`` that ``command`` does not know: each flag among
+    them that another command has is named with those commands (``--no-plot``, given to
+    run: compare's and campaign's), and what stands for it here, if anything."""
+    notes = []
+    for flag in dict.fromkeys(a.split("=")[0] for a in extra if a.startswith("--")):
+        others = [name for name, parser in ap.commands.items() if name != command
+                  and flag in parser._option_string_actions]
+        if others:
+            instead = _INSTEAD.get((command, flag))
+            notes.append(f"{flag} is an option of {', '.join(others)}, not of {command}"
+                         + (f": {instead}" if instead else ""))
+    return f"unrecognized arguments: {' '.join(extra)}" + (f" ({'; '.join(notes)})"
+                                                          if notes else "")
 
 
 def _add_run(sub) -> None:
@@ -236,7 +260,10 @@ def main(argv=None) -> int:
     """``puma-ftc`` with arguments ``argv`` (None: ``sys.argv[1:]``): the subcommand's exit
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
     after Ctrl-C."""
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args, extra = ap.parse_known_args(argv)
+    if extra:  # the subcommand's usage, not the top level's, and a word on a flag elsewhere
+        ap.commands[args.command].error(_unrecognized(ap, args.command, extra))
     real, wrapped = sys.stdout, None
     if real is not None and real is sys.__stdout__:  # not a test's capture
         sys.stdout = wrapped = PipeTolerantStdout(real)

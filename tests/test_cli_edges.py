@@ -487,3 +487,24 @@ def test_the_place_of_an_error_is_in_ones_own_code_wherever_that_lies(tmp_path, 
         np.zeros(2) + np.zeros(3)  # raised in C: the innermost Python frame is this one
     assert _where(info.value) == f" (at {__file__}:{info.tb.tb_lineno}, in " \
         "test_the_place_of_an_error_is_in_ones_own_code_wherever_that_lies)"
+
+
+def test_a_flag_of_another_command_is_named_with_its_command(capsys):
+    """`run test1 --no-plot` printed the top level's usage and "unrecognized arguments"
+    alone: now run's usage, and that the flag is compare's and campaign's (a user trial)."""
+    for argv, expected in (
+            (["run", "test1", "--no-plot"], "puma-ftc run: error: unrecognized arguments: "
+             "--no-plot (--no-plot is an option of compare, campaign, not of run: run writes "
+             "figures only with --figures)"),
+            (["compare", "test2", "--figures", "--bogus=3"], "puma-ftc compare: error: "
+             "unrecognized arguments: --figures --bogus=3 (--figures is an option of run, not "
+             "of compare: compare writes its figures unless --no-plot)"),
+            (["play", "x", "--no-plot"], "puma-ftc play: error: unrecognized arguments: "
+             "--no-plot (--no-plot is an option of compare, campaign, not of play)"),
+            (["compare", "test2", "--bogus"], "puma-ftc compare: error: unrecognized "
+             "arguments: --bogus")):
+        with pytest.raises(SystemExit) as exit_:
+            cli.main(argv)
+        assert exit_.value.code == 2
+        err = capsys.readouterr().err.splitlines()
+        assert err[0].startswith(f"usage: puma-ftc {argv[0]} ") and err[-1] == expected, argv
