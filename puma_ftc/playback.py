@@ -46,7 +46,8 @@ LABEL_SIZE = 0.6  # m: the labels' width beside a drawing of half-diagonal LABEL
 LABEL_RADIUS = 0.67  # m (the labels had that size beside the PUMA before the view was
 # framed by the drawing); the labels and the world axes scale with the drawing
 MAX_FRAMES = 3000  # a clip's steps between frames (it has one frame more): a 25 s run at
-# 30 fps takes 750; at --speed 0.01 it would take 75,000
+# 30 fps takes 750; at --speed 0.01 it would take 75,000. As many frames more, at most,
+# where a fault starts or stops between two (_frames)
 STEEL_DENSITY = 7850.0  # kg/m^3: m0 is drawn as a steel ball, r = (3 m0 / (4 pi rho))^(1/3)
 
 
@@ -319,7 +320,8 @@ def check_playable(trace, robot=None, speed: float = 1.0, fps: float = 30.0) -> 
 def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
                speed: float = 1.0) -> None:
     """Show the first frame, then load the clip (``speed`` trace s per s, a frame every
-    1/fps s, at most :data:`MAX_FRAMES` + 1 of them: three.js interpolates between them):
+    1/fps s, at most :data:`MAX_FRAMES` + 1 of them, and at most MAX_FRAMES more where a
+    fault starts or stops: three.js interpolates between them):
     ``set_animation`` must be the last command."""
     frames = _frames(robot, geoms, s, max(speed / fps, s.t[-1] / MAX_FRAMES))
     _send_frame(vis, frames, 0)

@@ -22,7 +22,8 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
 
     ``trace``: the run. ``path``: the file to write (atomically: a failure leaves any old
     file intact). ``robot``: as in :func:`play`. ``fps``: animation frames per second of
-    the page's clock (at most :data:`MAX_FRAMES` + 1 in all). ``speed``: trace seconds per
+    the page's clock (at most :data:`MAX_FRAMES` + 1 of them, and as many more at most
+    where a fault starts or stops between two). ``speed``: trace seconds per
     second of the page's clock, as in :func:`play`. The page plays once on opening.
     The page's title names the scenario and the controller; a strip at its foot says what
     each colour of the run shows (:func:`puma_ftc.playback_look.legend_of`). ValueError,

@@ -13,7 +13,8 @@ At every sample t_k = k / rate (:func:`sample_times`; the period dt = 1/rate) th
 Payload and fault are thus evaluated at the control rate, like the torque itself. The
 built-in references and payload schedules are evaluated for the whole run before the loop
 starts, into the trace's rows, by their ``evaluate`` (the same numbers, a block of samples
-at a time); any other kind is called at each sample. A run whose state turns non-finite
+at a time), and so is the added torque b(t) of the built-in additive faults (Additive,
+Drift, Intermittent: u_f = u + b(t)); any other kind is called at each sample. A run whose state turns non-finite
 or whose speed exceeds ``max_speed`` stops with :class:`SimulationDiverged`, naming the
 time and the state. Nothing here assumes three joints or the PUMA.
 """
@@ -152,9 +153,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
                 break
             q1, v1 = _rk4(plant.acceleration, q, v, u_f, dt, options.substeps)
             # |q̇|² < max_speed² already puts every |q̇_i| below it (one product, which NaN
-            # and inf fail too); only otherwise the exact test, in _diverged
+            # and inf fail too); only otherwise the exact test, in _check_step
             if not v1.dot(v1) < speed2:
-                _diverged(k, q, v, q1, v1, u_f, scenario.fault, options)
+                _check_step(k, q, v, q1, v1, u_f, scenario.fault, options)
             q, v = q1, v1
             if progress is not None and k % 500 == 0:
                 progress(k, steps + 1)
@@ -256,7 +257,7 @@ def _checked_plant(plant, controller, scenario, options):
     return plant
 
 
-def _diverged(k, q, v, q1, v1, u_f, fault, options):
+def _check_step(k, q, v, q1, v1, u_f, fault, options):
     """Raise the :class:`SimulationDiverged` for the step from (q, v) at sample ``k`` to
     (q1, v1) at k + 1, unless every |q̇_i| of v1 is below ``options.max_speed`` after all."""
     max_speed = options.max_speed
@@ -376,8 +377,8 @@ class _Recorder:
                 self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = reference.evaluate(t)
             if payload_rows:
                 self.payload[k0:k1] = payload.evaluate(t)
-            if fault_rows:  # 0 + b(t) is b(t) (but -0.0, which adds as 0.0 does)
-                self.u_applied[k0:k1] = fault.apply(t[:, None], np.zeros(self.n))
+            if fault_rows:  # -0.0 + b(t) is b(t), bit for bit (0.0 + -0.0 is 0.0)
+                self.u_applied[k0:k1] = fault.apply(t[:, None], np.full(self.n, -0.0))
         return ref_rows, payload_rows, fault_rows
 
     def record(self, k, q, v, ref, u, u_f, m0, diag):

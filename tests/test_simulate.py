@@ -1345,7 +1345,8 @@ _BLOCK_FAULTS = {"test1-nofault": None, "test2": None,
 
 
 @pytest.mark.parametrize("name", list(_BLOCK_FAULTS))
-def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(robot, name):
+def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(robot, name,
+                                                                              monkeypatch):
     # simulate() takes the built-in references and payloads from evaluate() in blocks of
     # 4096 samples, and the added torque of the built-in additive faults from apply() of
     # a column of times; the same objects called at each sample must give the same run
@@ -1353,17 +1354,42 @@ def test_blocks_of_evaluated_inputs_give_the_sample_by_sample_run_bit_for_bit(ro
     sc = get_scenario("test1-nofault" if fault is not None else name)
     sc = sc if fault is None else sc.replace(fault=fault)
     opts = SimOptions(duration=5.0)  # > one block, and Test 2's cycloid ends at t_f = 5 s
+    kind, calls = type(sc.fault), []
+    monkeypatch.setattr(kind, "apply", lambda self, t, u, apply=kind.apply:
+                        calls.append(np.ndim(t)) or apply(self, t, u))
     blocks = simulate(robot, make_controller("aft2bc"), sc, opts)
-    own_fault = sc.fault if type(sc.fault) is faults.NoFault else _applied_only(sc.fault)
+    if kind is not faults.NoFault:  # b(t) of a block's column of times, never of a sample
+        assert calls == [2, 2] and blocks.t.size == 5001
+    own_fault = sc.fault if kind is faults.NoFault else _applied_only(sc.fault)
     single = simulate(robot, make_controller("aft2bc"),
                       sc.replace(reference=_SampledOnly(sc.reference),
                                  payload=_SampledOnly(sc.payload), fault=own_fault), opts)
     assert single.meta["reference"] == single.meta["payload"] == "_SampledOnly"  # not a dataclass
     single.meta.update({k: blocks.meta[k] for k in ("reference", "payload", "fault")})
     assert blocks == single
+    for key in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "u_cmd", "u_applied", "payload"):
+        assert getattr(blocks, key).tobytes() == getattr(single, key).tobytes(), key  # ±0 too
     assert blocks.t.size > 4096  # more than one block
     if name != "test1-nofault":  # the fault acted, and its torque is the applied one
         assert blocks.fault_active.any() and not np.array_equal(blocks.u_applied, blocks.u_cmd)
+
+
+def test_an_added_torque_of_minus_zero_adds_as_the_fault_does(robot):
+    """b(t) = -0.0 (a Drift of negative rate at its onset) added to a command of -0.0 is
+    -0.0: the b(t) evaluated before the loop came out +0.0 (a reviewer)."""
+
+    class MinusZero(Controller):
+        name = "minus-zero"
+
+        def step(self, t, q, dq, qd, dqd, ddqd):
+            return np.full(3, -0.0)
+
+    sc = get_scenario("test2-nominal", duration=0.2).replace(
+        fault=faults.Drift(rate=-5.0, onset=0.1, n=3))
+    blocks = simulate(robot, MinusZero(), sc)
+    single = simulate(robot, MinusZero(), sc.replace(fault=_applied_only(sc.fault)))
+    assert np.signbit(blocks.u_applied[100]).all()  # the onset sample: -0.0 + -0.0
+    assert blocks.u_applied.tobytes() == single.u_applied.tobytes()
 
 
 def test_your_own_reference_and_payload_are_called_at_their_sample_in_turn_with_the_controller(robot):
