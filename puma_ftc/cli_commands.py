@@ -13,7 +13,7 @@ from .cli_playback import check_playback, serve, watch, write_html
 from .cli_setup import (_check_out, _check_scenario_name, _check_seed, _compare_setup,
                         _conditions, _model_error, _nominal, _own_controllers,
                         _own_scenario_note, _puma_scenario)
-from .cli_util import ProgressBar, _write_json, load_controller
+from .cli_util import CompareProgress, ProgressBar, _write_json, load_controller
 
 
 def run_command(args) -> int:
@@ -239,7 +239,8 @@ def compare_command(args) -> int:
             check_trace_names([c if isinstance(c, str) else c.name for c in controllers])
     t0 = time.perf_counter()
     traces, failures = compare(scenario, controllers, options, gains=gains, nominal=nominal,
-                               robot=robot, proposed=args.proposed)
+                               robot=robot, proposed=args.proposed,
+                               progress=CompareProgress(args.scenario))
     if not traces:
         raise ValueError("every controller diverged: " + "; ".join(
             f"{name}: {msg}" for name, msg in failures.items()))

@@ -116,6 +116,27 @@ class ProgressBar:
         self.stream.flush()
 
 
+class CompareProgress:
+    """``test1: aft2bc (1/8), 0 s`` on one line of ``stream`` (default ``sys.stderr``),
+    ``label`` first, redrawn before each run of :func:`puma_ftc.compare.compare` (its
+    ``progress``) and cleared after the last; nothing on a stream that is not a terminal
+    (a log gets the table and its headline)."""
+
+    def __init__(self, label: str, stream=None):
+        self.label, self.stream = label, stream or sys.stderr
+        self.tty, self.start, self.width = is_terminal(self.stream), time.perf_counter(), 0
+
+    def __call__(self, name, i: int, n: int) -> None:
+        """Run ``i`` (from 0) of ``n``, controller ``name``, starts; ``name`` None: all done."""
+        if not self.tty:
+            return
+        line = "" if name is None else \
+            f"{self.label}: {name} ({i + 1}/{n}), {time.perf_counter() - self.start:.0f} s"
+        self.stream.write("\r" + line.ljust(self.width) + ("\r" if name is None else ""))
+        self.width = max(self.width, len(line))
+        self.stream.flush()
+
+
 def _nonnegative_int(text: str) -> int:
     value = _parsed(text, int, "a non-negative integer")
     if value < 0:

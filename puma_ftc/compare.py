@@ -28,7 +28,7 @@ from .simulate import SimOptions, SimulationDiverged, check_options, simulate
 
 
 def compare(scenario: Scenario | str, controllers=None, options: SimOptions = SimOptions(),
-            proposed: str | None = None, gains=None, nominal=None, robot=None):
+            proposed: str | None = None, gains=None, nominal=None, robot=None, progress=None):
     """Run ``controllers`` (names, default all registered, or :class:`Controller`
     instances of your own, mixed freely) on ``scenario`` (a :class:`Scenario`, or the
     name of one of :data:`~puma_ftc.scenarios.SCENARIOS` or of
@@ -57,7 +57,9 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     configurations of the reference, at ``options.rate``, as
     :func:`puma_ftc.generic_scenarios.setup` gives them, then ``gains`` replaces some of
     those; only the controllers with a gain rule, :data:`puma_ftc.gains.RULED`, can be
-    named there (the default is those).
+    named there (the default is those). ``progress``, if given, is called as
+    ``progress(name, i, n)`` before the i-th of the n runs (from 0), and as
+    ``progress(None, n, n)`` after the last.
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged. ValueError, before any run, for ``options`` that are not a
@@ -98,7 +100,9 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     first = "aft2bc" if proposed is None else proposed
     names.sort(key=lambda c: c != first)
     traces, failures = {}, {}
-    for name in names:
+    for i, name in enumerate(names):
+        if progress is not None:
+            progress(name, i, len(names))
         try:
             plant = load_puma() if robot is None else robot
             traces[name] = simulate(plant, built[name], scenario, options)
@@ -110,6 +114,8 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
                              f"{', '.join(traces) or 'none'}; diverged: "
                              f"{', '.join(failures) or 'none'})")
             raise
+    if progress is not None:
+        progress(None, len(names), len(names))
     return traces, failures
 
 

@@ -667,3 +667,33 @@ def test_run_cli_names_its_own_option_in_a_bad_controller_file(tmp_path, capsys)
     assert cli.main(["run", "test1-nofault", "--duration", "0.1", "--controller",
                      f"{tmp_path / 'none.py'}:X"]) == 2
     assert f"--controller '{tmp_path / 'none.py'}:X': no file" in capsys.readouterr().err
+
+
+def test_compare_says_which_run_it_is_at_on_a_terminal(capsys):
+    """`compare test1` was silent for its 20 s: compare(progress=) is told each run, and the
+    command redraws one line of stderr on a terminal, cleared after the last run (nothing
+    in a log)."""
+    import io
+
+    from puma_ftc.cli_util import CompareProgress
+    calls = []
+    compare("test2-nofault", ["pid", "aft2bc"], SimOptions(duration=0.05),
+            progress=lambda *a: calls.append(a))
+    assert calls == [("aft2bc", 0, 2), ("pid", 1, 2), (None, 2, 2)]  # the proposed first
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream in (Terminal(), io.StringIO()):
+        bar = CompareProgress("test2", stream)
+        for call in calls:
+            bar(*call)
+        if isinstance(stream, Terminal):
+            assert re.fullmatch(r"\rtest2: aft2bc \(1/2\), 0 s\rtest2: pid \(2/2\), 0 s   "
+                                r"\r {24}\r", stream.getvalue()), stream.getvalue()
+        else:
+            assert stream.getvalue() == ""
+    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration",
+                     "0.05"]) == 0
+    assert capsys.readouterr().err == ""  # not a terminal here
