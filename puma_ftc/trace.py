@@ -217,9 +217,11 @@ def _json_value(x):
 
 
 def _report_hint(directory: Path) -> str:
-    """For a ``compare`` report's directory: where its traces are, or how to write them."""
+    """For a ``compare`` report's directory: where its traces are, or how to write them;
+    for another directory of traces (a report's ``traces``), which they are."""
     if not (directory / "table.md").is_file():
-        return ""
+        here = sorted(p.name for p in directory.glob("*.npz")) if directory.is_dir() else []
+        return f"; the traces in {directory}: {', '.join(here)}" if here else ""
     traces = sorted(p.name for p in (directory / "traces").glob("*.npz"))
     if traces:
         return (f"; {directory} is a compare report: play one of its traces, in "

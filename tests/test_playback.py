@@ -785,6 +785,9 @@ def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
                      "--traces", "--out", str(report), "--no-plot"]) == 0
     assert cli.main(["play", str(report)]) == 2
     assert f"play one of its traces, in {report / 'traces'}: pid.npz" in capsys.readouterr().err
+    assert cli.main(["play", str(report / "traces")]) == 2  # the folder of traces itself
+    assert capsys.readouterr().err == (f"puma-ftc: error: no trace file at {report}/traces/"
+                                       f"trace.npz; the traces in {report}/traces: pid.npz\n")
     with pytest.raises(ValueError, match="neither a run directory nor a .npz trace"):
         Trace.load(report / "table.md")  # a file that exists: not FileNotFoundError
     for argv, message in ((["--speed", "abc"], "argument --speed: must be a positive number, "
