@@ -157,13 +157,14 @@ def _note(exc, text) -> None:
 def _report(args, trace, scenario, controller, plant, notes) -> None:
     """``run``'s output after the simulation: the metrics, --out and --html."""
     from . import metrics
-    from .compare import notes_text
+    from .compare import TABLE_ROWS, notes_text
 
     m = metrics.of_trace(trace)
     print(f"{scenario.name} with {controller.name} on the {plant.name} plant, "
           f"{trace.t[-1]:g} s at {args.rate:g} Hz\n")
     print(notes_text(notes), end="")
-    print(metrics.format_table(m, units=metrics.UNITS))
+    shown = {k: m[k] for k in TABLE_ROWS if k in m} | m  # in compare's order, then the rest
+    print(metrics.format_table(shown, units=metrics.UNITS))
     print("\n" + textwrap.fill(metrics.LEGEND, 90))
     if args.torque_limit is not None:
         applied = abs(trace.u_applied).max(axis=0)
