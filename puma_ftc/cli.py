@@ -103,16 +103,17 @@ def build_parser() -> argparse.ArgumentParser:
 #: What a flag of another command means in this one, where the two differ.
 _INSTEAD = {("run", "--no-plot"): "run writes figures only with --figures",
             ("compare", "--figures"): "compare writes its figures unless --no-plot",
-            ("run", "--controllers"): "run takes one --controller",
-            ("compare", "--controller"): "compare takes --controllers, comma-separated"}
+            ("run", "--controllers"): "run takes one --controller"}
 
 
-def _unrecognized(ap, command, extra) -> str:
+def _unrecognized(ap, command, extra, argv) -> str:
     """The error for the arguments ``extra`` that ``command`` does not know: each flag among
     them that another command has is named with those commands (``--no-plot``, given to
-    run: compare's and campaign's), and what stands for it here, if anything."""
-    notes = []
-    for flag in dict.fromkeys(a.split("=")[0] for a in extra if a.startswith("--")):
+    run: compare's and campaign's), and what stands for it here, if anything; not one
+    given after ``--`` in ``argv`` (there it is not read as a flag)."""
+    notes, flags = [], argv[:argv.index("--")] if "--" in argv else argv
+    for flag in dict.fromkeys(a.split("=")[0] for a in extra if a.startswith("--")
+                              and a in flags):
         others = [name for name, parser in ap.commands.items() if name != command
                   and flag in parser._option_string_actions]
         if others:
@@ -250,10 +251,12 @@ def _where(exc) -> str:
     return ""
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning during a command, as the command's own: ``puma-ftc: warning: ...`` on
-    stderr (not Python's file, line and source)."""
-    print(f"puma-ftc: warning: {message}", file=sys.stderr if file is None else file)
+def _format_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning during a command, as the command's own: ``puma-ftc: warning: ...`` (not
+    Python's file, line and source). Python's handler still writes it (to stderr, if
+    there is one), and ``catch_warnings(record=True)`` or ``pytest.warns`` still records
+    it."""
+    return f"puma-ftc: warning: {message}\n"
 
 
 def main(argv=None) -> int:
@@ -261,15 +264,16 @@ def main(argv=None) -> int:
     status, or 2 after printing a ValueError, OSError, RuntimeError or MemoryError, or 130
     after Ctrl-C."""
     ap = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args, extra = ap.parse_known_args(argv)
     if extra:  # the subcommand's usage, not the top level's, and a word on a flag elsewhere
-        ap.commands[args.command].error(_unrecognized(ap, args.command, extra))
+        ap.commands[args.command].error(_unrecognized(ap, args.command, extra, argv))
     real, wrapped = sys.stdout, None
     if real is not None and real is sys.__stdout__:  # not a test's capture
         sys.stdout = wrapped = PipeTolerantStdout(real)
     try:
         with warnings.catch_warnings():
-            warnings.showwarning = _show_warning
+            warnings.formatwarning = _format_warning
             return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc: error: {exc}{_where(exc)}", file=sys.stderr)

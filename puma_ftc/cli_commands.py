@@ -4,6 +4,7 @@ set up and the conditions they record: :mod:`puma_ftc.cli_setup`)."""
 
 from __future__ import annotations
 
+import json
 import textwrap
 import time
 from dataclasses import replace
@@ -178,17 +179,18 @@ def _report(args, trace, scenario, controller, plant, notes) -> None:
 
 RUN_FILES = ("trace.npz", "metrics.json", "trace.csv", "payload.png", "tracking.png",
              "errors.png", "torques.png", "adaptive_states.png", "diagnostics.png")
-"""The files ``run --out`` may write; a run removes those of an earlier one it does not
-rewrite (a trace.csv or figures of another controller)."""
+"""The files ``run --out`` may write; a run removes those of an earlier one there (known
+by its metrics.json) it does not rewrite (a trace.csv or figures of another controller)."""
 
 
 def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     """``run --out``: the trace, metrics.json (meta, conditions, metrics), and optionally
     trace.csv and the figures; then the earlier run's files of :data:`RUN_FILES` that
-    were not rewritten are removed (if ``out`` holds an earlier run: its metrics.json)."""
+    were not rewritten are removed (if ``out`` holds an earlier run: its metrics.json, with
+    a run's keys)."""
     from . import metrics
 
-    earlier = (out / "metrics.json").is_file()  # else no file there is an earlier run's
+    earlier = _is_run_record(out / "metrics.json")  # else no file there is an earlier run's
     stale = {out / name for name in RUN_FILES if earlier and (out / name).is_file()}
     trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
     written = [trace.save(out / "trace.npz"), out / "metrics.json"]
@@ -263,9 +265,20 @@ def compare_command(args) -> int:
     return 0
 
 
+def _is_run_record(path) -> bool:
+    """Whether ``path`` is the metrics.json of a ``run --out`` (its meta, conditions and
+    metrics), not another tool's."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            record = json.load(f)
+    except (OSError, ValueError):
+        return False
+    return isinstance(record, dict) and {"meta", "conditions", "metrics"} <= record.keys()
+
+
 def _removed(out, earlier) -> str:
-    """``, removed N of an earlier report's or run's files (...)`` for those of ``earlier``
-    (paths in ``out``) that are gone now, else nothing."""
+    """``"; removed N files of the earlier one there (...)"`` for those of ``earlier``
+    (paths in ``out``) that are gone now, else ``""``."""
     gone = [p for p in earlier if not p.exists()]
     if not gone:
         return ""

@@ -59,7 +59,7 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     those; only the controllers with a gain rule, :data:`puma_ftc.gains.RULED`, can be
     named there (the default is those). ``progress``, if given, is called as
     ``progress(name, i, n)`` before the i-th of the n runs (from 0), and as
-    ``progress(None, n, n)`` after the last.
+    ``progress(None, n, n)`` after the last (or an error).
 
     Returns ``(traces, failures)``: ``{name: Trace}`` and ``{name: message}`` for runs that
     diverged. ValueError, before any run, for ``options`` that are not a
@@ -100,22 +100,24 @@ def compare(scenario: Scenario | str, controllers=None, options: SimOptions = Si
     first = "aft2bc" if proposed is None else proposed
     names.sort(key=lambda c: c != first)
     traces, failures = {}, {}
-    for i, name in enumerate(names):
+    try:
+        for i, name in enumerate(names):
+            if progress is not None:
+                progress(name, i, len(names))
+            try:
+                plant = load_puma() if robot is None else robot
+                traces[name] = simulate(plant, built[name], scenario, options)
+            except SimulationDiverged as exc:
+                failures[name] = str(exc)
+            except Exception as exc:  # a fault of the code: raised, saying whose run it was
+                if hasattr(exc, "add_note"):  # Python 3.11
+                    exc.add_note(f"(compare: while running controller {name!r}; run to the "
+                                 f"end: {', '.join(traces) or 'none'}; diverged: "
+                                 f"{', '.join(failures) or 'none'})")
+                raise
+    finally:  # an error too ends what a progress line shows
         if progress is not None:
-            progress(name, i, len(names))
-        try:
-            plant = load_puma() if robot is None else robot
-            traces[name] = simulate(plant, built[name], scenario, options)
-        except SimulationDiverged as exc:
-            failures[name] = str(exc)
-        except Exception as exc:  # a fault of the code: raised, saying whose run it was
-            if hasattr(exc, "add_note"):  # Python 3.11
-                exc.add_note(f"(compare: while running controller {name!r}; run to the end: "
-                             f"{', '.join(traces) or 'none'}; diverged: "
-                             f"{', '.join(failures) or 'none'})")
-            raise
-    if progress is not None:
-        progress(None, len(names), len(names))
+            progress(None, len(names), len(names))
     return traces, failures
 
 

@@ -132,7 +132,7 @@ def report_names() -> list[str]:
 def report_files(out: str | Path) -> list[Path]:
     """The files of a :func:`write_report` in ``out`` as they are now (those of
     :func:`report_names`, and ``traces/<name>.npz`` of each controller its ``table.csv``
-    lists): what a new report there replaces. None unless ``out`` holds a report (its
+    lists): what a new report there replaces. Nothing unless ``out`` holds a report (its
     ``table.md`` or ``table.csv``): a folder of one's own with an ``errors.png`` in it has
     no report's files. Another ``.npz`` in ``traces`` (one's own data) is not the
     report's (every one was removed)."""

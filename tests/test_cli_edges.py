@@ -502,9 +502,19 @@ def test_a_flag_of_another_command_is_named_with_its_command(capsys):
             (["play", "x", "--no-plot"], "puma-ftc play: error: unrecognized arguments: "
              "--no-plot (--no-plot is an option of compare, campaign, not of play)"),
             (["compare", "test2", "--bogus"], "puma-ftc compare: error: unrecognized "
-             "arguments: --bogus")):
+             "arguments: --bogus"),
+            (["run", "test2", "--", "--out", "x"], "puma-ftc run: error: unrecognized "
+             "arguments: --out x")):  # after --, not a flag: no word on other commands
         with pytest.raises(SystemExit) as exit_:
             cli.main(argv)
         assert exit_.value.code == 2
         err = capsys.readouterr().err.splitlines()
         assert err[0].startswith(f"usage: puma-ftc {argv[0]} ") and err[-1] == expected, argv
+
+
+def test_run_prints_its_indices_in_the_order_of_compares_table(capsys):
+    from puma_ftc.compare import TABLE_ROWS
+    assert cli.main(["run", "test2", "--controller", "pid", "--duration", "3.5"]) == 0
+    rows = [line.split(" [")[0].strip("| ") for line in capsys.readouterr().out.splitlines()
+            if line.startswith("| ") and not line.startswith("| index")]
+    assert rows == list(TABLE_ROWS)

@@ -11,7 +11,7 @@ from matplotlib import image as mpimg
 
 from puma_ftc import cli
 from puma_ftc.compare import TABLE_ROWS, compare, load_gains, markdown, table, write_report
-from puma_ftc.controllers import CONTROLLERS, make_controller
+from puma_ftc.controllers import CONTROLLERS, PID, make_controller
 from puma_ftc.robot import load_puma, with_model_error
 from puma_ftc.scenarios import get_scenario
 from puma_ftc.simulate import SimOptions, simulate
@@ -96,7 +96,10 @@ def test_a_folder_without_an_earlier_report_or_run_keeps_every_file_of_ones_own(
     written there."""
     mine = {"errors.png": "mine", "diagnostics.png": "mine", "payload.png": "mine",
             "trace.csv": "mine", "traces/pid.npz": "mine"}
-    for command, out in (("compare", tmp_path / "c"), ("run", tmp_path / "r")):
+    (tmp_path / "t").mkdir()  # another tool's metrics.json is not an earlier run's
+    (tmp_path / "t" / "metrics.json").write_text('{"accuracy": 0.9}')
+    for command, out in (("compare", tmp_path / "c"), ("run", tmp_path / "r"),
+                         ("run", tmp_path / "t")):
         for name, text in mine.items():
             (out / name).parent.mkdir(parents=True, exist_ok=True)
             (out / name).write_text(text)
@@ -680,6 +683,18 @@ def test_compare_says_which_run_it_is_at_on_a_terminal(capsys):
     compare("test2-nofault", ["pid", "aft2bc"], SimOptions(duration=0.05),
             progress=lambda *a: calls.append(a))
     assert calls == [("aft2bc", 0, 2), ("pid", 1, 2), (None, 2, 2)]  # the proposed first
+
+    class Boom(PID):
+        name = "boom"
+
+        def step(self, t, *args):
+            raise RuntimeError("boom")
+
+    broken = []
+    with pytest.raises(RuntimeError, match="boom"):
+        compare("test2-nofault", ["pid", Boom()], SimOptions(duration=0.05),
+                progress=lambda *a: broken.append(a))
+    assert broken == [("pid", 0, 2), ("boom", 1, 2), (None, 2, 2)]  # the line ends here too
 
     class Terminal(io.StringIO):
         def isatty(self):

@@ -1079,17 +1079,25 @@ def test_more_fault_switches_than_the_clip_draws_are_drawn_first_and_warned_of(
         "faster is not drawn as it ran)")
     assert set(tr.t[switches[:10]]) <= set(frames.times)
     assert not set(tr.t[switches[10:]]) & set(frames.times)
-    # the command prints it as its own warning, not as Python's file and line
+    # the command's warning is a warning still (recorded here), and on the command line it
+    # reads as the command's own, not as Python's file and line; 4 ms pulses for 6.5 s
     (tmp_path / "mine.py").write_text(
         "from puma_ftc import faults\nfrom puma_ftc.scenarios import get_scenario\n"
-        "def flicker(duration=1.52):\n    return get_scenario('test2-nominal', duration=duration)"
-        ".replace(fault=faults.Intermittent(U0=300.0, onset=0.1, period=0.1, duty=0.5, "
-        "joints=(2,), n=3))\n")
-    capsys.readouterr()
-    assert cli.main(["run", f"{tmp_path / 'mine.py'}:flicker", "--controller", "pid",
-                     "--html", str(tmp_path / "f.html"), "--speed", "6.6"]) == 0
-    err = capsys.readouterr().err
-    assert "puma-ftc: warning: the faults start or stop at" in err and "UserWarning" not in err
+        "def flicker(duration=6.5, period=0.004):\n"
+        "    return get_scenario('test2-nominal', duration=duration).replace(fault=faults."
+        "Intermittent(U0=300.0, onset=0.1, period=period, duty=0.5, joints=(2,), n=3))\n")
+    command = ["run", f"{tmp_path / 'mine.py'}:flicker", "--controller", "pid", "--html",
+               str(tmp_path / "f.html"), "--speed", "6.6"]
+    with pytest.warns(UserWarning, match="the faults start or stop at 704 samples between"):
+        assert cli.main([*command[:-4], "--duration", "1.52", *command[-4:]]) == 0
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, "-m", "puma_ftc", *command], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert re.match(r"puma-ftc: warning: the faults start or stop at 3\d{3} samples between "
+                    r"the clip's frames: it draws the first 3000 where they fall", done.stderr)
+    assert "UserWarning" not in done.stderr
 
 
 FAULT_SHOWN = """(t) => { viewer.animator.pause(); viewer.animator.seek(t);
