@@ -33,7 +33,7 @@ from .payloads import evaluate_by_calling
 from .reference import evaluate_by_sampling
 from .simulate import sample_times
 
-_ADDITIVE = (F.Additive, F.Drift, F.Intermittent)  # u_f = u + b(t)
+_ADDITIVE = F.ADDED_KINDS  # u_f = u + b(t)
 _SCALING = (F.LossOfEffectiveness,)  # u_f = a(t) u
 
 
@@ -142,7 +142,7 @@ class BatchInputs:
         latches at this stage)."""
         tc = t[:, None]
         shape = (t.size, self.B, self.n)
-        zeros_u, ones_u = np.zeros(self.n), np.ones(self.n)
+        ones_u = np.ones(self.n)
         out = []
         for d in range(self.depth):
             a = b = latch = None
@@ -152,7 +152,7 @@ class BatchInputs:
                 kind, f = stages[d]
                 if kind == "add":
                     b = np.zeros(shape) if b is None else b
-                    b[:, s] = f.apply(tc, zeros_u)  # 0 + b(t): exactly b(t)
+                    b[:, s] = F.added_torque(f, t)
                 elif kind == "scale":
                     a = np.ones(shape) if a is None else a
                     a[:, s] = f.apply(tc, ones_u)  # 1 · a(t): exactly a(t)

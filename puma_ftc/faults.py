@@ -320,6 +320,19 @@ class Compose(_Timed):
             f.validate(n, duration)
 
 
+#: The fault kinds whose ``apply`` is u + b(t), with b(t) elementwise in t (exact types: a
+#: subclass may change ``apply``): :func:`added_torque` evaluates b for many times at once.
+ADDED_KINDS = (Additive, Drift, Intermittent)
+
+
+def added_torque(fault, t) -> np.ndarray:
+    """b(t) of ``fault`` (one of :data:`ADDED_KINDS`) at the times ``t`` [s] (1-D), shape
+    (len(t), n): row k is, bit for bit, what ``fault.apply(t[k], u)`` adds to u (taken from
+    u = -0.0, as -0.0 + b is b for every b, a signed zero too). simulate and the batched loop
+    add it to the command instead of calling ``apply`` at each sample."""
+    return fault.apply(np.asarray(t, dtype=float)[:, None], np.full(fault.n, -0.0))
+
+
 def test1_fault() -> Additive:
     """Test 1 (Section 4.1): U0 = [350, 360, 320] N m on all three joints at t = 12 s."""
     return Additive(U0=[350.0, 360.0, 320.0], onset=12.0)

@@ -21,11 +21,11 @@ from .trace import Trace
 _EVALUATED_REFERENCES = (Sinusoid, Cycloid, Constant)
 _EVALUATED_PAYLOADS = (ConstantPayload, RampPayload, StaircasePayload)
 _BLOCK = 4096  # samples per evaluate() call: bounds the temporaries of long runs
-#: The fault kinds whose ``apply`` is u + b(t), with b elementwise in t: b of every sample
-#: is evaluated before the loop (``apply`` of a column of times and u = 0), as the
-#: reference is, and the loop adds it (tests/test_simulate.py checks the bits). Any other
-#: kind, subclasses and a Compose included, is applied inside the loop, sample by sample.
-_ADDED_FAULTS = (faults.Additive, faults.Drift, faults.Intermittent)
+#: The fault kinds whose b(t) in u_f = u + b(t) is evaluated before the loop
+#: (:func:`faults.added_torque`), as the reference is, and added by the loop
+#: (tests/test_simulate.py checks the bits). Any other kind, subclasses and a Compose
+#: included, is applied inside the loop, sample by sample.
+_ADDED_FAULTS = faults.ADDED_KINDS
 #: The fault kinds whose ``active(t)`` is elementwise in t, so that a column of times gives
 #: every sample's row in one call (and a Compose of them; :func:`fault_active_rows`).
 _ACTIVE_BY_COLUMN = (faults.Additive, faults.LossOfEffectiveness, faults.Drift, faults.Stuck,
@@ -88,8 +88,8 @@ class _Recorder:
                 self.q_ref[k0:k1], self.dq_ref[k0:k1], self.ddq_ref[k0:k1] = reference.evaluate(t)
             if payload_rows:
                 self.payload[k0:k1] = payload.evaluate(t)
-            if fault_rows:  # -0.0 + b(t) is b(t), bit for bit (0.0 + -0.0 is 0.0)
-                self.u_applied[k0:k1] = fault.apply(t[:, None], np.full(self.n, -0.0))
+            if fault_rows:
+                self.u_applied[k0:k1] = faults.added_torque(fault, t)
         return ref_rows, payload_rows, fault_rows
 
     def record(self, k, q, v, ref, u, u_f, m0, diag):

@@ -14,9 +14,9 @@ Payload and fault are thus evaluated at the control rate, like the torque itself
 built-in references and payload schedules are evaluated for the whole run before the loop
 starts, into the trace's rows, by their ``evaluate`` (the same numbers, a block of samples
 at a time), and so is the added torque b(t) of the built-in additive faults (Additive,
-Drift, Intermittent: u_f = u + b(t)); any other kind is called at each sample. A run whose state turns non-finite
-or whose speed exceeds ``max_speed`` stops with :class:`SimulationDiverged`, naming the
-time and the state. Nothing here assumes three joints or the PUMA.
+Drift, Intermittent: u_f = u + b(t)); any other kind is called at each sample. A run
+whose state turns non-finite or whose speed exceeds ``max_speed`` stops with
+:class:`SimulationDiverged`, naming the time and the state. Nothing here assumes three joints or the PUMA.
 """
 
 from __future__ import annotations
