@@ -274,7 +274,7 @@ class _Progress:
                 f"[{'#' * int(20 * frac):<20}] {100 * frac:3.0f} % {elapsed:.0f} s{eta}")
         if self.tty:
             self.stream.write("\r" + line)
-        elif int(10 * frac) > self.tenth or self.tenth < 0:  # a log: a line each tenth
+        elif int(10 * frac) > self.tenth:  # a log: a line each tenth (the first: -1)
             self.tenth = int(10 * frac)
             self.stream.write(line + "\n")
         self.stream.flush()

@@ -110,8 +110,8 @@ class ProgressBar:
         line = f"[{'#' * int(30 * frac):<30}] {100 * frac:5.1f} % {elapsed:6.1f} s"
         if self.tty:
             self.stream.write("\r" + line + ("\n" if k >= total else ""))
-        elif int(4 * frac) > self.quarter or (k >= total and self.quarter < 4):
-            self.quarter = 4 if k >= total else int(4 * frac)
+        elif int(4 * frac) > self.quarter:  # the end (frac 1) is the fourth quarter
+            self.quarter = int(4 * frac)
             self.stream.write(line + "\n")
         self.stream.flush()
 

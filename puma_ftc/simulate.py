@@ -16,7 +16,8 @@ starts, into the trace's rows, by their ``evaluate`` (the same numbers, a block 
 at a time), and so is the added torque b(t) of the built-in additive faults (Additive,
 Drift, Intermittent: u_f = u + b(t)); any other kind is called at each sample. A run
 whose state turns non-finite or whose speed exceeds ``max_speed`` stops with
-:class:`SimulationDiverged`, naming the time and the state. Nothing here assumes three joints or the PUMA.
+:class:`SimulationDiverged`, naming the time and the state. Nothing here assumes three
+joints or the PUMA.
 """
 
 from __future__ import annotations
