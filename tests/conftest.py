@@ -39,6 +39,19 @@ def default_runs(compare_report):
 
 
 @pytest.fixture
+def terminal():
+    """A text stream (io.StringIO) that says it is a terminal, where a progress line is
+    redrawn."""
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    return Terminal()
+
+
+@pytest.fixture
 def hold_lock():
     """``hold_lock(path)``: another process holding the campaign lock ``path`` (an
     exclusive fcntl lock, as a running campaign holds ``OUT/.lock``) until the test ends."""

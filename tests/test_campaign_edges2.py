@@ -180,18 +180,13 @@ DIVERGING = {"options": {"duration": 0.2, "max_speed": 2.0},
              "grid": {"dq0": [0.0, 3.0]}}  # the second starts above max_speed
 
 
-class _Terminal(io.StringIO):
-    def isatty(self):
-        return True
-
-
-def test_the_progress_bar_counts_the_diverged_runs(tmp_path):
+def test_the_progress_bar_counts_the_diverged_runs(tmp_path, terminal):
     """On a terminal one line, redrawn; in a log (a file, a pipe) a line at each tenth, so
     that no \\r leaves every bar behind on one long line."""
     from puma_ftc.campaign import run_campaign
     from puma_ftc.executors import LocalExecutor
     bar = "campaign: 2/2 runs (1 diverged) [####################] 100 % "
-    terminal, log = _Terminal(), io.StringIO()
+    log = io.StringIO()
     run_campaign(DIVERGING, tmp_path / "a", LocalExecutor(1), plot=False, stream=terminal)
     assert "\r" + bar in terminal.getvalue() and terminal.getvalue().count("\n") == 1
     run_campaign(DIVERGING, tmp_path / "b", LocalExecutor(1), plot=False, stream=log)

@@ -672,7 +672,7 @@ def test_run_cli_names_its_own_option_in_a_bad_controller_file(tmp_path, capsys)
     assert f"--controller '{tmp_path / 'none.py'}:X': no file" in capsys.readouterr().err
 
 
-def test_compare_says_which_run_it_is_at_on_a_terminal(capsys):
+def test_compare_says_which_run_it_is_at_on_a_terminal(capsys, terminal):
     """`compare test1` was silent for its 20 s: compare(progress=) is told each run, and the
     command redraws one line of stderr on a terminal, cleared after the last run (nothing
     in a log)."""
@@ -695,16 +695,11 @@ def test_compare_says_which_run_it_is_at_on_a_terminal(capsys):
         compare("test2-nofault", ["pid", Boom()], SimOptions(duration=0.05),
                 progress=lambda *a: broken.append(a))
     assert broken == [("pid", 0, 2), ("boom", 1, 2), (None, 2, 2)]  # the line ends here too
-
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
-
-    for stream in (Terminal(), io.StringIO()):
+    for stream in (terminal, io.StringIO()):
         bar = CompareProgress("test2", stream)
         for call in calls:
             bar(*call)
-        if isinstance(stream, Terminal):
+        if stream is terminal:
             assert re.fullmatch(r"\rtest2: aft2bc \(1/2\), 0 s\rtest2: pid \(2/2\), 0 s   "
                                 r"\r {24}\r", stream.getvalue()), stream.getvalue()
         else:

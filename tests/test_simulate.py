@@ -841,21 +841,17 @@ def test_progress_bar_of_an_empty_run_does_not_divide_by_zero():
     assert "100.0 %" in out.getvalue() and out.getvalue().endswith("\n")
 
 
-def test_the_progress_bar_redraws_on_a_terminal_and_writes_quarters_to_a_log():
+def test_the_progress_bar_redraws_on_a_terminal_and_writes_quarters_to_a_log(terminal):
     """`puma-ftc run ... 2> log` had one long line of bars, each after a \\r."""
     import io
 
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
-
-    for stream in (Terminal(), io.StringIO()):
+    for stream in (terminal, io.StringIO()):
         bar = cli_util.ProgressBar(delay=0.0, stream=stream)
         for k in range(0, 25_001, 500):
             bar(k, 25_001)
         bar(25_001, 25_001)
         text = stream.getvalue()
-        if isinstance(stream, Terminal):
+        if stream is terminal:
             assert text.count("\r") == 52 and text.count("\n") == 1
         else:
             assert "\r" not in text
