@@ -26,6 +26,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import _manifest
 from ._files import write_text_atomically
 from .campaign_build import DEFAULT_ROBOT, args_of, robot_of, row_fault, run_duration
 from .campaign_controllers import is_batched
@@ -134,7 +135,8 @@ class CampaignResult:
     rows computed now / found done; ``errors``: messages of tasks that raised (their rows
     run again next time); ``wall``: wall time of the call [s]; ``figures``: the plots
     written (none with ``plot=False``, see :func:`campaign_plot.plot_campaign` for when
-    each is drawn)."""
+    each is drawn); ``removed``: the figures of an earlier call that this one removed (it
+    did not draw them: the rows of another spec, or ``plot=False``)."""
 
     out: Path
     rows: list
@@ -143,6 +145,7 @@ class CampaignResult:
     errors: list
     wall: float
     figures: list = field(default_factory=list)
+    removed: list = field(default_factory=list)
 
 
 def run_campaign(spec, out, executor=None, *, progress: bool = True, plot: bool = True,
@@ -151,8 +154,11 @@ def run_campaign(spec, out, executor=None, *, progress: bool = True, plot: bool 
     ``out/results.csv``; return the table. ``executor``: :class:`LocalExecutor` (default)
     or :class:`DaskExecutor` (not closed here). ``progress``: draw a progress bar on
     ``stream`` (default ``sys.stderr``); ``plot``: write the figures
-    (:func:`campaign_plot.plot_campaign`); ``batch``: max runs per lock-step batch (None:
-    the spec's). RuntimeError if another campaign is running in ``out``."""
+    (:func:`campaign_plot.plot_campaign`); the figures of an earlier call there that this
+    one does not draw are removed (:func:`campaign_plot.figure_files`: one's own files
+    stay), and ``out`` gets the list of the campaign's files (:data:`_manifest.NAME`);
+    ``batch``: max runs per lock-step batch (None: the spec's). RuntimeError if another
+    campaign is running in ``out``."""
     t0 = time.perf_counter()
     if not isinstance(spec, Spec):
         spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
@@ -213,12 +219,16 @@ def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
 
 
 def _run(spec, out, executor, progress, plot, batch, stream, t0):
+    from .campaign_plot import figure_files
+
     conditions, now = _conditions_of(spec, out)  # refuses other options or plant,
+    earlier = figure_files(out)  # before a table is written in a folder of one's own
     results = ResultsFile(out / RESULTS, columns(spec))  # then other columns, first
     write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
     write_text_atomically(out / "spec.toml", spec.source)
-    write_sources(spec.controllers, spec.runs(), out)  # the code their rows run
-    write_sources(spec.scenarios, spec.runs(), out)
+    files = [out / RESULTS, conditions, out / "spec.toml",
+             *write_sources(spec.controllers, spec.runs(), out),  # the code their rows run
+             *write_sources(spec.scenarios, spec.runs(), out)]
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]
@@ -241,9 +251,16 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     if plot and table:
         from .campaign_plot import plot_campaign
         figures = plot_campaign(read_results(out, spec), out, spec.plot, spec.grid, spec.name)
+    removed = sorted(set(earlier) - set(figures))
+    for old in removed:  # an earlier call's figure, which this one does not draw
+        old.unlink(missing_ok=True)
     _write_parquet(out, spec)
+    parquet = out / "results.parquet"  # if pyarrow is installed
+    kept = [p for p in _manifest.listed(out, "campaign") or [] if p.suffix != ".png"]
+    _manifest.write(out, "campaign", {*kept, *files, *figures,  # an earlier call's code too
+                                      *([parquet] if parquet.is_file() else [])})
     return CampaignResult(out, table, ran, len(runs) - len(pending), errors,
-                          time.perf_counter() - t0, figures)
+                          time.perf_counter() - t0, figures, removed)
 
 
 class _Progress:
@@ -297,7 +314,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://host:port")
     ap.add_argument("--batch", type=_positive_int, default=None, help="max runs per lock-step batch (default: the spec's "
                                                           "campaign.batch, 500)")
-    ap.add_argument("--no-plot", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--no-plot", action="store_true",
+                    help="skip the PNG figures (an earlier call's there are removed)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--dry-run", action="store_true", help="check the spec, count runs, exit")
     return ap
@@ -346,6 +364,9 @@ def run_args(args) -> int:
         print(f"figures: {drawn or 'none'}" + ("" if any(p.name.startswith("sweep_") for p in
               res.figures) else " (no heat map: the grid sweeps no scalar parameter besides "
               "controller; [plot] x names one)"))
+    if res.removed:
+        print(f"removed {len(res.removed)} figure{'s' * (len(res.removed) != 1)} of an "
+              f"earlier call ({', '.join(p.name for p in res.removed)})")
     for msg, count in Counter(res.errors).items():  # a file edited mid-run: one message
         times = f" ({count} tasks)" if count > 1 else ""
         print(f"failed task (reruns next time){times}: {msg}", file=sys.stderr)

@@ -25,6 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import _manifest  # noqa: E402
 from .campaign_spec import PARAMS, plot_axes  # noqa: E402
 from .metrics import UNITS  # noqa: E402
 from .plots import save as _save  # noqa: E402  (whole or not at all)
@@ -74,8 +75,9 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     first two swept scalar axes other than ``controller`` (one heat map per controller)
     are the default ``x`` and ``y`` (no ``x``: no heat map); ``name``: the campaign's
     name, which starts the titles. ``recovery_time.png`` only if some run has a fault
-    (or diverged): else it would be an empty box plot. Figures of an earlier spec in
-    ``out`` that these rows do not draw are removed."""
+    (or diverged): else it would be an empty box plot. (:func:`campaign.run_campaign`
+    removes the figures of an earlier call that these rows do not draw,
+    :func:`figure_files`.)"""
     out = Path(out)
     metric = cfg.get("metric", "IAE")
     x, y = plot_axes(grid, cfg)
@@ -85,9 +87,21 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
                              out / f"sweep_{metric}.png"))
     if any(r["status"] != "ok" or not np.isnan(_total(r, "recovery_time")) for r in rows):
         written.append(_save(_recovery(rows, _groups(rows, ()), name), out / "recovery_time.png"))
-    for old in {*out.glob("sweep_*.png"), out / "recovery_time.png"} - set(written):
-        old.unlink(missing_ok=True)  # an earlier spec's figure, which this one does not draw
     return written
+
+
+def figure_files(out) -> list[Path]:
+    """The figures of an earlier campaign in ``out`` as they are now: the PNG files its
+    list of files names (:data:`_manifest.NAME`); in a folder without one, if it holds a
+    table (``results.csv``), its ``sweep_*.png`` and ``recovery_time.png``; else none (a
+    folder of one's own)."""
+    out = Path(out)
+    listed = _manifest.listed(out, "campaign")
+    if listed is not None:
+        return [p for p in listed if p.suffix == ".png"]
+    if not (out / "results.csv").is_file():
+        return []
+    return sorted(p for p in {*out.glob("sweep_*.png"), out / "recovery_time.png"} if p.is_file())
 
 
 def _groups(rows, axes) -> list[tuple]:

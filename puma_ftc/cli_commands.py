@@ -10,6 +10,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from . import _manifest
 from .cli_playback import check_playback, serve, watch, write_html
 from .cli_setup import (_check_out, _check_scenario_name, _check_seed, _compare_setup,
                         _conditions, _model_error, _nominal, _own_controllers,
@@ -179,19 +180,24 @@ def _report(args, trace, scenario, controller, plant, notes) -> None:
 
 RUN_FILES = ("trace.npz", "metrics.json", "trace.csv", "payload.png", "tracking.png",
              "errors.png", "torques.png", "adaptive_states.png", "diagnostics.png")
-"""The files ``run --out`` may write; a run removes those of an earlier one there (known
-by its metrics.json) it does not rewrite (a trace.csv or figures of another controller)."""
+"""The files ``run --out`` may write; a run removes those of an earlier one there (those
+its list names, :data:`_manifest.NAME`; in a folder without one, known by its metrics.json,
+these names) it does not rewrite (a trace.csv or figures of another controller)."""
 
 
 def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     """``run --out``: the trace, metrics.json (meta, conditions, metrics), and optionally
-    trace.csv and the figures; then the earlier run's files of :data:`RUN_FILES` that
-    were not rewritten are removed (if ``out`` holds an earlier run: its metrics.json, with
-    a run's keys)."""
+    trace.csv and the figures; then the earlier run's files that were not rewritten are
+    removed (those of its list, :data:`_manifest.NAME`; without one, those of
+    :data:`RUN_FILES` if ``out`` holds an earlier run: its metrics.json, with a run's
+    keys), and the list of this one's written."""
     from . import metrics
 
-    earlier = _is_run_record(out / "metrics.json")  # else no file there is an earlier run's
-    stale = {out / name for name in RUN_FILES if earlier and (out / name).is_file()}
+    stale = _manifest.listed(out, "run")
+    if stale is None:  # no list: an earlier run is known by its metrics.json, its files by name
+        earlier = _is_run_record(out / "metrics.json")
+        stale = [out / name for name in RUN_FILES if earlier and (out / name).is_file()]
+    stale = set(stale)
     trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
     written = [trace.save(out / "trace.npz"), out / "metrics.json"]
     _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
@@ -203,6 +209,7 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
         written += run_figures(trace, out)
     for old in stale - set(written):
         old.unlink(missing_ok=True)
+    _manifest.write(out, "run", written)
     print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (f", {out}/trace.csv" if csv else "")
           + (f", the figures in {out}" if figures else "") + _removed(out, stale))
 

@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from . import _manifest
 from ._files import write_text_atomically
 
 
@@ -47,12 +48,17 @@ OUTPUTS = {"run": "metrics.json", "compare": "table.md", "campaign": "results.cs
 
 def check_not_another_commands(out, command: str) -> None:
     """ValueError if the directory ``out`` holds the output of another command than
-    ``command`` (:data:`OUTPUTS`): the two's files would mix, and each removes or appends
-    to what it takes for its own."""
+    ``command`` (its file of :data:`OUTPUTS`, or its list of files,
+    :data:`_manifest.NAME`): the two's files would mix, and each removes or appends to
+    what it takes for its own."""
     for other, name in OUTPUTS.items():
         if other != command and (Path(out) / name).is_file():
             raise ValueError(f"--out {out} holds the output of `puma-ftc {other}` ({name}): "
                              "choose another directory")
+    listed = _manifest.command_of(out)  # its files known from their list only
+    if listed is not None and listed != command:
+        raise ValueError(f"--out {out} holds the output of `puma-ftc {listed}` (its list of "
+                         f"files, {_manifest.NAME}): choose another directory")
 
 
 def _write_json(path: Path, obj) -> None:

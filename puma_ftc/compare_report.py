@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics, plots
+from . import _manifest, metrics, plots
 from ._files import write_atomically, write_text_atomically
 from .metrics import UNITS
 
@@ -130,13 +130,18 @@ def report_names() -> list[str]:
 
 
 def report_files(out: str | Path) -> list[Path]:
-    """The files of a :func:`write_report` in ``out`` as they are now (those of
-    :func:`report_names`, and ``traces/<name>.npz`` of each controller its ``table.csv``
-    lists): what a new report there replaces. Nothing unless ``out`` holds a report (its
-    ``table.md`` or ``table.csv``): a folder of one's own with an ``errors.png`` in it has
-    no report's files. Another ``.npz`` in ``traces`` (one's own data) is not the
-    report's (every one was removed)."""
+    """The files of a :func:`write_report` in ``out`` as they are now: what a new report
+    there replaces. Those its list names (:data:`_manifest.NAME`, written last by each
+    report), if it has one: a file of one's own in a report's folder is not the report's,
+    whatever its name. A folder without a list is known by names: if it holds a report (its
+    ``table.md`` or ``table.csv``), the files of :func:`report_names` there and
+    ``traces/<name>.npz`` of each controller its ``table.csv`` lists (another ``.npz``
+    in ``traces``, one's own data, is not the report's); else none (a folder of one's
+    own with an ``errors.png`` in it has no report's files)."""
     out = Path(out)
+    listed = _manifest.listed(out, "compare")
+    if listed is not None:
+        return listed
     if not ((out / "table.md").is_file() or (out / "table.csv").is_file()):
         return []
     found = [out / name for name in report_names() if (out / name).is_file()]
@@ -178,8 +183,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
     (another test's figures, a trace of a run that now diverged or was not asked for) are
     removed once the report is written, so that ``out`` holds one report; other files
-    (an ``.npz`` of one's own in ``traces`` too) are left alone. Returns the paths
-    written; ValueError, before anything is written, if ``traces`` is empty (every
+    (an ``.npz`` of one's own in ``traces`` too) are left alone; the list of the files
+    written, :data:`_manifest.NAME`, is the last. Returns the paths written (not the
+    list's); ValueError, before anything is written, if ``traces`` is empty (every
     controller diverged), ``proposed`` names neither a trace nor a failure,
     ``paper_figures=True`` is given a name that is not a test's, or, with ``save_traces``,
     a name is not a plain file name or differs from another only in case. ``plot=False``:
@@ -217,6 +223,7 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     traces_dir = out / "traces"
     if traces_dir.is_dir() and not any(traces_dir.iterdir()):  # emptied above: not left
         traces_dir.rmdir()
+    _manifest.write(out, "compare", written)
     return written
 
 

@@ -766,20 +766,26 @@ def test_figures_are_drawn_where_they_show_something_and_the_command_says_which(
                                                                                  capsys):
     """No fault and no swept parameter but controller: recovery_time.png was an empty box
     plot ("0/0 recover"), and nothing said why no heat map was drawn."""
-    out, spec = tmp_path / "out", tmp_path / "small.toml"
+    spec = tmp_path / "small.toml"
     spec.write_text(SMALL)
-    out.mkdir()
-    (out / "sweep_ISE.png").write_bytes(b"old")  # an earlier spec's figures
-    (out / "recovery_time.png").write_bytes(b"old")
-    assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert main([str(spec), "--out", str(tmp_path / "small"), "--workers", "1", "--quiet"]) == 0
     assert "figures: none (no heat map: the grid sweeps no scalar parameter besides controller" \
         in capsys.readouterr().out
-    assert not list(out.glob("*.png"))
-    swept = SMALL.replace('"fault.kind" = "none"\n', '"fault.onset" = 0.1\n') + \
-        '"fault.scale" = [0.5, 1.0]\n'
-    res = run_campaign(parse_spec(tomllib.loads(swept)), tmp_path / "faulty", LocalExecutor(1),
-                       progress=False)
+    assert not list((tmp_path / "small").glob("*.png"))
+    out, swept = tmp_path / "out", SMALL.replace('"fault.kind" = "none"\n', '"fault.onset" = 0.1\n')
+    res = run_campaign(parse_spec(tomllib.loads(swept + '"fault.scale" = [0.5, 1.0]\n')), out,
+                       LocalExecutor(1), progress=False)
     assert sorted(p.name for p in res.figures) == ["recovery_time.png", "sweep_IAE.png"]
+    (out / "sweep_mine.png").write_bytes(b"mine")  # named like a campaign's figure
+    spec.write_text(swept + '"fault.scale" = [1.0]\n')  # a narrower spec: no heat map
+    assert main([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert capsys.readouterr().out.endswith(  # the wider spec's heat map, of other rows: gone
+        "figures: recovery_time.png (no heat map: the grid sweeps no scalar parameter besides "
+        "controller; [plot] x names one)\nremoved 1 figure of an earlier call (sweep_IAE.png)\n")
+    assert main([str(spec), "--out", str(out), "--no-plot", "--quiet"]) == 0
+    assert capsys.readouterr().out.endswith(
+        "removed 1 figure of an earlier call (recovery_time.png)\n")
+    assert sorted(p.name for p in out.glob("*.png")) == ["sweep_mine.png"]
 
 
 def test_a_rerun_under_other_options_or_plant_is_refused_naming_them(tmp_path):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-from puma_ftc import cli
+from puma_ftc import _manifest, cli
 from puma_ftc.compare import TABLE_ROWS, compare, load_gains, markdown, table, write_report
 from puma_ftc.controllers import CONTROLLERS, PID, make_controller
 from puma_ftc.robot import load_puma, with_model_error
@@ -80,7 +80,8 @@ def test_no_plot_writes_the_tables_and_traces_only(tmp_path, capsys):
         "fig07_payload.png, fig08_tracking.png, fig09_errors.png, fig10_torques.png, "
         "fig11_indices.png)\n")
     assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == [
-        "table.csv", "table.md", "traces", "traces/aft2bc.npz", "traces/pid.npz"]
+        ".puma-ftc-files.json", "table.csv", "table.md", "traces", "traces/aft2bc.npz",
+        "traces/pid.npz"]
     traces = compare("test2-nofault", ["pid"], SimOptions(duration=0.1))[0]
     assert [p.name for p in write_report(tmp_path / "api", "test2-nofault", traces, {},
                                          plot=False)] == ["table.md", "table.csv"]
@@ -110,9 +111,14 @@ def test_a_folder_without_an_earlier_report_or_run_keeps_every_file_of_ones_own(
         rewritten = {"trace.csv"} if command == "run" else set()
         assert kept.keys() == mine.keys(), command
         assert {n for n, text in kept.items() if text != "mine"} == rewritten, command
-    # an earlier report there: its files are the report's, replaced as before
-    assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
-                     "--no-plot", "--out", str(tmp_path / "c")]) == 0
+    # an earlier report there, with its list of files: one's own errors.png is not in it
+    again = ["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.1",
+             "--no-plot", "--out", str(tmp_path / "c")]
+    assert cli.main(again) == 0
+    assert (tmp_path / "c" / "errors.png").read_text() == "mine"
+    # without the list (an older report), a report's names are the report's files
+    (tmp_path / "c" / _manifest.NAME).unlink()
+    assert cli.main(again) == 0
     assert not (tmp_path / "c" / "errors.png").exists()
 
 
@@ -447,8 +453,11 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
                      "--out", str(out), "--no-plot"]) == 0
     assert (out / "traces" / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in (out / "traces").iterdir()) == ["mydata.npz", "notes.txt"]
-    # the old table's names make the paths removed: one that leads out of traces (an
-    # edited table.csv) is not a trace's; a table that cannot be read names none
+    # a folder without its list of files (a report of an older puma-ftc, or the list
+    # deleted) is known by names: the old table's names make the paths removed; one that
+    # leads out of traces (an edited table.csv) is not a trace's; a table that cannot be
+    # read names none
+    (out / _manifest.NAME).unlink()
     (tmp_path / "precious.npz").write_text("kept")
     (out / "traces" / "pid.npz").write_text("a trace")
     with open(out / "table.csv", "a", newline="") as f:

@@ -1037,7 +1037,8 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
     (out / "mine.txt").write_text("kept")
     capsys.readouterr()
     assert cli.main(base + ["--controller", "pid", "--rate", "500", "--substeps", "2"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "mine.txt", "trace.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [  # and the list of the run's files
+        ".puma-ftc-files.json", "metrics.json", "mine.txt", "trace.npz"]
     assert capsys.readouterr().out.splitlines()[-1] == (
         f"wrote {out}/trace.npz, {out}/metrics.json; removed 6 files of the earlier one there "
         "(adaptive_states.png, errors.png, payload.png, torques.png, trace.csv, tracking.png)")
