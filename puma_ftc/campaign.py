@@ -35,7 +35,8 @@ from .campaign_spec import Spec, SpecError, load_spec, parse_spec
 from .campaign_table import (  # noqa: F401  (the table's names, re-exported here)
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
     read_results, _write_parquet)
-from .cli_util import _positive_int, check_not_another_commands, check_writable, is_terminal
+from .cli_util import (_positive_int, check_not_another_commands, check_writable, is_terminal,
+                       line_drawn)
 from .executors import NO_SCHEDULER, DaskExecutor, LocalExecutor, Task, run_task
 
 CONDITIONS = "conditions.json"  # the [options] and campaign.plant the rows ran under
@@ -271,6 +272,7 @@ class _Progress:
         self.name, self.total, self.done, self.stream = name, total, done, stream
         self.enabled, self.bad, self.new, self.start = enabled, 0, 0, time.perf_counter()
         self.tty, self.tenth = is_terminal(stream), -1  # off a terminal: the tenths written
+        self.width = 0  # of the longest line drawn on a terminal
         self._draw()
 
     def update(self, n, bad):
@@ -289,8 +291,10 @@ class _Progress:
         bad = f" ({self.bad} diverged)" if self.bad else ""
         line = (f"{self.name}: {self.done}/{self.total} runs{bad} "
                 f"[{'#' * int(20 * frac):<20}] {100 * frac:3.0f} % {elapsed:.0f} s{eta}")
-        if self.tty:
-            self.stream.write("\r" + line)
+        if self.tty:  # padded: a shorter line (no ETA at the end) leaves no tail behind
+            self.stream.write("\r" + line.ljust(self.width))
+            self.width = max(self.width, len(line))
+            line_drawn(self.stream, self.width)
         elif int(10 * frac) > self.tenth:  # a log: a line each tenth (the first: -1)
             self.tenth = int(10 * frac)
             self.stream.write(line + "\n")
@@ -300,6 +304,7 @@ class _Progress:
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+            line_drawn(self.stream, 0)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:

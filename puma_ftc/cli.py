@@ -11,7 +11,7 @@ import warnings
 from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
 from .cli_playback import add_playback_args, play_command
 from .cli_util import (PipeTolerantStdout, _nonnegative_float, _nonnegative_int,
-                       _positive_float, _positive_int)
+                       _positive_float, _positive_int, clear_line)
 
 
 def _check_dynamics(args) -> int:
@@ -253,10 +253,11 @@ def _where(exc) -> str:
 
 def _format_warning(message, category, filename, lineno, line=None) -> str:
     """A warning during a command, as the command's own: ``puma-ftc: warning: ...`` (not
-    Python's file, line and source). Python's handler still writes it (to stderr, if
-    there is one), and ``catch_warnings(record=True)`` or ``pytest.warns`` still records
-    it."""
-    return f"puma-ftc: warning: {message}\n"
+    Python's file, line and source), on a line of its own where a progress line is up
+    on stderr (:func:`cli_util.clear_line`). Python's handler still writes it (to stderr,
+    if there is one), and ``catch_warnings(record=True)`` or ``pytest.warns`` still
+    records it."""
+    return f"{clear_line(sys.stderr)}puma-ftc: warning: {message}\n"
 
 
 def main(argv=None) -> int:
@@ -266,6 +267,9 @@ def main(argv=None) -> int:
     ap = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     args, extra = ap.parse_known_args(argv)
+    before = argv[:argv.index(args.command)] if extra else []  # the top level's arguments
+    if any(a in before for a in extra):  # `puma-ftc --bogus run ...`: not run's to know
+        ap.error(f"unrecognized arguments: {' '.join(a for a in extra if a in before)}")
     if extra:  # the subcommand's usage, not the top level's, and a word on a flag elsewhere
         ap.commands[args.command].error(_unrecognized(ap, args.command, extra, argv))
     real, wrapped = sys.stdout, None

@@ -93,6 +93,26 @@ def is_terminal(stream) -> bool:
         return False
 
 
+_LINES: dict = {}  # {id(stream): width} of the progress lines up on terminals now
+
+
+def line_drawn(stream, width: int) -> None:
+    """Note that a progress line ``width`` characters wide is up on the terminal
+    ``stream`` now (0: none any more), for :func:`clear_line`."""
+    if width:
+        _LINES[id(stream)] = width
+    else:
+        _LINES.pop(id(stream), None)
+
+
+def clear_line(stream) -> str:
+    """What clears the progress line up on ``stream`` (``\\r``, spaces, ``\\r``; "" if
+    there is none), written before a warning on that stream: else the warning would
+    continue the line. The next update of the progress draws it again below."""
+    width = _LINES.get(id(stream), 0)
+    return "\r" + " " * width + "\r" if width else ""
+
+
 class ProgressBar:
     """A one-line progress bar on ``stream`` (default ``sys.stderr``), shown only once
     ``delay`` s of wall time (default 2) have passed since it was made. On a stream that
@@ -116,6 +136,7 @@ class ProgressBar:
         line = f"[{'#' * int(30 * frac):<30}] {100 * frac:5.1f} % {elapsed:6.1f} s"
         if self.tty:
             self.stream.write("\r" + line + ("\n" if k >= total else ""))
+            line_drawn(self.stream, 0 if k >= total else len(line))
         elif int(4 * frac) > self.quarter:  # the end (frac 1) is the fourth quarter
             self.quarter = int(4 * frac)
             self.stream.write(line + "\n")
@@ -140,6 +161,7 @@ class CompareProgress:
             f"{self.label}: {name} ({i + 1}/{n}), {time.perf_counter() - self.start:.0f} s"
         self.stream.write("\r" + line.ljust(self.width) + ("\r" if name is None else ""))
         self.width = max(self.width, len(line))
+        line_drawn(self.stream, 0 if name is None else self.width)
         self.stream.flush()
 
 

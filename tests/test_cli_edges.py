@@ -6,6 +6,8 @@ import argparse
 import csv
 import json
 import math
+import re
+import sys
 
 import numpy as np
 import pytest
@@ -504,12 +506,23 @@ def test_a_flag_of_another_command_is_named_with_its_command(capsys):
             (["compare", "test2", "--bogus"], "puma-ftc compare: error: unrecognized "
              "arguments: --bogus"),
             (["run", "test2", "--", "--out", "x"], "puma-ftc run: error: unrecognized "
-             "arguments: --out x")):  # after --, not a flag: no word on other commands
+             "arguments: --out x"),  # after --, not a flag: no word on other commands
+            (["run", "test1", "--no-plot=1"], "puma-ftc run: error: unrecognized arguments: "
+             "--no-plot=1 (--no-plot is an option of compare, campaign, not of run: run "
+             "writes figures only with --figures)"),
+            (["run", "test1", "--controllers", "pid"], "puma-ftc run: error: unrecognized "
+             "arguments: --controllers pid (--controllers is an option of compare, not of "
+             "run: run takes one --controller)")):
         with pytest.raises(SystemExit) as exit_:
             cli.main(argv)
         assert exit_.value.code == 2
         err = capsys.readouterr().err.splitlines()
         assert err[0].startswith(f"usage: puma-ftc {argv[0]} ") and err[-1] == expected, argv
+    with pytest.raises(SystemExit):  # before the command: the top level's, not run's
+        cli.main(["--bogus", "run", "test1"])
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("usage: puma-ftc [-h]") and \
+        err[-1] == "puma-ftc: error: unrecognized arguments: --bogus"
 
 
 def test_run_prints_its_indices_in_the_order_of_compares_table(capsys):
@@ -518,3 +531,43 @@ def test_run_prints_its_indices_in_the_order_of_compares_table(capsys):
     rows = [line.split(" [")[0].strip("| ") for line in capsys.readouterr().out.splitlines()
             if line.startswith("| ") and not line.startswith("| index")]
     assert rows == list(TABLE_ROWS)
+
+
+def test_a_warning_while_a_progress_line_is_up_is_a_line_of_its_own(monkeypatch, terminal):
+    """It was printed on compare's (or a run's, a campaign's) progress line, after its text
+    (the command's warnings are formatted by cli._format_warning, written by Python)."""
+    from puma_ftc.campaign import _Progress
+    from puma_ftc.cli_util import CompareProgress, ProgressBar
+    monkeypatch.setattr(sys, "stderr", terminal)
+
+    def warned():
+        return cli._format_warning("w", UserWarning, "file.py", 1)
+
+    bar = CompareProgress("test1")
+    bar("pid", 0, 2)
+    assert warned() == "\r" + " " * len("test1: pid (1/2), 0 s") + "\rpuma-ftc: warning: w\n"
+    bar(None, 2, 2)
+    assert warned() == "puma-ftc: warning: w\n"  # no line up: nothing to clear
+    run = ProgressBar(delay=0.0)
+    run(1, 4)
+    width = len(f"[{'#' * 7:<30}]  25.0 %    0.0 s")
+    assert warned() == "\r" + " " * width + "\rpuma-ftc: warning: w\n"
+    run(4, 4)
+    assert warned() == "puma-ftc: warning: w\n"
+    runs = _Progress("c", 2, 0, terminal, True)
+    runs.update(1, 0)
+    assert warned() == "\r" + " " * len("c: 1/2 runs [##########          ]  50 % 0 s, ETA 0 s") \
+        + "\rpuma-ftc: warning: w\n"
+    runs.close()
+    assert warned() == "puma-ftc: warning: w\n"
+
+
+def test_a_campaign_s_last_line_leaves_no_tail_of_the_one_before(terminal):
+    """Its last line (no ETA) is shorter than the one before: the ETA's end was left on it."""
+    from puma_ftc.campaign import _Progress
+    runs = _Progress("c", 2, 0, terminal, True)
+    runs.update(1, 0)
+    runs.update(1, 0)
+    last = terminal.getvalue().split("\r")[-1]
+    assert re.fullmatch(r"c: 2/2 runs \[#{20}\] 100 % 0 s +", last), last
+    assert len(last) == len(terminal.getvalue().split("\r")[-2])
