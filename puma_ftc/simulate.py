@@ -307,15 +307,31 @@ def run(scenario="test1", controller="pid", plant: str = "pinocchio",
         options: SimOptions = SimOptions(), progress=None) -> Trace:
     """One call: a named (or given) ``scenario`` with a named (or given) ``controller`` on a
     fresh PUMA. Model-based controllers named here get a separate nominal PUMA (no payload).
+    A scenario of another robot (a :data:`generic_scenarios.REGISTRY` name, ``"ur5-3dof"``)
+    runs on that robot, on the Pinocchio plant only, a named controller with the gains of
+    :func:`generic_scenarios.setup` (for ``options.rate``; ``options.duration``, if set,
+    scales the scenario's onsets as ``puma-ftc run`` does).
 
     ``plant``: the backend name for :func:`puma_ftc.plant.make_plant` (``"pinocchio"`` or
     ``"closed-form"``); ``options`` and ``progress`` as for :func:`simulate`.
     """
+    from . import generic_scenarios
     from .controllers import make_controller
     from .plant import make_plant
     from .robot import load_puma
     from .scenarios import get_scenario
 
+    if isinstance(scenario, str) and scenario in generic_scenarios.REGISTRY:
+        if plant != "pinocchio":
+            raise ValueError(f"{scenario} runs on the pinocchio plant only (the closed form "
+                             "is the PUMA's)")
+        sized = {"duration": options.duration} if options.duration else {}
+        if isinstance(controller, str):
+            robot, controller, scenario = generic_scenarios.setup(
+                scenario, controller, rate=options.rate, **sized)
+        else:
+            robot, scenario = generic_scenarios.get(scenario, **sized)
+        return simulate(make_plant(plant, robot), controller, scenario, options, progress)
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
     if isinstance(controller, str):

@@ -712,3 +712,21 @@ def test_generic_scenarios_are_what_their_docstring_says():
     drift = generic_scenarios.scenario_for(r, amplitude=A, duration=T, fault="drift")
     assert np.allclose(drift.fault.rate, add.fault.U0) and np.allclose(drift.fault.limit,
                                                                        add.fault.U0)
+
+
+def test_puma_ftc_run_takes_another_robots_scenario_as_the_command_does():
+    """puma_ftc.run("ur5-3dof", "pid") said "unknown scenario" where `puma-ftc run ur5-3dof`
+    and compare() take it (a user trial)."""
+    import puma_ftc
+    from puma_ftc.plant import make_plant
+    from puma_ftc.simulate import SimOptions
+    options = SimOptions(duration=0.2)
+    trace = puma_ftc.run("ur5-3dof", "pid", options=options)
+    robot, controller, scenario = generic_scenarios.setup("ur5-3dof", "pid", duration=0.2)
+    assert trace == simulate(make_plant("pinocchio", robot), controller, scenario, options)
+    assert trace.meta["robot"] == "ur5-3dof" and trace.t[-1] == pytest.approx(0.2)
+    from puma_ftc.controllers import PID
+    mine = PID(PIDGains(kp=100.0, kd=20.0, ki=0.0))  # an instance: on that robot, as given
+    assert puma_ftc.run("ur5-3dof", mine, options=options).meta["controller"] == "pid"
+    with pytest.raises(ValueError, match="ur5-3dof runs on the pinocchio plant only"):
+        puma_ftc.run("ur5-3dof", "pid", plant="closed-form")

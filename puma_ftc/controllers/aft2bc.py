@@ -62,7 +62,8 @@ class AFT2BCGains:
     total IAE 0.0955. Searched: c1, c2, γ, e1_scale; σ1, η, σ2, χ kept (σ2 ≥ ~1/s avoids the
     ε̂ wind-up, see tests/test_aft2bc.py). Without the protocol's margin (Test 1 with a
     20 kg initial payload must not diverge) the search reached e1_scale = 0.0125 rad,
-    c2 = 300 (total IAE 0.0935), which diverges from ~20 kg; c1 stays at 10 because the
+    c2 = 300 (total IAE 0.0935), which diverges from 16 kg (15 kg still runs; with the
+    other gains at the defaults, docs/reproduction.md); c1 stays at 10 because the
     adaptive law winds up in the initial transient (γ e2 W with e2 ≈ c1·0.3 rad/s) past the
     3 kN·m peak bound.
     """
