@@ -1,8 +1,9 @@
 """Write your own controller in ~30 lines and compare it with the paper's AFT2BC.
 
 Run: python examples/custom_controller.py [--scenario test1] [--duration 25] [--out DIR]
-(with --out: the same report as `puma-ftc compare`, table.md, table.csv and figures), or
-without a script of your own: puma-ftc compare test1 --controllers aft2bc
+(with --out: the report of `puma-ftc compare`, table.md, table.csv and figures, its own
+controller proposed: first in the table, its torques and diagnostics drawn), or without a
+script of your own: puma-ftc compare test1 --controllers aft2bc
 --add examples/custom_controller.py:PDPlusAdaptiveBias --proposed pd+bias --out DIR
 """
 
@@ -49,12 +50,12 @@ def main(argv=None):
     except ValueError as exc:
         ap.error(str(exc))
     # an instance runs beside registered controllers named as strings
-    traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"])
+    traces, failures = compare(scenario, [PDPlusAdaptiveBias(), "aft2bc"], proposed="pd+bias")
     results = table(traces)
     for name, m in results.items():
         print(f"{name:>8}: IAE per joint {np.round(m['IAE'], 4)}  max|u| {np.round(m['max_abs_u'], 0)}")
     if args.out:
-        for path in write_report(args.out, args.scenario, traces, failures):
+        for path in write_report(args.out, args.scenario, traces, failures, proposed="pd+bias"):
             print("wrote", path)
     return results
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from ._toml import tomllib
 # The report's parts, re-exported: puma_ftc.compare is their documented home.
 from .compare_report import FIGURES, TABLE_ROWS, check_trace_names, markdown  # noqa: F401
-from .compare_report import notes_text, report_files, report_names, table  # noqa: F401
+from .compare_report import conditions_of, notes_text, report_files, report_names, table  # noqa: F401
 from .compare_report import _check_proposed, write_csv, write_report  # noqa: F401
 from .controllers import (CONTROLLERS, Controller, NominalModelController, controller_gains,
                           make_controller)

@@ -89,6 +89,46 @@ def notes_text(notes) -> str:
     return "".join(f"{line}\n" for line in notes) + ("\n" if notes else "")
 
 
+def conditions_of(traces: dict) -> list[str]:
+    """What the runs of ``traces`` ({name: Trace}) ran under where it is not the default,
+    one line each, from their meta: the controller rate and RK4 substeps, a duration other
+    than the named test's (any, for another scenario), measurement noise and its seed, an
+    actuator saturation. Lines that hold for some of the runs only start with their
+    names. Not in a trace's meta, so not here: a wrong nominal model, replaced gains (the
+    ``notes`` of :func:`write_report` say those)."""
+    per = {name: _conditions_of_meta(tr.meta) for name, tr in traces.items()}
+    lines = list(dict.fromkeys(line for ls in per.values() for line in ls))
+    return [line if all(line in ls for ls in per.values()) else
+            f"{', '.join(n for n, ls in per.items() if line in ls)}: {line}" for line in lines]
+
+
+def _conditions_of_meta(meta: dict) -> list[str]:
+    from .scenarios import SCENARIOS, get_scenario
+
+    lines = []
+    rate, substeps = meta.get("rate", 1000.0), meta.get("substeps", 1)
+    if rate != 1000.0 or substeps != 1:
+        lines.append(f"Controller rate {rate:g} Hz, {substeps} RK4 step(s) per sample "
+                     "(default 1000 Hz, 1).")
+    name, duration = meta.get("scenario"), meta.get("duration")
+    named = get_scenario(name).duration if name in SCENARIOS else None  # the test's own
+    if duration is not None and duration != named:
+        lines.append(f"Duration {duration:g} s" + ("." if named is None else
+                                                    f" (the test's: {named:g} s)."))
+    noise_q, noise_dq = meta.get("noise_q", 0.0), meta.get("noise_dq", 0.0)
+    if noise_q or noise_dq:
+        lines.append(f"Measurement noise: σ_q = {noise_q:g} rad, σ_q̇ = {noise_dq:g} rad/s, "
+                     f"seed {meta.get('seed', 0)}.")
+    limit = meta.get("torque_limit")
+    if limit is not None and np.isfinite(limit).any():
+        limit = np.atleast_1d(np.asarray(limit, dtype=float))
+        bound = f"{limit[0]:g}" if (limit == limit[0]).all() else \
+            f"[{', '.join(f'{v:g}' for v in limit)}]"
+        lines.append(f"Actuator saturation: the commanded torque clipped to ±{bound} N·m, "
+                     "before the fault; the indices of u are of the commanded torque.")
+    return lines
+
+
 def _fmt(x) -> str:
     return "inf" if np.isinf(x) else ("-" if np.isnan(x) else f"{x:.4g}")
 
@@ -163,7 +203,7 @@ def _reported(table_csv: Path) -> set:
 
 
 def write_report(out: str | Path, scenario_name: str, traces: dict, failures: dict,
-                 proposed: str | None = None, notes=(), save_traces: bool = False,
+                 proposed: str | None = None, notes=None, save_traces: bool = False,
                  band=None, paper_figures: bool | None = None,
                  plot: bool = True) -> list[Path]:
     """``table.md``, ``table.csv`` and the figures of the paper for one test into ``out``.
@@ -177,7 +217,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     states or diagnostics, :func:`plots.controller_figure`) show
     ``proposed`` (a name among ``traces`` or ``failures``, default ``"aft2bc"``), or the
     first trace if it diverged or was not run; ``notes``: lines written under the title of
-    ``table.md`` (the conditions of the comparison); ``band``: as for :func:`table`.
+    ``table.md`` (the conditions of the comparison; None: those the traces record,
+    :func:`conditions_of`, so that a shorter or noisy run does not pass for the paper's
+    test; ``puma-ftc compare`` gives its own); ``band``: as for :func:`table`.
     ``save_traces``: also each trace as ``out/traces/<name>.npz`` (:meth:`Trace.save`, with ``notes`` as
     ``meta["conditions"]``; ``puma-ftc play`` replays one; 4.7-7.7 MB each for Test 1). The files
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
@@ -193,6 +235,8 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     are removed with its other files).
     """
     out = Path(out)
+    if notes is None:
+        notes = conditions_of(traces)
     notes = [notes] if isinstance(notes, str) else list(notes)  # one string: one line
     if not traces:
         raise ValueError(f"every controller diverged: {failures}")

@@ -74,3 +74,36 @@ def test_paper_figures_for_a_name_no_test_has_is_refused_before_anything_is_writ
         write_report(tmp_path / "x", "min-jerk", traces, {}, paper_figures=True,
                      save_traces=True)
     assert not (tmp_path / "x").exists()
+
+
+def test_a_report_from_python_says_what_its_runs_ran_under(tmp_path):
+    """write_report without notes wrote "# test2: performance indices" and Figures 7-11 for
+    a 0.2 s noisy run as for the paper's Test 2 (a user trial): the conditions the traces
+    record are written, lines of some runs only with their names; notes=[] writes none,
+    as puma-ftc compare gives its own."""
+    from types import SimpleNamespace
+
+    from puma_ftc.compare import compare, conditions_of, write_report
+    from puma_ftc.simulate import SimOptions
+    noisy = SimOptions(duration=0.2, noise_q=1e-4, seed=3, torque_limit=800.0)
+    traces = compare("test2-nofault", ["pid", "ctc"], noisy)[0]
+    slow = compare("test2-nofault", ["pid"], SimOptions(duration=0.2, rate=500.0,
+                                                        torque_limit=(800.0, 900.0, 1e3)))[0]
+    expected = ["Duration 0.2 s (the test's: 10 s).",
+                "Measurement noise: σ_q = 0.0001 rad, σ_q̇ = 0 rad/s, seed 3.",
+                "Actuator saturation: the commanded torque clipped to ±800 N·m, before the "
+                "fault; the indices of u are of the commanded torque."]
+    assert conditions_of(traces) == expected
+    write_report(tmp_path / "a", "test2-nofault", traces, {}, plot=False)
+    assert (tmp_path / "a" / "table.md").read_text().startswith(
+        "# test2-nofault: performance indices\n\n" + "".join(f"{x}\n" for x in expected) + "\n|")
+    assert conditions_of({**traces, "slow": slow["pid"]}) == [
+        expected[0], f"pid, ctc: {expected[1]}", f"pid, ctc: {expected[2]}",
+        "slow: Controller rate 500 Hz, 1 RK4 step(s) per sample (default 1000 Hz, 1).",
+        "slow: Actuator saturation: the commanded torque clipped to ±[800, 900, 1000] N·m, "
+        "before the fault; the indices of u are of the commanded torque."]
+    default = dict(traces["pid"].meta, duration=10.0, noise_q=0.0, torque_limit=None)
+    assert conditions_of({"pid": SimpleNamespace(meta=default)}) == []  # the test as given
+    write_report(tmp_path / "b", "test2-nofault", traces, {}, plot=False, notes=[])
+    assert (tmp_path / "b" / "table.md").read_text().startswith(
+        "# test2-nofault: performance indices\n\n|")

@@ -17,7 +17,10 @@ def test_custom_controller_example_runs_against_aft2bc(tmp_path):
     assert set(results) == {"pd+bias", "aft2bc"}
     for m in results.values():
         assert np.all(m["IAE"] < 0.05)
-    assert "pd+bias" in (tmp_path / "table.md").read_text()
+    header = next(line for line in (tmp_path / "table.md").read_text().splitlines()
+                  if line.startswith("| index"))
+    assert header == "| index | joint | pd+bias | aft2bc |"  # proposed: first, as compare's
+    assert (tmp_path / "diagnostics.png").is_file() and not (tmp_path / "adaptive_states.png").exists()
 
 
 def test_custom_controller_example_refuses_a_fault_outside_a_short_run(capsys):
