@@ -362,5 +362,5 @@ def _grid(combine, memberships):
     f = memberships[0]
     for mu in memberships[1:]:
         f = combine(f[..., :, None], mu[..., None, :])
-        f = f.reshape(f.shape[:-2] + (-1,))
+        f = f.reshape(f.shape[:-2] + (f.shape[-2] * f.shape[-1],))  # a batch of 0 too
     return f

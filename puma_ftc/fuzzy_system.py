@@ -83,14 +83,15 @@ class IT2System:
             return f_lower, f_upper, True
         return (*self.grid.firing(x, scaled=True), False)  # a grid of one's own
 
-    def _each(self, x, one):
+    def _each(self, x, one, shape=()):
         """``one(f_lower, f_upper, log)`` at the input ``x`` (d,), or an array of its
-        results over a batch (..., d), one type reduction per input."""
+        results (each of ``shape``) over a batch (..., d), one type reduction per input
+        (a batch of none: an empty array)."""
         x = self._inputs(x)
         if x.ndim == 1:
             return one(*self._firing(x))
         rows = [one(*self._firing(xi)) for xi in x.reshape(-1, x.shape[-1])]
-        return np.array(rows, dtype=float).reshape(x.shape[:-1] + np.shape(rows[0]))
+        return np.array(rows, dtype=float).reshape(x.shape[:-1] + shape)
 
     def interval(self, x, method="km"):
         """Type-reduced interval (y_l, y_r) at one input, or an array (..., 2) of them
@@ -104,7 +105,7 @@ class IT2System:
             Centroid algorithm.
         """
         return self._each(x, lambda fl, fu, log: centroid(fl, fu, self.c_left, self.c_right,
-                                                          method, log=log))
+                                                          method, log=log), (2,))
 
     def output(self, x, method="km"):
         """Crisp output: (y_l + y_r)/2, or the Nie-Tan closed form for method="nt"; a
@@ -136,7 +137,15 @@ def set_centroid(mf, x, method="km"):
     x = number_array(x, "x", "sample points (numbers)")  # as the sets' bounds take them
     if x.ndim != 1 or x.size == 0:
         raise ValueError(f"x must be a non-empty 1-D array of sample points, got shape {x.shape}")
-    lower, upper = mf.bounds(x)
+    lower, upper = (np.asarray(b, dtype=float) for b in mf.bounds(x))
+    if lower.shape != x.shape or upper.shape != x.shape:
+        raise ValueError(f"the set's bounds(x) must give a lower and an upper membership per "
+                         f"sample point, shape {x.shape}; got {lower.shape} and {upper.shape}")
+    if (lower > upper).any():
+        i = int(np.argmax(lower > upper))
+        raise ValueError(f"the set's lower membership exceeds its upper one at x = "
+                         f"{float(x[i])!r} (sample {i}): {float(lower[i])!r} > "
+                         f"{float(upper[i])!r}")
     if not upper.max() > 0:
         raise ValueError("the set's upper membership is 0 at every sample point: sample "
                          "where the set lies")

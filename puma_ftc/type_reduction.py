@@ -80,7 +80,9 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
     if not log and (fl < 0).any():
         raise ValueError("f_lower must be >= 0 (firing strengths are memberships)")
     if (fl > fu).any():
-        raise ValueError("f_lower must be <= f_upper for every rule")
+        i = int(np.argmax(fl > fu))
+        raise ValueError(f"f_lower must be <= f_upper for every rule: rule {i} (from 0) has "
+                         f"{float(fl[i])!r} > {float(fu[i])!r}")
     scale = fu.max()
     if not scale > (-np.inf if log else 0):
         hint = "" if log else (" (far outside the sets the firing underflows: give "
@@ -88,7 +90,9 @@ def _as_rules(f_lower, f_upper, c_left, c_right, log=False):
         raise ValueError(f"at least one rule must fire: all f_upper are "
                          f"{'-inf' if log else '0'}{hint}")
     if (cl > cr).any():
-        raise ValueError("c_left must be <= c_right for every rule")
+        i = int(np.argmax(cl > cr))
+        raise ValueError(f"c_left must be <= c_right for every rule: rule {i} (from 0) has "
+                         f"{float(cl[i])!r} > {float(cr[i])!r}")
     # The result is invariant to one common factor: divide by the largest f_upper so that
     # sums cannot overflow (f near 1e308); a largest f_upper of 1 leaves every bit as is.
     if log:

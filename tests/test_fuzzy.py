@@ -665,6 +665,13 @@ def test_km_and_ekm_take_a_finely_sampled_set_in_linear_memory():
 # ---------------------------------------------------------------- bad input
 
 
+class _Bounds:
+    """A set of one's own: anything with bounds(x) -> (lower, upper)."""
+
+    def __init__(self, bounds):
+        self.bounds = bounds
+
+
 GOOD = dict(f_lower=[0.1, 0.2], f_upper=[0.3, 0.4], c_left=[0.0, 1.0], c_right=[0.5, 1.5])
 T1 = IT2Gaussian.type1(0.0, 0.1)  # covers [-0.5, 0.5], nothing near 50
 
@@ -712,10 +719,12 @@ T1 = IT2Gaussian.type1(0.0, 0.1)  # covers [-0.5, 0.5], nothing near 50
         (lambda: BASES["paper"](np.zeros((3, 2))), "use Basis.batch"),
         (lambda: BASES["paper"].batch(np.zeros((3, 4))), r"shape \(\.\.\., 2\)"),
         (lambda: tr.centroid(**{**GOOD, "f_upper": [0.3]}), "shape mismatch"),
-        (lambda: tr.centroid(**{**GOOD, "f_lower": [0.5, 0.2]}), "f_lower must be <= f_upper"),
+        (lambda: tr.centroid(**{**GOOD, "f_lower": [0.5, 0.2]}),
+         r"f_lower must be <= f_upper for every rule: rule 0 \(from 0\) has 0.5 > 0.3"),
         (lambda: tr.centroid(**{**GOOD, "f_lower": [-0.1, 0.2]}), "f_lower must be >= 0"),
         (lambda: tr.centroid([0, 0], [0, 0], [0, 1]), "all f_upper are 0"),
-        (lambda: tr.centroid(**{**GOOD, "c_right": [-1, 2]}), "c_left must be <= c_right"),
+        (lambda: tr.centroid(**{**GOOD, "c_right": [-1, 2]}),
+         r"c_left must be <= c_right for every rule: rule 0 \(from 0\) has 0.0 > -1.0"),
         (lambda: tr.centroid(**{**GOOD, "c_left": [np.nan, 1]}), "c_left must be finite"),
         (lambda: tr.centroid([], [], []), "non-empty 1-D"),
         (lambda: tr.centroid([0.0, np.nan], [0.0, 0.0], [0, 1], log=True), "logarithms"),
@@ -734,6 +743,10 @@ T1 = IT2Gaussian.type1(0.0, 0.1)  # covers [-0.5, 0.5], nothing near 50
         (lambda: set_centroid(T1, []), "non-empty 1-D array of sample"),
         (lambda: set_centroid(T1, np.zeros((2, 3))), "1-D array of sample"),
         (lambda: set_centroid(T1, [50.0, 60.0]), "0 at every sample point"),
+        (lambda: set_centroid(_Bounds(lambda x: (x[:2], x[:2])), np.ones(5)),
+         r"a lower and an upper membership per sample point, shape \(5,\); got \(2,\) and"),
+        (lambda: set_centroid(_Bounds(lambda x: (x, x - 0.5 * (x > 1))), [0.5, 1.0, 1.5]),
+         r"lower membership exceeds its upper one at x = 1.5 \(sample 2\): 1.5 > 1.0"),
         (lambda: IT2Partition.uniform(k="5"), "k must be an integer >= 2, got '5'"),
         (lambda: IT2Partition.uniform(k=None), "k must be an integer >= 2, got None"),
         (lambda: RuleGrid.uniform(n_inputs=True), "n_inputs must be a positive integer"),
@@ -866,3 +879,15 @@ def test_interval_and_output_take_a_batch_of_inputs():
     assert isinstance(system.output(x[0, 0]), float)  # one input: a float, as before
     with pytest.raises(ValueError, match=r"x must have shape \(2,\) or \(\.\.\., 2\), got \(4, 3\)"):
         system.output(np.zeros((4, 3)))
+
+
+def test_a_batch_of_no_inputs_gives_empty_results():
+    """firing(np.zeros((0, 2))) raised numpy's "cannot reshape array of size 0", and
+    IT2System.interval an IndexError, where Basis.batch gave shape (0, 25) (a user trial)."""
+    grid = RuleGrid.uniform()
+    system = IT2System(grid, np.arange(25.0))
+    for x in (np.zeros((0, 2)), np.zeros((3, 0, 2))):
+        batch = x.shape[:-1]
+        assert [f.shape for f in (*grid.firing(x), *grid.log_firing(x))] == [batch + (25,)] * 4
+        assert system.interval(x).shape == batch + (2,) and system.output(x).shape == batch
+    assert system.interval(np.zeros((2, 3, 2))).shape == (2, 3, 2)  # and a full batch as before
