@@ -315,9 +315,20 @@ class Compose(_Timed):
         return u
 
     def validate(self, n: int, duration: float) -> None:
-        """Validate every composed fault against ``n`` joints and ``duration`` s."""
-        for f in self.faults:
-            f.validate(n, duration)
+        """Validate every composed fault against ``n`` joints and ``duration`` s: one
+        ValueError saying what each part that does not fit has wrong, not the first's
+        only (which would hide the next until the first is mended)."""
+        errors = []
+        for i, f in enumerate(self.faults):
+            try:
+                f.validate(n, duration)
+            except ValueError as exc:
+                errors.append(f"part {i + 1} ({type(f).__name__}): {exc}")
+        if len(errors) == 1:
+            raise ValueError(f"Compose, {errors[0]}")
+        if errors:
+            raise ValueError(f"Compose, {len(errors)} of its {len(self.faults)} parts do not "
+                             "fit: " + "; ".join(errors))
 
 
 #: The fault kinds whose ``apply`` is u + b(t), with b(t) elementwise in t (exact types: a

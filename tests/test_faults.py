@@ -367,3 +367,20 @@ def test_a_callable_payload_is_checked_at_the_runs_last_instant_too():
     with pytest.raises(ValueError):
         CallablePayload(lambda t: 1.0 if t < 2 else -1.0).validate(2.0)
     CallablePayload(lambda t: 1.0 if t <= 2 else -1.0).validate(2.0)
+
+
+def test_a_compose_says_what_each_of_its_parts_has_wrong_at_once():
+    """Only the first part's onset outside the run was said; mended, the next one's came
+    (a user trial)."""
+    both = faults.Compose(faults.LossOfEffectiveness(0.4, 1.0, joints=(0,), n=3),
+                          faults.Drift(50.0, 2.0, limit=100.0, joints=(2,), n=3))
+    with pytest.raises(ValueError) as info:
+        both.validate(3, 0.9)
+    assert str(info.value) == (
+        "Compose, 2 of its 2 parts do not fit: part 1 (LossOfEffectiveness): fault onset(s) "
+        "[1.] s of joint(s) 1 (counting from 1) lie outside the run [0, 0.9) s; part 2 "
+        "(Drift): fault onset(s) [2.] s of joint(s) 3 (counting from 1) lie outside the run "
+        "[0, 0.9) s")
+    with pytest.raises(ValueError, match=r"^Compose, part 2 \(Drift\): fault onset\(s\) \[2\.\]"):
+        both.validate(3, 1.5)
+    both.validate(3, 2.5)

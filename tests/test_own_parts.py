@@ -124,7 +124,8 @@ def test_a_diagnostic_named_eps_hat_is_not_taken_for_aft2bc(tmp_path):
     assert not (tmp_path / "adaptive_states.png").exists() and len(written) == 10
     assert tmp_path / "diagnostics.png" in written  # its own eps_hat, drawn as it is
     saved = Trace.load(tmp_path / "traces" / "pd-est.npz")
-    assert saved.meta.pop("conditions") == [] and saved == traces["pd-est"]
+    assert saved.meta.pop("conditions") == ["Duration 0.2 s (the test's: 25 s)."]  # its meta's
+    assert saved == traces["pd-est"]
 
 
 class _ScalarsAtRest:
