@@ -18,13 +18,18 @@ from ._fault_base import _Fault, _validate_fit, checked_onsets
 from .reference import OMEGA_EQ50, Cycloid, eq50
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """One experiment, called ``name``. ``q0`` [rad] and ``dq0`` [rad/s] are the plant's
     initial state, shape (n,) (``dq0`` None: at rest); ``reference`` follows
     :class:`reference.Reference`; ``payload`` is m0(t) [kg] (:mod:`puma_ftc.payloads`);
     ``fault`` maps commanded to applied torque (:mod:`puma_ftc.faults`); ``duration`` in s;
-    ``description``: one line of text; ``meta``: the factory's settings (e.g. ``omega``)."""
+    ``description``: one line of text; ``meta``: the factory's settings (e.g. ``omega``).
+
+    A scenario is equal only to itself, and hashable, as its reference, payload and fault
+    are (``==`` of two with equal parts compared their arrays and raised numpy's "truth
+    value of an array is ambiguous"); what it is, is the trace's ``meta`` (its parts
+    described, :func:`run_record.describe`)."""
 
     name: str
     reference: object

@@ -22,6 +22,7 @@ joints or the PUMA.
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 
@@ -58,9 +59,15 @@ class SimulationDiverged(RuntimeError):
 
 
 def _what(x) -> str:
-    """``x`` for an error message: a string as itself, anything else by its type (a model's
-    repr runs to many lines)."""
-    return repr(x) if isinstance(x, str) else type(x).__name__
+    """``x`` for an error message: a string as itself, a class or function by its name and
+    what to do with it, anything else by its type (a model's repr runs to many lines)."""
+    if isinstance(x, str):
+        return repr(x)
+    if isinstance(x, type):  # simulate(robot, PD, ...): "got ABCMeta" said nothing
+        return f"the class {x.__name__} itself (an instance is meant: {x.__name__}(...))"
+    if inspect.isfunction(x):
+        return f"the function {x.__name__} (what it returns is meant: {x.__name__}(...))"
+    return type(x).__name__
 
 
 def simulate(plant, controller: Controller, scenario: Scenario,
@@ -73,6 +80,9 @@ def simulate(plant, controller: Controller, scenario: Scenario,
     MemoryError, before the run, if its record would not fit in the memory free here.
     """
     plant = _checked_plant(plant, controller, scenario, options)
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress must be None or called as progress(k, n_samples), got "
+                         f"{progress!r}")
     n = plant.nv
     duration = options.duration or scenario.duration
     scenario.validate(duration, options.rate)
@@ -201,6 +211,10 @@ def _checked_plant(plant, controller, scenario, options):
     if not isinstance(controller, Controller):  # a name had no attribute 'reset'
         raise ValueError(f"controller must be a Controller, got {_what(controller)} (by name: "
                          "make_controller(name), or puma_ftc.run)")
+    if not (isinstance(controller.name, str) and controller.name):  # it names the run
+        raise ValueError(f"controller {type(controller).__name__}'s name must be a non-empty "
+                         f"string (it names the run, as compare requires), got "
+                         f"{controller.name!r}")
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {_what(scenario)} (by name: "
                          "get_scenario(name), or puma_ftc.run)")

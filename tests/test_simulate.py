@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+import re
 import select
 import signal
 import subprocess
@@ -1546,3 +1547,29 @@ def test_a_divergence_stays_the_error_when_its_part_cannot_be_recorded(robot):
     with pytest.raises(SimulationDiverged) as info:
         simulate(robot, PID(), sc)
     assert info.value.trace is None
+
+
+def test_a_scenario_is_equal_to_itself_only_and_hashable():
+    """s == s.replace(q0=s.q0.copy()) raised numpy's "truth value of an array is
+    ambiguous", and hash(s) a TypeError (a user trial); its parts compare by identity."""
+    s = get_scenario("test2")
+    other = s.replace(q0=s.q0.copy())
+    assert s == s and s != other and {s: 1, other: 2}[other] == 2
+    assert s.reference == other.reference  # the same parts, shared
+
+
+def test_a_class_a_function_a_progress_or_a_name_that_is_wrong_says_so():
+    """simulate(robot, PD, ...) said "got ABCMeta"; progress="yes" "'str' object is not
+    callable" after the set-up; a name of None ran (compare refuses it) (a user trial)."""
+    robot, sc = load_puma(), get_scenario("test1-nofault", duration=0.01)
+    for args, message in (
+            ((PID, sc), "got the class PID itself (an instance is meant: PID(...))"),
+            ((PID(), test1), "got the function test1 (what it returns is meant: test1(...))")):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            simulate(robot, *args)
+    with pytest.raises(ValueError, match="progress must be None or called as progress"):
+        simulate(robot, PID(), sc, progress="yes")
+    nameless = PID()
+    nameless.name = None
+    with pytest.raises(ValueError, match="PID's name must be a non-empty string"):
+        simulate(robot, nameless, sc)
