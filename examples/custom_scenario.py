@@ -56,7 +56,8 @@ def scenario(duration=8.0, wobble=150.0):
     move = MinimumJerk(q0=np.radians([0.0, -20.0, 30.0]), qf=np.radians([40.0, 10.0, -10.0]),
                        T=4.0)
     reference.check(move, duration)  # derivatives and shapes, before anything runs
-    disturbance = faults.CallableFault(
+    disturbance = faults.CallableFault(  # joints=(1,): the second joint (faults number
+        # joints from 0, as arrays do; tables and messages count from 1: "joint 2")
         lambda t, u: u + wobble * np.sin(2 * np.pi * 0.5 * t), onset=3.0, joints=(1,), n=3)
     carried = faults.CallablePayload(lambda t: 5.0 if 1.0 <= t < 6.0 else 0.0)
     return Scenario(name="min-jerk", reference=move, payload=carried, fault=disturbance,

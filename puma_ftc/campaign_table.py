@@ -123,10 +123,12 @@ def read_results(out, spec: Spec | str | Path | dict | None = None) -> list[dict
     """``out/results.csv`` as dicts with numbers as floats (parameters, metrics, times),
     except ``run``, the integer parameters (``seed``) and the arguments of a scenario of
     one's own whose default is an int (``args.<name>.<argument>``, written without a point)
-    as ints (a seed past 2**53 read as a float is another seed), and True/False as bools (gains such as the backstepping's ``cross_term``);
-    with ``spec`` (a :class:`Spec`, a path or a dict, as :func:`run_campaign` takes it),
-    only its runs, in spec order, ``run`` their index in it (the file keeps the index in the
-    spec that wrote each row)."""
+    as ints (a seed past 2**53 read as a float is another seed), and True/False as bools
+    (gains such as the backstepping's ``cross_term``); with ``spec`` (a :class:`Spec`, a
+    path or a dict, as :func:`run_campaign` takes it), only its runs, in spec order, ``run``
+    their index in it (the file keeps the index in the spec that wrote each row): those the
+    table has, so fewer than ``len(spec.runs())`` while some are not done (or have a new
+    key: a file of one's own edited since); :func:`run_campaign` runs those."""
     if spec is not None and not isinstance(spec, Spec):  # 'str' object has no attribute 'runs'
         from .campaign_spec import load_spec, parse_spec
         spec = parse_spec(spec) if isinstance(spec, dict) else load_spec(spec)
