@@ -274,7 +274,7 @@ class _Loop:
             m0 = m0_c[i]
             q, v = _rk4(lambda q_, v_, tau: accel(q_, v_, tau, m0), q, v, u_f, dt, substeps)
             speed = np.abs(v).max(axis=1)
-            if not np.all(speed < self.max_speed):
+            if not np.all(speed <= self.max_speed):  # as simulate: beyond the bound (or NaN)
                 q, v = self._diverged(sample_times(k + 1, self.rate), q, v, speed)
         self.q, self.v = q, v
         self.indices.update(k0, e_c, u_c)
@@ -313,7 +313,7 @@ class _Loop:
         """Mark the runs that just left the admissible region and put every dead run back
         at rest at its q0. A dead run is still stepped (the batch keeps its shape) and put
         back whenever it leaves the region again; its indices and trace are discarded."""
-        bad = np.flatnonzero(~(speed < self.max_speed) & self.alive)
+        bad = np.flatnonzero(~(speed <= self.max_speed) & self.alive)
         for b in bad:
             reason = "non-finite state" if not np.isfinite(speed[b]) else \
                 f"|dq| = {speed[b]:.6g} > max_speed = {self.max_speed[b]:g} rad/s"

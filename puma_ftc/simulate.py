@@ -231,9 +231,10 @@ def _checked_plant(plant, controller, scenario, options):
 
 def _check_step(k, q, v, q1, v1, u_f, fault, options):
     """Raise the :class:`SimulationDiverged` for the step from (q, v) at sample ``k`` to
-    (q1, v1) at k + 1, unless every |q̇_i| of v1 is below ``options.max_speed`` after all."""
+    (q1, v1) at k + 1, unless every |q̇_i| of v1 is within ``options.max_speed`` after all
+    (the bound itself is admissible: what diverges is beyond it)."""
     max_speed = options.max_speed
-    if np.abs(v1).max() < max_speed:
+    if np.abs(v1).max() <= max_speed:  # NaN fails it too
         return
     t, t1 = sample_times(k, options.rate), sample_times(k + 1, options.rate)
     if not np.isfinite(u_f).all():  # the fault's torque at t did it

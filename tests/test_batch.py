@@ -453,3 +453,14 @@ def test_a_run_that_dies_is_put_at_rest_so_its_state_never_reaches_the_others():
     assert b.status == ["ok", "diverged"]
     alone = metrics.of_trace(simulate(ClosedFormPlant(), AFT2BC(), s))
     assert _close(b.metrics[0]["IAE"], alone["IAE"])
+
+
+def test_a_speed_at_the_bound_is_admissible_as_in_simulate():
+    """|q̇| = max_speed diverged ("|dq| = 7.7 > max_speed = 7.7"), in the batch and in
+    simulate alike; beyond it does."""
+    s = test1(fault=False, duration=0.2)
+    free = simulate_batch([s], PID(), SimOptions(duration=0.2), traces=True).traces[0]
+    peak = float(np.abs(free.dq).max())
+    at = simulate_batch([s, s], PID(), [SimOptions(duration=0.2, max_speed=peak),
+                                        SimOptions(duration=0.2, max_speed=peak * (1 - 1e-12))])
+    assert at.status == ["ok", "diverged"]

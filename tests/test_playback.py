@@ -21,6 +21,7 @@ import threading
 import time
 import types
 import urllib.request
+import warnings
 from pathlib import Path
 
 import meshcat.geometry as mg
@@ -1079,6 +1080,10 @@ def test_more_fault_switches_than_the_clip_draws_are_drawn_first_and_warned_of(
         "faster is not drawn as it ran)")
     assert set(tr.t[switches[:10]]) <= set(frames.times)
     assert not set(tr.t[switches[10:]]) & set(frames.times)
+    monkeypatch.setattr(playback, "MAX_FRAMES", switches.size)  # exactly as many: all drawn
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # and no warning
+        assert set(tr.t[switches]) <= set(playback._frames(robot, geoms, samples, 1 / 6.6).times)
     # the command's warning is a warning still (recorded here), and on the command line it
     # reads as the command's own, not as Python's file and line; 4 ms pulses for 6.5 s
     (tmp_path / "mine.py").write_text(

@@ -1436,6 +1436,10 @@ def test_the_speed_bound_is_each_joints_speed(robot):
     again = simulate(robot, make_controller("pid"), sc,
                      SimOptions(duration=0.2, max_speed=peak * (1 + 1e-12)))
     assert again == replace(free, meta=again.meta)
+    # the bound itself is admissible (|q̇| > max_speed diverges, as the docs and the
+    # message say; at the bound it read "|dq| = 7.7 > max_speed = 7.7")
+    at = simulate(robot, make_controller("pid"), sc, SimOptions(duration=0.2, max_speed=peak))
+    assert at == replace(free, meta=at.meta)
 
 
 def test_rate_and_speed_bound_of_any_float_type_are_python_floats(robot):
