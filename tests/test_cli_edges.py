@@ -571,3 +571,20 @@ def test_a_campaign_s_last_line_leaves_no_tail_of_the_one_before(terminal):
     last = terminal.getvalue().split("\r")[-1]
     assert re.fullmatch(r"c: 2/2 runs \[#{20}\] 100 % 0 s +", last), last
     assert len(last) == len(terminal.getvalue().split("\r")[-2])
+
+
+def test_a_closed_or_plain_stream_is_no_terminal(terminal):
+    import io
+
+    from puma_ftc.cli_util import is_terminal
+    closed = io.StringIO()
+    closed.close()  # isatty() raises ValueError on it
+    assert is_terminal(terminal) and not is_terminal(io.StringIO()) and not is_terminal(closed)
+    assert not is_terminal(object())  # no isatty at all
+
+
+def test_traces_and_no_plot_without_out_name_traces_first(capsys):
+    """The checks' order of _compare_checks: --traces before --no-plot, both before any run."""
+    assert cli.main(["compare", "test2", "--traces", "--no-plot"]) == 2
+    assert capsys.readouterr().err == ("puma-ftc: error: --traces writes into the --out "
+                                       "directory: give --out DIR\n")
