@@ -10,6 +10,7 @@ import csv
 import io
 import json
 import zipfile
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -156,7 +157,8 @@ class Trace:
         (``eps_hat1``…, its values flattened in C order; its name alone for a diagnostic of
         shape (samples,); ``diagnostic.q1``… for one whose columns a signal's names
         already take), 10 significant digits; a header name with a comma or a quote is
-        quoted as CSV. Returns the path. An export for other tools, not a file format: it
+        quoted as CSV; ValueError, nothing written, if two columns would have one name (a
+        diagnostic ``a`` of 11 values beside one called ``a1``). Returns the path. An export for other tools, not a file format: it
         has no reader and leaves out the meta (:meth:`save` keeps everything)."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
@@ -176,6 +178,10 @@ class Trace:
             own = [key] if one else [f"{key}{i + 1}" for i in range(value.shape[1])]
             cols.append(value)
             names += [f"diagnostic.{c}" for c in own] if signals & set(own) else own
+        repeated = sorted(n for n, count in Counter(names).items() if count > 1)
+        if repeated:  # {"q1": ..., "diagnostic.q1": ...}, or "a" of 11 beside "a1"
+            raise ValueError(f"the diagnostics' columns would repeat {repeated} in the CSV "
+                             "header (a reader would take one for the other): rename one")
         table = np.hstack(cols)
         header = io.StringIO()
         csv.writer(header, lineterminator="").writerow(names)

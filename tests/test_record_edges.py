@@ -79,6 +79,13 @@ def test_csv_columns_are_in_the_documented_order(tmp_path):
                                        "diagnostic.fault3", "diagnostic.t"] + [
         f"a,b{i}" for i in range(1, 7)]
     assert len(set(header)) == len(header) == len(first)
+    # two diagnostics whose columns would share a name: refused, nothing written (a user
+    # trial: "q1" and "diagnostic.q1" both became diagnostic.q1)
+    for clash in ({"q1": np.ones(T), "diagnostic.q1": np.ones(T)},
+                  {"a": np.ones((T, 11)), "a1": np.ones(T)}):
+        with pytest.raises(ValueError, match="would repeat .* in the CSV header"):
+            dataclasses.replace(tr, diagnostics=clash).to_csv(tmp_path / "clash.csv")
+        assert not (tmp_path / "clash.csv").exists()
 
 
 def test_a_band_given_as_an_array_is_copied_not_aliased():
