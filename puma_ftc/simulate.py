@@ -348,7 +348,13 @@ def run(scenario="test1", controller="pid", plant: str = "pinocchio",
             robot, scenario = generic_scenarios.get(scenario, **sized)
         return simulate(make_plant(plant, robot), controller, scenario, options, progress)
     if isinstance(scenario, str):
-        scenario = get_scenario(scenario)
+        try:
+            scenario = get_scenario(scenario)
+        except ValueError as exc:
+            if not str(exc).startswith("unknown scenario"):
+                raise
+            raise ValueError(f"{exc}; of other robots: "
+                             f"{', '.join(generic_scenarios.REGISTRY)}") from None
     if isinstance(controller, str):
         controller = make_controller(controller, nominal=load_puma())
     return simulate(make_plant(plant, load_puma()), controller, scenario, options, progress)

@@ -730,3 +730,6 @@ def test_puma_ftc_run_takes_another_robots_scenario_as_the_command_does():
     assert puma_ftc.run("ur5-3dof", mine, options=options).meta["controller"] == "pid"
     with pytest.raises(ValueError, match="ur5-3dof runs on the pinocchio plant only"):
         puma_ftc.run("ur5-3dof", "pid", plant="closed-form")
+    with pytest.raises(ValueError, match=r"unknown scenario 'ur6'; known: test1, .*; of other "
+                                         r"robots: .*ur5-3dof"):
+        puma_ftc.run("ur6", "pid")
