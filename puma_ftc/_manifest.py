@@ -1,15 +1,17 @@
 """Which files a command wrote into its ``--out`` folder, so that the next one there
 replaces those and no other.
 
-``compare --out`` (:func:`compare_report.write_report`), ``run --out`` and a campaign end
-by writing :data:`NAME` beside their files: ``{"command": "compare", "files": ["table.md",
+``compare --out`` (:func:`compare_report.write_report`), ``run --out`` and a campaign keep
+:data:`NAME` beside their files: ``{"command": "compare", "files": ["table.md",
 "traces/pid.npz", ...]}``, the paths relative to the folder with ``/``. The next command
 of the same kind there removes the listed files it does not write again (a figure of
 another test, a trace of a run that now diverged), and only those: a file of one's own in
-the folder, whatever its name, is in no list. The list is written once everything else
-is: after a failure the last complete list stands (the files of the failed call it does
-not name stay, unlisted). A folder without a list (written before there was one, or whose
-list was deleted) is known by the names of its files, as each command documents.
+the folder, whatever its name, is in no list. A command writes the list as it starts (the
+earlier call's files, none in a fresh folder), and again as it ends (:class:`Writing`):
+after a success its own files; after a failure or Ctrl-C the earlier ones still there and
+those it wrote before it stopped, so that the next call knows both. A folder without a
+list (written before there was one, or whose list was deleted) is known by the names of
+its files, as each command documents.
 """
 
 from __future__ import annotations
@@ -39,7 +41,48 @@ def listed(out, command: str) -> list[Path] | None:
     record = _read(out)
     if record is None or record["command"] != command:
         return None
-    return [out / name for name in record["files"] if _plain(name) and (out / name).is_file()]
+    root = out.resolve()
+    return [out / name for name in record["files"] if _plain(name) and _inside(out / name, root)]
+
+
+def _inside(path: Path, root: Path) -> bool:
+    """Whether ``path`` is a file whose real place is below ``root`` (a listed name through
+    a symbolic link to another folder is not the folder's); False where the name cannot be
+    looked up (too long, ...)."""
+    try:
+        return path.is_file() and path.resolve().is_relative_to(root)
+    except OSError:
+        return False
+
+
+class Writing:
+    """The list of one call of ``command`` into ``out``, whose earlier files (as listed,
+    or known by name) are ``earlier``: written as it is made (those files), then by
+    :meth:`done` or :meth:`failed`. :meth:`add` each file as it is written."""
+
+    def __init__(self, out, command: str, earlier):
+        self.out, self.command = Path(out), command
+        self.earlier, self.written = list(earlier), []
+        write(self.out, command, self.earlier)  # a fresh folder: an empty list, its own
+
+    def add(self, path):
+        """Note ``path`` as written by this call; returns it."""
+        self.written.append(Path(path))
+        return path
+
+    def done(self) -> list[Path]:
+        """After a success: remove the earlier files not written again, list the written
+        ones; returns those removed (sorted)."""
+        removed = sorted(set(self.earlier) - set(self.written))
+        for old in removed:
+            old.unlink(missing_ok=True)
+        write(self.out, self.command, self.written)
+        return removed
+
+    def failed(self) -> None:
+        """After a failure (or Ctrl-C): list the earlier files still there and the written
+        ones, so that the next call replaces both."""
+        write(self.out, self.command, [*(p for p in self.earlier if p.is_file()), *self.written])
 
 
 def write(out, command: str, paths) -> Path:

@@ -156,8 +156,9 @@ def run_campaign(spec, out, executor=None, *, progress: bool = True, plot: bool 
     or :class:`DaskExecutor` (not closed here). ``progress``: draw a progress bar on
     ``stream`` (default ``sys.stderr``); ``plot``: write the figures
     (:func:`campaign_plot.plot_campaign`); the figures of an earlier call there that this
-    one does not draw are removed (:func:`campaign_plot.figure_files`: one's own files
-    stay), and ``out`` gets the list of the campaign's files (:data:`_manifest.NAME`);
+    one does not draw are removed (:func:`campaign_plot.figure_files`: in a folder with
+    the list of the campaign's files, :data:`_manifest.NAME`, which ``out`` gets, a file of
+    one's own stays whatever its name);
     ``batch``: max runs per lock-step batch (None: the spec's). RuntimeError if another
     campaign is running in ``out``."""
     t0 = time.perf_counter()
@@ -222,14 +223,28 @@ def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
 def _run(spec, out, executor, progress, plot, batch, stream, t0):
     from .campaign_plot import figure_files
 
-    conditions, now = _conditions_of(spec, out)  # refuses other options or plant,
-    earlier = figure_files(out)  # before a table is written in a folder of one's own
-    results = ResultsFile(out / RESULTS, columns(spec))  # then other columns, first
-    write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n")
-    write_text_atomically(out / "spec.toml", spec.source)
-    files = [out / RESULTS, conditions, out / "spec.toml",
-             *write_sources(spec.controllers, spec.runs(), out),  # the code their rows run
-             *write_sources(spec.scenarios, spec.runs(), out)]
+    conditions, now = _conditions_of(spec, out)  # refuses other options or plant, first
+    kept = [p for p in _manifest.listed(out, "campaign") or [] if p.suffix != ".png"]
+    files = _manifest.Writing(out, "campaign", [*figure_files(out), *kept])  # before a table
+    try:
+        for path in kept:  # an earlier call's table and code stay listed, never removed
+            files.add(path)
+        return _run_listed(spec, out, executor, progress, plot, batch, stream, t0,
+                           conditions, now, files)
+    except BaseException:  # Ctrl-C too: the next call knows what this one wrote
+        files.failed()
+        raise
+
+
+def _run_listed(spec, out, executor, progress, plot, batch, stream, t0, conditions, now,
+                files):
+    """:func:`_run` once the list of files ``files`` (:class:`_manifest.Writing`) is kept."""
+    results = ResultsFile(files.add(out / RESULTS), columns(spec))  # other columns: refused
+    write_text_atomically(files.add(conditions), json.dumps(now, sort_keys=True) + "\n")
+    write_text_atomically(files.add(out / "spec.toml"), spec.source)
+    for path in (*write_sources(spec.controllers, spec.runs(), out),  # the code their rows run
+                 *write_sources(spec.scenarios, spec.runs(), out)):
+        files.add(path)
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]
@@ -251,15 +266,12 @@ def _run(spec, out, executor, progress, plot, batch, stream, t0):
     figures = []
     if plot and table:
         from .campaign_plot import plot_campaign
-        figures = plot_campaign(read_results(out, spec), out, spec.plot, spec.grid, spec.name)
-    removed = sorted(set(earlier) - set(figures))
-    for old in removed:  # an earlier call's figure, which this one does not draw
-        old.unlink(missing_ok=True)
+        figures = plot_campaign(read_results(out, spec), out, spec.plot, spec.grid, spec.name,
+                                saved=files.add)
     _write_parquet(out, spec)
-    parquet = out / "results.parquet"  # if pyarrow is installed
-    kept = [p for p in _manifest.listed(out, "campaign") or [] if p.suffix != ".png"]
-    _manifest.write(out, "campaign", {*kept, *files, *figures,  # an earlier call's code too
-                                      *([parquet] if parquet.is_file() else [])})
+    if (out / "results.parquet").is_file():  # pyarrow is installed
+        files.add(out / "results.parquet")
+    removed = files.done()  # an earlier call's figures that this one does not draw
     return CampaignResult(out, table, ran, len(runs) - len(pending), errors,
                           time.perf_counter() - t0, figures, removed)
 

@@ -68,16 +68,17 @@ def _total(row, metric):
     return max(vals) if metric == "recovery_time" else sum(vals)
 
 
-def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> list[Path]:
+def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign",
+                  saved=None) -> list[Path]:
     """Write the figures of ``rows`` (typed, as :func:`campaign.read_results`) into the
     directory ``out``; return their paths. ``cfg``: the spec's [plot] (``x``, ``y``,
     ``metric``, default "IAE"); ``grid``: the spec's [grid] ({parameter: values}), whose
     first two swept scalar axes other than ``controller`` (one heat map per controller)
     are the default ``x`` and ``y`` (no ``x``: no heat map); ``name``: the campaign's
     name, which starts the titles. ``recovery_time.png`` only if some run has a fault
-    (or diverged): else it would be an empty box plot. (:func:`campaign.run_campaign`
-    removes the figures of an earlier call that these rows do not draw,
-    :func:`figure_files`.)"""
+    (or diverged): else it would be an empty box plot. ``saved``: called with each path
+    as soon as it is written. (:func:`campaign.run_campaign` removes the figures of an
+    earlier call that these rows do not draw, :func:`figure_files`.)"""
     out = Path(out)
     metric = cfg.get("metric", "IAE")
     x, y = plot_axes(grid, cfg)
@@ -85,8 +86,12 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign") -> l
     if x is not None:
         written.append(_save(_heatmaps(rows, _groups(rows, (x, y)), x, y, metric, name),
                              out / f"sweep_{metric}.png"))
+        if saved is not None:
+            saved(written[-1])
     if any(r["status"] != "ok" or not np.isnan(_total(r, "recovery_time")) for r in rows):
         written.append(_save(_recovery(rows, _groups(rows, ()), name), out / "recovery_time.png"))
+        if saved is not None:
+            saved(written[-1])
     return written
 
 

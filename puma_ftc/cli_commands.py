@@ -190,28 +190,31 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
     trace.csv and the figures; then the earlier run's files that were not rewritten are
     removed (those of its list, :data:`_manifest.NAME`; without one, those of
     :data:`RUN_FILES` if ``out`` holds an earlier run: its metrics.json, with a run's
-    keys), and the list of this one's written."""
+    keys), and the list of this one's written (:class:`_manifest.Writing`)."""
     from . import metrics
 
     stale = _manifest.listed(out, "run")
     if stale is None:  # no list: an earlier run is known by its metrics.json, its files by name
         earlier = _is_run_record(out / "metrics.json")
         stale = [out / name for name in RUN_FILES if earlier and (out / name).is_file()]
-    stale = set(stale)
+    files = _manifest.Writing(out, "run", stale)
     trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
-    written = [trace.save(out / "trace.npz"), out / "metrics.json"]
-    _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
-                                       "metrics": metrics.to_jsonable(m)})
-    if csv:
-        written.append(trace.to_csv(out / "trace.csv"))
-    if figures:
-        from .plots import run_figures
-        written += run_figures(trace, out)
-    for old in stale - set(written):
-        old.unlink(missing_ok=True)
-    _manifest.write(out, "run", written)
+    try:
+        files.add(trace.save(out / "trace.npz"))
+        _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
+                                           "metrics": metrics.to_jsonable(m)})
+        files.add(out / "metrics.json")
+        if csv:
+            files.add(trace.to_csv(out / "trace.csv"))
+        if figures:
+            from .plots import run_figures
+            run_figures(trace, out, saved=files.add)
+    except BaseException:  # the next run replaces what this one wrote, too
+        files.failed()
+        raise
+    files.done()
     print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (f", {out}/trace.csv" if csv else "")
-          + (f", the figures in {out}" if figures else "") + _removed(out, stale))
+          + (f", the figures in {out}" if figures else "") + _removed(out, files.earlier))
 
 
 def compare_command(args) -> int:

@@ -49,14 +49,14 @@ OUTPUTS = {"run": "metrics.json", "compare": "table.md", "campaign": "results.cs
 def check_not_another_commands(out, command: str) -> None:
     """ValueError if the directory ``out`` holds the output of another command than
     ``command`` (its file of :data:`OUTPUTS`, or its list of files,
-    :data:`_manifest.NAME`): the two's files would mix, and each removes or appends to
-    what it takes for its own."""
+    :data:`_manifest.NAME`, naming a file still there): the two's files would mix, and
+    each removes or appends to what it takes for its own."""
     for other, name in OUTPUTS.items():
         if other != command and (Path(out) / name).is_file():
             raise ValueError(f"--out {out} holds the output of `puma-ftc {other}` ({name}): "
                              "choose another directory")
-    listed = _manifest.command_of(out)  # its files known from their list only
-    if listed is not None and listed != command:
+    listed = _manifest.command_of(out)  # its files known from their list only (if any is
+    if listed not in (None, command) and _manifest.listed(out, listed):  # still there)
         raise ValueError(f"--out {out} holds the output of `puma-ftc {listed}` (its list of "
                          f"files, {_manifest.NAME}): choose another directory")
 

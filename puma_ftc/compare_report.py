@@ -171,8 +171,8 @@ def report_names() -> list[str]:
 
 def report_files(out: str | Path) -> list[Path]:
     """The files of a :func:`write_report` in ``out`` as they are now: what a new report
-    there replaces. Those its list names (:data:`_manifest.NAME`, written last by each
-    report), if it has one: a file of one's own in a report's folder is not the report's,
+    there replaces. Those its list names (:data:`_manifest.NAME`, kept by each report),
+    if it has one: a file of one's own in a report's folder is not the report's,
     whatever its name. A folder without a list is known by names: if it holds a report (its
     ``table.md`` or ``table.csv``), the files of :func:`report_names` there and
     ``traces/<name>.npz`` of each controller its ``table.csv`` lists (another ``.npz``
@@ -225,8 +225,9 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     of an earlier report in ``out`` (:func:`report_files`) that this one does not write
     (another test's figures, a trace of a run that now diverged or was not asked for) are
     removed once the report is written, so that ``out`` holds one report; other files
-    (an ``.npz`` of one's own in ``traces`` too) are left alone; the list of the files
-    written, :data:`_manifest.NAME`, is the last. Returns the paths written (not the
+    (an ``.npz`` of one's own in ``traces`` too) are left alone; the list of the report's
+    files, :data:`_manifest.NAME`, is written first and last (after a failure it lists
+    what was written too, :class:`_manifest.Writing`). Returns the paths written (not the
     list's); ValueError, before anything is written, if ``traces`` is empty (every
     controller diverged), ``proposed`` names neither a trace nor a failure,
     ``paper_figures=True`` is given a name that is not a test's, or, with ``save_traces``,
@@ -248,27 +249,32 @@ def write_report(out: str | Path, scenario_name: str, traces: dict, failures: di
     if save_traces:
         check_trace_names(list(traces))
     out.mkdir(parents=True, exist_ok=True)
-    stale = report_files(out)
     tab = table(traces, band)
     header = f"# {scenario_name}: performance indices\n\n" + notes_text(notes)
     legend = "\n" + textwrap.fill(metrics.LEGEND, 90) + "\n"
-    written = [write_text_atomically(out / "table.md", header + markdown(tab, failures) + legend),
-               write_csv(out / "table.csv", tab, failures)]
-    if save_traces:  # before the figures: a figure that fails loses no run
-        conditions = {"conditions": list(notes)}
-        written += [replace(tr, meta={**tr.meta, **conditions}).save(out / "traces" / f"{name}.npz")
-                    for name, tr in traces.items()]
-    if plot:
-        figs = report_figures(scenario_name, traces, failures, tab,
-                              None if paper_figures is False else base, proposed)
-        written += [plots.save(fig, out / name) for name, fig in figs.items()]
-    for old in set(stale) - set(written):  # an earlier report's, not this one's
-        old.unlink(missing_ok=True)
+    files = _manifest.Writing(out, "compare", report_files(out))  # the earlier report's
+    try:
+        files.add(write_text_atomically(out / "table.md",
+                                        header + markdown(tab, failures) + legend))
+        files.add(write_csv(out / "table.csv", tab, failures))
+        if save_traces:  # before the figures: a figure that fails loses no run
+            conditions = {"conditions": list(notes)}
+            for name, tr in traces.items():
+                files.add(replace(tr, meta={**tr.meta, **conditions}).save(
+                    out / "traces" / f"{name}.npz"))
+        if plot:
+            figs = report_figures(scenario_name, traces, failures, tab,
+                                  None if paper_figures is False else base, proposed)
+            for name, fig in figs.items():
+                files.add(plots.save(fig, out / name))
+    except BaseException:  # the next report replaces what this one wrote, too
+        files.failed()
+        raise
+    files.done()  # the earlier report's files not written again are removed
     traces_dir = out / "traces"
     if traces_dir.is_dir() and not any(traces_dir.iterdir()):  # emptied above: not left
         traces_dir.rmdir()
-    _manifest.write(out, "compare", written)
-    return written
+    return files.written
 
 
 def report_figures(scenario_name: str, traces: dict, failures: dict, tab: dict, base=None,

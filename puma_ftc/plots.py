@@ -334,12 +334,13 @@ def save(fig, path: str | Path, dpi: int = 110) -> Path:
     return path
 
 
-def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
+def run_figures(trace, out_dir: str | Path, prefix: str = "", saved=None) -> list[Path]:
     """The figures of one run ``trace`` saved as ``out_dir/{prefix}{figure}.png`` with
     figure = payload, tracking, errors, torques and, for a trace with ε̂ (AFT2BC),
     adaptive_states, for another with diagnostics, diagnostics (:func:`controller_figure`;
     the names :func:`puma_ftc.compare.write_report` uses), each titled with the trace's
-    scenario and controller; returns the paths written."""
+    scenario and controller; returns the paths written. ``saved``: called with each path
+    as soon as it is written (what a failure further on leaves behind is then known)."""
     out = Path(out_dir)
     label = trace.meta.get("controller", "run")
     run = f" ({trace.meta['scenario']}, {label})" if "scenario" in trace.meta else f" ({label})"
@@ -350,4 +351,9 @@ def run_figures(trace, out_dir: str | Path, prefix: str = "") -> list[Path]:
     states = controller_figure(trace, run)
     if states is not None:
         figs[states[0]] = states[1]
-    return [save(fig, out / f"{prefix}{name}.png") for name, fig in figs.items()]
+    paths = []
+    for name, fig in figs.items():
+        paths.append(save(fig, out / f"{prefix}{name}.png"))
+        if saved is not None:
+            saved(paths[-1])
+    return paths

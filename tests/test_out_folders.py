@@ -99,3 +99,164 @@ def test_a_campaign_lists_its_files_and_a_fresh_folder_keeps_figures_of_ones_own
     assert set(listed["files"]) - {"results.parquet"} == {"conditions.json", "results.csv",
                                                           "spec.toml"}
     assert cli.main(["run", *SHORT, "--controller", "pid", "--out", str(tmp_path)]) == 2
+
+
+def _failing_save(monkeypatch, name):
+    """plots.save raising OSError for the figure ``name`` (a full disk), as for any other."""
+    from puma_ftc import plots
+    real = plots.save
+
+    def save(fig, path, *args, **kwargs):
+        if str(path).endswith(name):
+            plots.plt.close(fig)
+            raise OSError("disk full")
+        return real(fig, path, *args, **kwargs)
+    monkeypatch.setattr(plots, "save", save)
+    return real
+
+
+def test_a_failed_first_report_in_a_fresh_folder_leaves_ones_own_files_alone(tmp_path,
+                                                                              monkeypatch):
+    """Its list was written only at the end: the next report took the folder for an older
+    one and removed one's own errors.png by its name (a review). And a failed report in a
+    listed folder left its figures unlisted, never removed (fig07-09 of Test 2 beside a
+    later Test 1 report)."""
+    from puma_ftc import plots
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "errors.png").write_text("mine")
+    args = ["compare", "test2-nofault", "--duration", "0.1", "--controllers", "pid",
+            "--out", str(out)]
+    real = _failing_save(monkeypatch, "fig10_torques.png")
+    assert cli.main(args) == 2
+    assert {"table.md", "fig07_payload.png"} <= set(_names(out))
+    monkeypatch.setattr(plots, "save", real)
+    assert cli.main(args) == 0
+    assert (out / "errors.png").read_text() == "mine"
+    _failing_save(monkeypatch, "fig10_torques.png")
+    assert cli.main(args) == 2  # into a listed folder, failing after fig07-09
+    monkeypatch.setattr(plots, "save", real)
+    assert cli.main(["compare", "test1-nofault", *args[2:], "--no-plot"]) == 0
+    assert _names(out) == [_manifest.NAME, "errors.png", "table.csv", "table.md"]
+
+
+def test_a_failed_first_run_in_a_fresh_folder_leaves_ones_own_files_alone(tmp_path,
+                                                                           monkeypatch):
+    from puma_ftc import plots
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "trace.csv").write_text("mine")
+    args = ["run", *SHORT, "--controller", "pid", "--out", str(out)]
+    real = _failing_save(monkeypatch, "torques.png")
+    assert cli.main(args + ["--figures"]) == 2
+    monkeypatch.setattr(plots, "save", real)
+    assert cli.main(args) == 0
+    assert _names(out) == [_manifest.NAME, "metrics.json", "trace.csv", "trace.npz"]
+    assert (out / "trace.csv").read_text() == "mine"  # the payload.png ... it wrote: gone
+
+
+def test_an_interrupted_first_campaign_leaves_ones_own_figures_alone(tmp_path):
+    """Ctrl-C during a fresh folder's first campaign left a table and no list: its resume
+    removed one's own sweep_mine.png by its name (a review)."""
+    from puma_ftc.campaign import LocalExecutor, run_campaign
+
+    class Interrupted(LocalExecutor):
+        def run(self, fn, tasks):
+            for result in super().run(fn, tasks):
+                yield result
+                raise KeyboardInterrupt
+
+    spec = {**SMALL, "grid": {"controller": ["pid", "ctc"]}}
+    (tmp_path / "sweep_mine.png").write_text("mine")
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(spec, tmp_path, Interrupted(1), progress=False)
+    assert "results.csv" in json.loads((tmp_path / _manifest.NAME).read_text())["files"]
+    res = run_campaign(spec, tmp_path, LocalExecutor(1), progress=False)
+    assert (res.ran, res.skipped, res.removed) == (1, 1, [])
+    assert (tmp_path / "sweep_mine.png").read_text() == "mine"
+
+
+def test_a_campaign_folder_without_a_list_is_known_by_its_figures_names(tmp_path, capsys):
+    """An older campaign's folder (a table, no list): its sweep_*.png and recovery_time.png
+    are its figures, removed when no longer drawn and named in order; a figure missing
+    there is not said to be removed."""
+    from puma_ftc.campaign import LocalExecutor, main, run_campaign
+    run_campaign(SMALL, tmp_path, LocalExecutor(1), progress=False)
+    (tmp_path / _manifest.NAME).unlink()
+    for name in ("sweep_b.png", "sweep_a.png", "recovery_time.png", "mine.png"):
+        (tmp_path / name).write_text("old")
+    spec = tmp_path / "small.toml"
+    spec.write_text('[options]\nduration = 0.1\n[fixed]\nscenario = "test2"\n'
+                    '"fault.kind" = "none"\n[grid]\ncontroller = ["pid"]\n')
+    assert main([str(spec), "--out", str(tmp_path), "--quiet", "--workers", "1"]) == 0
+    assert capsys.readouterr().out.endswith(
+        "removed 3 figures of an earlier call (recovery_time.png, sweep_a.png, sweep_b.png)\n")
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["mine.png"]
+    (tmp_path / _manifest.NAME).unlink()
+    (tmp_path / "sweep_a.png").write_text("old")
+    assert [p.name for p in run_campaign(SMALL, tmp_path, LocalExecutor(1),
+                                         progress=False).removed] == ["sweep_a.png"]
+
+
+def test_a_campaign_lists_the_code_of_every_call(tmp_path):
+    """The copies of one's own controller, written by one call, stay listed through a call
+    of a spec without it (they are the table's rows' code)."""
+    from pathlib import Path
+
+    from puma_ftc.campaign import LocalExecutor, run_campaign
+    mine = Path(__file__).parents[1] / "examples" / "custom_controller.py"
+    own = {**SMALL, "controllers": {"pd+bias": f"{mine}:PDPlusAdaptiveBias"},
+           "grid": {"controller": ["pd+bias"]}}
+    run_campaign(own, tmp_path, LocalExecutor(1), progress=False)
+    copies = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "controllers").iterdir())
+    assert len(copies) == 2 and "controllers/rows.json" in copies
+    run_campaign(SMALL, tmp_path, LocalExecutor(1), progress=False)
+    listed = json.loads((tmp_path / _manifest.NAME).read_text())["files"]
+    assert set(copies) <= set(listed)
+    if (tmp_path / "results.parquet").is_file():  # with pyarrow installed
+        assert "results.parquet" in listed
+
+
+def test_a_listed_name_through_a_link_or_too_long_is_not_taken(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (elsewhere / "notes.txt").write_text("x")
+    (out / "link").symlink_to(elsewhere)
+    (out / _manifest.NAME).write_text(json.dumps(
+        {"command": "run", "files": ["link/notes.txt", "x" * 300, "y/" * 3000 + "z"]}))
+    assert _manifest.listed(out, "run") == []
+    assert cli.main(["run", *SHORT, "--controller", "pid", "--out", str(out)]) == 0
+    assert (elsewhere / "notes.txt").read_text() == "x"
+
+
+def test_a_list_whose_files_are_all_gone_holds_no_output(tmp_path):
+    """`rm -r D/*` leaves the dot file: the folder looked empty and was refused."""
+    out = tmp_path / "c"
+    assert cli.main(["compare", *SHORT, "--controllers", "pid", "--no-plot", "--out",
+                     str(out)]) == 0
+    for path in out.iterdir():
+        if path.name != _manifest.NAME:
+            path.unlink()
+    assert cli.main(["run", *SHORT, "--controller", "pid", "--out", str(out)]) == 0
+
+
+def test_a_report_killed_midway_leaves_the_list_it_began_with(tmp_path):
+    """A report killed (no exception to catch) in a fresh folder leaves its list as it began,
+    empty: the next report there keeps one's own errors.png, where it would take the
+    folder for an older one's (a table, no list) and remove it by its name."""
+    import subprocess
+    import sys
+    code = ("import os, sys\nfrom puma_ftc import cli, plots\nreal = plots.save\n"
+            "def save(fig, path, *args, **kwargs):\n"
+            "    if str(path).endswith('fig10_torques.png'):\n        os._exit(9)\n"
+            "    return real(fig, path, *args, **kwargs)\n"
+            "plots.save = save\ncli.main(sys.argv[1:])\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "errors.png").write_text("mine")
+    args = ["compare", "test2-nofault", "--duration", "0.1", "--controllers", "pid",
+            "--out", str(out)]
+    assert subprocess.run([sys.executable, "-c", code, *args], timeout=120).returncode == 9
+    assert json.loads((out / _manifest.NAME).read_text()) == {"command": "compare", "files": []}
+    assert cli.main(args + ["--no-plot"]) == 0 and (out / "errors.png").read_text() == "mine"
