@@ -7,11 +7,11 @@ replaces those and no other.
 of the same kind there removes the listed files it does not write again (a figure of
 another test, a trace of a run that now diverged), and only those: a file of one's own in
 the folder, whatever its name, is in no list. A command writes the list as it starts (the
-earlier call's files, none in a fresh folder), and again as it ends (:class:`Writing`):
-after a success its own files; after a failure or Ctrl-C the earlier ones still there and
-those it wrote before it stopped, so that the next call knows both. A folder without a
-list (written before there was one, or whose list was deleted) is known by the names of
-its files, as each command documents.
+earlier call's files, none in a fresh folder), with each file it writes added, and as it
+ends with its own files only (:class:`Writing`): a call that fails, is interrupted or
+killed leaves a list of the earlier files and those it wrote, and the next call replaces
+both. A folder without a list (written before there was one, or whose list was deleted) is
+known by the names of its files, as each command documents.
 """
 
 from __future__ import annotations
@@ -57,8 +57,9 @@ def _inside(path: Path, root: Path) -> bool:
 
 class Writing:
     """The list of one call of ``command`` into ``out``, whose earlier files (as listed,
-    or known by name) are ``earlier``: written as it is made (those files), then by
-    :meth:`done` or :meth:`failed`. :meth:`add` each file as it is written."""
+    or known by name) are ``earlier``. Written as it is made (those files), again at each
+    :meth:`add` (those and the files written so far: a call that fails, is interrupted or
+    killed leaves a list the next call goes by), and by :meth:`done`."""
 
     def __init__(self, out, command: str, earlier):
         self.out, self.command = Path(out), command
@@ -66,9 +67,14 @@ class Writing:
         write(self.out, command, self.earlier)  # a fresh folder: an empty list, its own
 
     def add(self, path):
-        """Note ``path`` as written by this call; returns it."""
-        self.written.append(Path(path))
+        """Note ``path`` as written by this call (once it is), in the list too; returns it."""
+        self.add_all([path])
         return path
+
+    def add_all(self, paths) -> None:
+        """:meth:`add` of each of ``paths``, the list written once."""
+        self.written += [Path(p) for p in paths]
+        write(self.out, self.command, [*self.earlier, *self.written])
 
     def done(self) -> list[Path]:
         """After a success: remove the earlier files not written again, list the written
@@ -78,11 +84,6 @@ class Writing:
             old.unlink(missing_ok=True)
         write(self.out, self.command, self.written)
         return removed
-
-    def failed(self) -> None:
-        """After a failure (or Ctrl-C): list the earlier files still there and the written
-        ones, so that the next call replaces both."""
-        write(self.out, self.command, [*(p for p in self.earlier if p.is_file()), *self.written])
 
 
 def write(out, command: str, paths) -> Path:

@@ -223,28 +223,16 @@ def _conditions_of(spec, out: Path) -> tuple[Path, dict]:
 def _run(spec, out, executor, progress, plot, batch, stream, t0):
     from .campaign_plot import figure_files
 
-    conditions, now = _conditions_of(spec, out)  # refuses other options or plant, first
+    conditions, now = _conditions_of(spec, out)  # refuses other options or plant,
+    figures_before = figure_files(out)  # before a table is written in a folder of one's own
+    results = ResultsFile(out / RESULTS, columns(spec))  # then other columns: nothing written
     kept = [p for p in _manifest.listed(out, "campaign") or [] if p.suffix != ".png"]
-    files = _manifest.Writing(out, "campaign", [*figure_files(out), *kept])  # before a table
-    try:
-        for path in kept:  # an earlier call's table and code stay listed, never removed
-            files.add(path)
-        return _run_listed(spec, out, executor, progress, plot, batch, stream, t0,
-                           conditions, now, files)
-    except BaseException:  # Ctrl-C too: the next call knows what this one wrote
-        files.failed()
-        raise
-
-
-def _run_listed(spec, out, executor, progress, plot, batch, stream, t0, conditions, now,
-                files):
-    """:func:`_run` once the list of files ``files`` (:class:`_manifest.Writing`) is kept."""
-    results = ResultsFile(files.add(out / RESULTS), columns(spec))  # other columns: refused
-    write_text_atomically(files.add(conditions), json.dumps(now, sort_keys=True) + "\n")
-    write_text_atomically(files.add(out / "spec.toml"), spec.source)
-    for path in (*write_sources(spec.controllers, spec.runs(), out),  # the code their rows run
-                 *write_sources(spec.scenarios, spec.runs(), out)):
-        files.add(path)
+    files = _manifest.Writing(out, "campaign", [*figures_before, *kept])
+    files.add_all([*kept, out / RESULTS])  # an earlier call's table and code: listed, kept
+    files.add(write_text_atomically(conditions, json.dumps(now, sort_keys=True) + "\n"))
+    files.add(write_text_atomically(out / "spec.toml", spec.source))
+    files.add_all([*write_sources(spec.controllers, spec.runs(), out),  # the code their
+                   *write_sources(spec.scenarios, spec.runs(), out)])   # rows run
     done = {r["key"] for r in results.rows}
     runs = spec.runs()
     pending = [r for r in runs if r.key not in done]

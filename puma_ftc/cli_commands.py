@@ -199,19 +199,15 @@ def _write_run(out: Path, trace, m, notes, csv: bool, figures: bool) -> None:
         stale = [out / name for name in RUN_FILES if earlier and (out / name).is_file()]
     files = _manifest.Writing(out, "run", stale)
     trace = replace(trace, meta={**trace.meta, "conditions": list(notes)})  # as compare's
-    try:
-        files.add(trace.save(out / "trace.npz"))
-        _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
-                                           "metrics": metrics.to_jsonable(m)})
-        files.add(out / "metrics.json")
-        if csv:
-            files.add(trace.to_csv(out / "trace.csv"))
-        if figures:
-            from .plots import run_figures
-            run_figures(trace, out, saved=files.add)
-    except BaseException:  # the next run replaces what this one wrote, too
-        files.failed()
-        raise
+    files.add(trace.save(out / "trace.npz"))
+    _write_json(out / "metrics.json", {"meta": trace.meta, "conditions": notes,
+                                       "metrics": metrics.to_jsonable(m)})
+    files.add(out / "metrics.json")
+    if csv:
+        files.add(trace.to_csv(out / "trace.csv"))
+    if figures:
+        from .plots import run_figures
+        run_figures(trace, out, saved=files.add)
     files.done()
     print(f"\nwrote {out}/trace.npz, {out}/metrics.json" + (f", {out}/trace.csv" if csv else "")
           + (f", the figures in {out}" if figures else "") + _removed(out, files.earlier))

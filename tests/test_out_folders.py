@@ -241,10 +241,12 @@ def test_a_list_whose_files_are_all_gone_holds_no_output(tmp_path):
     assert cli.main(["run", *SHORT, "--controller", "pid", "--out", str(out)]) == 0
 
 
-def test_a_report_killed_midway_leaves_the_list_it_began_with(tmp_path):
-    """A report killed (no exception to catch) in a fresh folder leaves its list as it began,
-    empty: the next report there keeps one's own errors.png, where it would take the
-    folder for an older one's (a table, no list) and remove it by its name."""
+def test_a_report_killed_midway_leaves_a_list_of_what_it_wrote(tmp_path):
+    """A report killed (no exception to catch) keeps a list of the earlier report's files
+    and those it wrote: the next report replaces both and keeps one's own errors.png, where
+    a list written at the end only was the earlier one (the killed report's figures were
+    never removed), or none in a fresh folder (the next report took it for an older one's,
+    a table and no list, and removed errors.png by its name)."""
     import subprocess
     import sys
     code = ("import os, sys\nfrom puma_ftc import cli, plots\nreal = plots.save\n"
@@ -255,8 +257,41 @@ def test_a_report_killed_midway_leaves_the_list_it_began_with(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "errors.png").write_text("mine")
-    args = ["compare", "test2-nofault", "--duration", "0.1", "--controllers", "pid",
-            "--out", str(out)]
-    assert subprocess.run([sys.executable, "-c", code, *args], timeout=120).returncode == 9
-    assert json.loads((out / _manifest.NAME).read_text()) == {"command": "compare", "files": []}
-    assert cli.main(args + ["--no-plot"]) == 0 and (out / "errors.png").read_text() == "mine"
+    args = ["--duration", "0.1", "--controllers", "pid", "--out", str(out)]
+    killed = subprocess.run([sys.executable, "-c", code, "compare", "test2-nofault", *args],
+                            timeout=120)
+    assert killed.returncode == 9
+    assert json.loads((out / _manifest.NAME).read_text())["files"] == [
+        "fig07_payload.png", "fig08_tracking.png", "fig09_errors.png", "table.csv", "table.md"]
+    assert cli.main(["compare", "test1-nofault", *args, "--no-plot", "--traces"]) == 0
+    assert _names(out) == [_manifest.NAME, "errors.png", "table.csv", "table.md",
+                           "traces/pid.npz"]
+    killed = subprocess.run([sys.executable, "-c", code, "compare", "test2-nofault", *args],
+                            timeout=120)  # now in a listed folder
+    assert killed.returncode == 9
+    assert cli.main(["compare", "test1-nofault", *args, "--no-plot"]) == 0
+    assert _names(out) == [_manifest.NAME, "errors.png", "table.csv", "table.md"]
+
+
+def test_a_campaign_that_refuses_a_folder_leaves_no_list_there(tmp_path):
+    """A table of other columns is refused before anything is written: the list written
+    first named that table and one's own sweep_mine.png as the campaign's, and a later
+    campaign removed the figure (a review)."""
+    from puma_ftc.campaign import LocalExecutor, SpecError, run_campaign
+    (tmp_path / "results.csv").write_text("a,b\n1,2\n")
+    (tmp_path / "sweep_mine.png").write_text("mine")
+    with pytest.raises(SpecError, match="other columns"):
+        run_campaign(SMALL, tmp_path, LocalExecutor(1), progress=False)
+    assert not (tmp_path / _manifest.NAME).exists()
+    (tmp_path / "results.csv").rename(tmp_path / "mine.csv")
+    assert run_campaign(SMALL, tmp_path, LocalExecutor(1), progress=False).removed == []
+    assert (tmp_path / "sweep_mine.png").read_text() == "mine"
+
+
+def test_a_relative_out_is_listed_and_replaced_as_an_absolute_one(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["compare", *SHORT, "--no-plot", "--traces", "--out", "rel"]
+    assert cli.main(args + ["--controllers", "pid,ctc"]) == 0
+    assert cli.main(args + ["--controllers", "pid"]) == 0
+    assert _names(tmp_path / "rel") == [_manifest.NAME, "table.csv", "table.md",
+                                        "traces/pid.npz"]
