@@ -83,15 +83,17 @@ def plot_campaign(rows, out, cfg: dict, grid: dict, name: str = "campaign",
     metric = cfg.get("metric", "IAE")
     x, y = plot_axes(grid, cfg)
     written = []
+
+    def keep(fig, path):
+        written.append(_save(fig, path))
+        if saved is not None:
+            saved(path)
+
     if x is not None:
-        written.append(_save(_heatmaps(rows, _groups(rows, (x, y)), x, y, metric, name),
-                             out / f"sweep_{metric}.png"))
-        if saved is not None:
-            saved(written[-1])
+        keep(_heatmaps(rows, _groups(rows, (x, y)), x, y, metric, name),
+             out / f"sweep_{metric}.png")
     if any(r["status"] != "ok" or not np.isnan(_total(r, "recovery_time")) for r in rows):
-        written.append(_save(_recovery(rows, _groups(rows, ()), name), out / "recovery_time.png"))
-        if saved is not None:
-            saved(written[-1])
+        keep(_recovery(rows, _groups(rows, ()), name), out / "recovery_time.png")
     return written
 
 

@@ -35,9 +35,8 @@ def run_command(args) -> int:
                          seed=args.seed or 0, noise_q=args.noise_q, noise_dq=args.noise_dq,
                          torque_limit=args.torque_limit)
     _check_scenario_name(args.scenario)
-    if args.scenario in generic_scenarios.REGISTRY and args.plant != "pinocchio":
-        raise ValueError(f"{args.scenario} runs on the pinocchio plant only "
-                         "(the closed form is the PUMA's)")
+    if args.scenario in generic_scenarios.REGISTRY:
+        generic_scenarios.check_plant(args.scenario, args.plant)
     robot, controller, scenario, notes = _run_setup(args)
     plant = make_plant(args.plant, robot)
     server = serve(args.port) if args.meshcat else None  # a taken port before the run

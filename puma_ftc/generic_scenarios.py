@@ -200,6 +200,14 @@ class Setup(NamedTuple):
     scenario: Scenario
 
 
+def check_plant(name: str, plant: str) -> None:
+    """ValueError unless the :data:`REGISTRY` scenario ``name`` can run on the plant backend
+    ``plant``: "pinocchio" only (the closed form is the PUMA's)."""
+    if plant != "pinocchio":
+        raise ValueError(f"{name} runs on the pinocchio plant only (the closed form is the "
+                         "PUMA's)")
+
+
 def get(name: str, **kwargs) -> tuple[robots.LoadedRobot, Scenario]:
     """(robot, scenario) for a :data:`REGISTRY` name; ``kwargs`` go to
     :func:`scenario_for`."""

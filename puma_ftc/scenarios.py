@@ -27,9 +27,8 @@ class Scenario:
     ``description``: one line of text; ``meta``: the factory's settings (e.g. ``omega``).
 
     A scenario is equal only to itself, and hashable, as its reference, payload and fault
-    are (``==`` of two with equal parts compared their arrays and raised numpy's "truth
-    value of an array is ambiguous"); what it is, is the trace's ``meta`` (its parts
-    described, :func:`run_record.describe`)."""
+    are; what it is, a trace's ``meta`` records (its parts described,
+    :func:`run_record.describe`)."""
 
     name: str
     reference: object

@@ -337,9 +337,7 @@ def run(scenario="test1", controller="pid", plant: str = "pinocchio",
     from .scenarios import get_scenario
 
     if isinstance(scenario, str) and scenario in generic_scenarios.REGISTRY:
-        if plant != "pinocchio":
-            raise ValueError(f"{scenario} runs on the pinocchio plant only (the closed form "
-                             "is the PUMA's)")
+        generic_scenarios.check_plant(scenario, plant)
         sized = {"duration": options.duration} if options.duration else {}
         if isinstance(controller, str):
             robot, controller, scenario = generic_scenarios.setup(

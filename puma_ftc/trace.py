@@ -158,8 +158,9 @@ class Trace:
         shape (samples,); ``diagnostic.q1``… for one whose columns a signal's names
         already take), 10 significant digits; a header name with a comma or a quote is
         quoted as CSV; ValueError, nothing written, if two columns would have one name (a
-        diagnostic ``a`` of 11 values beside one called ``a1``). Returns the path. An export for other tools, not a file format: it
-        has no reader and leaves out the meta (:meth:`save` keeps everything)."""
+        diagnostic ``a`` of 11 values beside one called ``a1``). Returns the path. An
+        export for other tools, not a file format: it has no reader and leaves out the
+        meta (:meth:`save` keeps everything)."""
         path = Path(path)
         cols, names = [self.t[:, None]], ["t"]
         for key in ("q", "dq", "q_ref", "dq_ref", "u_cmd", "u_applied"):
