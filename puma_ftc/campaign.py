@@ -36,7 +36,7 @@ from .campaign_table import (  # noqa: F401  (the table's names, re-exported her
     METRIC_KEYS, RESULTS, TAIL, ResultsFile, _table_row, columns, param_columns,
     read_results, _write_parquet)
 from .cli_util import (_positive_int, check_not_another_commands, check_writable, is_terminal,
-                       line_drawn)
+                       line_drawn, redraw)
 from .executors import NO_SCHEDULER, DaskExecutor, LocalExecutor, Task, run_task
 
 CONDITIONS = "conditions.json"  # the [options] and campaign.plant the rows ran under
@@ -292,9 +292,7 @@ class _Progress:
         line = (f"{self.name}: {self.done}/{self.total} runs{bad} "
                 f"[{'#' * int(20 * frac):<20}] {100 * frac:3.0f} % {elapsed:.0f} s{eta}")
         if self.tty:  # padded: a shorter line (no ETA at the end) leaves no tail behind
-            self.stream.write("\r" + line.ljust(self.width))
-            self.width = max(self.width, len(line))
-            line_drawn(self.stream, self.width)
+            self.width = redraw(self.stream, line, self.width)
         elif int(10 * frac) > self.tenth:  # a log: a line each tenth (the first: -1)
             self.tenth = int(10 * frac)
             self.stream.write(line + "\n")

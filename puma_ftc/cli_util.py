@@ -105,6 +105,16 @@ def line_drawn(stream, width: int) -> None:
         _LINES.pop(id(stream), None)
 
 
+def redraw(stream, line: str, width: int) -> int:
+    """Draw ``line`` over the progress line on the terminal ``stream``, padded to ``width``
+    (the widest drawn so far, so that a shorter line leaves no tail of the one before),
+    and note it (:func:`line_drawn`); returns the new widest."""
+    stream.write("\r" + line.ljust(width))
+    width = max(width, len(line))
+    line_drawn(stream, width)
+    return width
+
+
 def clear_line(stream) -> str:
     """What clears the progress line up on ``stream`` (``\\r``, spaces, ``\\r``; "" if
     there is none), written before a warning on that stream: else the warning would
@@ -157,11 +167,12 @@ class CompareProgress:
         """Run ``i`` (from 0) of ``n``, controller ``name``, starts; ``name`` None: all done."""
         if not self.tty:
             return
-        line = "" if name is None else \
-            f"{self.label}: {name} ({i + 1}/{n}), {time.perf_counter() - self.start:.0f} s"
-        self.stream.write("\r" + line.ljust(self.width) + ("\r" if name is None else ""))
-        self.width = max(self.width, len(line))
-        line_drawn(self.stream, 0 if name is None else self.width)
+        if name is None:  # all done: the line cleared
+            self.stream.write("\r" + " " * self.width + "\r")
+            line_drawn(self.stream, 0)
+        else:
+            self.width = redraw(self.stream, f"{self.label}: {name} ({i + 1}/{n}), "
+                                f"{time.perf_counter() - self.start:.0f} s", self.width)
         self.stream.flush()
 
 
