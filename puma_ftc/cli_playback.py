@@ -16,7 +16,8 @@ def add_playback_args(p):
                    help="Meshcat web port on 127.0.0.1 (default 7000; 0: any free)")
     p.add_argument("--speed", type=_positive_float, default=None,
                    help="playback speed, trace s per wall s, of the live viewer or the "
-                        "--html page (default 1)")
+                        "--html page (default 1; their time slider counts trace s, and "
+                        "their timeScale, the speed, can change it)")
     p.add_argument("--open", action="store_true", help="open the viewer in the default browser")
 
 

@@ -135,10 +135,43 @@ _BODY = re.compile(r"<body\b[^>]*>", re.I)
 
 
 def _page_with(overlay) -> str:
-    """meshcat's page with ``overlay``; TypeError unless it is a str."""
+    """meshcat's page with ``overlay`` and :data:`TIME_SCALE_SCRIPT`; TypeError unless
+    ``overlay`` is a str."""
     if not isinstance(overlay, str):
         raise TypeError(f"overlay must be a str of HTML, got {type(overlay).__name__}")
-    return overlaid(Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8"), overlay)
+    page = Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8")
+    return overlaid(with_time_scale(page), overlay)
+
+
+VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+"""The line of meshcat's pages (the server's and ``static_html()``'s) that makes the viewer."""
+
+TIME_SCALE_SCRIPT = """(() => {  // puma-ftc: set_animation's options.timeScale (clip s per s)
+    const load = MeshCat.Viewer.prototype.set_animation;
+    MeshCat.Viewer.prototype.set_animation = function (animations, options) {
+        load.call(this, animations, options);
+        const scale = (options || {}).timeScale, animator = this.animator;
+        if (typeof scale !== "number" || !(scale > 0)) return;
+        animator.mixer.timeScale = scale;  // the mixer load() made; its control shows it
+        const folder = (animator.folder.__folders || {})["default"];
+        for (const c of folder ? folder.__controllers : [])
+            if (c.property === "timeScale") c.updateDisplay();
+    };
+})();"""
+"""Script run before the viewer is made: a ``set_animation`` command whose options hold a
+positive ``timeScale`` plays its clip at that rate (three.js's ``AnimationMixer.timeScale``,
+which meshcat's Animations folder shows and lets one change). meshcat 0.3.2 ignores the
+option; with it, a clip's times stay the run's own, and so do the folder's time slider and
+its ``time`` (playback at ``--speed 2`` keyed in page seconds read half the run's time)."""
+
+
+def with_time_scale(page: str) -> str:
+    """``page`` (meshcat's HTML) with :data:`TIME_SCALE_SCRIPT` run just before its viewer is
+    made (:data:`VIEWER`); RuntimeError unless the page makes it exactly once."""
+    if page.count(VIEWER) != 1:
+        raise RuntimeError("meshcat's page does not make its viewer as meshcat 0.3.2 does: "
+                           "cannot set its playback speed")
+    return page.replace(VIEWER, f"{TIME_SCALE_SCRIPT}\n{VIEWER}")
 
 
 def overlaid(page: str, overlay: str) -> str:

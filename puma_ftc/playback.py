@@ -32,6 +32,7 @@ import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
+from meshcat.commands import SetAnimation
 from pinocchio.visualize import MeshcatVisualizer
 
 from ._numbers import is_real
@@ -253,10 +254,10 @@ def _send_frame(vis, frames: _Frames, k: int) -> None:
         vis[path].set_property("visible", bool(on[k]))
 
 
-def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animation:
-    """The frames as a meshcat Animation, one clip per node (key times in frames of 1/fps
-    wall seconds: the clip runs ``speed`` trace seconds per second)."""
-    keys, tracks = (frames.times * fps / speed).tolist(), {}
+def _animation(vis, frames: _Frames, fps: float) -> Animation:
+    """The frames as a meshcat Animation, one clip per node, its key times in the run's
+    seconds (counted in frames of 1/fps s: meshcat's clips are keyed in frames)."""
+    keys, tracks = (frames.times * fps).tolist(), {}
     for path, T in frames.poses.items():
         # A link hidden (the robot's while it is faulty, the fault copy while it is not)
         # needs no pose keys but the first after a frame it is shown in: three.js
@@ -285,10 +286,26 @@ def _animation(vis, frames: _Frames, fps: float, speed: float = 1.0) -> Animatio
     return Animation(clips, default_framerate=fps)
 
 
+class _SetAnimation(SetAnimation):
+    """meshcat's ``set_animation`` command with ``options.timeScale``: the page plays the
+    clip, keyed in run seconds, ``time_scale`` run seconds per second (our pages honour it:
+    :data:`puma_ftc.meshcat_server.TIME_SCALE_SCRIPT`)."""
+
+    __slots__ = ["time_scale"]
+
+    def __init__(self, animation: Animation, play: bool, time_scale: float):
+        super().__init__(animation, play=play)
+        self.time_scale = time_scale
+
+    def lower(self) -> dict:
+        command = super().lower()
+        command["options"]["timeScale"] = self.time_scale
+        return command
+
+
 SPEED_RANGE = (1e-6, 1e6)
-"""Playback speeds allowed, trace s per wall s: wide enough for any use; far beyond, a
-clip's key times overflow to infinity (1e-320) or the clip lasts no time at all (1e308:
-a page that never plays)."""
+"""Playback speeds allowed, trace s per wall s: wide enough for any use (a 25 s run in
+290 days, or in 25 µs); far beyond, a page that never moves (1e-320) or ends at once."""
 
 
 def check_speed(speed) -> float:
@@ -322,10 +339,11 @@ def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
     """Show the first frame, then load the clip (``speed`` trace s per s, a frame every
     1/fps s, at most :data:`MAX_FRAMES` + 1 of them, and at most MAX_FRAMES more where a
     fault starts or stops: three.js interpolates between them):
-    ``set_animation`` must be the last command."""
+    ``set_animation`` must be the last command. The clip's time is the run's (so are the
+    viewer's time slider and its ``time``); the page plays it at ``speed``."""
     frames = _frames(robot, geoms, s, max(speed / fps, s.t[-1] / MAX_FRAMES))
     _send_frame(vis, frames, 0)
-    vis.set_animation(_animation(vis, frames, fps, speed), play=play)
+    vis.window.send(_SetAnimation(_animation(vis, frames, fps), play, speed))
 
 
 def new_server(port: int | None = None, trace=None) -> MeshcatServer:
@@ -347,7 +365,8 @@ def play(trace, robot=None, speed: float = 1.0, port: int | None = None,
     ``robot``: the robot of the run, with its geometry (default: the one the trace ran on,
     rebuilt from its meta by :func:`puma_ftc.trace_robot.robot_of`: the PUMA for a trace
     from before traces named their robot, ValueError for one of a plant of one's own). ``speed``: trace
-    seconds per wall-clock second (the clip's time axis is wall seconds). ``port``: web port
+    seconds per wall-clock second (the clip's time, which the viewer's Animations controls
+    show, is the run's; their ``timeScale`` is the speed, and changes it). ``port``: web port
     of a new server (default 7000). ``open_browser``: open the page in the default browser.
     ``server``: a running :class:`MeshcatServer` to use instead (:func:`new_server` makes
     one whose page has the colour legend, as play's own has the trace's). ``fps``:

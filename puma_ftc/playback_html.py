@@ -1,7 +1,8 @@
 """The self-contained HTML page of a run (:func:`export_html`): meshcat's static page,
 its commands reordered (:func:`_animation_last`, the trap :mod:`puma_ftc.playback`
-describes) and each large array they repeat stored once (:func:`_script`), titled with the
-run, with the colour legend, checked to fetch nothing (:func:`external_urls`)."""
+describes) and each large array they repeat stored once (:func:`_script`), played at its
+speed (:func:`puma_ftc.meshcat_server.with_time_scale`), titled with the run, with the
+colour legend, checked to fetch nothing (:func:`external_urls`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from collections import Counter
 from pathlib import Path
 
 from ._files import write_text_atomically
-from .meshcat_server import MeshcatServer, overlaid
+from .meshcat_server import VIEWER as _VIEWER
+from .meshcat_server import MeshcatServer, overlaid, with_time_scale
 from .playback import _build_scene, _load_clip, _prepare
 from .playback_look import legend_of
 
@@ -24,7 +26,8 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
     file intact). ``robot``: as in :func:`play`. ``fps``: animation frames per second of
     the page's clock (at most :data:`MAX_FRAMES` + 1 of them, and as many more at most
     where a fault starts or stops between two). ``speed``: trace seconds per
-    second of the page's clock, as in :func:`play`. The page plays once on opening.
+    second of the page's clock, as in :func:`play` (the clip's time is the run's). The page
+    plays once on opening.
     The page's title names the scenario and the controller; a strip at its foot says what
     each colour of the run shows (:func:`puma_ftc.playback_look.legend_of`). ValueError,
     before anything runs, for a ``path`` that does not end in .html or .htm (it would
@@ -36,7 +39,8 @@ def export_html(trace, path, robot=None, fps: float = 30.0, speed: float = 1.0) 
     with MeshcatServer(port=0) as server:
         vis, geoms = _build_scene(server, robot, samples)
         _load_clip(vis, robot, geoms, samples, fps, play=True, speed=speed)
-        html = overlaid(_titled(_animation_last(vis.static_html()), trace), legend_of(trace))
+        html = with_time_scale(_animation_last(vis.static_html()))
+        html = overlaid(_titled(html, trace), legend_of(trace))
     if external_urls(html):
         raise RuntimeError(f"the page refers to external resources: {external_urls(html)[:5]}")
     return write_text_atomically(path, html)
@@ -64,7 +68,6 @@ def _titled(html: str, trace) -> str:
     return html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
 
 
-_VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)'
                       r'\s*\.then\(res => res\.arrayBuffer\(\)\)'
                       r'\s*\.then\(buffer => viewer\.handle_command_bytearray\('

@@ -606,6 +606,20 @@ SCENE = """() => {
             duration: viewer.animator.duration,
             clips: viewer.animator.actions.map(a => a.getClip().duration)};
 }"""
+TIME_SCALE = """() => [viewer.animator.mixer.timeScale, viewer.animator.folder.__folders.default
+    .__controllers.find(c => c.property === 'timeScale').domElement.querySelector('input').value]"""
+# Play the clip again from its start: the wall time (ms) and the animator's time at each
+# of its updates (meshcat's: the mixer advanced by the wall time since the last), to its end.
+PLAY_TIMED = """() => new Promise(done => {
+    const animator = viewer.animator, update = animator.update, clock = [];
+    animator.pause();
+    animator.reset();
+    animator.update = function () {
+        update.call(this);
+        if (this.playing) clock.push([performance.now(), this.time]);
+        else { this.update = update; done(clock); }
+    };
+    animator.play(); })"""
 NEXT_FRAME = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
 ROBOTS = ['robot', 'ghost', 'fault', 'payload']
 SHOW = """([on, nodes]) => { for (const k of nodes)
@@ -726,13 +740,15 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
                                "viewer.connection.readyState === 1", timeout=30_000)
         assert play(trace, robot, speed=0.5, server=server, wait=10.0) is server
         page.wait_for_function(READY, timeout=30_000)
-        _assert_scene(page, trace.t[-1] / 0.5)  # the clip runs at speed 0.5: wall seconds
+        _assert_scene(page, trace.t[-1])  # the clip's time is the run's; played at 0.5
+        assert page.evaluate(TIME_SCALE) == [0.5, "0.5"]
         pixels = _robot_pixels(page, tmp_path / "live.png")
         assert pixels > 3000  # measured: 12.7k
         late = browser.new_page(viewport=VIEWPORT)  # a page opened after play returned
         late.goto(server.url)
         late.wait_for_function(READY, timeout=30_000)
-        _assert_scene(late, trace.t[-1] / 0.5)
+        _assert_scene(late, trace.t[-1])
+        assert late.evaluate(TIME_SCALE) == [0.5, "0.5"]
         # each page plays the clip once it has the scene (the late page gets the animation
         # after the scene, not first as meshcat's own server sends it). The animator's
         # clock says so while it plays and after: at the end meshcat stops the actions and
@@ -741,13 +757,15 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
         for p in (page, late):
             p.bring_to_front()
             p.wait_for_function("() => viewer.animator.time > 0.05", timeout=30_000)
-            assert p.evaluate("() => viewer.animator.time") <= trace.t[-1] / 0.5 + 1e-6
+            assert p.evaluate("() => viewer.animator.time") <= trace.t[-1] + 1e-6
         page.close()
         late.close()
 
 
 def test_exported_html_plays_at_the_speed_asked(browser, tmp_path):
-    """--speed was ignored with --html: the page always played at trace speed."""
+    """--speed was ignored with --html: the page always played at trace speed. Then it
+    played a clip keyed in page seconds, so that meshcat's time slider read half the run's
+    time at --speed 2: the clip is the run's 1 s, played 2 run seconds per second."""
     from puma_ftc import cli
 
     assert cli.main(["run", "test2-nominal", "--controller", "pid", "--duration", "1",
@@ -755,8 +773,15 @@ def test_exported_html_plays_at_the_speed_asked(browser, tmp_path):
     page = browser.new_page(viewport=VIEWPORT)
     page.goto((tmp_path / "fast.html").as_uri())
     page.wait_for_function(READY, timeout=30_000)
-    assert page.evaluate("() => viewer.animator.duration") == pytest.approx(0.5, abs=1e-6)
+    assert page.evaluate("() => viewer.animator.duration") == pytest.approx(1.0, abs=1e-6)
+    assert page.evaluate("() => viewer.animator.time_scrubber.__max") == pytest.approx(1.0)
+    assert page.evaluate(TIME_SCALE) == [2, "2"]
+    clock = np.array(page.evaluate(PLAY_TIMED))  # (wall ms, clip s) at each frame it played
     page.close()
+    inside = clock[(clock[:, 1] > 0) & (clock[:, 1] < 1.0 - 1e-9)]  # not clamped at its end
+    assert len(inside) >= 2, clock
+    rate = np.ptp(inside[:, 1]) / (np.ptp(inside[:, 0]) / 1e3)
+    assert rate == pytest.approx(2.0, rel=0.1)  # run s per wall s (measured: 2.00)
 
 
 def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
@@ -1117,7 +1142,7 @@ def test_a_fault_shorter_than_a_frame_shows_in_the_browser_while_it_lasts(browse
     page = browser.new_page(viewport=VIEWPORT)
     page.goto(export_html(_pulse_run(), tmp_path / "pulse.html", robot, speed=0.1).as_uri())
     page.wait_for_function(READY, timeout=30_000)
-    shown = {t: page.evaluate(FAULT_SHOWN, t / 0.1) for t in (1.0, 1.004, 1.006, 1.024, 1.026)}
+    shown = {t: page.evaluate(FAULT_SHOWN, t) for t in (1.0, 1.004, 1.006, 1.024, 1.026)}
     page.close()
     assert shown == {1.0: [], 1.004: [], 1.006: ["link2_0", "link2_1"],
                      1.024: ["link2_0", "link2_1"], 1.026: []}
@@ -1262,6 +1287,36 @@ def test_a_servers_overlay_can_be_set_later():
         assert "puma-ftc-legend" not in page_of(server.url)
     with pytest.raises(RuntimeError, match="is closed"):
         server.overlay = "<p>"
+
+
+def test_the_clip_is_keyed_in_run_seconds_and_its_speed_sent_beside_it(trace, robot):
+    """At --speed 2 the clip was keyed in page seconds (its keys halved), so meshcat's
+    slider read half the run's time: the keys are the run's; the speed is options.timeScale,
+    which every page of ours (the server's, however spelled; the HTML page) sets, once."""
+    import umsgpack
+
+    from puma_ftc import playback_html
+    from puma_ftc.meshcat_server import TIME_SCALE_SCRIPT, VIEWER, with_time_scale
+
+    samples = playback._checked(trace, robot)
+    with MeshcatServer(port=0) as server:
+        vis, geoms = playback._build_scene(server, robot, samples)
+        playback._load_clip(vis, robot, geoms, samples, 30.0, play=True, speed=2.0)
+        stored = [base64.b64decode(b) for b in playback_html._COMMAND.findall(vis.static_html())]
+        command, = (umsgpack.unpackb(c) for c in stored
+                    if c.startswith(playback_html._SET_ANIMATION))
+        for path in ("", "index.html", "%69ndex.html"):
+            page = page_of(server.url + path)
+            assert page.count(TIME_SCALE_SCRIPT) == 1
+            assert page.index(TIME_SCALE_SCRIPT) < page.index(VIEWER)
+    assert command["type"] == "set_animation"
+    assert command["options"] == {"play": True, "repetitions": 1, "timeScale": 2.0}
+    clip = command["animations"][0]["clip"]
+    end = max(t["keys"][-1]["time"] for t in clip["tracks"]) / clip["fps"]
+    assert end == pytest.approx(trace.t[-1] - trace.t[0])  # the run's seconds, not half
+    for page in ("<body><script>var viewer = 1;</script></body>", VIEWER + VIEWER):
+        with pytest.raises(RuntimeError, match="cannot set its playback speed"):
+            with_time_scale(page)
 
 
 def test_a_playback_servers_page_carries_the_legend_and_a_plain_servers_does_not(trace, robot):
