@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -123,21 +124,83 @@ def sample_count(duration: float, rate: float) -> int:
     return steps
 
 
-MEMINFO = "/proc/meminfo"  # what available_memory reads (a test gives one of its own)
+MEMINFO = "/proc/meminfo"  # what available_memory reads (a test gives its own of each)
+PROC_CGROUP = "/proc/self/cgroup"  # this process's control groups
+CGROUP = "/sys/fs/cgroup"  # where they are mounted
 
 
 def available_memory() -> float | None:
     """Bytes of memory a new allocation can have here: Linux's MemAvailable plus SwapFree
-    (/proc/meminfo, in kiB), or None where MemAvailable cannot be read (no check then:
-    the free pages alone leave out the page cache, and would refuse runs that fit)."""
+    (/proc/meminfo, in kiB), and no more than this process's memory cgroups leave it
+    (:func:`cgroup_room`: a container's limit, which /proc/meminfo does not show); None
+    where neither can be read (no check then: the free pages alone leave out the page
+    cache, and would refuse runs that fit)."""
     try:
         with open(MEMINFO, encoding="ascii") as info:
             fields = dict(line.split(":", 1) for line in info if ":" in line)
         kib = float(fields["MemAvailable"].split()[0])
         kib += float(fields.get("SwapFree", "0").split()[0])
+        host = kib * 1024.0
     except (OSError, ValueError, IndexError, KeyError, UnicodeDecodeError):
+        host = None
+    room = cgroup_room()
+    return room if host is None else host if room is None else min(host, room)
+
+
+UNLIMITED = 2.0 ** 60  # bytes: cgroup v1 writes "no limit" as about 2^63
+
+
+def cgroup_room() -> float | None:
+    """Bytes this process's memory control groups can still take: the least, over its own
+    group and those above it, of limit − (usage − inactive file cache), the page cache the
+    kernel drops before it kills; None where none sets a limit or they cannot be read.
+    cgroup v2: ``memory.max``, ``memory.current`` and ``memory.stat``'s ``inactive_file``
+    of each group up the tree; v1: ``memory.stat``'s ``hierarchical_memory_limit`` (the
+    least of the groups up the tree) and ``total_inactive_file``, ``memory.usage_in_bytes``.
+    A group not under :data:`CGROUP` (another namespace's path) counts as its root."""
+    try:
+        with open(PROC_CGROUP, encoding="utf-8") as groups:
+            lines = [line.rstrip("\n").split(":", 2) for line in groups]
+    except (OSError, UnicodeDecodeError):
         return None
-    return kib * 1024.0
+    rooms = []
+    for fields in lines:
+        if len(fields) != 3:
+            continue
+        _, controllers, path = fields
+        if controllers == "":  # v2: every group from this one up
+            here = _group_dir(Path(CGROUP), path)
+            rooms += [_room(d, "memory.max", "memory.current", "inactive_file")
+                      for d in (here, *here.parents) if d.is_relative_to(CGROUP)]
+        elif "memory" in controllers.split(","):
+            rooms.append(_room(_group_dir(Path(CGROUP, "memory"), path), None,
+                               "memory.usage_in_bytes", "total_inactive_file"))
+    rooms = [r for r in rooms if r is not None]
+    return min(rooms) if rooms else None
+
+
+def _group_dir(mount: Path, path: str) -> Path:
+    """The folder of the group at ``path`` under ``mount``, or ``mount`` if it has none
+    there (a path with "..": a group outside this namespace)."""
+    here = mount / path.lstrip("/")
+    return here if ".." not in Path(path).parts and here.is_dir() else mount
+
+
+def _room(group: Path, limit_file: str | None, usage_file: str, inactive: str) -> float | None:
+    """limit − (usage − inactive file cache) of one memory ``group``, at least 0, or None
+    where it sets no limit or cannot be read; ``limit_file`` None: v1's
+    ``hierarchical_memory_limit`` in ``memory.stat``."""
+    try:
+        stat = dict(line.split(None, 1) for line in
+                    (group / "memory.stat").read_text(encoding="ascii").splitlines() if line)
+        text = (group / limit_file).read_text(encoding="ascii").strip() if limit_file \
+            else stat["hierarchical_memory_limit"]
+        if text == "max" or float(text) >= UNLIMITED:
+            return None
+        used = float((group / usage_file).read_text(encoding="ascii")) - float(stat[inactive])
+    except (OSError, ValueError, KeyError, UnicodeDecodeError):
+        return None
+    return max(float(text) - max(used, 0.0), 0.0)
 
 
 def check_record_fits(rows: int, per_row: int, what: str = "run") -> None:

@@ -717,6 +717,67 @@ def test_the_memory_a_run_can_have_is_read_from_meminfo(tmp_path, monkeypatch):
     sim_options.check_record_fits(10**12, 22)  # unknown memory: not refused
 
 
+def _cgroups(tmp_path, monkeypatch, groups: str, files: dict) -> None:
+    """A /proc/self/cgroup of ``groups`` and a cgroup mount holding ``files`` (path: text)."""
+    from puma_ftc import sim_options
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    (tmp_path / "proc_cgroup").write_text(groups)
+    for path, text in files.items():
+        (tmp_path / "cg" / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "cg" / path).write_text(text)
+    monkeypatch.setattr(sim_options, "PROC_CGROUP", str(tmp_path / "proc_cgroup"))
+    monkeypatch.setattr(sim_options, "CGROUP", str(tmp_path / "cg"))
+
+
+def test_the_memory_a_run_can_have_is_bounded_by_its_cgroups(tmp_path, monkeypatch):
+    """A container's memory limit is not in /proc/meminfo: a run that fits the host but not
+    the container was let through, and killed. The room is the least, over the groups up
+    the tree, of limit - (usage - inactive file cache)."""
+    from puma_ftc import sim_options
+    (tmp_path / "meminfo").write_text("MemAvailable:   20000000 kB\n")  # 20.48 GB
+    monkeypatch.setattr(sim_options, "MEMINFO", str(tmp_path / "meminfo"))
+    gib = 2 ** 30
+    # v2: the job's group has no limit, its parent 2 GiB (1.5 GiB used, 0.25 of it cache)
+    _cgroups(tmp_path / "v2", monkeypatch, "0::/ci/job\n", {
+        "ci/memory.max": f"{2 * gib}\n", "ci/memory.current": f"{1.5 * gib:.0f}\n",
+        "ci/memory.stat": f"anon 1\ninactive_file {gib // 4}\n",
+        "ci/job/memory.max": "max\n", "ci/job/memory.current": "5\n",
+        "ci/job/memory.stat": "inactive_file 0\n"})
+    assert sim_options.cgroup_room() == sim_options.available_memory() == 0.75 * gib
+    # v1 (one line per hierarchy): the limit up the tree, its usage less the cache
+    _cgroups(tmp_path / "v1", monkeypatch, "4:memory:/docker/abc\n3:cpu,cpuacct:/docker\n", {
+        "memory/docker/abc/memory.stat": f"total_inactive_file {gib}\n"
+                                         f"hierarchical_memory_limit {4 * gib}\n",
+        "memory/docker/abc/memory.usage_in_bytes": f"{2 * gib}\n"})
+    assert sim_options.available_memory() == 3 * gib
+    # no limit (v1's "unlimited" is about 2^63), a group of another namespace, unreadable
+    # or missing files: no bound from the groups, MemAvailable alone
+    for groups, files in (
+            ("4:memory:/\n", {"memory/memory.stat": "hierarchical_memory_limit "
+                              "9223372036854771712\ntotal_inactive_file 0\n",
+                              "memory/memory.usage_in_bytes": "7\n"}),
+            ("0::/../../elsewhere\n", {"memory.max": "max\n"}),
+            ("0::/\n", {"memory.max": "lots\n", "memory.current": "1\n",
+                        "memory.stat": "inactive_file 0\n"}),
+            ("0::/job\n", {"job/memory.max": f"{gib}\n"}),  # no usage, no stat
+            ("garbage\n", {})):
+        _cgroups(tmp_path / f"none{len(files)}{len(groups)}", monkeypatch, groups, files)
+        assert sim_options.cgroup_room() is None, groups
+        assert sim_options.available_memory() == 20000000 * 1024.0
+    # the host's memory is the bound when it is the smaller; the groups' without meminfo
+    _cgroups(tmp_path / "v2big", monkeypatch, "0::/\n", {
+        "memory.max": f"{64 * gib}\n", "memory.current": "0\n", "memory.stat": "inactive_file 0\n"})
+    assert sim_options.available_memory() == 20000000 * 1024.0
+    (tmp_path / "meminfo").unlink()
+    assert sim_options.available_memory() == 64 * gib
+    # used beyond the limit (the kernel reclaiming): no room, not a negative one
+    _cgroups(tmp_path / "full", monkeypatch, "0::/\n", {
+        "memory.max": f"{gib}\n", "memory.current": f"{2 * gib}\n", "memory.stat": "inactive_file 0\n"})
+    assert sim_options.cgroup_room() == 0.0
+    with pytest.raises(MemoryError, match="more than the 0 kB free here"):
+        sim_options.check_record_fits(10, 22)
+
+
 def test_cli_run_too_large_for_memory_is_a_clear_error(capsys, monkeypatch):
     # 10^14 samples: 2 PiB per trace array, beyond any address space, so refused at once
     assert cli.main(["run", "test1-nofault", "--rate", "1e14", "--duration", "1"]) == 2
