@@ -11,6 +11,9 @@ localhost or [::1], any port): a page elsewhere that rebinds its own domain name
 127.0.0.1 (DNS rebinding) would otherwise read the scene, since the browser then counts the
 page and the server as one origin. Others get 403 (tornado itself answers some malformed
 Hosts, and a doubled one, with 400).
+
+Its pages play an animation at the rate a :class:`TimedSetAnimation` asks (meshcat 0.3.2
+has no such option): :data:`TIME_SCALE_SCRIPT`.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from pathlib import Path
 import meshcat
 import numpy as np
 import zmq
+from meshcat.commands import SetAnimation
 from meshcat.servers.tree import SceneTree, walk
 from meshcat.servers.zmqserver import (VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache,
                                        WebSocketHandler, ZMQWebSocketBridge)
@@ -163,6 +167,25 @@ positive ``timeScale`` plays its clip at that rate (three.js's ``AnimationMixer.
 which meshcat's Animations folder shows and lets one change). meshcat 0.3.2 ignores the
 option; with it, a clip's times stay the run's own, and so do the folder's time slider and
 its ``time`` (playback at ``--speed 2`` keyed in page seconds read half the run's time)."""
+
+
+class TimedSetAnimation(SetAnimation):
+    """meshcat's ``set_animation`` command of ``animation`` (a meshcat Animation, started at
+    once if ``play``) with ``options.timeScale``: a page of :class:`MeshcatServer` (or one
+    given :func:`with_time_scale`) plays the clip ``time_scale`` of its seconds per second
+    (:data:`TIME_SCALE_SCRIPT`); send it with ``Visualizer.window.send``."""
+
+    __slots__ = ["time_scale"]
+
+    def __init__(self, animation, play: bool, time_scale: float):
+        super().__init__(animation, play=play)
+        self.time_scale = time_scale
+
+    def lower(self) -> dict:
+        """The command as meshcat sends it (msgpack'd), ``options`` with ``timeScale``."""
+        command = super().lower()
+        command["options"]["timeScale"] = self.time_scale
+        return command
 
 
 def with_time_scale(page: str) -> str:

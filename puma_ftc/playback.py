@@ -32,11 +32,11 @@ import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
-from meshcat.commands import SetAnimation
 from pinocchio.visualize import MeshcatVisualizer
 
 from ._numbers import is_real
-from .meshcat_server import MeshcatServer, PortInUseError  # noqa: F401 (re-exported)
+from .meshcat_server import (MeshcatServer, PortInUseError,  # noqa: F401 (re-exported)
+                             TimedSetAnimation)
 from .playback_look import (ACTUAL_COLOR, DESIRED_COLOR, FAULT_RGBA,  # noqa: F401 (re-exported)
                             GHOST_RGBA, PAYLOAD_COLOR, _TextSprite, legend_html, legend_of)
 from .trace import check_is_trace
@@ -286,23 +286,6 @@ def _animation(vis, frames: _Frames, fps: float) -> Animation:
     return Animation(clips, default_framerate=fps)
 
 
-class _SetAnimation(SetAnimation):
-    """meshcat's ``set_animation`` command with ``options.timeScale``: the page plays the
-    clip, keyed in run seconds, ``time_scale`` run seconds per second (our pages honour it:
-    :data:`puma_ftc.meshcat_server.TIME_SCALE_SCRIPT`)."""
-
-    __slots__ = ["time_scale"]
-
-    def __init__(self, animation: Animation, play: bool, time_scale: float):
-        super().__init__(animation, play=play)
-        self.time_scale = time_scale
-
-    def lower(self) -> dict:
-        command = super().lower()
-        command["options"]["timeScale"] = self.time_scale
-        return command
-
-
 SPEED_RANGE = (1e-6, 1e6)
 """Playback speeds allowed, trace s per wall s: wide enough for any use (a 25 s run in
 290 days, or in 25 µs); far beyond, a page that never moves (1e-320) or ends at once."""
@@ -343,7 +326,7 @@ def _load_clip(vis, robot, geoms, s: _Samples, fps: float, play: bool,
     viewer's time slider and its ``time``); the page plays it at ``speed``."""
     frames = _frames(robot, geoms, s, max(speed / fps, s.t[-1] / MAX_FRAMES))
     _send_frame(vis, frames, 0)
-    vis.window.send(_SetAnimation(_animation(vis, frames, fps), play, speed))
+    vis.window.send(TimedSetAnimation(_animation(vis, frames, fps), play, speed))
 
 
 def new_server(port: int | None = None, trace=None) -> MeshcatServer:
