@@ -150,23 +150,27 @@ def _page_with(overlay) -> str:
 VIEWER = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
 """The line of meshcat's pages (the server's and ``static_html()``'s) that makes the viewer."""
 
-TIME_SCALE_SCRIPT = """(() => {  // puma-ftc: set_animation's options.timeScale (clip s per s)
+TIME_SCALE_SCRIPT = """try {  // puma-ftc: set_animation's options.timeScale (clip s per s)
     const load = MeshCat.Viewer.prototype.set_animation;
     MeshCat.Viewer.prototype.set_animation = function (animations, options) {
         load.call(this, animations, options);
         const scale = (options || {}).timeScale, animator = this.animator;
         if (typeof scale !== "number" || !(scale > 0)) return;
-        animator.mixer.timeScale = scale;  // the mixer load() made; its control shows it
-        const folder = (animator.folder.__folders || {})["default"];
+        animator.mixer.timeScale = scale;  // the mixer load() made; its control shows it,
+        const folder = (animator.folder.__folders || {})["default"];  // to 3 digits at least
+        const step = Math.min(0.01, Number(`1e${Math.floor(Math.log10(scale)) - 2}`));
         for (const c of folder ? folder.__controllers : [])
-            if (c.property === "timeScale") c.updateDisplay();
+            if (c.property === "timeScale") c.step(step).updateDisplay();
     };
-})();"""
+} catch (e) { console.error("puma-ftc: playback speed unavailable", e); }"""
 """Script run before the viewer is made: a ``set_animation`` command whose options hold a
 positive ``timeScale`` plays its clip at that rate (three.js's ``AnimationMixer.timeScale``,
-which meshcat's Animations folder shows and lets one change). meshcat 0.3.2 ignores the
-option; with it, a clip's times stay the run's own, and so do the folder's time slider and
-its ``time`` (playback at ``--speed 2`` keyed in page seconds read half the run's time)."""
+which meshcat's Animations folder shows and lets one change, in steps fine enough to show
+three digits of it: meshcat's own step of 0.01 showed 0.125 as 0.13, and 0.004 as 0).
+meshcat 0.3.2 ignores the option; with it, a clip's times stay the run's own, and so do the
+folder's time slider and its ``time`` (playback at ``--speed 2`` keyed in page seconds read
+half the run's time). A script that failed would leave the page without its viewer: it
+logs the error and plays at meshcat's own rate."""
 
 
 class TimedSetAnimation(SetAnimation):

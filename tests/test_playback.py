@@ -609,17 +609,28 @@ SCENE = """() => {
 TIME_SCALE = """() => [viewer.animator.mixer.timeScale, viewer.animator.folder.__folders.default
     .__controllers.find(c => c.property === 'timeScale').domElement.querySelector('input').value]"""
 # Play the clip again from its start: the wall time (ms) and the animator's time at each
-# of its updates (meshcat's: the mixer advanced by the wall time since the last), to its end.
+# of its updates (meshcat's: the mixer advanced by the wall time since the last), to its end
+# or for 1.5 s.
 PLAY_TIMED = """() => new Promise(done => {
     const animator = viewer.animator, update = animator.update, clock = [];
     animator.pause();
     animator.reset();
+    const start = performance.now();
     animator.update = function () {
         update.call(this);
-        if (this.playing) clock.push([performance.now(), this.time]);
-        else { this.update = update; done(clock); }
+        if (this.playing && performance.now() < start + 1500) {
+            clock.push([performance.now(), this.time]);
+        } else { this.pause(); this.update = update; done(clock); }
     };
     animator.play(); })"""
+
+
+def _rate(page, duration):
+    """Run seconds per wall second of the page's clip, played again from its start."""
+    clock = np.array(page.evaluate(PLAY_TIMED))  # (wall ms, clip s) at each frame it played
+    inside = clock[(clock[:, 1] > 0) & (clock[:, 1] < duration - 1e-9)]  # not at its end
+    assert len(inside) >= 2, clock
+    return np.ptp(inside[:, 1]) / (np.ptp(inside[:, 0]) / 1e3)
 NEXT_FRAME = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
 ROBOTS = ['robot', 'ghost', 'fault', 'payload']
 SHOW = """([on, nodes]) => { for (const k of nodes)
@@ -758,6 +769,21 @@ def test_live_playback_in_a_browser(browser, trace, robot, tmp_path):
             p.bring_to_front()
             p.wait_for_function("() => viewer.animator.time > 0.05", timeout=30_000)
             assert p.evaluate("() => viewer.animator.time") <= trace.t[-1] + 1e-6
+        # played again at another speed, every page takes it; a plain meshcat animation
+        # (no timeScale in its options) plays at meshcat's own rate, not the last one's
+        play(trace, robot, speed=4.0, server=server)
+        for p in (page, late):
+            p.wait_for_function("() => viewer.animator.mixer.timeScale === 4", timeout=30_000)
+            assert p.evaluate(TIME_SCALE) == [4, "4"]
+        from meshcat.animation import Animation
+        plain = Animation()
+        vis = server.visualizer()
+        with plain.at_frame(vis["meshcat/payload"], 30) as frame:
+            frame.set_transform(np.eye(4))
+        vis.set_animation(plain, play=False)
+        for p in (page, late):
+            p.wait_for_function("() => viewer.animator.duration === 1", timeout=30_000)
+            assert p.evaluate(TIME_SCALE) == [1, "1"]
         page.close()
         late.close()
 
@@ -776,12 +802,22 @@ def test_exported_html_plays_at_the_speed_asked(browser, tmp_path):
     assert page.evaluate("() => viewer.animator.duration") == pytest.approx(1.0, abs=1e-6)
     assert page.evaluate("() => viewer.animator.time_scrubber.__max") == pytest.approx(1.0)
     assert page.evaluate(TIME_SCALE) == [2, "2"]
-    clock = np.array(page.evaluate(PLAY_TIMED))  # (wall ms, clip s) at each frame it played
+    assert _rate(page, 1.0) == pytest.approx(2.0, rel=0.1)  # run s per wall s (measured: 2.00)
     page.close()
-    inside = clock[(clock[:, 1] > 0) & (clock[:, 1] < 1.0 - 1e-9)]  # not clamped at its end
-    assert len(inside) >= 2, clock
-    rate = np.ptp(inside[:, 1]) / (np.ptp(inside[:, 0]) / 1e3)
-    assert rate == pytest.approx(2.0, rel=0.1)  # run s per wall s (measured: 2.00)
+
+
+@pytest.mark.parametrize("speed, shown", [(0.125, "0.125"), (6.6, "6.6"), (0.004, "0.004")])
+def test_a_page_plays_at_any_speed_and_its_control_shows_it(browser, trace, robot, tmp_path,
+                                                             speed, shown):
+    """meshcat's timeScale control steps by 0.01: 0.125 read 0.13, and 0.004 read 0 (a page
+    that looked paused); its step is now fine enough for three digits of the speed."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(export_html(trace, tmp_path / "page.html", robot, speed=speed).as_uri())
+    page.wait_for_function(READY, timeout=30_000)
+    assert page.evaluate(TIME_SCALE) == [speed, shown]
+    if speed > 0.1:  # (at 0.004 a frame moves the clip by less than a key)
+        assert _rate(page, trace.t[-1]) == pytest.approx(speed, rel=0.1)
+    page.close()
 
 
 def test_cli_exports_html_of_a_saved_run(tmp_path, capsys):
