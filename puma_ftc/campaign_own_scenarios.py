@@ -25,6 +25,7 @@ from pathlib import Path
 
 from .campaign_own import OwnScenario, _attribute, _entries, _named, _theirs, failure
 from .campaign_values import SpecError
+from .scenario_args import canonical_value, keyword_default, value_kind
 
 
 def parse_scenarios(table, base: Path, builtin, args=None,
@@ -104,10 +105,9 @@ def parse_args(table, scenarios: dict) -> dict:
     arguments its rows call it with, each a value or a list of them (an axis crossed with
     that scenario's rows only, as [gains.<controller>] with a controller's). Values are
     numbers, booleans or lists of numbers (a list value is a nested list), one kind per
-    argument (:func:`_canonical_arg`). SpecError naming the table for anything else, an
+    argument (:func:`puma_ftc.scenario_args.canonical_value`). SpecError naming the table for anything else, an
     argument the function does not take, a flat list for an argument whose default is a
     list or tuple, or a value listed twice."""
-    import inspect
 
     from .campaign_values import MAX_RUNS, axis_values
 
@@ -124,21 +124,9 @@ def parse_args(table, scenarios: dict) -> dict:
         _, attribute, obj = _attribute(scenarios[name])
         if not callable(obj) or isinstance(obj, type):
             raise SpecError(f"{where}: {attribute} is not a function, so it takes no arguments")
-        try:
-            accepted = inspect.signature(obj).parameters
-        except (TypeError, ValueError):
-            accepted = {}
-        anything = any(p.kind == p.VAR_KEYWORD for p in accepted.values())
         axes = {}
         for arg, value in given.items():
-            param = accepted.get(arg)
-            if not anything and (param is None or param.kind in (param.POSITIONAL_ONLY,
-                                                                param.VAR_POSITIONAL)):
-                takes = [k for k, p in accepted.items() if p.kind in (
-                    p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-                raise SpecError(f"{where} {arg}: {attribute}() takes no argument {arg!r} "
-                                f"(it takes {', '.join(takes) or 'none by name'})")
-            default = None if param is None or param.default is param.empty else param.default
+            default = keyword_default(obj, arg, f"{where} {arg}", attribute, SpecError)
             if isinstance(default, (list, tuple)) and isinstance(value, list) and value \
                     and not any(isinstance(v, list) for v in value):
                 raise SpecError(f"{where} {arg} = {value!r}: its default is a sequence "
@@ -146,8 +134,8 @@ def parse_args(table, scenarios: dict) -> dict:
                                 f"[{value!r}] (a flat list is an axis of single numbers)")
             values = axis_values(arg, value, f"args.{name}") \
                 if isinstance(value, (list, dict)) else [value]
-            values = [_canonical_arg(v, default, f"{where} {arg}") for v in values]
-            kinds = {_kind(v) for v in values}
+            values = [canonical_value(v, default, f"{where} {arg}", SpecError) for v in values]
+            kinds = {value_kind(v) for v in values}
             if len(kinds) > 1:
                 raise SpecError(f"{where} {arg} = {value!r}: mixes {' and '.join(sorted(kinds))}"
                                 " (a table column holds one kind)")
@@ -165,42 +153,3 @@ def parse_args(table, scenarios: dict) -> dict:
                             f"{MAX_RUNS:,} runs a spec may ask for")
         out[name] = axes
     return out
-
-
-def _kind(value) -> str:
-    """The kind of a canonical argument: "booleans", "numbers" or "lists"."""
-    return "lists" if isinstance(value, list) else (
-        "booleans" if isinstance(value, bool) else "numbers")
-
-
-def _canonical_arg(value, default, where):
-    """An argument as a row holds it (one value, one key): a boolean as it is (where the
-    function's ``default`` is one, or there is none); a number as an int where ``default``
-    is an int, else a float; a list of numbers element by element, as ints if every one
-    is written as one (joint numbers), else as floats. SpecError for a string, a table, a
-    number that is not finite, a boolean for a number or a number for a boolean, a list
-    holding a boolean or another list."""
-    import math
-
-    if isinstance(value, bool) or isinstance(default, bool):
-        if not (isinstance(value, bool) and (default is None or isinstance(default, bool))):
-            raise SpecError(f"{where} = {value!r}: its default is {default!r}, so it must be "
-                            f"{'a boolean' if isinstance(default, bool) else 'a number'}")
-        return value
-    if isinstance(value, list):
-        if any(isinstance(v, (bool, list)) for v in value):
-            raise SpecError(f"{where} = {value!r}: a list value holds numbers only")
-        whole = all(isinstance(v, int) for v in value)
-        return [_canonical_arg(v, 0 if whole else None, f"{where}[{i}]")
-                for i, v in enumerate(value)]
-    if not isinstance(value, (int, float)):
-        raise SpecError(f"{where} = {value!r}: an argument is a number, a boolean or a list of "
-                        "numbers (for another value, give each its own entry or function)")
-    if not math.isfinite(float(value)):
-        raise SpecError(f"{where} = {value!r}: must be finite")
-    if isinstance(default, int) and not isinstance(default, bool):
-        if float(value) != int(value):
-            raise SpecError(f"{where} = {value!r}: must be a whole number (its default is "
-                            f"{default})")
-        return int(value)
-    return float(value)
