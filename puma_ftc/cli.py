@@ -12,6 +12,7 @@ from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
 from .cli_playback import add_playback_args, play_command
 from .cli_util import (PipeTolerantStdout, _nonnegative_float, _nonnegative_int,
                        _positive_float, _positive_int, clear_line)
+from .scenario_args import parse_assignment
 
 
 def _check_dynamics(args) -> int:
@@ -50,6 +51,17 @@ def _torque_limit_arg(p):
     p.add_argument("--torque-limit", type=_positive_float, default=None,
                    help="actuator saturation: the commanded torque clipped to +-this, N m, "
                         "before the fault (default: none)")
+
+
+def _scenario_arg(p):
+    p.add_argument("--scenario-arg", action="append", type=parse_assignment, default=None,
+                   metavar="KEY=VALUE",
+                   help="a keyword argument of the function that builds the scenario "
+                        "(repeatable): test1's omega (5.026548245743669 = 8 pi/5, Eq. (50)'s "
+                        "other reading), test2's tf and qf_deg ([36, -40, 35]), another "
+                        "robot's (puma_ftc.generic_scenarios.scenario_for: amplitude, "
+                        "omega, fault_size, ...), a FILE.py:NAME function's own; VALUE a "
+                        "number, true or false, or a list [a, b, c]")
 
 
 def _noise_args(p):
@@ -160,6 +172,7 @@ def _add_run(sub) -> None:
     run.add_argument("--gains", default=None, metavar="FILE",
                      help="TOML file of gains replacing the controller's defaults (its table "
                           "of the file, as compare --gains: examples/gains/*.toml)")
+    _scenario_arg(run)
     _noise_args(run)
     _model_error_args(run, other_robots=True)
     _torque_limit_arg(run)
@@ -223,6 +236,7 @@ def _add_compare(sub) -> None:
                            "it runs, else the first), by the name its table column has (a "
                            "controller of one's own: its name attribute, not the NAME of "
                            "--add)")
+    _scenario_arg(cmp_)
     _noise_args(cmp_)
     _torque_limit_arg(cmp_)
     _model_error_args(cmp_, other_robots=True)

@@ -4,6 +4,7 @@ and robots they set up, and the conditions they record."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from .cli_util import check_not_another_commands, check_writable, load_controller
@@ -26,16 +27,55 @@ def _check_scenario_name(name: str) -> str:
     return name
 
 
-def _puma_scenario(args):
-    """The PUMA's scenario ``args.scenario`` names, sized to ``--duration`` and checked at
-    ``--rate``: a built-in (:func:`scenarios.checked_scenario`) or one of one's own
-    (:func:`own_files.own_scenario`)."""
-    from .own_files import own_scenario
-    from .scenarios import checked_scenario
+_SET_BY_NAME = "the scenario's name sets it (test1, test1-nofault, -nopayload, -nominal)"
+BUILT_IN_SET = {"fault": _SET_BY_NAME, "payload": _SET_BY_NAME, "duration": "--duration"}
+"""The arguments of a PUMA scenario's function that ``--scenario-arg`` does not give."""
+GENERIC_SET = {"robot": "the scenario's name sets it", "kind": "the scenario's name sets it",
+               "fault": "the scenario's name sets it", "payload": "the scenario's name sets it",
+               "name": "the scenario's name sets it", "duration": "--duration"}
+"""Those of :func:`puma_ftc.generic_scenarios.scenario_for`, another robot's."""
 
+
+def _puma_scenario(args):
+    """The PUMA's scenario ``args.scenario`` names, sized to ``--duration``, built with
+    ``--scenario-arg`` and checked at ``--rate``: a built-in
+    (:func:`scenarios.checked_scenario`) or one of one's own (:func:`own_files.own_scenario`)."""
+    from .own_files import own_scenario
+    from .scenario_args import keyword_arguments
+    from .scenarios import SCENARIOS, checked_scenario
+
+    pairs = getattr(args, "scenario_arg", None)
     if ":" in args.scenario:
-        return own_scenario(args.scenario, "scenario", args.duration, args.rate)
-    return checked_scenario(args.scenario, args.duration, args.rate)
+        return own_scenario(args.scenario, "scenario", args.duration, args.rate, pairs)
+    factory = SCENARIOS[args.scenario][0]
+    kwargs = keyword_arguments(pairs, factory, factory.__name__, BUILT_IN_SET)
+    with scenario_args_named(args):
+        return checked_scenario(args.scenario, args.duration, args.rate, kwargs)
+
+
+@contextlib.contextmanager
+def scenario_args_named(args):
+    """A ValueError or TypeError raised inside, with ``--scenario-arg`` given in the parsed
+    ``args``, as a ValueError that adds what the scenario was built with (a list of the wrong length
+    said only "per-joint arrays have mismatched lengths")."""
+    try:
+        yield
+    except (ValueError, TypeError) as exc:
+        if not getattr(args, "scenario_arg", None):
+            raise
+        given = ", ".join(f"{k}={v!r}" for k, v in args.scenario_arg)
+        raise ValueError(f"{exc} ({args.scenario} built with --scenario-arg {given})") from exc
+
+
+def _generic_kwargs(args) -> dict:
+    """Another robot's scenario's keyword arguments: ``--duration`` (its motion, move time
+    and fault onsets scale with it) and ``--scenario-arg``'s."""
+    from .generic_scenarios import scenario_for
+    from .scenario_args import keyword_arguments
+
+    sized = {"duration": args.duration} if args.duration else {}
+    return {**sized, **keyword_arguments(getattr(args, "scenario_arg", None), scenario_for,
+                                         "scenario_for", GENERIC_SET)}
 
 
 def _own_scenario_note(args, scenario) -> list[str]:
@@ -74,8 +114,8 @@ def _compare_setup(args):
     name = _check_scenario_name(args.scenario)
     if name in SCENARIOS or ":" in name:
         return None, _puma_scenario(args), _nominal(args)
-    sized = {"duration": args.duration} if args.duration else {}  # onsets scale with it
-    robot, scenario = generic_scenarios.get(name, **sized)
+    with scenario_args_named(args):
+        robot, scenario = generic_scenarios.get(name, **_generic_kwargs(args))
     nominal = load(generic_scenarios.REGISTRY[name][0])
     _check_armature_scale(args, nominal)
     if _model_error(args):
@@ -184,6 +224,9 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
                      "step(s) per sample (default 1000 Hz, 1).")
     if args.duration is not None:
         lines.append(f"Duration {args.duration:g} s (set by --duration).")
+    if getattr(args, "scenario_arg", None):
+        given = ", ".join(f"{k} = {v!r}" for k, v in args.scenario_arg)
+        lines.append(f"Scenario built with {given} (set by --scenario-arg).")
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed or 0}.")

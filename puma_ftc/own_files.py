@@ -153,12 +153,15 @@ def _forget_neighbours(folder: Path) -> None:
                     del sys.modules[sub]
 
 
-def own_scenario(spec: str, flag: str, duration: float | None = None, rate: float = 1000.0):
+def own_scenario(spec: str, flag: str, duration: float | None = None, rate: float = 1000.0,
+                 arguments=None):
     """The Scenario ``FILE.py:NAME`` names (the scenario argument of ``puma-ftc run`` and
     ``compare``): NAME is a :class:`~puma_ftc.scenarios.Scenario`, or a function returning
     one, called as ``NAME(duration=duration)`` if ``duration`` is given and it takes a
     ``duration`` (so the file decides what a longer run means, as ``test1(duration=)``
     does), else as ``NAME()``; a ``duration`` it does not take replaces the scenario's.
+    ``arguments``: (KEY, VALUE) pairs of ``--scenario-arg``, more keyword arguments of the
+    function (:func:`puma_ftc.scenario_args.keyword_arguments`; a Scenario takes none).
     Checked as the built-in scenarios are before anything runs: a whole number of samples
     at ``rate`` Hz, the fault and payload valid over the run, the reference's first sample,
     3 joints and no other robot named in its meta (the command line runs it on the PUMA).
@@ -172,8 +175,14 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
     given = f"{flag} {spec!r}"
     _, name, obj = own_attribute(spec, flag, "scenario")
     takes = not isinstance(obj, Scenario) and callable(obj) and _takes_duration(inspect, obj)
-    scenario = build_scenario_attribute(given, name, obj, {"duration": duration}
-                                        if takes and duration is not None else None)
+    kwargs = {"duration": duration} if takes and duration is not None else {}
+    if arguments:
+        from .scenario_args import keyword_arguments
+        if isinstance(obj, Scenario) or not callable(obj) or isinstance(obj, type):
+            raise ValueError(f"--scenario-arg: {given}: {name} is not a function, so it takes "
+                             "no arguments")
+        kwargs.update(keyword_arguments(arguments, obj, name, {"duration": "--duration"}))
+    scenario = build_scenario_attribute(given, name, obj, kwargs or None)
     if duration is not None and not takes and scenario.duration != duration:
         scenario = scenario.replace(duration=duration)  # a function given it decides
     robot = scenario.meta.get("robot", PUMA_NAME)

@@ -19,8 +19,9 @@ from ._toml import tomllib
 
 
 def parse_assignment(text: str) -> tuple[str, object]:
-    """``KEY=VALUE`` (the argparse type of ``--scenario-arg``) as (KEY, VALUE), VALUE read
-    as a TOML value: 5.03, 4, true, [30, -40, 35]; ArgumentTypeError for anything else."""
+    """``text``, ``KEY=VALUE`` (the argparse type of ``--scenario-arg``), as (KEY, VALUE),
+    VALUE read as a TOML value: 5.03, 4, true, [30, -40, 35]; ArgumentTypeError for
+    anything else."""
     key, sep, value = str(text).partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key.isidentifier() or not value or "\n" in value:
@@ -56,7 +57,7 @@ def keyword_default(fn, arg: str, where: str, name: str, error=ValueError, exclu
 
 
 def value_kind(value) -> str:
-    """The kind of a canonical argument: "booleans", "numbers" or "lists"."""
+    """The kind of a canonical argument ``value``: "booleans", "numbers" or "lists"."""
     return "lists" if isinstance(value, list) else (
         "booleans" if isinstance(value, bool) else "numbers")
 
@@ -94,8 +95,9 @@ def canonical_value(value, default, where: str, error=ValueError):
 
 def keyword_arguments(pairs, fn, name: str, exclude=None, flag: str = "--scenario-arg") -> dict:
     """The (KEY, VALUE) ``pairs`` of ``flag`` (:func:`parse_assignment`) as the keyword
-    arguments of ``fn`` (``name`` in messages), each checked (:func:`keyword_default`,
-    :func:`canonical_value`); ValueError naming ``flag`` for a key given twice too."""
+    arguments of ``fn`` (``name`` in messages), each checked (:func:`keyword_default`, with
+    ``exclude``; :func:`canonical_value`); ValueError naming ``flag`` for a key given twice
+    too."""
     out = {}
     for key, value in pairs or ():
         where = f"{flag} {key}"

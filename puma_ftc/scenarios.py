@@ -246,16 +246,19 @@ def get_scenario(name: str, **kwargs) -> Scenario:
     return factory(fault=fault, payload=payload, **kwargs)
 
 
-def checked_scenario(name: str, duration: float | None = None, rate: float = 1000.0) -> Scenario:
+def checked_scenario(name: str, duration: float | None = None, rate: float = 1000.0,
+                     kwargs: dict | None = None) -> Scenario:
     """:func:`get_scenario` ``name``, its payload ramp spanning ``duration`` s if given
-    (else the scenario's own duration), checked before anything runs (what ``puma-ftc``
-    and the examples use): ValueError if the run at ``rate`` Hz is not a whole number of
-    samples or too long (:func:`puma_ftc.simulate.sample_count`), or a fault lies outside
-    it; then the message names the scenario without the fault (``test1-nofault``) to run
-    instead."""
+    (else the scenario's own duration), built with ``kwargs`` (more keyword arguments of
+    its function: ``omega`` of :func:`test1`, ``qf_deg`` and ``tf`` of :func:`test2`),
+    checked before anything runs (what ``puma-ftc`` and the examples use): ValueError if
+    the run at ``rate`` Hz is not a whole number of samples or too long
+    (:func:`puma_ftc.simulate.sample_count`), or a fault lies outside it; then the message
+    names the scenario without the fault (``test1-nofault``) to run instead."""
     from .simulate import sample_count  # simulate imports this module
 
-    scenario = get_scenario(name, **({} if duration is None else {"duration": duration}))
+    sized = {} if duration is None else {"duration": duration}
+    scenario = get_scenario(name, **sized, **(kwargs or {}))
     sample_count(scenario.duration, rate)
     try:
         scenario.validate(scenario.duration)

@@ -1,0 +1,113 @@
+"""--scenario-arg KEY=VALUE: the paper's ambiguities (Eq. (50)'s frequency, Test 2's t_f and
+end points) one flag away, and any scenario function's keyword arguments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from puma_ftc import cli
+from puma_ftc.reference import OMEGA_EQ50, OMEGA_EQ50_ALT
+from puma_ftc.scenario_args import parse_assignment
+from puma_ftc.scenarios import test1, test2
+from puma_ftc.trace import Trace
+
+
+def _ran(tmp_path, *argv) -> tuple[Trace, dict]:
+    out = tmp_path / "run"
+    assert cli.main(["run", *argv, "--controller", "pid", "--out", str(out)]) == 0
+    return Trace.load(out / "trace.npz"), json.loads((out / "metrics.json").read_text())
+
+
+def test_test1_at_the_other_reading_of_eq50(tmp_path, capsys):
+    trace, saved = _ran(tmp_path, "test1-nofault", "--duration", "1",
+                        "--scenario-arg", f"omega={OMEGA_EQ50_ALT!r}")
+    expected = test1(fault=False, omega=OMEGA_EQ50_ALT, duration=1.0).reference
+    wrong = test1(fault=False, omega=OMEGA_EQ50, duration=1.0).reference
+    k = [0, 250, 500, 1000]
+    np.testing.assert_allclose(trace.q_ref[k], [expected.sample(t)[0] for t in trace.t[k]],
+                               rtol=0, atol=1e-12)
+    assert not np.allclose(trace.q_ref[k], [wrong.sample(t)[0] for t in trace.t[k]])
+    line = f"Scenario built with omega = {OMEGA_EQ50_ALT!r} (set by --scenario-arg)."
+    assert line in saved["conditions"] and line in capsys.readouterr().out
+
+
+def test_test2s_final_time_and_end_points_and_the_report_says_so(tmp_path):
+    trace, _ = _ran(tmp_path, "test2-nominal", "--duration", "4", "--scenario-arg", "tf=3",
+                    "--scenario-arg", "qf_deg=[30, -40, 35]")
+    ref = test2(fault=False, payload=False, qf_deg=(30.0, -40.0, 35.0), tf=3.0,
+                duration=4.0).reference
+    np.testing.assert_allclose(trace.q_ref[-1], np.radians([30.0, -40.0, 35.0]), atol=1e-12)
+    np.testing.assert_allclose(trace.q_ref[2000], ref.sample(2.0)[0], atol=1e-12)
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", "test2-nominal", "--controllers", "pid", "--duration", "4",
+                     "--scenario-arg", "tf=3", "--out", str(out), "--no-plot"]) == 0
+    assert "Scenario built with tf = 3 (set by --scenario-arg)." in (out / "table.md").read_text()
+
+
+def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp_path):
+    trace, _ = _ran(tmp_path, "ur5-3dof-nofault", "--duration", "1",
+                    "--scenario-arg", "amplitude=0.125")
+    span = np.ptp(trace.q_ref, axis=0)
+    assert np.all(span <= 2 * 0.125 + 1e-12) and np.all(span > 0.1)  # the sinusoid's, ±A
+    mine = tmp_path / "mine.py"
+    mine.write_text("from puma_ftc.scenarios import get_scenario\n"
+                    "def moved(duration=2.0, tf=1.0):\n"
+                    "    return get_scenario('test2-nominal', duration=duration, tf=tf)\n")
+    trace, saved = _ran(tmp_path, f"{mine}:moved", "--scenario-arg", "tf=0.5")
+    assert trace.t[-1] == 2.0  # its own default duration, with the argument given
+    np.testing.assert_allclose(trace.q_ref[500], trace.q_ref[-1], atol=1e-12)  # there at 0.5 s
+    assert not np.allclose(trace.q_ref[400], trace.q_ref[-1])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["test1", "--scenario-arg", "tf=3"],
+     "--scenario-arg tf: test1() takes no argument 'tf' (it takes omega)"),
+    (["test1-nofault", "--scenario-arg", "fault=true"], "--scenario-arg fault: fault is not "
+     "given this way: the scenario's name sets it (test1, test1-nofault, -nopayload, -nominal)"),
+    (["test1", "--scenario-arg", "duration=3"],
+     "--scenario-arg duration: duration is not given this way: --duration"),
+    (["test1", "--scenario-arg", "omega=1", "--scenario-arg", "omega=2"],
+     "--scenario-arg omega: given twice"),
+    (["test1", "--scenario-arg", "omega=[1, 2]"],
+     "omega must be a finite number [rad/s], got [1, 2] (test1 built with --scenario-arg "
+     "omega=[1, 2])"),
+    (["test2-nominal", "--scenario-arg", "qf_deg=[30, -40]"],
+     "per-joint arrays have mismatched lengths: {'q0': 3, 'qf': 2} (test2-nominal built "
+     "with --scenario-arg qf_deg=[30, -40])"),
+    (["test2", "--scenario-arg", "tf=nan"], "--scenario-arg tf = nan: must be finite"),
+    (["ur5-3dof", "--scenario-arg", "kind=1"],
+     "--scenario-arg kind: kind is not given this way: the scenario's name sets it"),
+    (["ur5-3dof", "--scenario-arg", "fault_basis='effort'"],
+     "--scenario-arg fault_basis = 'effort': an argument is a number, a boolean or a list"),
+    (["ur5-3dof", "--scenario-arg", "amplitude=9"],
+     "the reference leaves the position limits of joint(s)"),
+])
+def test_a_bad_scenario_argument_is_refused_before_anything_runs(capsys, argv, message):
+    assert cli.main(["run", *argv, "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"puma-ftc: error: {message}"), err
+
+
+def test_a_scenario_that_is_no_function_takes_no_arguments(tmp_path, capsys):
+    mine = tmp_path / "fixed.py"
+    mine.write_text("from puma_ftc.scenarios import get_scenario\n"
+                    "fixed = get_scenario('test2-nominal')\n")
+    assert cli.main(["run", f"{mine}:fixed", "--scenario-arg", "tf=2"]) == 2
+    assert "fixed is not a function, so it takes no arguments" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("omega=5.03", ("omega", 5.03)), (" tf = 4 ", ("tf", 4)), ("on=true", ("on", True)),
+    ("qf_deg=[30, -40, 35]", ("qf_deg", [30, -40, 35])), ("s='x'", ("s", "x"))])
+def test_key_value_reads_the_value_as_toml(text, expected):
+    assert parse_assignment(text) == expected
+
+
+@pytest.mark.parametrize("text", ["omega", "=5", "1x=2", "a=", "a=b", "a=1\nb=2", "a=[1,"])
+def test_what_is_no_key_value_is_refused_by_the_parser(text):
+    with pytest.raises(argparse.ArgumentTypeError):
+        parse_assignment(text)
