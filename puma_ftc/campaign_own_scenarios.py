@@ -105,9 +105,9 @@ def parse_args(table, scenarios: dict) -> dict:
     arguments its rows call it with, each a value or a list of them (an axis crossed with
     that scenario's rows only, as [gains.<controller>] with a controller's). Values are
     numbers, booleans or lists of numbers (a list value is a nested list), one kind per
-    argument (:func:`puma_ftc.scenario_args.canonical_value`). SpecError naming the table for anything else, an
-    argument the function does not take, a flat list for an argument whose default is a
-    list or tuple, or a value listed twice."""
+    argument (:func:`puma_ftc.scenario_args.canonical_value`). SpecError naming the table
+    for anything else, an argument the function does not take, a flat list for an argument
+    whose default is a list or tuple, or a value listed twice."""
 
     from .campaign_values import MAX_RUNS, axis_values
 

@@ -766,13 +766,15 @@ def test_the_memory_a_run_can_have_is_bounded_by_its_cgroups(tmp_path, monkeypat
         assert sim_options.available_memory() == 20000000 * 1024.0
     # the host's memory is the bound when it is the smaller; the groups' without meminfo
     _cgroups(tmp_path / "v2big", monkeypatch, "0::/\n", {
-        "memory.max": f"{64 * gib}\n", "memory.current": "0\n", "memory.stat": "inactive_file 0\n"})
+        "memory.max": f"{64 * gib}\n", "memory.current": "0\n",
+        "memory.stat": "inactive_file 0\n"})
     assert sim_options.available_memory() == 20000000 * 1024.0
     (tmp_path / "meminfo").unlink()
     assert sim_options.available_memory() == 64 * gib
     # used beyond the limit (the kernel reclaiming): no room, not a negative one
     _cgroups(tmp_path / "full", monkeypatch, "0::/\n", {
-        "memory.max": f"{gib}\n", "memory.current": f"{2 * gib}\n", "memory.stat": "inactive_file 0\n"})
+        "memory.max": f"{gib}\n", "memory.current": f"{2 * gib}\n",
+        "memory.stat": "inactive_file 0\n"})
     assert sim_options.cgroup_room() == 0.0
     with pytest.raises(MemoryError, match="more than the 0 kB free here"):
         sim_options.check_record_fits(10, 22)
