@@ -15,9 +15,8 @@ from . import _manifest
 from ._notes import add_note
 from .cli_playback import check_playback, serve, watch, write_html
 from .cli_setup import (_check_armature_scale, _check_out, _check_scenario_name, _check_seed,
-                        _compare_setup, _conditions, _generic_kwargs, _model_error, _nominal,
-                        _own_controllers, _own_scenario_note, _puma_scenario,
-                        scenario_args_named)
+                        _compare_setup, _conditions, _generic_scenario, _model_error,
+                        _nominal, _own_controllers, _own_scenario_note, _puma_scenario)
 from .cli_util import CompareProgress, ProgressBar, _write_json, load_controller
 
 
@@ -90,10 +89,10 @@ def _run_setup(args):
     elif args.scenario in generic_scenarios.REGISTRY:
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         gains = _run_gains(args, lambda: load(generic_scenarios.REGISTRY[args.scenario][0]))
-        with scenario_args_named(args):
-            robot, controller, scenario = generic_scenarios.setup(
-                args.scenario, args.controller, rate=args.rate, model_error=error,
-                gains=gains, **_generic_kwargs(args))
+        kwargs = _generic_scenario(args)[2]  # checked, and built once
+        robot, controller, scenario = generic_scenarios.setup(
+            args.scenario, args.controller, rate=args.rate, model_error=error, gains=gains,
+            **kwargs)
         _check_armature_scale(args, robot)  # the plant: the preset, as its nominal model is
         notes = _conditions(args, [args.controller], gains_rule=True)
     else:

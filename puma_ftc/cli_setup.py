@@ -32,7 +32,9 @@ BUILT_IN_SET = {"fault": _SET_BY_NAME, "payload": _SET_BY_NAME, "duration": "--d
 """The arguments of a PUMA scenario's function that ``--scenario-arg`` does not give."""
 GENERIC_SET = {"robot": "the scenario's name sets it", "kind": "the scenario's name sets it",
                "fault": "the scenario's name sets it", "payload": "the scenario's name sets it",
-               "name": "the scenario's name sets it", "duration": "--duration"}
+               "name": "the scenario's name sets it", "duration": "--duration",
+               "fault_basis": "its values are words, which --scenario-arg does not pass "
+                              "(puma_ftc.generic_scenarios.scenario_for takes them)"}
 """Those of :func:`puma_ftc.generic_scenarios.scenario_for`, another robot's."""
 
 
@@ -47,17 +49,19 @@ def _puma_scenario(args):
     pairs = getattr(args, "scenario_arg", None)
     if ":" in args.scenario:
         return own_scenario(args.scenario, "scenario", args.duration, args.rate, pairs)
-    factory = SCENARIOS[args.scenario][0]
+    factory, fault, payload = SCENARIOS[args.scenario]
     kwargs = keyword_arguments(pairs, factory, factory.__name__, BUILT_IN_SET)
-    with scenario_args_named(args):
-        return checked_scenario(args.scenario, args.duration, args.rate, kwargs)
+    with scenario_args_named(args):  # what the arguments make; then the run's checks
+        factory(fault=fault, payload=payload, **kwargs)
+    return checked_scenario(args.scenario, args.duration, args.rate, kwargs)
 
 
 @contextlib.contextmanager
 def scenario_args_named(args):
-    """A ValueError or TypeError raised inside, with ``--scenario-arg`` given in the parsed
-    ``args``, as a ValueError that adds what the scenario was built with (a list of the wrong length
-    said only "per-joint arrays have mismatched lengths")."""
+    """A ValueError or TypeError raised inside (the scenario's function, called with the
+    arguments), with ``--scenario-arg`` given in the parsed ``args``, as a ValueError that
+    adds what the scenario was built with (a list of the wrong length said only
+    "per-joint arrays have mismatched lengths")."""
     try:
         yield
     except (ValueError, TypeError) as exc:
@@ -67,15 +71,19 @@ def scenario_args_named(args):
         raise ValueError(f"{exc} ({args.scenario} built with --scenario-arg {given})") from exc
 
 
-def _generic_kwargs(args) -> dict:
-    """Another robot's scenario's keyword arguments: ``--duration`` (its motion, move time
-    and fault onsets scale with it) and ``--scenario-arg``'s."""
-    from .generic_scenarios import scenario_for
+def _generic_scenario(args):
+    """Another robot's scenario ``args.scenario``: (robot, scenario, its keyword arguments:
+    ``--duration``, with which its motion, move time and fault onsets scale, and
+    ``--scenario-arg``'s)."""
+    from . import generic_scenarios
     from .scenario_args import keyword_arguments
 
     sized = {"duration": args.duration} if args.duration else {}
-    return {**sized, **keyword_arguments(getattr(args, "scenario_arg", None), scenario_for,
-                                         "scenario_for", GENERIC_SET)}
+    kwargs = {**sized, **keyword_arguments(getattr(args, "scenario_arg", None),
+                                           generic_scenarios.scenario_for, "scenario_for",
+                                           GENERIC_SET)}
+    with scenario_args_named(args):
+        return (*generic_scenarios.get(args.scenario, **kwargs), kwargs)
 
 
 def _own_scenario_note(args, scenario) -> list[str]:
@@ -114,8 +122,7 @@ def _compare_setup(args):
     name = _check_scenario_name(args.scenario)
     if name in SCENARIOS or ":" in name:
         return None, _puma_scenario(args), _nominal(args)
-    with scenario_args_named(args):
-        robot, scenario = generic_scenarios.get(name, **_generic_kwargs(args))
+    robot, scenario, _ = _generic_scenario(args)
     nominal = load(generic_scenarios.REGISTRY[name][0])
     _check_armature_scale(args, nominal)
     if _model_error(args):

@@ -64,7 +64,8 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
         ``robot.home``.
     amplitude : float or array (n,) -- A [rad]: sinusoid amplitude, cycloid stroke.
     duration : float -- run length [s].
-    omega : float, optional -- sinusoid frequency [rad/s]; default 2π/duration.
+    omega : float, optional -- sinusoid frequency [rad/s]; default 2π/duration (a cycloid,
+        which moves in duration/2, takes none: ValueError).
     payload_fraction : float -- m_hi as a fraction of the model's moving mass.
     fault_size : float -- fault as a multiple of the torque scale of ``fault_basis``.
     fault_basis : ``"gravity"`` or ``"effort"``.
@@ -73,6 +74,9 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
     """
     if kind not in KINDS:
         raise ValueError(f"unknown kind {kind!r}; known: {', '.join(KINDS)}")
+    if kind == "cycloid" and omega is not None:  # it was ignored
+        raise ValueError("omega is a sinusoid's frequency; a cycloid has none (its move takes "
+                         "half the duration)")
     _check_duration(duration)
     n = robot.nv
     home = np.asarray(getattr(robot, "home", None) if home is None else home, dtype=float)

@@ -182,6 +182,7 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
             raise ValueError(f"--scenario-arg: {given}: {name} is not a function, so it takes "
                              "no arguments")
         kwargs.update(keyword_arguments(arguments, obj, name, {"duration": "--duration"}))
+        given += " with --scenario-arg " + ", ".join(f"{k}={v!r}" for k, v in arguments)
     scenario = build_scenario_attribute(given, name, obj, kwargs or None)
     if duration is not None and not takes and scenario.duration != duration:
         scenario = scenario.replace(duration=duration)  # a function given it decides

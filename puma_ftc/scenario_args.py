@@ -24,6 +24,9 @@ def parse_assignment(text: str) -> tuple[str, object]:
     anything else."""
     key, sep, value = str(text).partition("=")
     key, value = key.strip(), value.strip()
+    if sep and key.replace("-", "_").isidentifier() and not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"KEY is a Python name: {key.replace('-', '_')}, "
+                                         f"not {key}")
     if not sep or not key.isidentifier() or not value or "\n" in value:
         raise argparse.ArgumentTypeError(f"must be KEY=VALUE, e.g. omega=5.0265, got {text!r}")
     try:
@@ -82,8 +85,12 @@ def canonical_value(value, default, where: str, error=ValueError):
                 for i, v in enumerate(value)]
     if not isinstance(value, (int, float)):
         raise error(f"{where} = {value!r}: an argument is a number, a boolean or a list of "
-                    "numbers (for another value, give each its own entry or function)")
-    if not math.isfinite(float(value)):
+                    "numbers (a function of one's own can make anything else of one)")
+    try:
+        finite = math.isfinite(float(value))
+    except OverflowError:  # an int beyond any float
+        finite = False
+    if not finite:
         raise error(f"{where} = {value!r}: must be finite")
     if isinstance(default, int) and not isinstance(default, bool):
         if float(value) != int(value):
@@ -97,12 +104,15 @@ def keyword_arguments(pairs, fn, name: str, exclude=None, flag: str = "--scenari
     """The (KEY, VALUE) ``pairs`` of ``flag`` (:func:`parse_assignment`) as the keyword
     arguments of ``fn`` (``name`` in messages), each checked (:func:`keyword_default`, with
     ``exclude``; :func:`canonical_value`); ValueError naming ``flag`` for a key given twice
-    too."""
+    too, and for a number where the default is a list or tuple."""
     out = {}
     for key, value in pairs or ():
         where = f"{flag} {key}"
         if key in out:
             raise ValueError(f"{where}: given twice")
         default = keyword_default(fn, key, where, name, exclude=exclude)
+        if isinstance(default, (list, tuple)) and not isinstance(value, list):
+            raise ValueError(f"{where} = {value!r}: its default is a sequence ({default!r}): "
+                             f"give a list, {key}=[...]")
         out[key] = canonical_value(value, default, where)
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,8 +37,10 @@ def test_test1_at_the_other_reading_of_eq50(tmp_path, capsys):
 
 
 def test_test2s_final_time_and_end_points_and_the_report_says_so(tmp_path):
-    trace, _ = _ran(tmp_path, "test2-nominal", "--duration", "4", "--scenario-arg", "tf=3",
-                    "--scenario-arg", "qf_deg=[30, -40, 35]")
+    trace, saved = _ran(tmp_path, "test2-nominal", "--duration", "4", "--scenario-arg", "tf=3",
+                        "--scenario-arg", "qf_deg=[30, -40, 35]")
+    assert "Scenario built with tf = 3, qf_deg = [30, -40, 35] (set by --scenario-arg)." \
+        in saved["conditions"]
     ref = test2(fault=False, payload=False, qf_deg=(30.0, -40.0, 35.0), tf=3.0,
                 duration=4.0).reference
     np.testing.assert_allclose(trace.q_ref[-1], np.radians([30.0, -40.0, 35.0]), atol=1e-12)
@@ -53,6 +56,11 @@ def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp
                     "--scenario-arg", "amplitude=0.125")
     span = np.ptp(trace.q_ref, axis=0)
     assert np.all(span <= 2 * 0.125 + 1e-12) and np.all(span > 0.1)  # the sinusoid's, ±A
+    out = tmp_path / "cmp"  # compare on another robot too
+    assert cli.main(["compare", "ur5-3dof-nofault", "--controllers", "pid", "--duration", "1",
+                     "--scenario-arg", "amplitude=0.125", "--traces", "--no-plot",
+                     "--out", str(out)]) == 0
+    np.testing.assert_array_equal(Trace.load(out / "traces" / "pid.npz").q_ref, trace.q_ref)
     mine = tmp_path / "mine.py"
     mine.write_text("from puma_ftc.scenarios import get_scenario\n"
                     "def moved(duration=2.0, tf=1.0):\n"
@@ -82,22 +90,68 @@ def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp
     (["ur5-3dof", "--scenario-arg", "kind=1"],
      "--scenario-arg kind: kind is not given this way: the scenario's name sets it"),
     (["ur5-3dof", "--scenario-arg", "fault_basis='effort'"],
-     "--scenario-arg fault_basis = 'effort': an argument is a number, a boolean or a list"),
-    (["ur5-3dof", "--scenario-arg", "amplitude=9"],
-     "the reference leaves the position limits of joint(s)"),
+     "--scenario-arg fault_basis: fault_basis is not given this way: its values are words"),
+    (["test1", "--scenario-arg", "omega='x'"],
+     "--scenario-arg omega = 'x': an argument is a number, a boolean or a list"),
+    (["ur5-3dof", "--scenario-arg", "duration=3"],
+     "--scenario-arg duration: duration is not given this way: --duration"),
+    (["ur5-3dof", "--scenario-arg", "omega=[1, 2, 3]"], "float() argument must be a string "
+     "or a real number, not 'list' (ur5-3dof built with --scenario-arg omega=[1, 2, 3])"),
+    (["panda-3dof-cycloid-nofault", "--scenario-arg", "omega=1"], "omega is a sinusoid's "
+     "frequency; a cycloid has none (its move takes half the duration) "
+     "(panda-3dof-cycloid-nofault built with --scenario-arg omega=1)"),
+    (["test1", "--scenario-arg", "omega=" + "9" * 400], "--scenario-arg omega = 999"),
+    (["test2", "--scenario-arg", "qf_deg=30"], "--scenario-arg qf_deg = 30: its default is a "
+     "sequence ((36.0, -40.0, 35.0)): give a list, qf_deg=[...]"),
+    (["examples/custom_scenario.py:scenario", "--scenario-arg", "nope=1"],
+     "--scenario-arg nope: scenario() takes no argument 'nope' (it takes wobble)"),
+    (["examples/custom_scenario.py:scenario", "--scenario-arg", "duration=1"],
+     "--scenario-arg duration: duration is not given this way: --duration"),
 ])
-def test_a_bad_scenario_argument_is_refused_before_anything_runs(capsys, argv, message):
+def test_a_bad_scenario_argument_is_refused_before_anything_runs(capsys, monkeypatch, argv,
+                                                                 message):
+    monkeypatch.chdir(Path(__file__).parents[1])  # examples/
     assert cli.main(["run", *argv, "--duration", "1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"puma-ftc: error: {message}"), err
+    if "omega=999" in message:
+        assert err.rstrip().endswith("must be finite")
+
+
+def test_the_error_names_the_arguments_where_they_made_the_scenario_fail(capsys):
+    # the scenario's function failed: named, on the command's every path
+    for command in (["run"], ["compare", "--controllers", "pid"]):
+        assert cli.main([*command, "ur5-3dof", "--scenario-arg", "amplitude=9"]) == 2
+        assert capsys.readouterr().err.startswith(
+            "puma-ftc: error: the reference leaves the position limits of joint(s)")
+        # (the message's end: read again, whole)
+        assert cli.main([*command, "ur5-3dof", "--scenario-arg", "amplitude=9"]) == 2
+        assert capsys.readouterr().err.rstrip().endswith(
+            "(ur5-3dof built with --scenario-arg amplitude=9)")
+    # not where something else failed: the run's length, the controller
+    assert cli.main(["run", "test1", "--duration", "2", "--scenario-arg", "omega=5.03"]) == 2
+    err = capsys.readouterr().err
+    assert "lie outside the run" in err and "built with" not in err
+    assert cli.main(["run", "ur5-3dof", "--controller", "nope", "--scenario-arg",
+                     "amplitude=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "no gain rule for controller 'nope'" in err and "built with" not in err
 
 
 def test_a_scenario_that_is_no_function_takes_no_arguments(tmp_path, capsys):
     mine = tmp_path / "fixed.py"
     mine.write_text("from puma_ftc.scenarios import get_scenario\n"
-                    "fixed = get_scenario('test2-nominal')\n")
+                    "fixed = get_scenario('test2-nominal')\n"
+                    "def only(tf, /, duration=2.0):\n"
+                    "    return get_scenario('test2-nominal', tf=tf, duration=duration)\n")
     assert cli.main(["run", f"{mine}:fixed", "--scenario-arg", "tf=2"]) == 2
     assert "fixed is not a function, so it takes no arguments" in capsys.readouterr().err
+    assert cli.main(["run", f"{mine}:only", "--scenario-arg", "tf=2"]) == 2  # positional only
+    assert "only() takes no argument 'tf' (it takes none by name)" in capsys.readouterr().err
+    example = Path(__file__).parents[1] / "examples" / "custom_scenario.py"
+    assert cli.main(["run", f"{example}:scenario", "--scenario-arg", "wobble=[1, 2]"]) == 2
+    assert f"scenario '{example}:scenario' with --scenario-arg wobble=[1, 2]: scenario() " \
+        "failed: TypeError" in capsys.readouterr().err  # its own error, named
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -111,3 +165,6 @@ def test_key_value_reads_the_value_as_toml(text, expected):
 def test_what_is_no_key_value_is_refused_by_the_parser(text):
     with pytest.raises(argparse.ArgumentTypeError):
         parse_assignment(text)
+    with pytest.raises(argparse.ArgumentTypeError, match="KEY is a Python name: fault_size, "
+                       "not fault-size"):
+        parse_assignment("fault-size=2")
