@@ -58,7 +58,8 @@ def _scenario_arg(p):
                    metavar="KEY=VALUE",
                    help="a keyword argument of the function that builds the scenario "
                         "(repeatable): test1's omega (5.026548245743669 = 8 pi/5, Eq. (50)'s "
-                        "other reading), test2's tf and qf_deg ([36, -40, 35]), another "
+                        "other reading), test2's tf and qf_deg ([36, -40, 35]), either's "
+                        "payload_steps (4: a staircase of 4 levels, not the ramp), another "
                         "robot's (puma_ftc.generic_scenarios.scenario_for: amplitude, "
                         "omega, fault_size, ...), a FILE.py:NAME function's own; VALUE a "
                         "number, true or false, or a list [a, b, c]")

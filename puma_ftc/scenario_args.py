@@ -6,7 +6,9 @@ list of numbers (:func:`canonical_value`).
 
 The paper's ambiguities are one flag away so: ``--scenario-arg omega=5.026548245743669``
 runs Test 1 at the other reading of Eq. (50)'s frequency (8π/5 rad/s), ``--scenario-arg
-tf=4`` and ``--scenario-arg "qf_deg=[30, -40, 35]"`` move Test 2's cycloids.
+tf=4`` and ``--scenario-arg "qf_deg=[30, -40, 35]"`` move Test 2's cycloids, and
+``--scenario-arg payload_steps=4`` makes either test's payload a staircase (Figs. 3 and 7,
+which our copy of the paper lacks).
 """
 
 from __future__ import annotations

@@ -156,30 +156,33 @@ TEST2_QF_DEG = (36.0, -40.0, 35.0)
 
 
 def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
-          duration: float = 25.0) -> Scenario:
+          duration: float = 25.0, payload_steps: int = 0) -> Scenario:
     """Test 1: Eq. (50) sinusoids from q(0) = [17.2, 14.3, 17.2]°, U0 = [350, 360, 320] N·m
     on all joints from t = 12 s, payload 10 → 2 kg linearly over the 25 s run (Fig. 3).
 
     Choices: ω = 8/(5π) rad/s (``omega=reference.OMEGA_EQ50_ALT`` for 8π/5); the fault is
-    a step that stays on; the payload ramp is linear (Fig. 3 is absent from our copy of the paper).
+    a step that stays on; the payload ramp is linear (Fig. 3 is absent from our copy of the
+    paper; ``payload_steps`` for a staircase).
 
     ``fault``/``payload`` False: no fault / no payload (0 kg). ``omega``: ω of Eq. (50)
     [rad/s]. ``duration``: the run [s]; the payload ramp spans the whole run.
+    ``payload_steps``: 0, the linear ramp; k >= 2, a staircase of k equal levels from 10 to
+    2 kg instead, each held for 1/k of the run (:func:`paper_payload`).
     """
     _check_duration(duration)
     fault, payload = check_bool(fault, "fault"), check_bool(payload, "payload")
     name = "test1" + _suffix(fault, payload)
     return Scenario(
-        name=name, reference=eq50(omega),
-        payload=faults.RampPayload(10.0, 2.0, 0.0, duration) if payload else faults.ConstantPayload(0.0),
+        name=name, reference=eq50(omega), payload=paper_payload(payload, duration, payload_steps),
         fault=faults.test1_fault() if fault else faults.NoFault(),
         q0=np.radians(TEST1_Q0_DEG), duration=duration,
         description="Eq. (50) sinusoids, additive fault at 12 s, payload 10->2 kg",
-        meta={"omega": omega, "robot": PUMA_NAME})
+        meta={"omega": omega, "robot": PUMA_NAME,
+              **({"payload_steps": payload_steps} if payload_steps else {})})
 
 
 def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: float = 5.0,
-          duration: float = 10.0) -> Scenario:
+          duration: float = 10.0, payload_steps: int = 0) -> Scenario:
     """Test 2: Eq. (51) cycloids from q(0) = [−54, −130, 125]°, Eq. (52) faults
     (150, 120, 230 N·m at 2, 2, 3 s), payload 10 → 2 kg linearly over the run (Fig. 7).
 
@@ -191,6 +194,7 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
 
     ``fault``/``payload`` False: no fault / no payload (0 kg). ``qf_deg``: q_d(t_f) [deg];
     ``tf``: t_f [s]; ``duration``: the run [s]; the payload ramp spans the whole run.
+    ``payload_steps``: as :func:`test1`'s (0: the ramp; k >= 2: a staircase of k levels).
     """
     _check_duration(duration)
     fault, payload = check_bool(fault, "fault"), check_bool(payload, "payload")
@@ -198,11 +202,33 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
     name = "test2" + _suffix(fault, payload)
     return Scenario(
         name=name, reference=Cycloid(q0, np.radians(qf_deg), tf),
-        payload=faults.RampPayload(10.0, 2.0, 0.0, duration) if payload else faults.ConstantPayload(0.0),
+        payload=paper_payload(payload, duration, payload_steps),
         fault=faults.test2_fault() if fault else faults.NoFault(),
         q0=q0, duration=duration,
         description="Eq. (51) cycloids, Eq. (52) faults at 2/2/3 s, payload 10->2 kg",
-        meta={"qf_deg": list(map(float, qf_deg)), "tf": tf, "robot": PUMA_NAME})
+        meta={"qf_deg": list(map(float, qf_deg)), "tf": tf, "robot": PUMA_NAME,
+              **({"payload_steps": payload_steps} if payload_steps else {})})
+
+
+def paper_payload(payload: bool, duration: float, steps: int = 0):
+    """The tests' payload over a run of ``duration`` s: none (0 kg) unless ``payload``;
+    10 → 2 kg, as a linear ramp over the run (``steps`` 0, our reading of Figs. 3 and 7,
+    which our copy lacks) or as a staircase of ``steps`` >= 2 equal levels, each held for
+    ``duration / steps`` (the other plausible reading); ValueError for other ``steps``, or
+    ``steps`` without the payload."""
+    if not (isinstance(steps, (int, np.integer)) and not isinstance(steps, bool)
+            and (steps == 0 or steps >= 2)):
+        raise ValueError(f"payload_steps must be 0 (the ramp) or an integer >= 2 (a "
+                         f"staircase), got {steps!r}")
+    if not payload:
+        if steps:
+            raise ValueError("payload_steps shapes the payload, and this scenario has none "
+                             "(test1 or test1-nofault, test2 or test2-nofault have one)")
+        return faults.ConstantPayload(0.0)
+    if not steps:
+        return faults.RampPayload(10.0, 2.0, 0.0, duration)
+    return faults.StaircasePayload(tuple(duration * np.arange(steps) / steps),
+                                   tuple(np.linspace(10.0, 2.0, steps)))
 
 
 test1.__test__ = False  # scenario factories, not pytest tests

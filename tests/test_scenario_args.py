@@ -51,6 +51,20 @@ def test_test2s_final_time_and_end_points_and_the_report_says_so(tmp_path):
     assert "Scenario built with tf = 3 (set by --scenario-arg)." in (out / "table.md").read_text()
 
 
+def test_the_payload_as_a_staircase_the_other_reading_of_figs_3_and_7(tmp_path, capsys):
+    trace, saved = _ran(tmp_path, "test1-nofault", "--duration", "2",
+                        "--scenario-arg", "payload_steps=4")
+    levels = np.linspace(10.0, 2.0, 4)
+    np.testing.assert_array_equal(trace.payload, levels[np.minimum(trace.t // 0.5, 3).astype(int)])
+    assert test1(payload_steps=0).payload == test1().payload  # the default: the ramp
+    for scenario, value, message in (
+            ("test1-nominal", "3", "payload_steps shapes the payload, and this scenario has none"),
+            ("test2", "1", "payload_steps must be 0 (the ramp) or an integer >= 2"),
+            ("test2", "2.5", "--scenario-arg payload_steps = 2.5: must be a whole number")):
+        assert cli.main(["run", scenario, "--scenario-arg", f"payload_steps={value}"]) == 2
+        assert message in capsys.readouterr().err
+
+
 def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp_path):
     trace, _ = _ran(tmp_path, "ur5-3dof-nofault", "--duration", "1",
                     "--scenario-arg", "amplitude=0.125")
@@ -73,7 +87,7 @@ def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp
 
 @pytest.mark.parametrize("argv, message", [
     (["test1", "--scenario-arg", "tf=3"],
-     "--scenario-arg tf: test1() takes no argument 'tf' (it takes omega)"),
+     "--scenario-arg tf: test1() takes no argument 'tf' (it takes omega, payload_steps)"),
     (["test1-nofault", "--scenario-arg", "fault=true"], "--scenario-arg fault: fault is not "
      "given this way: the scenario's name sets it (test1, test1-nofault, -nopayload, -nominal)"),
     (["test1", "--scenario-arg", "duration=3"],
