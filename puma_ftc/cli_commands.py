@@ -16,7 +16,8 @@ from ._notes import add_note
 from .cli_playback import check_playback, serve, watch, write_html
 from .cli_setup import (_check_armature_scale, _check_out, _check_scenario_name, _check_seed,
                         _compare_setup, _conditions, _generic_scenario, _model_error,
-                        _nominal, _own_controllers, _own_scenario_note, _puma_scenario)
+                        _nominal, _own_controllers, _own_scenario_note, _puma_scenario,
+                        _scenario_line)
 from .cli_util import CompareProgress, ProgressBar, _write_json, load_controller
 
 
@@ -101,7 +102,7 @@ def _run_setup(args):
         controller = make_controller(args.controller, nominal=nominal,
                                      gains=_run_gains(args, lambda: nominal))
         notes = _conditions(args, [args.controller]) + _own_scenario_note(args, scenario)
-    return robot, controller, scenario, notes
+    return robot, controller, scenario, [*_scenario_line(scenario), *notes]
 
 
 def _gains_file(path, robot) -> dict:
@@ -240,8 +241,9 @@ def compare_command(args) -> int:
     if gains and run is not None:  # a file of every controller's gains, a subset run
         skipped = sorted(set(gains) - set(run))
         gains = {k: v for k, v in gains.items() if k in run}
-    notes = _conditions(args, controllers, gains_rule=robot is not None, gains_used=bool(gains),
-                        own=own) + _own_scenario_note(args, scenario)
+    notes = [*_scenario_line(scenario), *_conditions(
+        args, controllers, gains_rule=robot is not None, gains_used=bool(gains), own=own),
+        *_own_scenario_note(args, scenario)]
     if skipped:
         why = "not in --controllers" if controllers is not None else "no gain rule on this robot"
         notes.append(f"Gains of {', '.join(skipped)} in `{args.gains}` not used ({why}).")

@@ -86,6 +86,13 @@ def _generic_scenario(args):
         return (*generic_scenarios.get(args.scenario, **kwargs), kwargs)
 
 
+def _scenario_line(scenario) -> list[str]:
+    """The first line of a run's or comparison's conditions: what the scenario is, its
+    readings of the paper included (ω, the payload's shape, t_f: a report at the defaults
+    said nothing of them), from its description (none if it has none)."""
+    return [f"Scenario: {scenario.description}."] if scenario.description else []
+
+
 def _own_scenario_note(args, scenario) -> list[str]:
     """The conditions lines of a scenario of one's own (none for a built-in): its name and
     duration, and, if its reference fails :func:`puma_ftc.reference.check` (q̇_d, q̈_d not

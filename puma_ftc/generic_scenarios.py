@@ -109,9 +109,25 @@ def scenario_for(robot, kind: str = "sinusoid", fault=True, payload=True, home=N
                 fault_U0=np.asarray(fault_obj.U0).tolist() if hasattr(fault_obj, "U0") else None)
     return Scenario(name=label, reference=ref, payload=schedule, fault=fault_obj,
                     q0=q0 + initial_error, dq0=dq0, duration=duration, meta=meta,
-                    description=f"{kind} around home on {robot.name}, fault "
-                                f"{fault if isinstance(fault, (bool, str)) else 'custom'}, "
-                                f"payload {'ramp' if payload is True else payload}")
+                    description=f"{kind} around home on {robot.name} ({_motion(kind, meta)}), "
+                                f"{_what_fault(fault)}, {_what_payload(payload)}")
+
+
+def _motion(kind: str, meta: dict) -> str:
+    return f"ω = {meta['omega']:.4g} rad/s" if kind == "sinusoid" else f"t_f = {meta['tf']:g} s"
+
+
+def _what_fault(fault) -> str:
+    """The fault of :func:`scenario_for` as its description says it."""
+    if fault is True or fault is False:
+        return "additive faults" if fault else "no fault"
+    return f"{fault} faults" if isinstance(fault, str) else f"fault {type(fault).__name__}"
+
+
+def _what_payload(payload) -> str:
+    if payload is True or payload is False:
+        return "payload ramp m_hi → m_hi/5" if payload else "no payload"
+    return f"payload {type(payload).__name__}"
 
 
 scenario_for.__test__ = False

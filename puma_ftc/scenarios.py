@@ -15,7 +15,7 @@ import numpy as np
 from . import faults
 from ._numbers import check_bool, is_finite, is_real, real_array
 from ._fault_base import _Fault, _validate_fit, checked_onsets
-from .reference import OMEGA_EQ50, Cycloid, eq50
+from .reference import OMEGA_EQ50, OMEGA_EQ50_ALT, Cycloid, eq50
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,7 +176,9 @@ def test1(fault: bool = True, payload: bool = True, omega: float = OMEGA_EQ50,
         name=name, reference=eq50(omega), payload=paper_payload(payload, duration, payload_steps),
         fault=faults.test1_fault() if fault else faults.NoFault(),
         q0=np.radians(TEST1_Q0_DEG), duration=duration,
-        description="Eq. (50) sinusoids, additive fault at 12 s, payload 10->2 kg",
+        description=f"Eq. (50) sinusoids at ω = {_omega_text(omega)}, "
+                    + ("additive faults of [350, 360, 320] N·m at 12 s" if fault else "no fault")
+                    + f", {_payload_text(payload, payload_steps)}",
         meta={"omega": omega, "robot": PUMA_NAME,
               **({"payload_steps": payload_steps} if payload_steps else {})})
 
@@ -199,15 +201,37 @@ def test2(fault: bool = True, payload: bool = True, qf_deg=TEST2_QF_DEG, tf: flo
     _check_duration(duration)
     fault, payload = check_bool(fault, "fault"), check_bool(payload, "payload")
     q0 = np.radians(TEST2_Q0_DEG)
+    if np.ndim(qf_deg) != 1 or len(qf_deg) != len(q0):
+        raise ValueError(f"qf_deg needs {len(q0)} angles [deg], one per joint, got {qf_deg!r}")
     name = "test2" + _suffix(fault, payload)
     return Scenario(
         name=name, reference=Cycloid(q0, np.radians(qf_deg), tf),
         payload=paper_payload(payload, duration, payload_steps),
         fault=faults.test2_fault() if fault else faults.NoFault(),
         q0=q0, duration=duration,
-        description="Eq. (51) cycloids, Eq. (52) faults at 2/2/3 s, payload 10->2 kg",
+        description=f"Eq. (51) cycloids to q_d(t_f) = {_degrees(qf_deg)}° at t_f = {tf:g} s, "
+                    + ("Eq. (52)'s additive faults of [150, 120, 230] N·m at 2, 2, 3 s"
+                       if fault else "no fault") + f", {_payload_text(payload, payload_steps)}",
         meta={"qf_deg": list(map(float, qf_deg)), "tf": tf, "robot": PUMA_NAME,
               **({"payload_steps": payload_steps} if payload_steps else {})})
+
+
+def _omega_text(omega) -> str:
+    """ω [rad/s] as a description says it, naming Eq. (50)'s two readings."""
+    reading = {OMEGA_EQ50: " = 8/(5π)", OMEGA_EQ50_ALT: " = 8π/5"}.get(omega, "")
+    return f"{omega:.6g} rad/s{reading}"
+
+
+def _degrees(angles) -> str:
+    return "[" + ", ".join(f"{float(a):g}" for a in angles) + "]"
+
+
+def _payload_text(payload: bool, steps: int) -> str:
+    """The tests' payload as a description says it (:func:`paper_payload`)."""
+    if not payload:
+        return "no payload"
+    return "payload 10 → 2 kg, " + (f"a staircase of {steps} levels" if steps else
+                                    "a linear ramp") + " over the run"
 
 
 def paper_payload(payload: bool, duration: float, steps: int = 0):

@@ -87,8 +87,9 @@ def test_an_own_scenario_titles_its_report_and_run_notes_by_its_name_and_duratio
     assert cli.main(["run", spec, "--controller", "pid", "--duration", "0.3",
                      "--out", str(run)]) == 0
     conditions = json.loads((run / "metrics.json").read_text())["conditions"]
-    assert conditions == ["Duration 0.3 s (set by --duration).",
-                          f"Scenario of one's own: test2 (`{spec}`), 0.3 s."]
+    assert conditions[1:] == ["Duration 0.3 s (set by --duration).",
+                              f"Scenario of one's own: test2 (`{spec}`), 0.3 s."]
+    assert conditions[0].startswith("Scenario: Eq. (50) sinusoids")  # its description
 
 
 def test_compare_on_another_robot_gives_the_model_error_to_its_controllers(tmp_path):
@@ -119,12 +120,14 @@ def test_run_notes_a_rate_alone_and_defaults_to_pid(tmp_path):
                      "--out", str(out)]) == 0
     saved = json.loads((out / "metrics.json").read_text())
     assert saved["conditions"] == [
+        "Scenario: Eq. (51) cycloids to q_d(t_f) = [36, -40, 35]° at t_f = 5 s, no fault, "
+        "payload 10 → 2 kg, a linear ramp over the run.",
         "Controller rate 500 Hz, 1 RK4 step(s) per sample (default 1000 Hz, 1).",
         "Duration 0.2 s (set by --duration)."]
     assert saved["meta"]["controller"] == "pid" and saved["meta"]["rate"] == 500.0
     assert cli.main(["run", "test2-nofault", "--duration", "0.2", "--substeps", "2",
                      "--out", str(out)]) == 0
-    assert json.loads((out / "metrics.json").read_text())["conditions"][0] == (
+    assert json.loads((out / "metrics.json").read_text())["conditions"][1] == (
         "Controller rate 1000 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).")
 
 

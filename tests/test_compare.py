@@ -49,8 +49,9 @@ def test_saved_traces_are_the_runs(default_runs, name):
     """What --traces saved is the run itself (the other test modules check these files):
     a fresh run of a model-free and a model-based controller on Test 2, to the bit."""
     fresh = simulate(load_puma(), make_controller(name, load_puma()), get_scenario("test2"))
-    # as Trace.save stores it, with the conditions compare adds (none here)
-    fresh.meta = json.loads(json.dumps({**fresh.meta, "conditions": []}))
+    # as Trace.save stores it, with the conditions compare adds (the scenario's line here)
+    line = f"Scenario: {get_scenario('test2').description}."
+    fresh.meta = json.loads(json.dumps({**fresh.meta, "conditions": [line]}))
     assert default_runs[name, "test2"] == fresh
 
 
@@ -452,8 +453,9 @@ def test_a_report_keeps_a_diverged_run_and_replaces_an_earlier_report(tmp_path, 
     assert not (out / "traces" / "aft2bc.npz").exists()  # the old, stable run's trace
     assert not (out / "adaptive_states.png").exists()  # it was aft2bc's; PID has no ε̂
     pid = Trace.load(out / "traces" / "pid.npz")
-    assert pid.meta["conditions"] == [f"Gains replaced from `{unstable}`.",
-                                      "Duration 0.1 s (set by --duration)."]
+    assert pid.meta["conditions"][1:] == [f"Gains replaced from `{unstable}`.",
+                                          "Duration 0.1 s (set by --duration)."]
+    assert pid.meta["conditions"][0].startswith("Scenario: Eq. (50) sinusoids")
     assert sorted(p.name for p in out.glob("fig*.png")) == [
         "fig03_payload.png", "fig04_tracking.png", "fig05_errors.png", "fig06_torques.png",
         "fig11_indices.png"]

@@ -98,7 +98,7 @@ def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp
      "omega must be a finite number [rad/s], got [1, 2] (test1 built with --scenario-arg "
      "omega=[1, 2])"),
     (["test2-nominal", "--scenario-arg", "qf_deg=[30, -40]"],
-     "per-joint arrays have mismatched lengths: {'q0': 3, 'qf': 2} (test2-nominal built "
+     "qf_deg needs 3 angles [deg], one per joint, got [30, -40] (test2-nominal built "
      "with --scenario-arg qf_deg=[30, -40])"),
     (["test2", "--scenario-arg", "tf=nan"], "--scenario-arg tf = nan: must be finite"),
     (["ur5-3dof", "--scenario-arg", "kind=1"],

@@ -693,9 +693,14 @@ def test_cli_run_writes_trace_and_metrics(tmp_path, capsys):
                                    np.atleast_1d(value), rtol=1e-12, err_msg=key)
     assert np.isinf(m["recovery_time"]).any() and "inf" in saved["metrics"]["recovery_time"]
     assert (out / "trace.csv").is_file()
-    assert saved["conditions"] == ["Duration 4 s (set by --duration)."]
+    assert saved["conditions"] == [T2_LINE, "Duration 4 s (set by --duration)."]
     assert cli.main(["run", "nope"]) == 2
     assert "unknown scenario" in capsys.readouterr().err
+
+
+T2_LINE = ("Scenario: Eq. (51) cycloids to q_d(t_f) = [36, -40, 35]° at t_f = 5 s, Eq. (52)'s "
+           "additive faults of [150, 120, 230] N·m at 2, 2, 3 s, payload 10 → 2 kg, a linear "
+           "ramp over the run.")  # what test2 is, first in a run's conditions
 
 
 def test_the_memory_a_run_can_have_is_read_from_meminfo(tmp_path, monkeypatch):
@@ -855,8 +860,8 @@ def test_cli_run_with_a_wrong_nominal_model(tmp_path, capsys):
                      "--model-scale", "1.2", "--armature-scale", "0.5"]) == 0
     assert "link inertial parameters ×1.2, joint armature ×0.5" in capsys.readouterr().out
     saved = json.loads((out / "metrics.json").read_text())
-    assert saved["conditions"] == ["Nominal model of the model-based controllers: link inertial "
-                                   "parameters ×1.2, joint armature ×0.5.",
+    assert saved["conditions"][1:] == ["Nominal model of the model-based controllers: link "
+                                       "inertial parameters ×1.2, joint armature ×0.5.",
                                    "Duration 4 s (set by --duration)."]
     c = make_controller("ctc", with_model_error(load_puma(), 1.2, 0.5))
     expected = simulate(load_puma(), c, get_scenario("test2", duration=4.0))
@@ -1131,8 +1136,8 @@ def test_run_out_holds_one_run_and_says_what_it_ran_under(tmp_path, capsys):
         f"wrote {out}/trace.npz, {out}/metrics.json; removed 6 files of the earlier one there "
         "(adaptive_states.png, errors.png, payload.png, torques.png, trace.csv, tracking.png)")
     conditions = json.loads((out / "metrics.json").read_text())["conditions"]
-    assert conditions == ["Controller rate 500 Hz, 2 RK4 step(s) per sample (default 1000 Hz, 1).",
-                          "Duration 0.2 s (set by --duration)."]
+    assert conditions[1:] == ["Controller rate 500 Hz, 2 RK4 step(s) per sample (default "
+                              "1000 Hz, 1).", "Duration 0.2 s (set by --duration)."]
     assert Trace.load(out).meta["conditions"] == conditions  # as compare's traces carry them
     capsys.readouterr()
     assert cli.main(["compare", "test2-nofault", "--controllers", "pid", "--duration", "0.2",
