@@ -21,7 +21,11 @@ def _check_scenario_name(name: str) -> str:
         from .own_files import own_attribute
         own_attribute(name, "scenario", kind="scenario")  # ValueError naming its scenarios
     if name not in generic_scenarios.REGISTRY and name not in SCENARIOS and ":" not in name:
-        raise ValueError(f"unknown scenario {name!r}; known: the PUMA's {', '.join(SCENARIOS)}; "
+        import difflib
+        near = difflib.get_close_matches(name, [*SCENARIOS, *generic_scenarios.REGISTRY], 1)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        raise ValueError(f"unknown scenario {name!r}{hint}; known: the PUMA's "
+                         f"{', '.join(SCENARIOS)}; "
                          f"other robots' {', '.join(generic_scenarios.REGISTRY)}; or one of "
                          "your own, FILE.py:NAME")
     return name
@@ -53,7 +57,12 @@ def _puma_scenario(args):
     kwargs = keyword_arguments(pairs, factory, factory.__name__, BUILT_IN_SET)
     with scenario_args_named(args):  # what the arguments make; then the run's checks
         factory(fault=fault, payload=payload, **kwargs)
-    return checked_scenario(args.scenario, args.duration, args.rate, kwargs)
+    scenario = checked_scenario(args.scenario, args.duration, args.rate, kwargs)
+    if kwargs.get("tf", 0) > scenario.duration:  # given: the motion would be cut
+        raise ValueError(f"--scenario-arg tf = {kwargs['tf']:g} s: the cycloids end after "
+                         f"the run ({scenario.duration:g} s), which never reaches q_d(t_f); "
+                         f"give --duration {kwargs['tf']:g} or more, or a smaller tf")
+    return scenario
 
 
 @contextlib.contextmanager

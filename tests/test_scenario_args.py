@@ -101,6 +101,8 @@ def test_another_robots_scenario_and_ones_own_take_their_functions_arguments(tmp
      "qf_deg needs 3 angles [deg], one per joint, got [30, -40] (test2-nominal built "
      "with --scenario-arg qf_deg=[30, -40])"),
     (["test2", "--scenario-arg", "tf=nan"], "--scenario-arg tf = nan: must be finite"),
+    (["test2-nofault", "--scenario-arg", "tf=1.5"], "--scenario-arg tf = 1.5 s: the cycloids "
+     "end after the run (1 s), which never reaches q_d(t_f); give --duration 1.5 or more"),
     (["ur5-3dof", "--scenario-arg", "kind=1"],
      "--scenario-arg kind: kind is not given this way: the scenario's name sets it"),
     (["ur5-3dof", "--scenario-arg", "fault_basis='effort'"],
@@ -182,3 +184,17 @@ def test_what_is_no_key_value_is_refused_by_the_parser(text):
     with pytest.raises(argparse.ArgumentTypeError, match="KEY is a Python name: fault_size, "
                        "not fault-size"):
         parse_assignment("fault-size=2")
+
+
+def test_an_unquoted_list_split_by_the_shell_is_said_to_be(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["run", "test2", "--scenario-arg", "qf_deg=[30,", "-40,", "35]"])
+    assert "qf_deg=[30,: the shell split the list at its spaces: quote it, " \
+        "\"qf_deg=[30, -40, 35]\", or write it without spaces, qf_deg=[30,-40,35]" \
+        in capsys.readouterr().err
+
+
+def test_a_misspelt_scenario_is_offered_the_nearest_name(capsys):
+    assert cli.main(["run", "test1_nofault"]) == 2
+    assert capsys.readouterr().err.startswith(
+        "puma-ftc: error: unknown scenario 'test1_nofault' (did you mean test1-nofault?); known:")
