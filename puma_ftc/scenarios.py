@@ -300,7 +300,8 @@ def checked_scenario(name: str, duration: float | None = None, rate: float = 100
                      kwargs: dict | None = None) -> Scenario:
     """:func:`get_scenario` ``name``, its payload ramp spanning ``duration`` s if given
     (else the scenario's own duration), built with ``kwargs`` (more keyword arguments of
-    its function: ``omega`` of :func:`test1`, ``qf_deg`` and ``tf`` of :func:`test2`),
+    its function: ``omega`` of :func:`test1`, ``qf_deg`` and ``tf`` of :func:`test2`,
+    ``payload_steps`` of either),
     checked before anything runs (what ``puma-ftc`` and the examples use): ValueError if
     the run at ``rate`` Hz is not a whole number of samples or too long
     (:func:`puma_ftc.simulate.sample_count`), or a fault lies outside it; then the message
