@@ -99,7 +99,8 @@ def _scenario_line(scenario) -> list[str]:
     """The first line of a run's or comparison's conditions: what the scenario is, its
     readings of the paper included (ω, the payload's shape, t_f: a report at the defaults
     said nothing of them), from its description (none if it has none)."""
-    return [f"Scenario: {scenario.description}."] if scenario.description else []
+    said = scenario.description.rstrip(". ")
+    return [f"Scenario: {said}."] if said else []
 
 
 def _own_scenario_note(args, scenario) -> list[str]:

@@ -185,7 +185,12 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
         given += " with --scenario-arg " + ", ".join(f"{k}={v!r}" for k, v in arguments)
     scenario = build_scenario_attribute(given, name, obj, kwargs or None)
     if duration is not None and not takes and scenario.duration != duration:
-        scenario = scenario.replace(duration=duration)  # a function given it decides
+        # a function given it decides; here its parts keep their times (a payload ramp
+        # over its own duration), which its description, written for that, does not say
+        said = scenario.description.rstrip(". ")
+        scenario = scenario.replace(duration=duration, description=said and (
+            f"{said} (built for {scenario.duration:g} s and run for {duration:g} s: its "
+            "parts keep their times)"))
     robot = scenario.meta.get("robot", PUMA_NAME)
     if scenario.n != 3 or robot != PUMA_NAME:
         what = (f"the scenario has {scenario.n} joints" if scenario.n != 3 else

@@ -34,11 +34,10 @@ def parse_assignment(text: str) -> tuple[str, object]:
     try:
         return key, tomllib.loads(f"value = {value}")["value"]
     except tomllib.TOMLDecodeError:
-        if value.startswith("[") and "]" not in value:  # qf_deg=[30, -40, 35] unquoted
+        if value.startswith("[") and value.endswith(","):  # qf_deg=[30, -40, 35] unquoted
             raise argparse.ArgumentTypeError(
                 f"{key}={value}: the shell split the list at its spaces: quote it, "
-                f"\"{key}=[30, -40, 35]\", or write it without spaces, {key}=[30,-40,35]"
-            ) from None
+                f"\"{key}=[a, b, c]\", or write it without spaces, {key}=[a,b,c]") from None
         raise argparse.ArgumentTypeError(
             f"{key}={value}: the value must be a number, true or false, or a list of numbers "
             "such as [30, -40, 35]") from None

@@ -190,11 +190,54 @@ def test_an_unquoted_list_split_by_the_shell_is_said_to_be(capsys):
     with pytest.raises(SystemExit):
         cli.main(["run", "test2", "--scenario-arg", "qf_deg=[30,", "-40,", "35]"])
     assert "qf_deg=[30,: the shell split the list at its spaces: quote it, " \
-        "\"qf_deg=[30, -40, 35]\", or write it without spaces, qf_deg=[30,-40,35]" \
+        "\"qf_deg=[a, b, c]\", or write it without spaces, qf_deg=[a,b,c]" \
         in capsys.readouterr().err
+    with pytest.raises(argparse.ArgumentTypeError, match="the value must be a number"):
+        parse_assignment("qf_deg=[30,-40,35")  # a bracket missing: no split by the shell
 
 
 def test_a_misspelt_scenario_is_offered_the_nearest_name(capsys):
-    assert cli.main(["run", "test1_nofault"]) == 2
-    assert capsys.readouterr().err.startswith(
-        "puma-ftc: error: unknown scenario 'test1_nofault' (did you mean test1-nofault?); known:")
+    for wrong, right in (("test1_nofault", "test1-nofault"),
+                         ("ur5-3dof-nofalt", "ur5-3dof-nofault")):
+        assert cli.main(["run", wrong]) == 2
+        assert capsys.readouterr().err.startswith(
+            f"puma-ftc: error: unknown scenario {wrong!r} (did you mean {right}?); known:")
+
+
+def test_a_scenario_says_what_it_is_its_readings_of_the_paper_included():
+    from puma_ftc import generic_scenarios
+    from puma_ftc.cli_setup import _scenario_line
+    from puma_ftc.scenarios import Scenario, get_scenario
+    assert test1(omega=OMEGA_EQ50_ALT, fault=False, payload_steps=3).description == (
+        "Eq. (50) sinusoids at ω = 5.02655 rad/s = 8π/5, no fault, payload 10 → 2 kg, a "
+        "staircase of 3 levels over the run")
+    assert test1(omega=1.0).description.startswith("Eq. (50) sinusoids at ω = 1 rad/s, additive "
+                                                   "faults of [350, 360, 320] N·m at 12 s")
+    assert test1(payload_steps=3).meta["payload_steps"] == 3 and "payload_steps" not in test1().meta
+    assert get_scenario("test2-nopayload", tf=4.5, qf_deg=[30, -40.5, 35]).description == (
+        "Eq. (51) cycloids to q_d(t_f) = [30, -40.5, 35]° at t_f = 4.5 s, Eq. (52)'s additive "
+        "faults of [150, 120, 230] N·m at 2, 2, 3 s, no payload")
+    _, ur5 = generic_scenarios.get("ur5-3dof-nominal", duration=4.0)
+    assert ur5.description == ("sinusoid around home on ur5-3dof (ω = 1.571 rad/s), no fault, "
+                               "no payload")
+    _, panda = generic_scenarios.get("panda-3dof-cycloid", duration=3.0)
+    assert panda.description == ("cycloid around home on panda-3dof (t_f = 1.5 s), additive "
+                                 "faults, payload ramp m_hi → m_hi/5")
+    assert _scenario_line(ur5.replace(description="mine.")) == ["Scenario: mine."]
+    assert _scenario_line(ur5.replace(description="")) == []
+
+
+def test_ones_own_scenario_run_longer_says_its_parts_keep_their_times(tmp_path):
+    mine = tmp_path / "fixed.py"
+    mine.write_text("from puma_ftc.scenarios import test1\n"
+                    "def fixed():\n    return test1(fault=False)\n")  # no duration: replaced
+    trace, saved = _ran(tmp_path, f"{mine}:fixed", "--duration", "2")
+    assert trace.payload[-1] == pytest.approx(10.0 - 8.0 * 2 / 25)  # its 25 s ramp, 2 s in
+    assert saved["conditions"][0].endswith(
+        "a linear ramp over the run (built for 25 s and run for 2 s: its parts keep their "
+        "times).")
+
+
+def test_tf_at_the_end_of_the_run_is_let_through(tmp_path):
+    trace, _ = _ran(tmp_path, "test2-nofault", "--duration", "1.5", "--scenario-arg", "tf=1.5")
+    np.testing.assert_allclose(trace.q_ref[-1], np.radians(test2().meta["qf_deg"]), atol=1e-12)
