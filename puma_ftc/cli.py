@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 import warnings
 
@@ -123,17 +124,22 @@ _INSTEAD = {("run", "--no-plot"): "run writes figures only with --figures",
 def _unrecognized(ap, command, extra, argv) -> str:
     """The error for the arguments ``extra`` that ``command`` does not know: each flag among
     them that another command has is named with those commands (``--no-plot``, given to
-    run: compare's and campaign's), and what stands for it here, if anything; not one
-    given after ``--`` in ``argv`` (there it is not read as a flag)."""
+    run: compare's and campaign's), and what stands for it here, if anything, else the
+    nearest of this command's own (``--scenario_arg``: ``--scenario-arg``); not one given
+    after ``--`` in ``argv`` (there it is not read as a flag)."""
     notes, flags = [], argv[:argv.index("--")] if "--" in argv else argv
     for flag in dict.fromkeys(a.split("=")[0] for a in extra if a.startswith("--")
                               and a in flags):
         others = [name for name, parser in ap.commands.items() if name != command
                   and flag in parser._option_string_actions]
+        own = [o for o in ap.commands[command]._option_string_actions if o.startswith("--")]
+        near = difflib.get_close_matches(flag, own, 1, cutoff=0.8)
         if others:
             instead = _INSTEAD.get((command, flag))
             notes.append(f"{flag} is an option of {', '.join(others)}, not of {command}"
                          + (f": {instead}" if instead else ""))
+        elif near:  # --scenario_arg, --scenario-args
+            notes.append(f"{flag}: did you mean {near[0]}?")
     return f"unrecognized arguments: {' '.join(extra)}" + (f" ({'; '.join(notes)})"
                                                           if notes else "")
 

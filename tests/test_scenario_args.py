@@ -241,3 +241,14 @@ def test_ones_own_scenario_run_longer_says_its_parts_keep_their_times(tmp_path):
 def test_tf_at_the_end_of_the_run_is_let_through(tmp_path):
     trace, _ = _ran(tmp_path, "test2-nofault", "--duration", "1.5", "--scenario-arg", "tf=1.5")
     np.testing.assert_allclose(trace.q_ref[-1], np.radians(test2().meta["qf_deg"]), atol=1e-12)
+
+
+def test_a_misspelt_flag_is_offered_the_nearest_of_the_commands_own(capsys):
+    for wrong in ("--scenario_arg", "--scenario-args"):
+        with pytest.raises(SystemExit):
+            cli.main(["run", "test1", wrong, "omega=5"])
+        assert f"unrecognized arguments: {wrong} omega=5 ({wrong}: did you mean " \
+            "--scenario-arg?)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["run", "test1", "--xyz"])
+    assert capsys.readouterr().err.rstrip().endswith("unrecognized arguments: --xyz")
