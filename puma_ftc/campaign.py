@@ -28,6 +28,7 @@ from pathlib import Path
 
 from . import _manifest
 from ._files import write_text_atomically
+from ._notes import print_notes
 from .campaign_build import DEFAULT_ROBOT, args_of, robot_of, row_fault, run_duration
 from .campaign_controllers import is_batched
 from .campaign_own import write_sources
@@ -356,8 +357,7 @@ def run_args(args) -> int:
     except KeyboardInterrupt as exc:
         print(f"\ninterrupted: the rows in {Path(args.out) / RESULTS} are kept; run the same "
               "command again to finish", file=sys.stderr)
-        for note in getattr(exc, "__notes__", ()):  # of its figures, if it was drawing them
-            print(f"  {note}", file=sys.stderr)
+        print_notes(exc)  # of its figures, if it was drawing them
         return 130
     finally:
         executor.close()
@@ -390,8 +390,7 @@ def main(argv=None) -> int:
         return run_args(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc campaign: error: {exc}", file=sys.stderr)
-        for note in getattr(exc, "__notes__", ()):  # what its folder holds, as puma-ftc's
-            print(f"  {note}", file=sys.stderr)
+        print_notes(exc)  # what its folder holds, as puma-ftc's
         return 2
 
 

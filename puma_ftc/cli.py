@@ -9,6 +9,7 @@ import sys
 import warnings
 
 # RUN_FILES re-exported: cli was its home
+from ._notes import print_notes
 from .cli_commands import RUN_FILES, compare_command, run_command  # noqa: F401
 from .cli_playback import add_playback_args, play_command
 from .cli_util import (PipeTolerantStdout, _nonnegative_float, _nonnegative_int,
@@ -303,13 +304,11 @@ def main(argv=None) -> int:
             return args.func(args)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"puma-ftc: error: {exc}{_where(exc)}", file=sys.stderr)
-        for note in getattr(exc, "__notes__", ()):
-            print(f"  {note}", file=sys.stderr)
+        print_notes(exc)
         return 2
     except KeyboardInterrupt as exc:  # Ctrl-C during a run: no traceback (a campaign says more)
         print("\npuma-ftc: interrupted", file=sys.stderr)
-        for note in getattr(exc, "__notes__", ()):  # what an --out folder holds now
-            print(f"  {note}", file=sys.stderr)
+        print_notes(exc)  # what an --out folder holds now
         return 130
     except MemoryError as exc:  # e.g. --rate 1e11: a run's trace does not fit in memory
         print(f"puma-ftc: error: out of memory ({str(exc) or 'no details'}); a shorter "
