@@ -90,7 +90,7 @@ def _run_setup(args):
     elif args.scenario in generic_scenarios.REGISTRY:
         error = (args.model_scale, args.armature_scale) if _model_error(args) else None
         gains = _run_gains(args, lambda: load(generic_scenarios.REGISTRY[args.scenario][0]))
-        kwargs = _generic_scenario(args)[2]  # checked, and built once
+        kwargs = _generic_scenario(args)[2]  # built once to check them (setup builds again)
         robot, controller, scenario = generic_scenarios.setup(
             args.scenario, args.controller, rate=args.rate, model_error=error, gains=gains,
             **kwargs)

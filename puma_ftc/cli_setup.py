@@ -8,6 +8,7 @@ import contextlib
 from pathlib import Path
 
 from .cli_util import check_not_another_commands, check_writable, load_controller
+from .scenario_args import pairs_text
 
 
 def _check_scenario_name(name: str) -> str:
@@ -76,7 +77,7 @@ def scenario_args_named(args):
     except (ValueError, TypeError) as exc:
         if not getattr(args, "scenario_arg", None):
             raise
-        given = ", ".join(f"{k}={v!r}" for k, v in args.scenario_arg)
+        given = pairs_text(args.scenario_arg)
         raise ValueError(f"{exc} ({args.scenario} built with --scenario-arg {given})") from exc
 
 
@@ -249,8 +250,8 @@ def _conditions(args, controllers, gains_rule: bool = False, gains_used: bool = 
     if args.duration is not None:
         lines.append(f"Duration {args.duration:g} s (set by --duration).")
     if getattr(args, "scenario_arg", None):
-        given = ", ".join(f"{k} = {v!r}" for k, v in args.scenario_arg)
-        lines.append(f"Scenario built with {given} (set by --scenario-arg).")
+        lines.append(f"Scenario built with {pairs_text(args.scenario_arg, ' = ')} (set by "
+                     "--scenario-arg).")
     if args.noise_q or args.noise_dq:
         lines.append(f"Measurement noise: σ_q = {args.noise_q:g} rad, "
                      f"σ_q̇ = {args.noise_dq:g} rad/s, seed {args.seed or 0}.")

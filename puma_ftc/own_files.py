@@ -177,12 +177,12 @@ def own_scenario(spec: str, flag: str, duration: float | None = None, rate: floa
     takes = not isinstance(obj, Scenario) and callable(obj) and _takes_duration(inspect, obj)
     kwargs = {"duration": duration} if takes and duration is not None else {}
     if arguments:
-        from .scenario_args import keyword_arguments
+        from .scenario_args import keyword_arguments, pairs_text
         if isinstance(obj, Scenario) or not callable(obj) or isinstance(obj, type):
             raise ValueError(f"--scenario-arg: {given}: {name} is not a function, so it takes "
                              "no arguments")
         kwargs.update(keyword_arguments(arguments, obj, name, {"duration": "--duration"}))
-        given += " with --scenario-arg " + ", ".join(f"{k}={v!r}" for k, v in arguments)
+        given += f" with --scenario-arg {pairs_text(arguments)}"
     scenario = build_scenario_attribute(given, name, obj, kwargs or None)
     if duration is not None and not takes and scenario.duration != duration:
         # a function given it decides; here its parts keep their times (a payload ramp

@@ -43,6 +43,12 @@ def parse_assignment(text: str) -> tuple[str, object]:
             "such as [30, -40, 35]") from None
 
 
+def pairs_text(pairs, sep: str = "=") -> str:
+    """The (KEY, VALUE) ``pairs`` as a message or a conditions line says them: ``KEY=VALUE``
+    (``sep`` between), comma-separated."""
+    return ", ".join(f"{k}{sep}{v!r}" for k, v in pairs)
+
+
 def keyword_default(fn, arg: str, where: str, name: str, error=ValueError, exclude=None):
     """The default of ``fn``'s keyword argument ``arg`` (None where it has none), or
     ``error`` starting with ``where``: for an argument ``fn`` (``name`` in the message)
